@@ -1,0 +1,49 @@
+//! The one interface every fiber scattering representation offers (tables, Gaussian mixtures,
+//! spherical harmonics, analytic models), in the spirit of Mitsuba's BSDFs: a renderer or a test
+//! holds a `&dyn Bcsdf` and never needs to know which representation it has.
+//!
+//! Meaning of the values (CONVENTIONS.md): `eval` is `f(wi, wo)` in 1/sr, the fraction of the
+//! power a fiber intercepts from a beam arriving from `wi` that it scatters into `wo`, per
+//! steradian. Hence `albedo(wi) = integral of f(wi, wo) dwo`, and a sample's
+//! `weight = f(wi, wo) / pdf(wo)` (both per steradian, no cosine: the projection onto the beam is
+//! already in f's normalisation), whose expectation is the albedo.
+
+use crate::{Dir, Rgb};
+
+/// One sampled outgoing direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BcsdfSample {
+    /// The sampled outgoing direction.
+    pub wo: Dir,
+    /// `eval(wi, wo) / pdf`, per channel.
+    pub weight: Rgb,
+    /// Density of `wo`, per steradian.
+    pub pdf: f64,
+}
+
+/// Why a representation could not sample.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SampleError {
+    /// The representation cannot be sampled (for example spherical harmonics, which may be
+    /// negative); the message says what to use instead.
+    #[error("sampling is not supported by this representation: {0}")]
+    Unsupported(&'static str),
+    /// The fiber scatters nothing from this incoming direction.
+    #[error("no energy is scattered from this incoming direction")]
+    NoEnergy,
+}
+
+/// A bidirectional curve scattering distribution function of a fiber.
+pub trait Bcsdf: Send + Sync {
+    /// `f(wi, wo)` in 1/sr, per channel.
+    fn eval(&self, wi: Dir, wo: Dir) -> Rgb;
+
+    /// Draws an outgoing direction for `wi` from two uniform numbers in [0, 1).
+    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError>;
+
+    /// The density (per steradian) with which [`Bcsdf::sample`] produces `wo`.
+    fn pdf(&self, wi: Dir, wo: Dir) -> f64;
+
+    /// Directional albedo `integral of f(wi, wo) dwo`, per channel.
+    fn albedo(&self, wi: Dir) -> Rgb;
+}

@@ -1,0 +1,52 @@
+//! Errors shared by every filum crate.
+//!
+//! Two kinds matter to a user: bad input (a damaged file, a value out of range: exit status 2)
+//! and everything else (an I/O failure: exit status 1). Messages name the file, field or value
+//! at fault, so that the CLI can print them as they are.
+
+use std::path::{Path, PathBuf};
+
+/// A filum error. `Input` is the user's to fix; `Io` is the system's.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad input: a malformed or damaged file, an invalid parameter.
+    #[error("{0}")]
+    Input(String),
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file involved.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+}
+
+impl Error {
+    /// A bad-input error with a message.
+    pub fn input(msg: impl Into<String>) -> Self {
+        Error::Input(msg.into())
+    }
+
+    /// A bad-input error about a file.
+    pub fn bad_file(path: &Path, msg: impl std::fmt::Display) -> Self {
+        Error::Input(format!("{}: {msg}", path.display()))
+    }
+
+    /// An I/O error about a file.
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io { path: path.to_path_buf(), source }
+    }
+
+    /// The process exit status CONVENTIONS.md asks for: 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input(_) => 2,
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            Error::Io { .. } => 1,
+        }
+    }
+}
+
+/// Result with filum's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

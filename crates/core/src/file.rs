@@ -1,0 +1,256 @@
+//! filum's table file: a NumPy `.npy` array followed by a metadata trailer.
+//!
+//! Layout (all little-endian):
+//! ```text
+//! [.npy v1.0 header, padded to 64 bytes] [f32 data, shape (n_t, n_p, n_t, n_p, C)]
+//! [metadata: UTF-8 JSON, TableMeta] [footer: b"FILUMTAB", u32 format version, u32 0, u64 JSON length]
+//! ```
+//! Why this layout: the file *is* an `.npy` file, so `numpy.load(path, mmap_mode="r")` reads it
+//! with one call (NumPy ignores bytes after the array) and any tool can memory-map it; the
+//! metadata sits after the data so that the data offset is known from the header alone. Files
+//! are recognised by content: the `.npy` magic at the start and `FILUMTAB` at the end.
+//!
+//! Writing goes to a temporary file in the same folder, then a rename, so an interrupted or
+//! failed write never leaves a truncated file under the final name.
+
+use crate::npy;
+use crate::table::{Table, TableMeta, FORMAT_VERSION};
+use crate::{Error, Result};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// The footer magic of a table file.
+pub const TABLE_MAGIC: &[u8; 8] = b"FILUMTAB";
+const FOOTER_LEN: usize = 24;
+
+/// What a file holds, judged by its content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileKind {
+    /// A filum table.
+    Table,
+    /// A plain `.npy` array without filum's trailer.
+    PlainNpy,
+    /// Something else.
+    Unknown,
+}
+
+/// Writes `path` atomically: `write` fills a temporary file in the same folder, which is then
+/// flushed, synced and renamed over `path`. On any error the temporary file is removed.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> std::io::Result<()>,
+) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".filum-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| Error::io(path, e))?;
+    {
+        let mut w = BufWriter::with_capacity(1 << 20, tmp.as_file());
+        write(&mut w).map_err(|e| Error::io(path, e))?;
+        w.flush().map_err(|e| Error::io(path, e))?;
+    }
+    tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}
+
+/// Writes a table file (atomically).
+pub fn write_table(path: &Path, table: &Table) -> Result<()> {
+    let meta = serde_json::to_vec(table.meta()).expect("table metadata serialises");
+    atomic_write(path, |w| {
+        w.write_all(&npy::header_f32(&table.meta().shape()))?;
+        npy::write_f32_data(w, table.values())?;
+        w.write_all(&meta)?;
+        w.write_all(TABLE_MAGIC)?;
+        w.write_all(&FORMAT_VERSION.to_le_bytes())?;
+        w.write_all(&0u32.to_le_bytes())?;
+        w.write_all(&(meta.len() as u64).to_le_bytes())
+    })
+}
+
+/// Recognises a file by its first and last bytes.
+pub fn detect(path: &Path) -> Result<FileKind> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = f.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut head = [0u8; 6];
+    if len < 6 || f.read_exact(&mut head).is_err() || &head != npy::MAGIC {
+        return Ok(FileKind::Unknown);
+    }
+    if len < FOOTER_LEN as u64 {
+        return Ok(FileKind::PlainNpy);
+    }
+    let mut foot = [0u8; 8];
+    f.seek(SeekFrom::End(-(FOOTER_LEN as i64))).map_err(|e| Error::io(path, e))?;
+    f.read_exact(&mut foot).map_err(|e| Error::io(path, e))?;
+    Ok(if &foot == TABLE_MAGIC { FileKind::Table } else { FileKind::PlainNpy })
+}
+
+/// Opens a table file by memory-mapping it, checking its structure (magic, version, metadata,
+/// shape, length) but not its values; see [`open_table_checked`].
+pub fn open_table(path: &Path) -> Result<Table> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len() as usize;
+    if len == 0 {
+        return Err(Error::bad_file(path, "empty file: not a filum table"));
+    }
+    // SAFETY: the map is read-only; filum never writes a file in place (writes are atomic
+    // renames), so the mapped bytes do not change under us unless another program edits it.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    let bytes = &map[..];
+    let header = npy::parse_header(bytes).map_err(|e| Error::bad_file(path, e))?;
+    let data_len = 4 * header.shape.iter().product::<usize>();
+    let data_end = header.data_offset + data_len;
+    let bad = |m: String| Error::bad_file(path, m);
+    if len < data_end {
+        return Err(bad(format!(
+            "truncated: the array of shape {:?} needs {data_end} bytes, the file has {len}",
+            header.shape
+        )));
+    }
+    if len < data_end + FOOTER_LEN || &bytes[len - FOOTER_LEN..len - 16] != TABLE_MAGIC {
+        return Err(bad(
+            "no filum trailer (bad magic at the end): a plain .npy array, or a table truncated \
+             while it was written"
+                .into(),
+        ));
+    }
+    let foot = &bytes[len - 16..];
+    let version = u32::from_le_bytes(foot[0..4].try_into().unwrap());
+    if version != FORMAT_VERSION {
+        return Err(bad(format!(
+            "unknown table format version {version} (this filum reads version {FORMAT_VERSION}; \
+             a newer filum may read it)"
+        )));
+    }
+    let json_len = u64::from_le_bytes(foot[8..16].try_into().unwrap()) as usize;
+    if data_end + json_len + FOOTER_LEN != len {
+        return Err(bad(format!(
+            "size mismatch: header, data ({data_len} bytes), metadata ({json_len} bytes) and footer \
+             add up to {} bytes, the file has {len}",
+            data_end + json_len + FOOTER_LEN
+        )));
+    }
+    let meta: TableMeta = serde_json::from_slice(&bytes[data_end..data_end + json_len])
+        .map_err(|e| bad(format!("metadata: {e}")))?;
+    meta.validate().map_err(|e| bad(format!("metadata: {e}")))?;
+    if header.shape != meta.shape() {
+        return Err(bad(format!(
+            "shape mismatch: the array has shape {:?}, the metadata says {:?}",
+            header.shape,
+            meta.shape()
+        )));
+    }
+    if header.data_offset % 4 != 0 {
+        return Err(bad("array data is not 4-byte aligned".into()));
+    }
+    Table::from_map(meta, map, header.data_offset)
+}
+
+/// Opens a table and checks every value (no NaN, no negative value).
+pub fn open_table_checked(path: &Path) -> Result<Table> {
+    let t = open_table(path)?;
+    t.validate_values().map_err(|e| Error::bad_file(path, e))?;
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::table::Source;
+    use crate::Grid;
+
+    fn small_table() -> Table {
+        let g = Grid::from_res_deg(30.0).unwrap();
+        let meta = TableMeta::rgb(g, Source { kind: "test".into(), model: "ramp".into(), params: serde_json::json!({"a": 1}) });
+        let n: usize = meta.shape().iter().product();
+        Table::new(meta, (0..n).map(|i| i as f32 * 0.5).collect()).unwrap()
+    }
+
+    fn write_bytes(dir: &Path, name: &str, bytes: &[u8]) -> std::path::PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+
+    #[test]
+    fn round_trip_and_mapped_slice() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.filum");
+        let t = small_table();
+        write_table(&p, &t).unwrap();
+        assert_eq!(detect(&p).unwrap(), FileKind::Table);
+        let r = open_table_checked(&p).unwrap();
+        assert!(r.is_mapped());
+        assert_eq!(r.meta(), t.meta());
+        assert_eq!(r.values(), t.values());
+        assert_eq!(r.slice(3, 7), t.slice(3, 7));
+        assert_eq!(r.get(2, 5, 1, 11, 2), t.get(2, 5, 1, 11, 2));
+        // No temporary file is left beside the result.
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    #[test]
+    fn damaged_files_give_clear_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = dir.path().join("good");
+        write_table(&good, &small_table()).unwrap();
+        let bytes = std::fs::read(&good).unwrap();
+        let err = |p: &Path| {
+            let e = open_table_checked(p).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{e}");
+            let s = e.to_string();
+            assert!(s.contains(&p.display().to_string()), "{s}");
+            s
+        };
+
+        let mut b = bytes.clone();
+        b[0] = b'X';
+        assert!(err(&write_bytes(dir.path(), "magic", &b)).contains("bad magic"));
+
+        let p = write_bytes(dir.path(), "trunc", &bytes[..bytes.len() / 2]);
+        assert!(err(&p).contains("truncated"));
+
+        let p = write_bytes(dir.path(), "trunc_tail", &bytes[..bytes.len() - 3]);
+        assert!(err(&p).contains("trailer"));
+
+        let mut b = bytes.clone();
+        let n = b.len();
+        b[n - 16] = 9;
+        assert!(err(&write_bytes(dir.path(), "version", &b)).contains("unknown table format version 9"));
+
+        // Shape mismatch: the array header says another shape than the metadata.
+        let mut t = small_table();
+        t.meta_mut().channels = 1;
+        t.meta_mut().channel_names = vec!["Y".into()];
+        let meta = serde_json::to_vec(t.meta()).unwrap();
+        let mut b = npy::header_f32(&[6, 12, 6, 12, 3]);
+        b.extend(std::iter::repeat_n(0u8, 4 * 6 * 12 * 6 * 12 * 3));
+        b.extend(&meta);
+        b.extend(TABLE_MAGIC);
+        b.extend(1u32.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b.extend((meta.len() as u64).to_le_bytes());
+        assert!(err(&write_bytes(dir.path(), "shape", &b)).contains("shape mismatch"));
+
+        let h = npy::header_f32(&[6, 12, 6, 12, 3]).len();
+        let mut b = bytes.clone();
+        b[h + 4 * 10..h + 4 * 11].copy_from_slice(&f32::NAN.to_le_bytes());
+        assert!(err(&write_bytes(dir.path(), "nan", &b)).contains("non-finite"));
+
+        let mut b = bytes.clone();
+        b[h + 4 * 10..h + 4 * 11].copy_from_slice(&(-1.0f32).to_le_bytes());
+        assert!(err(&write_bytes(dir.path(), "neg", &b)).contains("negative"));
+
+        let p = write_bytes(dir.path(), "empty", b"");
+        assert!(err(&p).contains("empty"));
+        let e = open_table(&dir.path().join("missing")).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+    }
+}

@@ -1,0 +1,27 @@
+//! filum-core: the foundation every pipeline stage of filum plugs into.
+//!
+//! It owns the fiber frame and directions ([`frame`]), the one scattering interface that every
+//! representation implements ([`Bcsdf`]), the tabulated BCSDF ([`Table`], [`TabulatedBcsdf`])
+//! with the paper's baseline sampler ([`sampling`]), the table file format ([`file`]) and the
+//! physical checks any table can be put through ([`check`]). Conventions are those of
+//! `shared/CONVENTIONS.md`, with the additions recorded in `docs/conventions.md`.
+
+#![warn(missing_docs)]
+
+pub mod bcsdf;
+pub mod check;
+pub mod color;
+pub mod error;
+pub mod file;
+pub mod frame;
+pub mod npy;
+pub mod sampling;
+pub mod table;
+pub mod tabulated;
+
+pub use bcsdf::{Bcsdf, BcsdfSample, SampleError};
+pub use color::Rgb;
+pub use error::{Error, Result};
+pub use frame::{Dir, Grid};
+pub use table::{Source, Table, TableMeta};
+pub use tabulated::{Interp, SamplerKind, TabulatedBcsdf};

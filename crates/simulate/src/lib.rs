@@ -1,0 +1,13 @@
+//! filum-simulate: where tables come from.
+//!
+//! Today: the analytic reference fiber of Chiang et al. 2016 ([`chiang`]) and its tabulation
+//! into a filum table by quadrature ([`tabulate`]). The Monte Carlo virtual goniometer over
+//! explicit fiber cross-sections joins it here.
+
+#![warn(missing_docs)]
+
+pub mod chiang;
+pub mod tabulate;
+
+pub use chiang::{ChiangFiber, ChiangParams};
+pub use tabulate::{tabulate_chiang, Quadrature};
