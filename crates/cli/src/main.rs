@@ -1,1 +1,54 @@
-fn main(){}
+//! `filum`: the command-line tool over the filum crates. One subcommand per pipeline stage;
+//! every subcommand reads and writes the files named on its command line, shows progress on
+//! stderr, and with `--json` prints one JSON object with every figure it computed on stdout.
+//! Bad input exits with status 2 and a message naming the file, field or value at fault.
+
+mod commands;
+mod plot;
+mod progress;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Data-driven appearance of textile fibers: simulate, analyse, compress, recolour, render.
+#[derive(Parser)]
+#[command(name = "filum", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Tabulate an analytic fiber model into a table file.
+    Tabulate(commands::tabulate::Args),
+    /// Describe a table: shape, resolution, metadata, bytes, albedo statistics.
+    Info(commands::info::Args),
+    /// Physical checks of a table: albedo, white furnace, reciprocity, z-mirror, bad values.
+    Check(commands::check::Args),
+    /// Picture one outgoing slice (theta_o by phi_o) as a false-colour heat map.
+    Slice(commands::slice::Args),
+    /// Importance-sample outgoing directions for one incoming direction into an .npy file.
+    Sample(commands::sample::Args),
+    /// Run the pipeline on the built-in fibers and write its results into a folder.
+    Demo(commands::demo::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Tabulate(a) => commands::tabulate::run(a),
+        Command::Info(a) => commands::info::run(a),
+        Command::Check(a) => commands::check::run(a),
+        Command::Slice(a) => commands::slice::run(a),
+        Command::Sample(a) => commands::sample::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("filum: error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

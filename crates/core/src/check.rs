@@ -40,7 +40,11 @@ impl Stats {
             sum += x;
             n += 1;
         }
-        Stats { min, max, mean: if n > 0 { sum / n as f64 } else { f64::NAN } }
+        Stats {
+            min,
+            max,
+            mean: if n > 0 { sum / n as f64 } else { f64::NAN },
+        }
     }
 }
 
@@ -68,19 +72,27 @@ pub struct CheckReport {
 /// Per-cell albedo, mean of channels, flat over incoming cells.
 pub fn albedo_mean_per_cell(t: &Table) -> Vec<f64> {
     let c = t.channels();
-    t.albedo_per_cell().chunks(c).map(|a| a.iter().sum::<f64>() / c as f64).collect()
+    t.albedo_per_cell()
+        .chunks(c)
+        .map(|a| a.iter().sum::<f64>() / c as f64)
+        .collect()
 }
 
 /// Row means (over phi) of a flat per-cell quantity.
 pub fn row_means(t: &Table, per_cell: &[f64]) -> Vec<f64> {
     let np = t.grid().n_phi;
-    per_cell.chunks(np).map(|r| r.iter().sum::<f64>() / np as f64).collect()
+    per_cell
+        .chunks(np)
+        .map(|r| r.iter().sum::<f64>() / np as f64)
+        .collect()
 }
 
 /// `sin t * D_proj(p)` for every cell (the projected size of a unit fiber length).
 fn projected_area(t: &Table) -> Vec<f64> {
     let g = t.grid();
-    (0..g.cells()).map(|k| g.row_mean_sin(k / g.n_phi) * t.projected_width(k % g.n_phi)).collect()
+    (0..g.cells())
+        .map(|k| g.row_mean_sin(k / g.n_phi) * t.projected_width(k % g.n_phi))
+        .collect()
 }
 
 /// The viewer-side furnace `L(O)` per outgoing cell, mean of channels.
@@ -150,7 +162,10 @@ pub fn reciprocity_nrmse(t: &Table) -> f64 {
     let v = t.values();
     let n = t.slice_len();
     pair_nrmse(t, |ki, ko, ch| {
-        (v[ki * n + ko * c + ch] as f64 * area[ki], v[ko * n + ki * c + ch] as f64 * area[ko])
+        (
+            v[ki * n + ko * c + ch] as f64 * area[ki],
+            v[ko * n + ki * c + ch] as f64 * area[ko],
+        )
     })
 }
 
@@ -161,7 +176,12 @@ pub fn mirror_nrmse(t: &Table) -> f64 {
     let v = t.values();
     let n = t.slice_len();
     let m = |k: usize| g.mirror_row(k / g.n_phi) * g.n_phi + k % g.n_phi;
-    pair_nrmse(t, |ki, ko, ch| (v[ki * n + ko * c + ch] as f64, v[m(ki) * n + m(ko) * c + ch] as f64))
+    pair_nrmse(t, |ki, ko, ch| {
+        (
+            v[ki * n + ko * c + ch] as f64,
+            v[m(ki) * n + m(ko) * c + ch] as f64,
+        )
+    })
 }
 
 /// Runs every check.
@@ -172,7 +192,9 @@ pub fn check(t: &Table) -> CheckReport {
     let furnace = furnace_per_cell(t);
     CheckReport {
         albedo: Stats::of(albedo.iter().copied()),
-        theta_deg: (0..g.n_theta).map(|i| (i as f64 + 0.5) * g.res_deg()).collect(),
+        theta_deg: (0..g.n_theta)
+            .map(|i| (i as f64 + 0.5) * g.res_deg())
+            .collect(),
         albedo_by_theta_i: row_means(t, &albedo),
         furnace_by_theta_o: row_means(t, &furnace),
         reciprocity_nrmse: reciprocity_nrmse(t),

@@ -35,7 +35,10 @@ impl Error {
 
     /// An I/O error about a file.
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.to_path_buf(), source }
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 
     /// The process exit status CONVENTIONS.md asks for: 2 for bad input, 1 otherwise.

@@ -40,21 +40,40 @@ pub fn atomic_write(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<&std::fs::File>) -> std::io::Result<()>,
 ) -> Result<()> {
+    atomic_write_with(path, ".tmp", |file, _| {
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        write(&mut w)?;
+        w.flush()
+    })
+}
+
+/// Like [`atomic_write`], for writers that need a path (e.g. an image library that picks the
+/// format from the extension): `write` gets the open temporary file and its path, which ends
+/// in `suffix`.
+pub fn atomic_write_with(
+    path: &Path,
+    suffix: &str,
+    write: impl FnOnce(&std::fs::File, &Path) -> std::io::Result<()>,
+) -> Result<()> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     let tmp = tempfile::Builder::new()
         .prefix(".filum-")
-        .suffix(".tmp")
+        .suffix(suffix)
         .tempfile_in(dir)
         .map_err(|e| Error::io(path, e))?;
-    {
-        let mut w = BufWriter::with_capacity(1 << 20, tmp.as_file());
-        write(&mut w).map_err(|e| Error::io(path, e))?;
-        w.flush().map_err(|e| Error::io(path, e))?;
-    }
+    write(tmp.as_file(), tmp.path()).map_err(|e| Error::io(path, e))?;
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    // Temporary files are created 0600; a result is an ordinary file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = tmp
+            .as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644));
+    }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
 }
@@ -86,9 +105,14 @@ pub fn detect(path: &Path) -> Result<FileKind> {
         return Ok(FileKind::PlainNpy);
     }
     let mut foot = [0u8; 8];
-    f.seek(SeekFrom::End(-(FOOTER_LEN as i64))).map_err(|e| Error::io(path, e))?;
+    f.seek(SeekFrom::End(-(FOOTER_LEN as i64)))
+        .map_err(|e| Error::io(path, e))?;
     f.read_exact(&mut foot).map_err(|e| Error::io(path, e))?;
-    Ok(if &foot == TABLE_MAGIC { FileKind::Table } else { FileKind::PlainNpy })
+    Ok(if &foot == TABLE_MAGIC {
+        FileKind::Table
+    } else {
+        FileKind::PlainNpy
+    })
 }
 
 /// Opens a table file by memory-mapping it, checking its structure (magic, version, metadata,
@@ -167,7 +191,14 @@ mod tests {
 
     fn small_table() -> Table {
         let g = Grid::from_res_deg(30.0).unwrap();
-        let meta = TableMeta::rgb(g, Source { kind: "test".into(), model: "ramp".into(), params: serde_json::json!({"a": 1}) });
+        let meta = TableMeta::rgb(
+            g,
+            Source {
+                kind: "test".into(),
+                model: "ramp".into(),
+                params: serde_json::json!({"a": 1}),
+            },
+        );
         let n: usize = meta.shape().iter().product();
         Table::new(meta, (0..n).map(|i| i as f32 * 0.5).collect()).unwrap()
     }
@@ -192,7 +223,10 @@ mod tests {
         assert_eq!(r.slice(3, 7), t.slice(3, 7));
         assert_eq!(r.get(2, 5, 1, 11, 2), t.get(2, 5, 1, 11, 2));
         // No temporary file is left beside the result.
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
     }
 
@@ -223,7 +257,9 @@ mod tests {
         let mut b = bytes.clone();
         let n = b.len();
         b[n - 16] = 9;
-        assert!(err(&write_bytes(dir.path(), "version", &b)).contains("unknown table format version 9"));
+        assert!(
+            err(&write_bytes(dir.path(), "version", &b)).contains("unknown table format version 9")
+        );
 
         // Shape mismatch: the array header says another shape than the metadata.
         let mut t = small_table();

@@ -31,7 +31,10 @@ pub fn wrap_phi(p: f64) -> f64 {
 impl Dir {
     /// A direction from its angles; theta is clamped to [0, pi], phi wrapped to [0, 2 pi).
     pub fn new(theta: f64, phi: f64) -> Self {
-        Dir { theta: theta.clamp(0.0, PI), phi: wrap_phi(phi) }
+        Dir {
+            theta: theta.clamp(0.0, PI),
+            phi: wrap_phi(phi),
+        }
     }
 
     /// A direction from angles in degrees.
@@ -50,7 +53,10 @@ impl Dir {
     pub fn from_vec(v: DVec3) -> Self {
         let len = v.length();
         if len == 0.0 {
-            return Dir { theta: 0.0, phi: 0.0 };
+            return Dir {
+                theta: 0.0,
+                phi: 0.0,
+            };
         }
         let z = (v.z / len).clamp(-1.0, 1.0);
         Dir::new(z.acos(), v.y.atan2(v.x))
@@ -58,7 +64,10 @@ impl Dir {
 
     /// The z-mirror image `t -> pi - t` (same azimuth).
     pub fn mirror_z(self) -> Self {
-        Dir { theta: PI - self.theta, phi: self.phi }
+        Dir {
+            theta: PI - self.theta,
+            phi: self.phi,
+        }
     }
 
     /// The direction rotated about the fiber axis by `dphi`.
@@ -108,7 +117,10 @@ impl Grid {
     /// The grid with `n_theta` cells in theta.
     pub fn with_theta_cells(n_theta: usize) -> Self {
         assert!(n_theta > 0, "a grid needs at least one theta cell");
-        Grid { n_theta, n_phi: 2 * n_theta }
+        Grid {
+            n_theta,
+            n_phi: 2 * n_theta,
+        }
     }
 
     /// Cell size in degrees.
@@ -178,7 +190,10 @@ impl Grid {
 
     /// The direction through a cell's centre in angle (midpoints of its theta and phi ranges).
     pub fn cell_center(&self, i: usize, j: usize) -> Dir {
-        Dir { theta: (i as f64 + 0.5) * self.dtheta(), phi: (j as f64 + 0.5) * self.dphi() }
+        Dir {
+            theta: (i as f64 + 0.5) * self.dtheta(),
+            phi: (j as f64 + 0.5) * self.dphi(),
+        }
     }
 
     /// A point of cell (i, j) from `u` in [0,1)^2, uniform in solid angle (cos t linear in u0).
@@ -225,7 +240,9 @@ mod tests {
     fn grid_solid_angles_sum_to_sphere() {
         for res in [2.0, 5.0, 10.0, 1.5] {
             let g = Grid::from_res_deg(res).unwrap();
-            let total: f64 = (0..g.n_theta).map(|i| g.cell_solid_angle(i) * g.n_phi as f64).sum();
+            let total: f64 = (0..g.n_theta)
+                .map(|i| g.cell_solid_angle(i) * g.n_phi as f64)
+                .sum();
             assert!((total - 4.0 * PI).abs() < 1e-9, "res {res}: {total}");
         }
         assert!(Grid::from_res_deg(7.0).is_err());

@@ -15,7 +15,11 @@ pub const MAGIC: &[u8; 6] = b"\x93NUMPY";
 /// padded so that the data starts on a 64-byte boundary.
 pub fn header_f32(shape: &[usize]) -> Vec<u8> {
     let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let tuple = if dims.len() == 1 { format!("({},)", dims[0]) } else { format!("({})", dims.join(", ")) };
+    let tuple = if dims.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
     let mut dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {tuple}, }}");
     let unpadded = MAGIC.len() + 2 + 2 + dict.len() + 1;
     let pad = (64 - unpadded % 64) % 64;
@@ -50,36 +54,58 @@ pub fn parse_header(bytes: &[u8]) -> Result<Header, String> {
             if bytes.len() < 12 {
                 return Err("truncated .npy header".into());
             }
-            (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
+            (
+                u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+                12,
+            )
         }
         v => return Err(format!("unknown .npy version {v}")),
     };
     let end = start + len;
     if bytes.len() < end {
-        return Err(format!("truncated: .npy header needs {end} bytes, file has {}", bytes.len()));
+        return Err(format!(
+            "truncated: .npy header needs {end} bytes, file has {}",
+            bytes.len()
+        ));
     }
     let dict = std::str::from_utf8(&bytes[start..end]).map_err(|_| "npy header is not text")?;
     if !dict.contains("'descr': '<f4'") {
-        return Err(format!("unsupported array type in header {:?}: filum stores little-endian f32 ('<f4')", dict.trim()));
+        return Err(format!(
+            "unsupported array type in header {:?}: filum stores little-endian f32 ('<f4')",
+            dict.trim()
+        ));
     }
     if !dict.contains("'fortran_order': False") {
         return Err("array is in Fortran order: filum stores C (row-major) order".into());
     }
     let s = dict.find("'shape':").ok_or("npy header has no shape")?;
     let open = dict[s..].find('(').ok_or("npy header shape is malformed")? + s;
-    let close = dict[open..].find(')').ok_or("npy header shape is malformed")? + open;
+    let close = dict[open..]
+        .find(')')
+        .ok_or("npy header shape is malformed")?
+        + open;
     let shape = dict[open + 1..close]
         .split(',')
         .map(str::trim)
         .filter(|t| !t.is_empty())
-        .map(|t| t.parse::<usize>().map_err(|_| format!("npy header shape has a bad dimension {t:?}")))
+        .map(|t| {
+            t.parse::<usize>()
+                .map_err(|_| format!("npy header shape has a bad dimension {t:?}"))
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(Header { shape, data_offset: end })
+    Ok(Header {
+        shape,
+        data_offset: end,
+    })
 }
 
 /// Writes a complete `.npy` file of f32 values to `w`.
 pub fn write_f32<W: Write>(w: &mut W, shape: &[usize], data: &[f32]) -> std::io::Result<()> {
-    assert_eq!(shape.iter().product::<usize>(), data.len(), "npy shape does not match data");
+    assert_eq!(
+        shape.iter().product::<usize>(),
+        data.len(),
+        "npy shape does not match data"
+    );
     w.write_all(&header_f32(shape))?;
     write_f32_data(w, data)
 }
@@ -122,6 +148,8 @@ mod tests {
         let pos = h.windows(3).position(|w| w == b"<f4").unwrap();
         h[pos + 2] = b'8';
         assert!(parse_header(&h).unwrap_err().contains("unsupported"));
-        assert!(parse_header(b"hello world").unwrap_err().contains("bad magic"));
+        assert!(parse_header(b"hello world")
+            .unwrap_err()
+            .contains("bad magic"));
     }
 }

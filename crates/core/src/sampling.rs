@@ -63,11 +63,18 @@ impl Cdf1D {
     pub fn sample(&self, u: f64) -> (usize, f64) {
         let uf = u as f32;
         // First k with cdf[k] > u.
-        let k = self.cdf.partition_point(|&c| c <= uf).min(self.cdf.len() - 1);
+        let k = self
+            .cdf
+            .partition_point(|&c| c <= uf)
+            .min(self.cdf.len() - 1);
         // Skip zero-probability bins that equal ranges may land on.
         let lo = if k == 0 { 0.0 } else { self.cdf[k - 1] as f64 };
         let p = self.cdf[k] as f64 - lo;
-        let r = if p > 0.0 { ((u - lo) / p).clamp(0.0, 1.0 - f64::EPSILON) } else { 0.5 };
+        let r = if p > 0.0 {
+            ((u - lo) / p).clamp(0.0, 1.0 - f64::EPSILON)
+        } else {
+            0.5
+        };
         (k, r)
     }
 
@@ -97,7 +104,11 @@ impl Cdf2D {
             row_sums.push(row.total());
             conditional.extend_from_slice(&row.cdf);
         }
-        Cdf2D { marginal: Cdf1D::new(row_sums), conditional, cols }
+        Cdf2D {
+            marginal: Cdf1D::new(row_sums),
+            conditional,
+            cols,
+        }
     }
 
     /// Sum of all weights.
@@ -113,7 +124,11 @@ impl Cdf2D {
         let c = row.partition_point(|&v| v <= uf).min(self.cols - 1);
         let lo = if c == 0 { 0.0 } else { row[c - 1] as f64 };
         let p = row[c] as f64 - lo;
-        let uc = if p > 0.0 { ((u[1] - lo) / p).clamp(0.0, 1.0 - f64::EPSILON) } else { 0.5 };
+        let uc = if p > 0.0 {
+            ((u[1] - lo) / p).clamp(0.0, 1.0 - f64::EPSILON)
+        } else {
+            0.5
+        };
         (r, c, [ur, uc])
     }
 
@@ -146,10 +161,23 @@ impl AliasTable {
         let n = weights.len();
         let total: f64 = weights.iter().map(|w| w.max(0.0)).sum();
         let mut bins = vec![(1.0f32, 0u32); n];
-        let p: Vec<f32> = weights.iter().map(|w| if total > 0.0 { (w.max(0.0) / total) as f32 } else { 0.0 }).collect();
+        let p: Vec<f32> = weights
+            .iter()
+            .map(|w| {
+                if total > 0.0 {
+                    (w.max(0.0) / total) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         if total > 0.0 {
-            let mut scaled: Vec<f64> = weights.iter().map(|w| w.max(0.0) / total * n as f64).collect();
-            let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| scaled[i] < 1.0);
+            let mut scaled: Vec<f64> = weights
+                .iter()
+                .map(|w| w.max(0.0) / total * n as f64)
+                .collect();
+            let (mut small, mut large): (Vec<usize>, Vec<usize>) =
+                (0..n).partition(|&i| scaled[i] < 1.0);
             while let (Some(s), Some(&l)) = (small.pop(), large.last()) {
                 bins[s] = (scaled[s] as f32, l as u32);
                 scaled[l] -= 1.0 - scaled[s];
@@ -181,7 +209,10 @@ impl AliasTable {
         if frac < keep {
             (i, (frac / keep).min(1.0 - f64::EPSILON))
         } else {
-            (alias as usize, ((frac - keep) / (1.0 - keep)).clamp(0.0, 1.0 - f64::EPSILON))
+            (
+                alias as usize,
+                ((frac - keep) / (1.0 - keep)).clamp(0.0, 1.0 - f64::EPSILON),
+            )
         }
     }
 
@@ -236,7 +267,10 @@ mod tests {
             ma += a.sample(u).1 / m as f64;
             mc += c.sample([u, (k * 7919 % m) as f64 / m as f64]).2[1] / m as f64;
         }
-        assert!((ma - 0.5).abs() < 1e-3 && (mc - 0.5).abs() < 1e-2, "{ma} {mc}");
+        assert!(
+            (ma - 0.5).abs() < 1e-3 && (mc - 0.5).abs() < 1e-2,
+            "{ma} {mc}"
+        );
         assert!((c.prob(1, 1) - 4.0 / 7.0).abs() < 1e-6);
     }
 }

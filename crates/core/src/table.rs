@@ -74,7 +74,13 @@ impl TableMeta {
 
     /// The array shape `[n_t, n_p, n_t, n_p, C]`.
     pub fn shape(&self) -> [usize; 5] {
-        [self.n_theta, self.n_phi, self.n_theta, self.n_phi, self.channels]
+        [
+            self.n_theta,
+            self.n_phi,
+            self.n_theta,
+            self.n_phi,
+            self.channels,
+        ]
     }
 
     /// Checks the fields against each other; the message names the field at fault.
@@ -114,7 +120,11 @@ impl TableMeta {
 
 pub(crate) enum Storage {
     Owned(Vec<f32>),
-    Mapped { map: memmap2::Mmap, offset: usize, len: usize },
+    Mapped {
+        map: memmap2::Mmap,
+        offset: usize,
+        len: usize,
+    },
 }
 
 /// A tabulated BCSDF's values and metadata.
@@ -126,7 +136,9 @@ pub struct Table {
 
 impl std::fmt::Debug for Table {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Table").field("meta", &self.meta).finish_non_exhaustive()
+        f.debug_struct("Table")
+            .field("meta", &self.meta)
+            .finish_non_exhaustive()
     }
 }
 
@@ -155,14 +167,22 @@ impl Table {
                 meta.shape()
             )));
         }
-        Ok(Table { meta, grid, data: Storage::Owned(values) })
+        Ok(Table {
+            meta,
+            grid,
+            data: Storage::Owned(values),
+        })
     }
 
     pub(crate) fn from_map(meta: TableMeta, map: memmap2::Mmap, offset: usize) -> Result<Self> {
         let grid = meta.validate().map_err(Error::input)?;
         let len: usize = meta.shape().iter().product();
         debug_assert!(offset % 4 == 0 && offset + 4 * len <= map.len());
-        Ok(Table { meta, grid, data: Storage::Mapped { map, offset, len } })
+        Ok(Table {
+            meta,
+            grid,
+            data: Storage::Mapped { map, offset, len },
+        })
     }
 
     /// Metadata.
@@ -254,7 +274,9 @@ impl Table {
     pub fn albedo_per_cell(&self) -> Vec<f64> {
         let c = self.meta.channels;
         let mut out = vec![0.0; self.grid.cells() * c];
-        out.par_chunks_mut(c).enumerate().for_each(|(k, o)| self.slice_albedo(self.slice_flat(k), o));
+        out.par_chunks_mut(c)
+            .enumerate()
+            .for_each(|(k, o)| self.slice_albedo(self.slice_flat(k), o));
         out
     }
 

@@ -62,11 +62,24 @@ impl TabulatedBcsdf {
         let raw = table.albedo_per_cell();
         let albedo = raw
             .chunks(c)
-            .map(|a| if c == 3 { Rgb([a[0] as f32, a[1] as f32, a[2] as f32]) } else { Rgb::splat(a[0] as f32) })
+            .map(|a| {
+                if c == 3 {
+                    Rgb([a[0] as f32, a[1] as f32, a[2] as f32])
+                } else {
+                    Rgb::splat(a[0] as f32)
+                }
+            })
             .collect();
         let grid = table.grid();
         let dists = (0..grid.cells()).map(|_| OnceLock::new()).collect();
-        Ok(TabulatedBcsdf { table, grid, albedo, sampler, interp, dists })
+        Ok(TabulatedBcsdf {
+            table,
+            grid,
+            albedo,
+            sampler,
+            interp,
+            dists,
+        })
     }
 
     /// The underlying table.
@@ -97,7 +110,8 @@ impl TabulatedBcsdf {
             let s = self.table.slice_flat(ki);
             let w: Vec<f64> = (0..g.cells())
                 .map(|ko| {
-                    let m: f64 = s[ko * c..ko * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64;
+                    let m: f64 =
+                        s[ko * c..ko * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64;
                     m * g.cell_solid_angle(ko / g.n_phi)
                 })
                 .collect();
@@ -209,7 +223,12 @@ impl Bcsdf for TabulatedBcsdf {
                     return Err(SampleError::NoEnergy);
                 }
                 let (k, v) = a.sample(u[0]);
-                (k / self.grid.n_phi, k % self.grid.n_phi, [v, u[1]], a.prob(k))
+                (
+                    k / self.grid.n_phi,
+                    k % self.grid.n_phi,
+                    [v, u[1]],
+                    a.prob(k),
+                )
             }
         };
         let wo = self.grid.point_in_cell(r, c, uu);

@@ -46,7 +46,13 @@ pub struct ChiangParams {
 
 impl Default for ChiangParams {
     fn default() -> Self {
-        ChiangParams { eta: 1.55, beta_m: 0.3, beta_n: 0.3, alpha_deg: 0.0, sigma_a: [0.0; 3] }
+        ChiangParams {
+            eta: 1.55,
+            beta_m: 0.3,
+            beta_n: 0.3,
+            alpha_deg: 0.0,
+            sigma_a: [0.0; 3],
+        }
     }
 }
 
@@ -58,17 +64,33 @@ impl ChiangParams {
             return bad("eta", self.eta, "the index of refraction must be > 1");
         }
         if !(self.beta_m > 0.0 && self.beta_m <= 1.0) {
-            return bad("beta-m", self.beta_m, "longitudinal roughness must be in (0, 1]");
+            return bad(
+                "beta-m",
+                self.beta_m,
+                "longitudinal roughness must be in (0, 1]",
+            );
         }
         if !(self.beta_n > 0.0 && self.beta_n <= 1.0) {
-            return bad("beta-n", self.beta_n, "azimuthal roughness must be in (0, 1]");
+            return bad(
+                "beta-n",
+                self.beta_n,
+                "azimuthal roughness must be in (0, 1]",
+            );
         }
         if !(self.alpha_deg.is_finite() && self.alpha_deg.abs() <= 20.0) {
-            return bad("alpha", self.alpha_deg, "scale tilt must be within [-20, 20] degrees");
+            return bad(
+                "alpha",
+                self.alpha_deg,
+                "scale tilt must be within [-20, 20] degrees",
+            );
         }
         for (c, &s) in self.sigma_a.iter().enumerate() {
             if !(s.is_finite() && s >= 0.0) {
-                return bad("sigma-a", s, &format!("channel {c}: absorption must be finite and >= 0"));
+                return bad(
+                    "sigma-a",
+                    s,
+                    &format!("channel {c}: absorption must be finite and >= 0"),
+                );
             }
         }
         Ok(())
@@ -109,7 +131,8 @@ pub fn bessel_i0(x: f64) -> f64 {
 pub fn log_bessel_i0(x: f64) -> f64 {
     if x > 50.0 {
         let r = 1.0 / x;
-        x - 0.5 * (TAU * x).ln() + (1.0 + r / 8.0 + 9.0 * r * r / 128.0 + 225.0 * r * r * r / 3072.0).ln()
+        x - 0.5 * (TAU * x).ln()
+            + (1.0 + r / 8.0 + 9.0 * r * r / 128.0 + 225.0 * r * r * r / 3072.0).ln()
     } else {
         bessel_i0(x).ln()
     }
@@ -117,7 +140,11 @@ pub fn log_bessel_i0(x: f64) -> f64 {
 
 /// Unpolarised Fresnel reflectance of a dielectric interface (eta = inside / outside).
 pub fn fresnel_dielectric(cos_i: f64, eta: f64) -> f64 {
-    let (cos_i, eta) = if cos_i < 0.0 { (-cos_i, 1.0 / eta) } else { (cos_i, eta) };
+    let (cos_i, eta) = if cos_i < 0.0 {
+        (-cos_i, 1.0 / eta)
+    } else {
+        (cos_i, eta)
+    };
     let cos_i = cos_i.min(1.0);
     let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
     if sin2_t >= 1.0 {
@@ -186,7 +213,13 @@ impl ChiangFiber {
             sin2k_alpha[i] = 2.0 * cos2k_alpha[i - 1] * sin2k_alpha[i - 1];
             cos2k_alpha[i] = cos2k_alpha[i - 1].powi(2) - sin2k_alpha[i - 1].powi(2);
         }
-        Ok(ChiangFiber { params, v, s, sin2k_alpha, cos2k_alpha })
+        Ok(ChiangFiber {
+            params,
+            v,
+            s,
+            sin2k_alpha,
+            cos2k_alpha,
+        })
     }
 
     /// The logistic scale s of the azimuthal lobes (radians).
@@ -203,9 +236,18 @@ impl ChiangFiber {
         let mut m = [0.0; P_MAX + 1];
         for (p, mp_out) in m.iter_mut().enumerate() {
             let (sp, cp) = match p {
-                0 => (sin_o * self.cos2k_alpha[1] - cos_o * self.sin2k_alpha[1], cos_o * self.cos2k_alpha[1] + sin_o * self.sin2k_alpha[1]),
-                1 => (sin_o * self.cos2k_alpha[0] + cos_o * self.sin2k_alpha[0], cos_o * self.cos2k_alpha[0] - sin_o * self.sin2k_alpha[0]),
-                2 => (sin_o * self.cos2k_alpha[2] + cos_o * self.sin2k_alpha[2], cos_o * self.cos2k_alpha[2] - sin_o * self.sin2k_alpha[2]),
+                0 => (
+                    sin_o * self.cos2k_alpha[1] - cos_o * self.sin2k_alpha[1],
+                    cos_o * self.cos2k_alpha[1] + sin_o * self.sin2k_alpha[1],
+                ),
+                1 => (
+                    sin_o * self.cos2k_alpha[0] + cos_o * self.sin2k_alpha[0],
+                    cos_o * self.cos2k_alpha[0] - sin_o * self.sin2k_alpha[0],
+                ),
+                2 => (
+                    sin_o * self.cos2k_alpha[2] + cos_o * self.sin2k_alpha[2],
+                    cos_o * self.cos2k_alpha[2] - sin_o * self.sin2k_alpha[2],
+                ),
                 _ => (sin_o, cos_o),
             };
             *mp_out = mp(cos_i, cp.abs(), sin_i, sp, self.v[p]);
@@ -240,7 +282,11 @@ impl ChiangFiber {
                 ap[p][c] = ap[p - 1][c] * tr[c] * f;
             }
             let denom = 1.0 - tr[c] * f;
-            ap[P_MAX][c] = if denom > 0.0 { ap[P_MAX - 1][c] * f * tr[c] / denom } else { 0.0 };
+            ap[P_MAX][c] = if denom > 0.0 {
+                ap[P_MAX - 1][c] * f * tr[c] / denom
+            } else {
+                0.0
+            };
         }
         let mut phi = [0.0; P_MAX];
         for (p, v) in phi.iter_mut().enumerate() {
@@ -319,7 +365,11 @@ mod tests {
     fn longitudinal_lobe_is_normalised() {
         // d'Eon et al.: integral of M_p(theta_i, theta_o) cos(theta_o) d theta_o = 1 over
         // [-pi/2, pi/2], i.e. integral over t_o in [0, pi] of M_p sin t_o dt_o = 1.
-        let fib = ChiangFiber::new(ChiangParams { beta_m: 0.25, ..Default::default() }).unwrap();
+        let fib = ChiangFiber::new(ChiangParams {
+            beta_m: 0.25,
+            ..Default::default()
+        })
+        .unwrap();
         for t_i in [0.4f64, 1.2, 2.0] {
             let n = 20000;
             let mut s = [0.0; P_MAX + 1];
@@ -340,7 +390,12 @@ mod tests {
     fn pbrt_white_furnace_for_fsum() {
         // pbrt-v4's HairBxDF white furnace: integral of fsum over wi is 1 for sigma_a = 0.
         for &(bm, bn) in &[(0.2, 0.3), (0.5, 0.5), (0.3, 0.8)] {
-            let fib = ChiangFiber::new(ChiangParams { beta_m: bm, beta_n: bn, ..Default::default() }).unwrap();
+            let fib = ChiangFiber::new(ChiangParams {
+                beta_m: bm,
+                beta_n: bn,
+                ..Default::default()
+            })
+            .unwrap();
             let wo = Dir::new(1.1, 0.3);
             let (nt, np) = (200, 200);
             let mut sum = 0.0;
@@ -350,7 +405,10 @@ mod tests {
                     for j in 0..np {
                         let p = (j as f64 + 0.5) * TAU / np as f64;
                         let v = fib.fsum(h, Dir::new(t, p), wo);
-                        sum += (v[0] + v[1] + v[2]) / 3.0 * t.sin() * (PI / nt as f64) * (TAU / np as f64);
+                        sum += (v[0] + v[1] + v[2]) / 3.0
+                            * t.sin()
+                            * (PI / nt as f64)
+                            * (TAU / np as f64);
                     }
                 }
             }

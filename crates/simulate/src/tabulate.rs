@@ -28,7 +28,11 @@ pub struct Quadrature {
 
 impl Default for Quadrature {
     fn default() -> Self {
-        Quadrature { theta_points: 4, phi_points: 4, h_points: 0 }
+        Quadrature {
+            theta_points: 4,
+            phi_points: 4,
+            h_points: 0,
+        }
     }
 }
 
@@ -48,7 +52,13 @@ impl Quadrature {
 fn cos_midpoints(grid: Grid, row: usize, n: usize) -> Vec<f64> {
     let (a, b) = grid.theta_bounds(row);
     let (ca, cb) = (a.cos(), b.cos());
-    (0..n).map(|k| (ca + (cb - ca) * (k as f64 + 0.5) / n as f64).clamp(-1.0, 1.0).acos()).collect()
+    (0..n)
+        .map(|k| {
+            (ca + (cb - ca) * (k as f64 + 0.5) / n as f64)
+                .clamp(-1.0, 1.0)
+                .acos()
+        })
+        .collect()
 }
 
 /// Tabulates the Chiang fiber at the resolution of `grid`. `progress` is called once per
@@ -76,7 +86,9 @@ pub fn tabulate_chiang(
         let s: f64 = raw.iter().map(|r| r.1).sum();
         raw.into_iter().map(|(x, w)| (x, w / s)).collect()
     };
-    let ti_points: Vec<Vec<f64>> = (0..nt).map(|r| cos_midpoints(grid, r, q.theta_points)).collect();
+    let ti_points: Vec<Vec<f64>> = (0..nt)
+        .map(|r| cos_midpoints(grid, r, q.theta_points))
+        .collect();
 
     // g[to][ti][k][c]: one Vec per outgoing row.
     let g: Vec<Vec<f64>> = (0..nt)
@@ -139,7 +151,14 @@ pub fn tabulate_chiang(
         "f_convention": "f = <fsum>_h * sin(t_o) / sin(t_i), fsum = pbrt-v4 HairBxDF f * |cos theta_i|",
         "quadrature": { "theta_points": q.theta_points, "phi_points": q.phi_points, "h_points": n_h },
     });
-    let mut meta = TableMeta::rgb(grid, Source { kind: "analytic".into(), model: "chiang".into(), params });
+    let mut meta = TableMeta::rgb(
+        grid,
+        Source {
+            kind: "analytic".into(),
+            model: "chiang".into(),
+            params,
+        },
+    );
     meta.samples_per_cell = Some((q.theta_points * q.theta_points * q.phi_points * n_h) as u64);
     let _ = PI;
     Table::from_fn(

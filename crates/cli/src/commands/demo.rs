@@ -1,0 +1,155 @@
+//! `filum demo`: the pipeline on the built-in fibers, into one folder.
+//!
+//! Today it tabulates two analytic reference fibers (a clear, untilted one and a dyed one with
+//! tilted scales), prints their info and checks, and writes slice pictures. Each later stage of
+//! filum adds its step here.
+
+use super::print_json;
+use super::tabulate::{self, Model};
+use filum_core::{Error, Result};
+use std::path::PathBuf;
+
+/// Arguments of `filum demo`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Folder for every file the demo writes (created if missing).
+    #[arg(long, default_value = "filum-demo")]
+    pub out: PathBuf,
+    /// Table resolution in degrees.
+    #[arg(long, default_value_t = 5.0)]
+    pub res: f64,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+struct Fiber {
+    name: &'static str,
+    what: &'static str,
+    beta_m: f64,
+    beta_n: f64,
+    alpha: f64,
+    sigma_a: [f64; 3],
+}
+
+const FIBERS: [Fiber; 2] = [
+    Fiber {
+        name: "clear",
+        what: "undyed, untilted (pbrt defaults, sigma_a = 0)",
+        beta_m: 0.3,
+        beta_n: 0.3,
+        alpha: 0.0,
+        sigma_a: [0.0; 3],
+    },
+    Fiber {
+        name: "dyed",
+        what: "red dye, 2 degree scale tilt",
+        beta_m: 0.2,
+        beta_n: 0.4,
+        alpha: 2.0,
+        sigma_a: [0.1, 0.9, 1.5],
+    },
+];
+
+/// Runs `filum demo`.
+pub fn run(a: Args) -> Result<()> {
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let start = std::time::Instant::now();
+    let mut report = serde_json::Map::new();
+    for f in &FIBERS {
+        let table = a.out.join(format!("{}.filum", f.name));
+        if !a.json {
+            println!("== {} fiber: Chiang model, {} ==", f.name, f.what);
+        }
+        let targs = tabulate::Args {
+            model: Model::Chiang,
+            res: a.res,
+            eta: 1.55,
+            beta_m: f.beta_m,
+            beta_n: f.beta_n,
+            alpha: f.alpha,
+            sigma_a: f.sigma_a,
+            theta_points: 4,
+            phi_points: 4,
+            h_points: 0,
+            output: table.clone(),
+            json: a.json,
+            quiet: a.quiet,
+        };
+        let tab = tabulate::tabulate(&targs)?;
+        let info = super::info::info(&table)?;
+        let check = super::check::report(&table)?;
+        let mut slices = Vec::new();
+        for theta_i in [30.0, 60.0, 90.0] {
+            let png = a
+                .out
+                .join(format!("{}_slice_theta{}.png", f.name, theta_i as u32));
+            super::slice::slice(&super::slice::Args {
+                file: table.clone(),
+                theta_i,
+                phi_i: 0.0,
+                output: png.clone(),
+                channel: super::slice::Channel::Mean,
+                log: false,
+                json: true,
+            })?;
+            slices.push(png);
+        }
+        if !a.json {
+            println!(
+                "  table {} ({} bytes) in {:.1} s",
+                table.display(),
+                info["bytes"],
+                tab["seconds"].as_f64().unwrap_or(0.0)
+            );
+            println!(
+                "  albedo min {:.4} max {:.4} mean {:.4}; reciprocity_nrmse {:.4}; mirror_nrmse {:.4}",
+                check["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
+                check["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
+                check["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
+                check["reciprocity_nrmse"].as_f64().unwrap_or(f64::NAN),
+                check["mirror_nrmse"].as_f64().unwrap_or(f64::NAN)
+            );
+            let rows: Vec<String> = check["theta_deg"]
+                .as_array()
+                .map(|r| {
+                    r.iter()
+                        .enumerate()
+                        .filter(|(i, _)| i % 3 == 1)
+                        .map(|(i, t)| {
+                            format!(
+                                "{:.0}: {:.3}/{:.3}",
+                                t.as_f64().unwrap_or(0.0),
+                                check["albedo_by_theta_i"][i].as_f64().unwrap_or(f64::NAN),
+                                check["furnace_by_theta_o"][i].as_f64().unwrap_or(f64::NAN)
+                            )
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            println!("  albedo/furnace by theta: {}", rows.join("  "));
+            for s in &slices {
+                println!("  slice picture {}", s.display());
+            }
+        }
+        report.insert(
+            f.name.to_string(),
+            serde_json::json!({ "table": table, "tabulate": tab, "info": info, "check": check, "slices": slices }),
+        );
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    if a.json {
+        report.insert("seconds".into(), serde_json::json!(seconds));
+        report.insert("out".into(), serde_json::json!(a.out));
+        print_json(&serde_json::Value::Object(report));
+    } else {
+        println!(
+            "demo finished in {seconds:.1} s; everything is in {}",
+            a.out.display()
+        );
+    }
+    Ok(())
+}

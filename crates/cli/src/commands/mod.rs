@@ -1,0 +1,61 @@
+//! One module per subcommand, plus the helpers they share.
+
+pub mod check;
+pub mod demo;
+pub mod info;
+pub mod sample;
+pub mod slice;
+pub mod tabulate;
+
+use filum_core::{Error, Result};
+use std::path::Path;
+
+/// Prints one JSON object on stdout.
+pub fn print_json(v: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).expect("JSON serialises")
+    );
+}
+
+/// Bytes of a file on disk.
+pub fn file_bytes(path: &Path) -> Result<u64> {
+    Ok(std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len())
+}
+
+/// Parses "a,b,c" into three numbers (one number is repeated).
+pub fn parse_rgb(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{t:?} is not a number"))
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    match v.as_slice() {
+        [x] => Ok([*x; 3]),
+        [r, g, b] => Ok([*r, *g, *b]),
+        _ => Err(format!(
+            "expected one value or three (r,g,b), got {}",
+            v.len()
+        )),
+    }
+}
+
+/// Checks an incoming direction given in degrees.
+pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
+    if !(0.0..=180.0).contains(&theta_deg) {
+        return Err(Error::input(format!(
+            "--theta-i {theta_deg}: must be in [0, 180] degrees"
+        )));
+    }
+    if !phi_deg.is_finite() {
+        return Err(Error::input(format!(
+            "--phi-i {phi_deg}: must be a finite angle in degrees"
+        )));
+    }
+    Ok(filum_core::Dir::from_degrees(theta_deg, phi_deg))
+}

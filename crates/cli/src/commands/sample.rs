@@ -1,0 +1,106 @@
+//! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
+
+use super::{incoming_dir, print_json};
+use filum_core::{file, npy, Bcsdf, Error, Interp, Result, SamplerKind, TabulatedBcsdf};
+use rand::{RngExt, SeedableRng};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Which sampler draws the table's outgoing cells.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Sampler {
+    /// Marginal and conditional CDFs with binary search (the paper's baseline).
+    Cdf,
+    /// Walker alias table.
+    Alias,
+}
+
+/// Arguments of `filum sample`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A table file.
+    pub file: PathBuf,
+    /// Incoming theta, degrees from the fiber axis.
+    #[arg(long)]
+    pub theta_i: f64,
+    /// Incoming phi, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub phi_i: f64,
+    /// Number of samples.
+    #[arg(short, default_value_t = 10000)]
+    pub n: usize,
+    /// Seed of the random numbers.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Table sampler.
+    #[arg(long, value_enum, default_value = "cdf")]
+    pub sampler: Sampler,
+    /// Output .npy file: N x 4 f32 columns theta, phi (radians), pdf (1/sr), weight (mean of channels).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `filum sample`.
+pub fn run(a: Args) -> Result<()> {
+    let wi = incoming_dir(a.theta_i, a.phi_i)?;
+    if a.n == 0 {
+        return Err(Error::input("-n 0: ask for at least one sample"));
+    }
+    let table = file::open_table(&a.file)?;
+    let ki = table.incoming_cell(wi);
+    let g = table.grid();
+    table
+        .slice_flat(ki)
+        .iter()
+        .position(|v| !v.is_finite() || *v < 0.0)
+        .map_or(Ok(()), |i| {
+            Err(Error::bad_file(
+                &a.file,
+                format!("incoming cell {ki} holds an invalid value at index {i}"),
+            ))
+        })?;
+    let kind = match a.sampler {
+        Sampler::Cdf => SamplerKind::Cdf,
+        Sampler::Alias => SamplerKind::Alias,
+    };
+    let b = TabulatedBcsdf::new(table, kind, Interp::Nearest)?;
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
+    let mut data = Vec::with_capacity(4 * a.n);
+    let mut sum_w = 0.0f64;
+    for _ in 0..a.n {
+        let u = [rng.random::<f64>(), rng.random::<f64>()];
+        let s = b
+            .sample(wi, u)
+            .map_err(|e| Error::input(format!("{}: {e}", a.file.display())))?;
+        let w = s.weight.mean();
+        sum_w += w as f64;
+        data.extend_from_slice(&[s.wo.theta as f32, s.wo.phi as f32, s.pdf as f32, w]);
+    }
+    file::atomic_write(&a.output, |w| {
+        npy::write_f32(w, &[a.n, 4], &data)?;
+        w.flush()
+    })?;
+    let v = serde_json::json!({
+        "output": a.output,
+        "n": a.n,
+        "incoming_cell": [ki / g.n_phi, ki % g.n_phi],
+        "mean_weight": sum_w / a.n as f64,
+        "albedo": b.cell_albedo(ki).mean(),
+        "columns": ["theta", "phi", "pdf", "weight"],
+    });
+    if a.json {
+        print_json(&v);
+    } else {
+        println!(
+            "wrote {} samples to {} (mean weight {:.4}, cell albedo {:.4})",
+            a.n,
+            a.output.display(),
+            v["mean_weight"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! `filum tabulate`: an analytic fiber model into a table file.
+
+use super::{file_bytes, parse_rgb, print_json};
+use crate::progress;
+use filum_core::{check, file, Error, Grid, Result};
+use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Model {
+    /// Chiang et al. 2016 (pbrt-v4's HairBxDF).
+    Chiang,
+}
+
+/// Arguments of `filum tabulate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The analytic model.
+    #[arg(long, value_enum, default_value = "chiang")]
+    pub model: Model,
+    /// Cell size in degrees (must divide 180).
+    #[arg(long, default_value_t = 2.0)]
+    pub res: f64,
+    /// Index of refraction.
+    #[arg(long, default_value_t = 1.55)]
+    pub eta: f64,
+    /// Longitudinal roughness beta_m in (0, 1].
+    #[arg(long, default_value_t = 0.3)]
+    pub beta_m: f64,
+    /// Azimuthal roughness beta_n in (0, 1].
+    #[arg(long, default_value_t = 0.3)]
+    pub beta_n: f64,
+    /// Cuticle scale tilt, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub alpha: f64,
+    /// Absorption per unit fiber radius (pbrt convention): "r,g,b" or one value.
+    #[arg(long, default_value = "0", value_parser = parse_rgb)]
+    pub sigma_a: [f64; 3],
+    /// Quadrature points per theta cell.
+    #[arg(long, default_value_t = 4)]
+    pub theta_points: usize,
+    /// Quadrature points per phi cell.
+    #[arg(long, default_value_t = 4)]
+    pub phi_points: usize,
+    /// Quadrature points across the width (0: automatic).
+    #[arg(long, default_value_t = 0)]
+    pub h_points: usize,
+    /// Output table file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Tabulates and writes the table; returns the figures as JSON.
+pub fn tabulate(a: &Args) -> Result<serde_json::Value> {
+    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    let params = ChiangParams {
+        eta: a.eta,
+        beta_m: a.beta_m,
+        beta_n: a.beta_n,
+        alpha_deg: a.alpha,
+        sigma_a: a.sigma_a,
+    };
+    let fiber = ChiangFiber::new(params)?;
+    let q = Quadrature {
+        theta_points: a.theta_points,
+        phi_points: a.phi_points,
+        h_points: a.h_points,
+    };
+    let start = std::time::Instant::now();
+    let pb = progress::bar(grid.n_theta as u64, "tabulate", a.quiet || a.json);
+    let table = tabulate_chiang(&fiber, grid, q, &|n| pb.inc(n as u64))?;
+    pb.finish_and_clear();
+    file::write_table(&a.output, &table)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let albedo = check::Stats::of(check::albedo_mean_per_cell(&table));
+    Ok(serde_json::json!({
+        "output": a.output,
+        "model": "chiang",
+        "params": params,
+        "res_deg": grid.res_deg(),
+        "h_points": q.h_points_for(&fiber),
+        "bytes": file_bytes(&a.output)?,
+        "seconds": seconds,
+        "albedo": albedo,
+    }))
+}
+
+/// Runs `filum tabulate`.
+pub fn run(a: Args) -> Result<()> {
+    let v = tabulate(&a)?;
+    if a.json {
+        print_json(&v);
+    } else {
+        println!(
+            "wrote {} ({} bytes, {:.1} s): albedo min {:.4} max {:.4} mean {:.4}",
+            a.output.display(),
+            v["bytes"],
+            v["seconds"].as_f64().unwrap_or(0.0),
+            v["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    Ok(())
+}
