@@ -203,3 +203,66 @@ pub fn check(t: &Table) -> CheckReport {
         nan_cells: scan.nan_cells,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Grid, Source, TableMeta};
+
+    /// A table built from a symmetric kernel S: `f(I, O) = S(I, O) / (sin t_I D_proj(p_I))`,
+    /// reciprocal by construction, on a fiber with a non-circular projected width.
+    fn reciprocal_table(break_it: bool) -> Table {
+        let g = Grid::from_res_deg(15.0).unwrap();
+        let mut meta = TableMeta::rgb(g, Source { kind: "test".into(), model: "kernel".into(), params: serde_json::Value::Null });
+        let width: Vec<f64> = (0..g.n_phi).map(|j| 1.0 + 0.4 * (2.0 * g.cell_center(0, j).phi).cos()).collect();
+        meta.projected_width = Some(width.clone());
+        let kernel = |a: crate::Dir, b: crate::Dir| {
+            let d = a.to_vec().dot(b.to_vec());
+            (1.5 * d).exp() + 0.3 * (a.to_vec().z + b.to_vec().z + 1.0).powi(2)
+        };
+        Table::from_fn(
+            meta,
+            |ti, pi, out| {
+                let wi = g.cell_center(ti, pi);
+                let area = g.row_mean_sin(ti) * width[pi];
+                for ko in 0..g.cells() {
+                    let wo = g.cell_center(ko / g.n_phi, ko % g.n_phi);
+                    let skew = if break_it { 1.0 + 0.5 * wo.to_vec().x } else { 1.0 };
+                    for c in 0..3 {
+                        out[3 * ko + c] = (kernel(wi, wo) * skew / area * (1.0 + c as f64 * 0.1)) as f32;
+                    }
+                }
+            },
+            &|_| {},
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn reciprocity_check_accepts_reciprocal_and_rejects_others() {
+        let good = reciprocity_nrmse(&reciprocal_table(false));
+        let bad = reciprocity_nrmse(&reciprocal_table(true));
+        assert!(good < 1e-6, "{good}");
+        assert!(bad > 0.1, "{bad}");
+    }
+
+    #[test]
+    fn furnace_of_a_lossless_reciprocal_table_is_its_albedo() {
+        // For a reciprocal table the viewer-side furnace of cell O equals the albedo of O.
+        let t = reciprocal_table(false);
+        let a = albedo_mean_per_cell(&t);
+        let f = furnace_per_cell(&t);
+        for k in 0..a.len() {
+            assert!((a[k] - f[k]).abs() < 1e-4 * a[k], "cell {k}: albedo {} furnace {}", a[k], f[k]);
+        }
+    }
+
+    #[test]
+    fn mirror_check_sees_asymmetry() {
+        let t = reciprocal_table(false);
+        assert!(mirror_nrmse(&t) > 0.05);
+        let r = check(&t);
+        assert_eq!(r.nan_cells + r.negative_cells, 0);
+        assert_eq!(r.albedo_by_theta_i.len(), t.grid().n_theta);
+    }
+}

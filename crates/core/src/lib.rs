@@ -18,6 +18,7 @@ pub mod npy;
 pub mod sampling;
 pub mod table;
 pub mod tabulated;
+pub mod validate;
 
 pub use bcsdf::{Bcsdf, BcsdfSample, SampleError};
 pub use color::Rgb;
