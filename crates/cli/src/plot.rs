@@ -54,7 +54,7 @@ fn draw(
     {
         let (w, h) = (1000u32, 560u32);
         let root = BitMapBackend::new(tmp, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| draw_err(e))?;
+        root.fill(&WHITE).map_err(draw_err)?;
         let (left, right) = root.split_horizontally(w - 130);
         let mut chart = ChartBuilder::on(&left)
             .caption(title, ("sans-serif", 18))
@@ -62,7 +62,7 @@ fn draw(
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d(0f64..360f64, 180f64..0f64)
-            .map_err(|e| draw_err(e))?;
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .disable_mesh()
@@ -74,7 +74,7 @@ fn draw(
             .y_label_formatter(&|v| format!("{v:.0}"))
             .label_style(("sans-serif", 15))
             .draw()
-            .map_err(|e| draw_err(e))?;
+            .map_err(draw_err)?;
         let (dt, dp) = (180.0 / n_theta as f64, 360.0 / n_phi as f64);
         let span = (hi - lo).max(1e-30);
         chart
@@ -91,14 +91,14 @@ fn draw(
                     )
                 })
             }))
-            .map_err(|e| draw_err(e))?;
+            .map_err(draw_err)?;
         let mut bar = ChartBuilder::on(&right)
             .margin_top(42)
             .margin_bottom(52)
             .margin_right(10)
             .y_label_area_size(75)
             .build_cartesian_2d(0f64..1f64, lo..hi)
-            .map_err(|e| draw_err(e))?;
+            .map_err(draw_err)?;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
@@ -112,7 +112,7 @@ fn draw(
                 }
             })
             .draw()
-            .map_err(|e| draw_err(e))?;
+            .map_err(draw_err)?;
         let steps = 200;
         bar.draw_series((0..steps).map(|k| {
             let a = lo + span * k as f64 / steps as f64;
@@ -120,8 +120,8 @@ fn draw(
             let c: RGBColor = ViridisRGB.get_color((k as f32 + 0.5) / steps as f32);
             Rectangle::new([(0.0, a), (1.0, b)], c.filled())
         }))
-        .map_err(|e| draw_err(e))?;
-        root.present().map_err(|e| draw_err(e))?;
+        .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
     }
     Ok(())
 }

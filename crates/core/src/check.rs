@@ -213,8 +213,17 @@ mod tests {
     /// reciprocal by construction, on a fiber with a non-circular projected width.
     fn reciprocal_table(break_it: bool) -> Table {
         let g = Grid::from_res_deg(15.0).unwrap();
-        let mut meta = TableMeta::rgb(g, Source { kind: "test".into(), model: "kernel".into(), params: serde_json::Value::Null });
-        let width: Vec<f64> = (0..g.n_phi).map(|j| 1.0 + 0.4 * (2.0 * g.cell_center(0, j).phi).cos()).collect();
+        let mut meta = TableMeta::rgb(
+            g,
+            Source {
+                kind: "test".into(),
+                model: "kernel".into(),
+                params: serde_json::Value::Null,
+            },
+        );
+        let width: Vec<f64> = (0..g.n_phi)
+            .map(|j| 1.0 + 0.4 * (2.0 * g.cell_center(0, j).phi).cos())
+            .collect();
         meta.projected_width = Some(width.clone());
         let kernel = |a: crate::Dir, b: crate::Dir| {
             let d = a.to_vec().dot(b.to_vec());
@@ -227,9 +236,14 @@ mod tests {
                 let area = g.row_mean_sin(ti) * width[pi];
                 for ko in 0..g.cells() {
                     let wo = g.cell_center(ko / g.n_phi, ko % g.n_phi);
-                    let skew = if break_it { 1.0 + 0.5 * wo.to_vec().x } else { 1.0 };
+                    let skew = if break_it {
+                        1.0 + 0.5 * wo.to_vec().x
+                    } else {
+                        1.0
+                    };
                     for c in 0..3 {
-                        out[3 * ko + c] = (kernel(wi, wo) * skew / area * (1.0 + c as f64 * 0.1)) as f32;
+                        out[3 * ko + c] =
+                            (kernel(wi, wo) * skew / area * (1.0 + c as f64 * 0.1)) as f32;
                     }
                 }
             },
@@ -253,7 +267,12 @@ mod tests {
         let a = albedo_mean_per_cell(&t);
         let f = furnace_per_cell(&t);
         for k in 0..a.len() {
-            assert!((a[k] - f[k]).abs() < 1e-4 * a[k], "cell {k}: albedo {} furnace {}", a[k], f[k]);
+            assert!(
+                (a[k] - f[k]).abs() < 1e-4 * a[k],
+                "cell {k}: albedo {} furnace {}",
+                a[k],
+                f[k]
+            );
         }
     }
 

@@ -170,7 +170,7 @@ pub fn open_table(path: &Path) -> Result<Table> {
             meta.shape()
         )));
     }
-    if header.data_offset % 4 != 0 {
+    if !header.data_offset.is_multiple_of(4) {
         return Err(bad("array data is not 4-byte aligned".into()));
     }
     Table::from_map(meta, map, header.data_offset)

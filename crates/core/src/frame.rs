@@ -86,6 +86,10 @@ impl Dir {
     }
 }
 
+/// Fraction of a cell by which an angle may fall short of a cell boundary and still count as
+/// on it: directions given in degrees convert to radians with rounding error.
+const BOUNDARY_SLACK: f64 = 1e-9;
+
 /// The uniform angular grid of a table: `n_theta = 180/res` rows in theta and
 /// `n_phi = 2 n_theta` columns in phi (CONVENTIONS.md, "Tabulated BCSDF").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -167,14 +171,15 @@ impl Grid {
         (a.cos() - b.cos()) / self.dtheta()
     }
 
-    /// The row holding `theta` (the last row holds pi).
+    /// The row holding `theta` (the last row holds pi). An angle within 1e-9 cells of a
+    /// boundary (60 degrees given in degrees, say) belongs to the cell that starts there.
     pub fn theta_index(&self, theta: f64) -> usize {
-        ((theta / self.dtheta()) as usize).min(self.n_theta - 1)
+        ((theta / self.dtheta() + BOUNDARY_SLACK).max(0.0) as usize).min(self.n_theta - 1)
     }
 
-    /// The column holding `phi` (wrapped into [0, 2 pi)).
+    /// The column holding `phi` (wrapped into [0, 2 pi)), with the same boundary rule.
     pub fn phi_index(&self, phi: f64) -> usize {
-        ((wrap_phi(phi) / self.dphi()) as usize).min(self.n_phi - 1)
+        ((wrap_phi(phi) / self.dphi() + BOUNDARY_SLACK) as usize) % self.n_phi
     }
 
     /// The (row, column) of the cell holding a direction.
@@ -198,6 +203,8 @@ impl Grid {
 
     /// A point of cell (i, j) from `u` in [0,1)^2, uniform in solid angle (cos t linear in u0).
     pub fn point_in_cell(&self, i: usize, j: usize, u: [f64; 2]) -> Dir {
+        // Keep clear of the boundaries, so that `cell_of` (with its slack) finds this cell again.
+        let u = u.map(|v| v.clamp(1e-6, 1.0 - 1e-6));
         let (a, b) = self.theta_bounds(i);
         let (ca, cb) = (a.cos(), b.cos());
         let ct = ca + (cb - ca) * u[0];
@@ -259,5 +266,12 @@ mod tests {
             }
         }
         assert_eq!(g.cell_of(Dir::new(PI, 0.0)).0, g.n_theta - 1);
+        // Angles given in degrees land in the cell that starts there.
+        assert_eq!(g.cell_of(Dir::from_degrees(60.0, 350.0)), (6, 35));
+        for (i, j) in [(0, 0), (5, 35), (17, 17)] {
+            for u in [[0.0, 0.0], [1.0, 1.0], [1.0 - 1e-15, 1e-15]] {
+                assert_eq!(g.cell_of(g.point_in_cell(i, j, u)), (i, j));
+            }
+        }
     }
 }

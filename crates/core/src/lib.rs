@@ -7,6 +7,8 @@
 //! `shared/CONVENTIONS.md`, with the additions recorded in `docs/conventions.md`.
 
 #![warn(missing_docs)]
+// Numerical code indexes several parallel arrays by the same loop variable.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bcsdf;
 pub mod check;

@@ -177,7 +177,7 @@ impl Table {
     pub(crate) fn from_map(meta: TableMeta, map: memmap2::Mmap, offset: usize) -> Result<Self> {
         let grid = meta.validate().map_err(Error::input)?;
         let len: usize = meta.shape().iter().product();
-        debug_assert!(offset % 4 == 0 && offset + 4 * len <= map.len());
+        debug_assert!(offset.is_multiple_of(4) && offset + 4 * len <= map.len());
         Ok(Table {
             meta,
             grid,

@@ -63,8 +63,18 @@ pub fn bin_probabilities(b: &dyn Bcsdf, wi: Dir, nt: usize, np: usize, sub: usiz
 }
 
 /// pbrt-v4's chi-square test of `b.sample` against `b.pdf` for incoming direction `wi`.
-pub fn chi_square(b: &dyn Bcsdf, wi: Dir, nt: usize, np: usize, samples: usize, seed: u64) -> ChiSquare {
-    let expected: Vec<f64> = bin_probabilities(b, wi, nt, np, 12).iter().map(|p| p * samples as f64).collect();
+pub fn chi_square(
+    b: &dyn Bcsdf,
+    wi: Dir,
+    nt: usize,
+    np: usize,
+    samples: usize,
+    seed: u64,
+) -> ChiSquare {
+    let expected: Vec<f64> = bin_probabilities(b, wi, nt, np, 12)
+        .iter()
+        .map(|p| p * samples as f64)
+        .collect();
     let chunks = samples.div_ceil(CHUNK);
     let (observed, failed) = (0..chunks)
         .into_par_iter()
@@ -95,7 +105,12 @@ pub fn chi_square(b: &dyn Bcsdf, wi: Dir, nt: usize, np: usize, samples: usize, 
 }
 
 /// Pearson's statistic with pbrt's pooling of bins whose expected count is below 5.
-pub fn chi_square_statistic(observed: &[u32], expected: &[f64], samples: usize, failed: usize) -> ChiSquare {
+pub fn chi_square_statistic(
+    observed: &[u32],
+    expected: &[f64],
+    samples: usize,
+    failed: usize,
+) -> ChiSquare {
     let mut order: Vec<usize> = (0..expected.len()).collect();
     order.sort_by(|&a, &b| expected[a].total_cmp(&expected[b]));
     let (mut pooled_obs, mut pooled_exp) = (0.0, 0.0);
@@ -105,7 +120,13 @@ pub fn chi_square_statistic(observed: &[u32], expected: &[f64], samples: usize, 
         if e <= 0.0 {
             if o > 0.0 {
                 // A sample where the pdf is zero: the sampler is certainly wrong.
-                return ChiSquare { statistic: f64::INFINITY, dof: 1, p_value: 0.0, samples, failed_samples: failed };
+                return ChiSquare {
+                    statistic: f64::INFINITY,
+                    dof: 1,
+                    p_value: 0.0,
+                    samples,
+                    failed_samples: failed,
+                };
             }
         } else if e < 5.0 {
             pooled_obs += o;
@@ -124,7 +145,13 @@ pub fn chi_square_statistic(observed: &[u32], expected: &[f64], samples: usize, 
         use statrs::distribution::{ChiSquared, ContinuousCDF};
         1.0 - ChiSquared::new(dof as f64).expect("positive dof").cdf(stat)
     };
-    ChiSquare { statistic: stat, dof, p_value, samples, failed_samples: failed }
+    ChiSquare {
+        statistic: stat,
+        dof,
+        p_value,
+        samples,
+        failed_samples: failed,
+    }
 }
 
 /// Šidák-corrected significance for one of `tests` tests at overall level `alpha`.
@@ -158,7 +185,13 @@ pub fn pdf_integral(b: &dyn Bcsdf, wi: Dir, nt: usize, np: usize) -> f64 {
 
 /// Importance-sampled and uniform estimates of `integral f(wi, wo) g(wo) dwo` (mean of
 /// channels), each from `n` samples.
-pub fn consistency(b: &dyn Bcsdf, wi: Dir, n: usize, seed: u64, g: &(dyn Fn(Dir) -> f64 + Sync)) -> (f64, f64) {
+pub fn consistency(
+    b: &dyn Bcsdf,
+    wi: Dir,
+    n: usize,
+    seed: u64,
+    g: &(dyn Fn(Dir) -> f64 + Sync),
+) -> (f64, f64) {
     let chunks = n.div_ceil(CHUNK);
     let (is, un) = (0..chunks)
         .into_par_iter()

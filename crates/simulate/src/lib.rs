@@ -5,6 +5,8 @@
 //! explicit fiber cross-sections joins it here.
 
 #![warn(missing_docs)]
+// Numerical code indexes several parallel arrays by the same loop variable.
+#![allow(clippy::needless_range_loop)]
 
 pub mod chiang;
 pub mod tabulate;

@@ -62,7 +62,13 @@ fn white_furnace_both_senses() {
 #[test]
 fn symmetries_of_the_analytic_fiber() {
     // Untilted: exact z-mirror symmetry; circular: depends on p_o - p_i only.
-    let t = table(ChiangParams { sigma_a: [0.3, 0.5, 0.9], ..Default::default() }, 15.0);
+    let t = table(
+        ChiangParams {
+            sigma_a: [0.3, 0.5, 0.9],
+            ..Default::default()
+        },
+        15.0,
+    );
     let g = t.grid();
     assert_eq!(check::mirror_nrmse(&t), 0.0);
     let mut worst = 0.0f32;
@@ -81,9 +87,18 @@ fn symmetries_of_the_analytic_fiber() {
     }
     assert!(worst < 1e-6, "azimuthal shift changes the table by {worst}");
     // Tilted scales break the mirror symmetry on purpose.
-    let tilted = table(ChiangParams { alpha_deg: 3.0, ..Default::default() }, 15.0);
+    let tilted = table(
+        ChiangParams {
+            alpha_deg: 3.0,
+            ..Default::default()
+        },
+        15.0,
+    );
     let m = check::mirror_nrmse(&tilted);
-    assert!(m > 0.05, "alpha = 3 degrees should break the z-mirror symmetry: {m}");
+    assert!(
+        m > 0.05,
+        "alpha = 3 degrees should break the z-mirror symmetry: {m}"
+    );
     eprintln!("mirror_nrmse alpha 3: {m:.4}");
 }
 
@@ -91,14 +106,29 @@ fn symmetries_of_the_analytic_fiber() {
 fn absorption_darkens_and_colours() {
     // More absorption lowers every channel's albedo, and more in the channel that absorbs more.
     let clear = check::albedo_mean_per_cell(&table(ChiangParams::default(), 10.0));
-    let one = table(ChiangParams { sigma_a: [0.1, 0.4, 1.0], ..Default::default() }, 10.0);
-    let two = table(ChiangParams { sigma_a: [0.2, 0.8, 2.0], ..Default::default() }, 10.0);
+    let one = table(
+        ChiangParams {
+            sigma_a: [0.1, 0.4, 1.0],
+            ..Default::default()
+        },
+        10.0,
+    );
+    let two = table(
+        ChiangParams {
+            sigma_a: [0.2, 0.8, 2.0],
+            ..Default::default()
+        },
+        10.0,
+    );
     let (a1, a2) = (one.albedo_per_cell(), two.albedo_per_cell());
     let k = 9 * one.grid().n_phi; // theta row at 90-100 degrees
     for c in 0..3 {
         assert!(a2[3 * k + c] < a1[3 * k + c] && a1[3 * k + c] < clear[k]);
     }
-    assert!(a1[3 * k] > a1[3 * k + 2], "more absorption in blue gives a red fiber");
+    assert!(
+        a1[3 * k] > a1[3 * k + 2],
+        "more absorption in blue gives a red fiber"
+    );
 }
 
 #[test]
@@ -108,7 +138,16 @@ fn tabulation_is_identical_for_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| table(ChiangParams { alpha_deg: 2.0, sigma_a: [0.1, 0.2, 0.3], ..Default::default() }, 15.0))
+            .install(|| {
+                table(
+                    ChiangParams {
+                        alpha_deg: 2.0,
+                        sigma_a: [0.1, 0.2, 0.3],
+                        ..Default::default()
+                    },
+                    15.0,
+                )
+            })
     };
     assert_eq!(run(1).values(), run(2).values());
 }

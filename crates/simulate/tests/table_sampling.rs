@@ -3,21 +3,39 @@
 //! CDF sampler of the paper and the alias table.
 
 use filum_core::validate::{chi_square, consistency, pdf_integral, sample_weights, sidak};
-use filum_core::{Bcsdf, BcsdfSample, Dir, Grid, Interp, Rgb, SampleError, SamplerKind, TabulatedBcsdf};
+use filum_core::{
+    Bcsdf, BcsdfSample, Dir, Grid, Interp, Rgb, SampleError, SamplerKind, TabulatedBcsdf,
+};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
 
 fn bcsdf(p: ChiangParams, res: f64, kind: SamplerKind, interp: Interp) -> TabulatedBcsdf {
     let fiber = ChiangFiber::new(p).unwrap();
-    let t = tabulate_chiang(&fiber, Grid::from_res_deg(res).unwrap(), Quadrature::default(), &|_| {}).unwrap();
+    let t = tabulate_chiang(
+        &fiber,
+        Grid::from_res_deg(res).unwrap(),
+        Quadrature::default(),
+        &|_| {},
+    )
+    .unwrap();
     TabulatedBcsdf::new(t, kind, interp).unwrap()
 }
 
 fn dyed() -> ChiangParams {
-    ChiangParams { beta_m: 0.25, beta_n: 0.4, alpha_deg: 2.0, sigma_a: [0.2, 0.6, 1.4], ..Default::default() }
+    ChiangParams {
+        beta_m: 0.25,
+        beta_n: 0.4,
+        alpha_deg: 2.0,
+        sigma_a: [0.2, 0.6, 1.4],
+        ..Default::default()
+    }
 }
 
 fn incoming() -> [Dir; 3] {
-    [Dir::from_degrees(35.0, 17.0), Dir::from_degrees(90.0, 200.0), Dir::from_degrees(128.0, 301.0)]
+    [
+        Dir::from_degrees(35.0, 17.0),
+        Dir::from_degrees(90.0, 200.0),
+        Dir::from_degrees(128.0, 301.0),
+    ]
 }
 
 #[test]
@@ -30,7 +48,10 @@ fn chi_square_table_samplers() {
             let r = chi_square(&b, wi, 80, 160, 1_000_000, 7);
             eprintln!("{kind:?} wi {wi:?}: {r:?}");
             assert_eq!(r.failed_samples, 0);
-            assert!(r.p_value > alpha, "{kind:?} {wi:?}: chi-square rejects the sampler: {r:?}");
+            assert!(
+                r.p_value > alpha,
+                "{kind:?} {wi:?}: chi-square rejects the sampler: {r:?}"
+            );
         }
     }
 }
@@ -55,8 +76,23 @@ impl Bcsdf for WrongPdf {
 #[test]
 fn chi_square_detects_a_wrong_pdf() {
     let a = bcsdf(dyed(), 6.0, SamplerKind::Cdf, Interp::Nearest);
-    let b = bcsdf(ChiangParams { beta_m: 0.3, ..dyed() }, 6.0, SamplerKind::Cdf, Interp::Nearest);
-    let r = chi_square(&WrongPdf(a, b), Dir::from_degrees(60.0, 10.0), 80, 160, 1_000_000, 3);
+    let b = bcsdf(
+        ChiangParams {
+            beta_m: 0.3,
+            ..dyed()
+        },
+        6.0,
+        SamplerKind::Cdf,
+        Interp::Nearest,
+    );
+    let r = chi_square(
+        &WrongPdf(a, b),
+        Dir::from_degrees(60.0, 10.0),
+        80,
+        160,
+        1_000_000,
+        3,
+    );
     assert!(r.p_value < 1e-6, "{r:?}");
 }
 
@@ -70,7 +106,10 @@ fn weights_pdfs_and_normalisation() {
                 assert!(we < 1e-4, "{kind:?} {interp:?} {wi:?}: weight error {we}");
                 assert!(pe < 1e-4, "{kind:?} {interp:?} {wi:?}: pdf error {pe}");
                 let integral = pdf_integral(&b, wi, 180, 360);
-                assert!((integral - 1.0).abs() < 1e-3, "{kind:?} {wi:?}: pdf integrates to {integral}");
+                assert!(
+                    (integral - 1.0).abs() < 1e-3,
+                    "{kind:?} {wi:?}: pdf integrates to {integral}"
+                );
             }
         }
     }
@@ -85,7 +124,10 @@ fn importance_and_uniform_estimates_agree() {
             let b = bcsdf(dyed(), 6.0, kind, interp);
             for wi in incoming() {
                 let (is, un) = consistency(&b, wi, 400_000, 11, &g);
-                assert!((is - un).abs() < 0.05 * un, "{kind:?} {interp:?} {wi:?}: IS {is} vs uniform {un}");
+                assert!(
+                    (is - un).abs() < 0.05 * un,
+                    "{kind:?} {interp:?} {wi:?}: IS {is} vs uniform {un}"
+                );
             }
         }
     }

@@ -22,19 +22,19 @@ pub struct Args {
     #[arg(long, default_value_t = 2.0)]
     pub res: f64,
     /// Index of refraction.
-    #[arg(long, default_value_t = 1.55)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1.55)]
     pub eta: f64,
     /// Longitudinal roughness beta_m in (0, 1].
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub beta_m: f64,
     /// Azimuthal roughness beta_n in (0, 1].
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub beta_n: f64,
     /// Cuticle scale tilt, degrees.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub alpha: f64,
     /// Absorption per unit fiber radius (pbrt convention): "r,g,b" or one value.
-    #[arg(long, default_value = "0", value_parser = parse_rgb)]
+    #[arg(long, allow_hyphen_values = true, default_value = "0", value_parser = parse_rgb)]
     pub sigma_a: [f64; 3],
     /// Quadrature points per theta cell.
     #[arg(long, default_value_t = 4)]

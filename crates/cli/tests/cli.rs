@@ -1,0 +1,267 @@
+//! End-to-end tests of the `filum` binary: JSON contracts, physics figures, and that bad
+//! arguments and bad files give exit status 2 and a message, never a panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn filum(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args(args)
+        .output()
+        .expect("filum runs")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "filum failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not one JSON object ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+fn expect_input_error(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    assert!(!err.contains("panicked"), "a panic: {err}");
+    assert!(out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains('{'));
+}
+
+fn tabulate(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
+    let p = dir.join(name);
+    let mut args = vec![
+        "tabulate", "--model", "chiang", "--res", "10", "--eta", "1.55", "--beta-m", "0.3",
+        "--beta-n", "0.3",
+    ];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["-o", p.to_str().unwrap(), "--json"]);
+    let v = json(&filum(&args));
+    assert!(v["bytes"].as_u64().unwrap() > 0);
+    p
+}
+
+#[test]
+fn tabulate_info_check_contract() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = tabulate(
+        dir.path(),
+        "clear.table",
+        &["--alpha", "0", "--sigma-a", "0,0,0"],
+    );
+    let info = json(&filum(&["info", t.to_str().unwrap(), "--json"]));
+    assert_eq!(info["res_deg"], 10.0);
+    assert_eq!(info["n_theta"], 18);
+    assert_eq!(info["n_phi"], 36);
+    assert_eq!(info["channels"], 3);
+    assert_eq!(
+        info["bytes"].as_u64().unwrap(),
+        std::fs::metadata(&t).unwrap().len()
+    );
+    for k in ["min", "max", "mean"] {
+        assert!(info["albedo"][k].is_f64(), "albedo.{k}");
+    }
+    assert_eq!(info["metadata"]["source"]["model"], "chiang");
+
+    let c = json(&filum(&["check", t.to_str().unwrap(), "--json"]));
+    let theta = c["theta_deg"].as_array().unwrap();
+    for key in ["albedo_by_theta_i", "furnace_by_theta_o"] {
+        let rows = c[key].as_array().unwrap();
+        assert_eq!(rows.len(), 18);
+        for (i, th) in theta.iter().enumerate() {
+            let th = th.as_f64().unwrap();
+            let v = rows[i].as_f64().unwrap();
+            if (30.0..=150.0).contains(&th) {
+                assert!((0.95..=1.05).contains(&v), "{key} at theta {th}: {v}");
+            }
+        }
+    }
+    for key in ["reciprocity_nrmse", "mirror_nrmse"] {
+        assert!(c[key].is_f64(), "{key}");
+    }
+    assert_eq!(c["mirror_nrmse"], 0.0);
+    assert_eq!(c["negative_cells"], 0);
+    assert_eq!(c["nan_cells"], 0);
+    assert!(c["albedo"]["mean"].is_f64());
+}
+
+#[test]
+fn sample_and_slice_write_their_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = tabulate(
+        dir.path(),
+        "dyed",
+        &["--alpha", "2", "--sigma-a", "0.2,0.5,1"],
+    );
+    let npy = dir.path().join("s.npy");
+    let v = json(&filum(&[
+        "sample",
+        t.to_str().unwrap(),
+        "--theta-i",
+        "60",
+        "--phi-i",
+        "20",
+        "-n",
+        "5000",
+        "-o",
+        npy.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["n"], 5000);
+    let bytes = std::fs::read(&npy).unwrap();
+    let h = filum_core::npy::parse_header(&bytes).unwrap();
+    assert_eq!(h.shape, vec![5000, 4]);
+    assert_eq!(bytes.len(), h.data_offset + 5000 * 4 * 4);
+    let vals: &[f32] = bytemuck::cast_slice(&bytes[h.data_offset..]);
+    for row in vals.chunks(4) {
+        assert!((0.0..=std::f32::consts::PI).contains(&row[0]));
+        assert!((0.0..std::f32::consts::TAU).contains(&row[1]));
+        assert!(row[2] > 0.0 && row[3] > 0.0);
+    }
+    let (mw, a) = (
+        v["mean_weight"].as_f64().unwrap(),
+        v["albedo"].as_f64().unwrap(),
+    );
+    assert!((mw - a).abs() < 0.02 * a, "mean weight {mw} vs albedo {a}");
+
+    let png = dir.path().join("slice.png");
+    let v = json(&filum(&[
+        "slice",
+        t.to_str().unwrap(),
+        "--theta-i",
+        "60",
+        "-o",
+        png.to_str().unwrap(),
+        "--log",
+        "--json",
+    ]));
+    assert_eq!(v["cell"][0], 6);
+    let img = std::fs::read(&png).unwrap();
+    assert_eq!(&img[1..4], b"PNG");
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("x");
+    let o = o.to_str().unwrap();
+    expect_input_error(
+        &filum(&["tabulate", "--res", "7", "-o", o]),
+        "does not divide 180",
+    );
+    expect_input_error(
+        &filum(&["tabulate", "--res", "10", "--eta", "0.9", "-o", o]),
+        "--eta",
+    );
+    expect_input_error(
+        &filum(&["tabulate", "--res", "10", "--beta-m", "0", "-o", o]),
+        "--beta-m",
+    );
+    expect_input_error(
+        &filum(&["tabulate", "--res", "10", "--sigma-a", "1,2", "-o", o]),
+        "sigma-a",
+    );
+    expect_input_error(
+        &filum(&["tabulate", "--res", "10", "--sigma-a", "-1", "-o", o]),
+        "sigma-a",
+    );
+    expect_input_error(&filum(&["tabulate", "--no-such-flag"]), "no-such-flag");
+    expect_input_error(&filum(&["info"]), "FILE");
+    assert!(!Path::new(o).exists(), "a failed command left a file");
+    let t = tabulate(dir.path(), "t", &[]);
+    let t = t.to_str().unwrap();
+    expect_input_error(
+        &filum(&["slice", t, "--theta-i", "200", "-o", o]),
+        "--theta-i 200",
+    );
+    expect_input_error(
+        &filum(&["sample", t, "--theta-i", "30", "-n", "0", "-o", o]),
+        "-n 0",
+    );
+}
+
+#[test]
+fn bad_files_exit_2_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = tabulate(dir.path(), "good", &[]);
+    let bytes = std::fs::read(&good).unwrap();
+    let write = |name: &str, b: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    let mut magic = bytes.clone();
+    magic[1] = b'X';
+    let mut nan = bytes.clone();
+    let off = filum_core::npy::parse_header(&bytes).unwrap().data_offset + 400;
+    nan[off..off + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let mut neg = bytes.clone();
+    neg[off..off + 4].copy_from_slice(&(-0.5f32).to_le_bytes());
+    let mut version = bytes.clone();
+    let n = version.len();
+    version[n - 16] = 42;
+    let cases = [
+        (write("magic", &magic), "bad magic"),
+        (write("trunc", &bytes[..bytes.len() / 3]), "truncated"),
+        (write("nan", &nan), "non-finite"),
+        (write("neg", &neg), "negative"),
+        (
+            write("version", &version),
+            "unknown table format version 42",
+        ),
+        (write("text", b"hello, I am not a table"), "bad magic"),
+        (dir.path().join("does-not-exist"), "does-not-exist"),
+    ];
+    for (p, needle) in &cases {
+        let ps = p.to_str().unwrap();
+        for cmd in [
+            vec!["info", ps, "--json"],
+            vec!["slice", ps, "--theta-i", "90", "-o", "/dev/null"],
+        ] {
+            let out = filum(&cmd);
+            // The slice at 90 degrees does not hold the damaged value: slice checks only what it reads.
+            if (*needle == "non-finite" || *needle == "negative") && cmd[0] == "slice" {
+                continue;
+            }
+            expect_input_error(&out, needle);
+            expect_input_error(&out, ps);
+        }
+    }
+    // check reports bad values instead of refusing the file.
+    let c = json(&filum(&[
+        "check",
+        dir.path().join("nan").to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(c["nan_cells"], 1);
+    let c = json(&filum(&[
+        "check",
+        dir.path().join("neg").to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(c["negative_cells"], 1);
+}
+
+#[test]
+fn demo_runs_and_writes_its_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let v = json(&filum(&[
+        "demo",
+        "--out",
+        out.to_str().unwrap(),
+        "--res",
+        "10",
+        "--json",
+    ]));
+    for f in ["clear", "dyed"] {
+        assert!(out.join(format!("{f}.filum")).exists());
+        assert!(v[f]["check"]["albedo"]["mean"].is_f64());
+        assert_eq!(v[f]["slices"].as_array().unwrap().len(), 3);
+    }
+}
