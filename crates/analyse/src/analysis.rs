@@ -42,7 +42,11 @@ pub struct ShAnalysis {
 
 /// Analyses every outgoing slice of `table` up to `max_level` levels, in parallel; `progress`
 /// is called once per finished incoming theta row. Deterministic for any thread count.
-pub fn analyse_table(table: &Table, max_level: usize, progress: &(dyn Fn(usize) + Sync)) -> Result<ShAnalysis> {
+pub fn analyse_table(
+    table: &Table,
+    max_level: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<ShAnalysis> {
     let start = std::time::Instant::now();
     let g = table.grid();
     let proj = ShProjector::new(g, max_level)?;
@@ -88,8 +92,14 @@ pub fn analyse_table(table: &Table, max_level: usize, progress: &(dyn Fn(usize) 
     let mut nrmse = Vec::with_capacity(lv);
     let mut slice_mean = Vec::with_capacity(lv);
     for l in 0..lv {
-        let err: f64 = (0..g.cells()).map(|k| omega_in(k) * rows[k * stride + 1 + l]).sum();
-        nrmse.push(if total > 0.0 { (err / total).sqrt() } else { 0.0 });
+        let err: f64 = (0..g.cells())
+            .map(|k| omega_in(k) * rows[k * stride + 1 + l])
+            .sum();
+        nrmse.push(if total > 0.0 {
+            (err / total).sqrt()
+        } else {
+            0.0
+        });
         let (mut s, mut n) = (0.0, 0usize);
         for k in 0..g.cells() {
             let t = rows[k * stride];
@@ -102,7 +112,9 @@ pub fn analyse_table(table: &Table, max_level: usize, progress: &(dyn Fn(usize) 
     }
     let energy_by_degree = (0..lv)
         .map(|l| {
-            let e: f64 = (0..g.cells()).map(|k| omega_in(k) * degree_energy[k * lv + l]).sum();
+            let e: f64 = (0..g.cells())
+                .map(|k| omega_in(k) * degree_energy[k * lv + l])
+                .sum();
             if total > 0.0 {
                 e / total
             } else {
@@ -112,10 +124,21 @@ pub fn analyse_table(table: &Table, max_level: usize, progress: &(dyn Fn(usize) 
         .collect();
     let levels_for_nrmse = THRESHOLDS
         .iter()
-        .map(|&(name, t)| (name.to_string(), nrmse.iter().position(|&e| e <= t).map(|i| i + 1)))
+        .map(|&(name, t)| {
+            (
+                name.to_string(),
+                nrmse.iter().position(|&e| e <= t).map(|i| i + 1),
+            )
+        })
         .collect();
-    let min_value = (0..g.cells()).map(|k| rows[k * stride + lv + 1]).fold(f64::INFINITY, f64::min);
-    let max_value = table.values().par_iter().map(|&v| v as f64).reduce(|| 0.0, f64::max);
+    let min_value = (0..g.cells())
+        .map(|k| rows[k * stride + lv + 1])
+        .fold(f64::INFINITY, f64::min);
+    let max_value = table
+        .values()
+        .par_iter()
+        .map(|&v| v as f64)
+        .reduce(|| 0.0, f64::max);
     let (plain, fact) = proj.cell_basis_residual(lv);
     Ok(ShAnalysis {
         levels: (1..=lv).collect(),

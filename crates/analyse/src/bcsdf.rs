@@ -27,7 +27,10 @@ impl ShBcsdf {
     /// Fits every slice of an RGB table with `levels` levels.
     pub fn from_table(table: &Table, levels: usize) -> Result<Self> {
         if table.channels() != 3 {
-            return Err(Error::input(format!("an SH BCSDF needs an RGB table; this one has {} channels", table.channels())));
+            return Err(Error::input(format!(
+                "an SH BCSDF needs an RGB table; this one has {} channels",
+                table.channels()
+            )));
         }
         let g = table.grid();
         let proj = ShProjector::new(g, levels)?;
@@ -46,7 +49,11 @@ impl ShBcsdf {
                 }
             },
         );
-        Ok(ShBcsdf { grid: g, levels, coeffs })
+        Ok(ShBcsdf {
+            grid: g,
+            levels,
+            coeffs,
+        })
     }
 
     /// Number of levels.

@@ -46,7 +46,9 @@ pub fn normalised_legendre(levels: usize, x: f64, s: f64, out: &mut [f64]) {
             for l in m + 2..levels {
                 let (lf, mf) = (l as f64, m as f64);
                 let a = ((4.0 * lf * lf - 1.0) / (lf * lf - mf * mf)).sqrt();
-                let b = (((lf - 1.0) * (lf - 1.0) - mf * mf) / (4.0 * (lf - 1.0) * (lf - 1.0) - 1.0)).sqrt();
+                let b = (((lf - 1.0) * (lf - 1.0) - mf * mf)
+                    / (4.0 * (lf - 1.0) * (lf - 1.0) - 1.0))
+                    .sqrt();
                 let next = a * (x * p - b * p_prev);
                 p_prev = p;
                 p = next;
@@ -97,7 +99,11 @@ mod tests {
         let q = gauss_legendre(10);
         for k in 0..20 {
             let got: f64 = q.iter().map(|(x, w)| w * x.powi(k)).sum();
-            let want = if k % 2 == 1 { 0.0 } else { 2.0 / (k as f64 + 1.0) };
+            let want = if k % 2 == 1 {
+                0.0
+            } else {
+                2.0 / (k as f64 + 1.0)
+            };
             assert!((got - want).abs() < 1e-14, "x^{k}: {got} vs {want}");
         }
     }
@@ -123,7 +129,11 @@ mod tests {
                     if l2 >= levels {
                         continue;
                     }
-                    let s: f64 = q.iter().zip(&samples).map(|((_, w), t)| w * t[tri_index(l, m)] * t[tri_index(l2, m)]).sum();
+                    let s: f64 = q
+                        .iter()
+                        .zip(&samples)
+                        .map(|((_, w), t)| w * t[tri_index(l, m)] * t[tri_index(l2, m)])
+                        .sum();
                     let want = if l == l2 { 1.0 / (2.0 * PI) } else { 0.0 };
                     worst = worst.max((s - want).abs() * 2.0 * PI);
                 }

@@ -120,7 +120,8 @@ impl ShProjector {
             for c in 0..cols {
                 let l = m + c;
                 for i in 0..nt {
-                    a[c * nt + i] = theta_int[i * tri_len(levels) + tri_index(l, m)] * ring_norm[m] / sqrt_omega[i];
+                    a[c * nt + i] = theta_int[i * tri_len(levels) + tri_index(l, m)] * ring_norm[m]
+                        / sqrt_omega[i];
                 }
             }
             let (q, r) = gram_schmidt(&a, nt, cols);
@@ -131,7 +132,18 @@ impl ShProjector {
         let mut planner = RealFftPlanner::<f64>::new();
         let fft = planner.plan_fft_forward(np);
         let ifft = planner.plan_fft_inverse(np);
-        Ok(ShProjector { grid, levels, q: qs, r: rs, a: as_, sqrt_omega, k_m, ring_norm, fft, ifft })
+        Ok(ShProjector {
+            grid,
+            levels,
+            q: qs,
+            r: rs,
+            a: as_,
+            sqrt_omega,
+            k_m,
+            ring_norm,
+            fft,
+            ifft,
+        })
     }
 
     /// Number of levels.
@@ -204,30 +216,44 @@ impl ShProjector {
     }
 
     /// The cell averages of the least-squares fit with `levels` levels, after [`Self::project`],
-    /// into `ws`; returns `(min, max)` of the fitted cells.
+    /// into `ws` (this overwrites the projection's intermediate `y`, not `q`); returns
+    /// `(min, max)` of the fitted cells.
     pub fn reconstruct(&self, ws: &mut Workspace, levels: usize) -> (f64, f64) {
         let (nt, np, lv) = (self.grid.n_theta, self.grid.n_phi, self.levels);
         let levels = levels.min(lv);
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..nt {
-            ws.spectrum.iter_mut().for_each(|z| *z = Complex::new(0.0, 0.0));
-            for a in 0..levels {
-                // Fitted y for +a and -a at row i: sum over columns of Q q.
-                let q = &self.q[a];
-                let (mut yp, mut ym) = (0.0, 0.0);
-                for c in 0..levels - a {
-                    let qv = q[c * nt + i];
-                    yp += qv * ws.q[sh_index(a + c, a as i64)];
-                    if a > 0 {
-                        ym += qv * ws.q[sh_index(a + c, -(a as i64))];
-                    }
+        // Fitted y per signed m (overwriting the projection's y): y_hat = Q q, as contiguous
+        // axpy over Q's columns.
+        for mi in 0..2 * lv - 1 {
+            let m = mi as i64 - (lv as i64 - 1);
+            let a = m.unsigned_abs() as usize;
+            let y = &mut ws.y[mi * nt..(mi + 1) * nt];
+            y.iter_mut().for_each(|v| *v = 0.0);
+            if a >= levels {
+                continue;
+            }
+            let q = &self.q[a];
+            for c in 0..levels - a {
+                let qv = ws.q[sh_index(a + c, m)];
+                for (v, col) in y.iter_mut().zip(&q[c * nt..(c + 1) * nt]) {
+                    *v += qv * col;
                 }
-                let s = 1.0 / (self.sqrt_omega[i] * self.ring_norm[a]);
-                ws.spectrum[a] = if a == 0 {
-                    Complex::new(yp * s * self.k_m[0].re, 0.0)
-                } else {
-                    self.k_m[a] * Complex::new(yp, -ym) * (SQRT_2 * s * 0.5)
-                };
+            }
+        }
+        for i in 0..nt {
+            ws.spectrum
+                .iter_mut()
+                .for_each(|z| *z = Complex::new(0.0, 0.0));
+            let s = 1.0 / self.sqrt_omega[i];
+            ws.spectrum[0] = Complex::new(
+                ws.y[(lv - 1) * nt + i] * s / self.ring_norm[0] * self.k_m[0].re,
+                0.0,
+            );
+            for a in 1..levels {
+                let yp = ws.y[(lv - 1 + a) * nt + i];
+                let ym = ws.y[(lv - 1 - a) * nt + i];
+                ws.spectrum[a] =
+                    self.k_m[a] * Complex::new(yp, -ym) * (SQRT_2 * 0.5 * s / self.ring_norm[a]);
             }
             ws.spectrum[0].im = 0.0;
             if let Some(last) = ws.spectrum.last_mut() {
@@ -281,7 +307,9 @@ impl ShProjector {
             for c1 in 0..cols {
                 for c2 in 0..cols {
                     let want = if c1 == c2 { 1.0 } else { 0.0 };
-                    let dot = |m: &[f64]| -> f64 { (0..nt).map(|i| m[c1 * nt + i] * m[c2 * nt + i]).sum() };
+                    let dot = |m: &[f64]| -> f64 {
+                        (0..nt).map(|i| m[c1 * nt + i] * m[c2 * nt + i]).sum()
+                    };
                     plain = plain.max((dot(&self.a[a]) - want).abs());
                     fact = fact.max((dot(&self.q[a]) - want).abs());
                 }
@@ -306,7 +334,10 @@ fn gram_schmidt(a: &[f64], n: usize, k: usize) -> (Vec<f64>, Vec<f64>) {
                 }
             }
         }
-        let norm: f64 = (0..n).map(|i| q[j * n + i] * q[j * n + i]).sum::<f64>().sqrt();
+        let norm: f64 = (0..n)
+            .map(|i| q[j * n + i] * q[j * n + i])
+            .sum::<f64>()
+            .sqrt();
         r[j * k + j] = norm;
         for i in 0..n {
             q[j * n + i] /= norm;

@@ -26,7 +26,11 @@ pub struct ShScratch {
 impl ShScratch {
     /// Scratch for up to `levels` levels.
     pub fn new(levels: usize) -> Self {
-        ShScratch { legendre: vec![0.0; tri_len(levels)], cos_m: vec![0.0; levels], sin_m: vec![0.0; levels] }
+        ShScratch {
+            legendre: vec![0.0; tri_len(levels)],
+            cos_m: vec![0.0; levels],
+            sin_m: vec![0.0; levels],
+        }
     }
 
     /// The most levels this scratch serves.
@@ -73,7 +77,9 @@ pub fn eval_sum(levels: usize, coeffs: &[f32], d: Dir, scratch: &mut ShScratch) 
                 acc += coeffs[sh_index(l, 0)] as f64 * p;
             } else {
                 let p = SQRT_2 * p;
-                acc += p * (coeffs[sh_index(l, m as i64)] as f64 * c + coeffs[sh_index(l, -(m as i64))] as f64 * sn);
+                acc += p
+                    * (coeffs[sh_index(l, m as i64)] as f64 * c
+                        + coeffs[sh_index(l, -(m as i64))] as f64 * sn);
             }
         }
         let nc = c * cp - sn * sp;
@@ -105,14 +111,33 @@ mod tests {
                 (1, -1, (3.0 / (4.0 * PI)).sqrt() * st * p.sin()),
                 (2, 0, (5.0 / (16.0 * PI)).sqrt() * (3.0 * x * x - 1.0)),
                 (2, 1, (15.0 / (4.0 * PI)).sqrt() * st * x * p.cos()),
-                (2, -2, (15.0 / (16.0 * PI)).sqrt() * st * st * (2.0 * p).sin()),
-                (3, 0, (7.0 / (16.0 * PI)).sqrt() * (5.0 * x * x * x - 3.0 * x)),
-                (3, 3, (35.0 / (32.0 * PI)).sqrt() * st * st * st * (3.0 * p).cos()),
-                (3, -2, (105.0 / (16.0 * PI)).sqrt() * st * st * x * (2.0 * p).sin()),
+                (
+                    2,
+                    -2,
+                    (15.0 / (16.0 * PI)).sqrt() * st * st * (2.0 * p).sin(),
+                ),
+                (
+                    3,
+                    0,
+                    (7.0 / (16.0 * PI)).sqrt() * (5.0 * x * x * x - 3.0 * x),
+                ),
+                (
+                    3,
+                    3,
+                    (35.0 / (32.0 * PI)).sqrt() * st * st * st * (3.0 * p).cos(),
+                ),
+                (
+                    3,
+                    -2,
+                    (105.0 / (16.0 * PI)).sqrt() * st * st * x * (2.0 * p).sin(),
+                ),
             ];
             for (l, m, want) in forms {
                 let got = y[sh_index(l, m)];
-                assert!((got - want).abs() < 1e-13, "Y_{l},{m}({t},{p}) = {got}, closed form {want}");
+                assert!(
+                    (got - want).abs() < 1e-13,
+                    "Y_{l},{m}({t},{p}) = {got}, closed form {want}"
+                );
             }
         }
     }
@@ -151,7 +176,9 @@ mod tests {
     #[test]
     fn eval_sum_matches_basis() {
         let levels = 12;
-        let coeffs: Vec<f32> = (0..levels * levels).map(|k| ((k * 37 % 11) as f32 - 5.0) * 0.1).collect();
+        let coeffs: Vec<f32> = (0..levels * levels)
+            .map(|k| ((k * 37 % 11) as f32 - 5.0) * 0.1)
+            .collect();
         let mut s = ShScratch::new(levels);
         let mut y = vec![0.0; levels * levels];
         for &(t, p) in &[(0.1, 0.2), (1.7, 5.9), (3.0, 1.0)] {
@@ -159,7 +186,10 @@ mod tests {
             eval_basis(levels, d, &mut s, &mut y);
             let want: f64 = y.iter().zip(&coeffs).map(|(a, b)| a * *b as f64).sum();
             let got = eval_sum(levels, &coeffs, d, &mut s);
-            assert!((got - want).abs() < 1e-12 * want.abs().max(1.0), "{got} {want}");
+            assert!(
+                (got - want).abs() < 1e-12 * want.abs().max(1.0),
+                "{got} {want}"
+            );
         }
     }
 }

@@ -28,6 +28,8 @@ enum Command {
     Check(commands::check::Args),
     /// Picture one outgoing slice (theta_o by phi_o) as a false-colour heat map.
     Slice(commands::slice::Args),
+    /// Spherical-harmonic spectra: error against SH levels for one or more tables.
+    Sh(commands::sh::Args),
     /// Importance-sample outgoing directions for one incoming direction into an .npy file.
     Sample(commands::sample::Args),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
         Command::Check(a) => commands::check::run(a),
         Command::Slice(a) => commands::slice::run(a),
         Command::Sample(a) => commands::sample::run(a),
+        Command::Sh(a) => commands::sh::run(a),
         Command::Demo(a) => commands::demo::run(a),
     };
     match result {

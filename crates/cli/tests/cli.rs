@@ -36,9 +36,13 @@ fn expect_input_error(out: &Output, needle: &str) {
 fn tabulate(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
     let p = dir.join(name);
     let mut args = vec![
-        "tabulate", "--model", "chiang", "--res", "10", "--eta", "1.55", "--beta-m", "0.3",
-        "--beta-n", "0.3",
+        "tabulate", "--model", "chiang", "--res", "10", "--eta", "1.55",
     ];
+    for (flag, default) in [("--beta-m", "0.3"), ("--beta-n", "0.3")] {
+        if !extra.contains(&flag) {
+            args.extend_from_slice(&[flag, default]);
+        }
+    }
     args.extend_from_slice(extra);
     args.extend_from_slice(&["-o", p.to_str().unwrap(), "--json"]);
     let v = json(&filum(&args));
@@ -264,4 +268,57 @@ fn demo_runs_and_writes_its_folder() {
         assert!(v[f]["check"]["albedo"]["mean"].is_f64());
         assert_eq!(v[f]["slices"].as_array().unwrap().len(), 3);
     }
+}
+
+#[test]
+fn sh_reports_curves_for_one_and_several_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let rough = tabulate(dir.path(), "rough", &["--beta-m", "0.5", "--beta-n", "0.6"]);
+    let sharp = tabulate(
+        dir.path(),
+        "sharp",
+        &["--beta-m", "0.15", "--beta-n", "0.2"],
+    );
+    let v = json(&filum(&[
+        "sh",
+        rough.to_str().unwrap(),
+        "--max-level",
+        "12",
+        "--json",
+    ]));
+    assert_eq!(v["levels"].as_array().unwrap().len(), 12);
+    assert_eq!(v["nrmse"].as_array().unwrap().len(), 12);
+    assert_eq!(v["bytes_at"].as_array().unwrap().len(), 12);
+    for k in ["0.1", "0.05", "0.01"] {
+        assert!(
+            v["levels_for_nrmse"].get(k).is_some(),
+            "levels_for_nrmse.{k}"
+        );
+    }
+    assert!(v["min_value"].is_f64() && v["seconds"].is_f64());
+    let png = dir.path().join("sh.png");
+    let v = json(&filum(&[
+        "sh",
+        rough.to_str().unwrap(),
+        sharp.to_str().unwrap(),
+        "--max-level",
+        "12",
+        "--plot",
+        png.to_str().unwrap(),
+        "--json",
+    ]));
+    let t = v["tables"].as_array().unwrap();
+    assert_eq!(t.len(), 2);
+    let e = |i: usize| t[i]["nrmse"][9].as_f64().unwrap();
+    assert!(
+        e(0) < e(1),
+        "the rough fiber needs fewer levels: {} vs {}",
+        e(0),
+        e(1)
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    expect_input_error(
+        &filum(&["sh", rough.to_str().unwrap(), "--max-level", "40"]),
+        "supports 1 to 18 levels",
+    );
 }

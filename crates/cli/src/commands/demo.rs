@@ -1,8 +1,8 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder.
 //!
 //! Today it tabulates two analytic reference fibers (a clear, untilted one and a dyed one with
-//! tilted scales), prints their info and checks, and writes slice pictures. Each later stage of
-//! filum adds its step here.
+//! tilted scales), prints their info and checks, writes slice pictures, and plots how many SH
+//! levels each needs. Each later stage of filum adds its step here.
 
 use super::print_json;
 use super::tabulate::{self, Model};
@@ -139,6 +139,31 @@ pub fn run(a: Args) -> Result<()> {
             f.name.to_string(),
             serde_json::json!({ "table": table, "tabulate": tab, "info": info, "check": check, "slices": slices }),
         );
+    }
+    // Analyse: how many SH levels each fiber needs, one plot for both.
+    let tables: Vec<PathBuf> = FIBERS
+        .iter()
+        .map(|f| a.out.join(format!("{}.filum", f.name)))
+        .collect();
+    let max_level = ((180.0 / a.res).round() as usize).min(30);
+    let sh_plot = a.out.join("sh_levels.png");
+    let results = super::sh::run_quiet(&tables, max_level, &sh_plot)?;
+    for (f, r) in FIBERS.iter().zip(results) {
+        if !a.json {
+            println!(
+                "== SH levels for {}: nrmse 0.1 at {}, 0.05 at {} (of {max_level}); {:.2} s",
+                f.name,
+                r["levels_for_nrmse"]["0.1"],
+                r["levels_for_nrmse"]["0.05"],
+                r["seconds"].as_f64().unwrap_or(0.0)
+            );
+        }
+        if let Some(entry) = report.get_mut(f.name) {
+            entry["sh"] = r;
+        }
+    }
+    if !a.json {
+        println!("  SH error curves {}", sh_plot.display());
     }
     let seconds = start.elapsed().as_secs_f64();
     if a.json {

@@ -4,6 +4,7 @@ pub mod check;
 pub mod demo;
 pub mod info;
 pub mod sample;
+pub mod sh;
 pub mod slice;
 pub mod tabulate;
 
