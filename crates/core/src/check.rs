@@ -63,6 +63,8 @@ pub struct CheckReport {
     pub reciprocity_nrmse: f64,
     /// nrmse between the table and its z-mirror image.
     pub mirror_nrmse: f64,
+    /// nrmse between the table and its rotation about the axis (0 for circular fibers).
+    pub circular_nrmse: f64,
     /// Values below zero.
     pub negative_cells: usize,
     /// Values that are NaN or infinite.
@@ -184,6 +186,26 @@ pub fn mirror_nrmse(t: &Table) -> f64 {
     })
 }
 
+/// nrmse between the table and the table rotated about the fiber axis: `f(t_i, p_i, t_o, p_o)`
+/// against `f(t_i, 0, t_o, p_o - p_i)` (0 for a circular fiber, whose f depends on
+/// `p_o - p_i` only).
+pub fn circular_nrmse(t: &Table) -> f64 {
+    let g = t.grid();
+    let c = t.channels();
+    let v = t.values();
+    let n = t.slice_len();
+    let np = g.n_phi;
+    pair_nrmse(t, |ki, ko, ch| {
+        let (ti, pi) = (ki / np, ki % np);
+        let (to, po) = (ko / np, ko % np);
+        let rot = (po + np - pi) % np;
+        (
+            v[ki * n + ko * c + ch] as f64,
+            v[(ti * np) * n + (to * np + rot) * c + ch] as f64,
+        )
+    })
+}
+
 /// Runs every check.
 pub fn check(t: &Table) -> CheckReport {
     let g = t.grid();
@@ -199,6 +221,7 @@ pub fn check(t: &Table) -> CheckReport {
         furnace_by_theta_o: row_means(t, &furnace),
         reciprocity_nrmse: reciprocity_nrmse(t),
         mirror_nrmse: mirror_nrmse(t),
+        circular_nrmse: circular_nrmse(t),
         negative_cells: scan.negative_cells,
         nan_cells: scan.nan_cells,
     }

@@ -23,11 +23,16 @@ use std::path::Path;
 pub const TABLE_MAGIC: &[u8; 8] = b"FILUMTAB";
 const FOOTER_LEN: usize = 24;
 
+/// The magic number at the start of a Gaussian-mixture model file (`filum-compress`).
+pub const GMM_MAGIC: &[u8; 8] = b"FILUMGMM";
+
 /// What a file holds, judged by its content.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FileKind {
     /// A filum table.
     Table,
+    /// A filum Gaussian-mixture model.
+    GmmModel,
     /// A plain `.npy` array without filum's trailer.
     PlainNpy,
     /// Something else.
@@ -97,8 +102,12 @@ pub fn detect(path: &Path) -> Result<FileKind> {
     use std::io::{Read, Seek, SeekFrom};
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = f.metadata().map_err(|e| Error::io(path, e))?.len();
-    let mut head = [0u8; 6];
-    if len < 6 || f.read_exact(&mut head).is_err() || &head != npy::MAGIC {
+    let mut head = [0u8; 8];
+    let n = f.read(&mut head).map_err(|e| Error::io(path, e))?;
+    if n == 8 && &head == GMM_MAGIC {
+        return Ok(FileKind::GmmModel);
+    }
+    if n < 6 || &head[..6] != npy::MAGIC {
         return Ok(FileKind::Unknown);
     }
     if len < FOOTER_LEN as u64 {

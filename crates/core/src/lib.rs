@@ -13,6 +13,7 @@
 pub mod bcsdf;
 pub mod check;
 pub mod color;
+pub mod compare;
 pub mod error;
 pub mod file;
 pub mod frame;

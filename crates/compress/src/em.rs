@@ -1,0 +1,398 @@
+//! Weighted expectation-maximisation for 2D Gaussian mixtures on a slice's cells.
+//!
+//! As in the paper (after Kawamura 2008), every cell enters once, as its centre in the
+//! parameter domain with weight equal to its mass `f * Omega` (the integral of f over the
+//! cell, the same in any parameterisation: the Jacobian is in the coordinates, not the
+//! weight). Beyond the paper:
+//! - each cell also carries its own spread (a box of size `du x dp` has variances `du^2/12`,
+//!   `dp^2/12`), added to the M-step's second moments: EM on binned data, which also keeps a
+//!   component from collapsing onto one cell;
+//! - a covariance floor, correlation clamp and phi spread cap keep every covariance positive
+//!   definite;
+//! - phi is periodic: each point enters a component's sums at its image nearest the mean;
+//! - weighted k-means++ seeding (deterministic for a seed), log-sum-exp responsibilities,
+//!   re-seeding of empty components at the worst-explained cell, and a stopping test on the
+//!   relative change of the weighted log-likelihood.
+
+use crate::gaussian::{wrap_diff, Gauss2, Param, Prepared};
+use rand::{RngExt, SeedableRng};
+use std::f64::consts::{PI, TAU};
+
+/// One weighted data point: a cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point {
+    /// Cell centre in domain coordinates.
+    pub x: [f64; 2],
+    /// Cell mass `f * Omega` (any non-negative weight).
+    pub w: f64,
+    /// The cell's own variance along each coordinate (`size^2 / 12`).
+    pub spread: [f64; 2],
+}
+
+/// Settings of one fit.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EmSettings {
+    /// Number of components K.
+    pub components: usize,
+    /// Iteration limit.
+    pub max_iter: usize,
+    /// Stop when the weighted mean log-likelihood changes by less than this.
+    pub tol: f64,
+    /// Seed of the k-means++ initialisation.
+    pub seed: u64,
+    /// The table's cell size `(d theta, d phi)` in radians: no component may be narrower than
+    /// half a cell (its standard deviation at its own position), since a table cannot resolve
+    /// narrower detail and a narrower component would fit cell averages as a comb of spikes.
+    pub cell: [f64; 2],
+    /// The parameter domain.
+    pub param: Param,
+}
+
+/// A fitted mixture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mixture {
+    /// Component weights (sum 1, or all 0 for an empty slice).
+    pub weights: Vec<f64>,
+    /// Components.
+    pub gauss: Vec<Gauss2>,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Weighted mean log-likelihood at the end.
+    pub log_likelihood: f64,
+    /// Whether the stopping test was met before `max_iter`.
+    pub converged: bool,
+}
+
+/// Reusable buffers (responsibilities), so repeated fits allocate nothing.
+#[derive(Default)]
+pub struct EmScratch {
+    resp: Vec<f64>,
+}
+
+struct Comp {
+    g: Prepared,
+    log_w: f64,
+}
+
+fn prepare(g: &Gauss2, w: f64, param: Param) -> Comp {
+    Comp {
+        g: Prepared::untruncated(g, param),
+        log_w: w.max(1e-300).ln(),
+    }
+}
+
+#[inline]
+fn delta(x: [f64; 2], mean: [f64; 2], wraps: bool) -> [f64; 2] {
+    let dp = x[1] - mean[1];
+    [x[0] - mean[0], if wraps { wrap_diff(dp) } else { dp }]
+}
+
+#[inline]
+fn log_weighted_density(c: &Comp, x: [f64; 2]) -> f64 {
+    c.log_w + c.g.log_density(x)
+}
+
+/// The smallest variances of a component at `mean`: half a cell's width, squared, in each
+/// coordinate (in cos t the cell width shrinks as `sin t`, down to the polar cell's).
+fn floor_at(mean: [f64; 2], s: &EmSettings) -> [f64; 2] {
+    let [dt, dp] = s.cell;
+    let du = match s.param {
+        Param::CosTheta => (dt * (1.0 - mean[0] * mean[0]).max(0.0).sqrt()).max(1.0 - dt.cos()),
+        Param::ThetaPhi | Param::ThetaPhiWrapped => dt,
+    };
+    [0.25 * du * du, 0.25 * dp * dp]
+}
+
+/// Makes a covariance valid: floor on the variances, correlation within 0.99, phi spread at
+/// most pi (so that a wrapped component stays a lobe, not a band).
+fn regularise(cov: [f64; 3], floor: [f64; 2], wraps: bool) -> [f64; 3] {
+    let mut a = if cov[0].is_finite() {
+        cov[0].max(floor[0])
+    } else {
+        floor[0]
+    };
+    let mut c = if cov[2].is_finite() {
+        cov[2].max(floor[1])
+    } else {
+        floor[1]
+    };
+    if wraps {
+        // Beyond sd = 5 a wrapped normal is uniform to 1e-5: no need for more.
+        c = c.min(25.0);
+    }
+    a = a.max(1e-12);
+    let lim = 0.99 * (a * c).sqrt();
+    let b = if cov[1].is_finite() {
+        cov[1].clamp(-lim, lim)
+    } else {
+        0.0
+    };
+    [a, b, c]
+}
+
+/// The mean phi spread of the cells, weighted by component j's share (added to the circular
+/// variance as the M-step adds it to the linear one).
+fn p_spread_mean(points: &[Point], resp: &[f64], j: usize, k: usize, n: f64) -> f64 {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| p.w * resp[i * k + j] * p.spread[1])
+        .sum::<f64>()
+        / n
+}
+
+/// Weighted k-means++ seeds: the first centre drawn by weight, each next by weight times the
+/// squared (scaled) distance to the nearest chosen centre.
+fn seeds(
+    points: &[Point],
+    k: usize,
+    wraps: bool,
+    scale: [f64; 2],
+    rng: &mut rand_pcg::Pcg64Mcg,
+) -> Vec<[f64; 2]> {
+    let mut centres: Vec<[f64; 2]> = Vec::with_capacity(k);
+    let mut d2: Vec<f64> = vec![f64::INFINITY; points.len()];
+    for _ in 0..k {
+        let score = |i: usize| {
+            if centres.is_empty() {
+                points[i].w
+            } else {
+                points[i].w * d2[i]
+            }
+        };
+        let total: f64 = (0..points.len()).map(score).sum();
+        let pick = if total > 0.0 {
+            let mut t = rng.random::<f64>() * total;
+            let mut chosen = points.len() - 1;
+            for i in 0..points.len() {
+                t -= score(i);
+                if t <= 0.0 {
+                    chosen = i;
+                    break;
+                }
+            }
+            chosen
+        } else {
+            // All remaining mass sits on chosen centres: reuse the heaviest point.
+            (0..points.len())
+                .max_by(|&a, &b| points[a].w.total_cmp(&points[b].w))
+                .unwrap_or(0)
+        };
+        let c = points[pick].x;
+        centres.push(c);
+        for (i, p) in points.iter().enumerate() {
+            let d = delta(p.x, c, wraps);
+            let dist = d[0] * d[0] / scale[0] + d[1] * d[1] / scale[1];
+            d2[i] = d2[i].min(dist);
+        }
+    }
+    centres
+}
+
+/// Fits a K-component mixture to weighted points. Points of zero weight are ignored; an
+/// empty or all-zero input gives all-zero weights. Deterministic for `settings.seed`.
+pub fn fit(points: &[Point], settings: &EmSettings, scratch: &mut EmScratch) -> Mixture {
+    let k = settings.components.max(1);
+    let wraps = settings.param.wraps();
+    let total: f64 = points.iter().map(|p| p.w.max(0.0)).sum();
+    if points.is_empty() || total <= 0.0 || !total.is_finite() {
+        let g = Gauss2 {
+            mean: [0.0, PI],
+            cov: [1.0, 0.0, 1.0],
+        };
+        return Mixture {
+            weights: vec![0.0; k],
+            gauss: vec![g; k],
+            iterations: 0,
+            log_likelihood: 0.0,
+            converged: true,
+        };
+    }
+    let inv_total = 1.0 / total;
+    // Data spread, for seeding distances and the initial covariances.
+    let mut m = [0.0; 2];
+    let ref_phi = points
+        .iter()
+        .max_by(|a, b| a.w.total_cmp(&b.w))
+        .map(|p| p.x[1])
+        .unwrap_or(PI);
+    for p in points {
+        let d = delta(p.x, [0.0, ref_phi], wraps);
+        m[0] += p.w * inv_total * d[0];
+        m[1] += p.w * inv_total * d[1];
+    }
+    let mut var = [0.0; 2];
+    for p in points {
+        let d = delta(p.x, [m[0], ref_phi + m[1]], wraps);
+        var[0] += p.w * inv_total * (d[0] * d[0] + p.spread[0]);
+        var[1] += p.w * inv_total * (d[1] * d[1] + p.spread[1]);
+    }
+    let global_floor = floor_at([0.0, 0.0], settings);
+    let var = [var[0].max(global_floor[0]), var[1].max(global_floor[1])];
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(settings.seed);
+    let centres = seeds(points, k, wraps, var, &mut rng);
+    let kf = k as f64;
+    let mut gauss: Vec<Gauss2> = centres
+        .iter()
+        .map(|&c| Gauss2 {
+            mean: c,
+            cov: regularise(
+                [var[0] / kf, 0.0, var[1] / kf],
+                floor_at(c, settings),
+                wraps,
+            ),
+        })
+        .collect();
+    let mut weights = vec![1.0 / kf; k];
+    scratch.resp.resize(points.len() * k, 0.0);
+    let mut comps: Vec<Comp> = Vec::with_capacity(k);
+    let mut prev_ll = f64::NEG_INFINITY;
+    let (mut iterations, mut converged, mut ll) = (0, false, f64::NEG_INFINITY);
+    while iterations < settings.max_iter {
+        iterations += 1;
+        comps.clear();
+        comps.extend(
+            gauss
+                .iter()
+                .zip(&weights)
+                .map(|(g, &w)| prepare(g, w, settings.param)),
+        );
+        // E-step with log-sum-exp; accumulate the weighted log-likelihood.
+        ll = 0.0;
+        let mut worst = (f64::INFINITY, 0usize);
+        for (i, p) in points.iter().enumerate() {
+            let r = &mut scratch.resp[i * k..(i + 1) * k];
+            let mut mx = f64::NEG_INFINITY;
+            for (j, c) in comps.iter().enumerate() {
+                let v = log_weighted_density(c, p.x);
+                r[j] = v;
+                mx = mx.max(v);
+            }
+            let mut s = 0.0;
+            for v in r.iter_mut() {
+                *v = (*v - mx).exp();
+                s += *v;
+            }
+            let inv = 1.0 / s;
+            r.iter_mut().for_each(|v| *v *= inv);
+            let lp = mx + s.ln();
+            ll += p.w * inv_total * lp;
+            if p.w > 0.0 && lp < worst.0 {
+                worst = (lp, i);
+            }
+        }
+        // M-step, centred on the current means (phi images nearest each mean).
+        for j in 0..k {
+            let mean = gauss[j].mean;
+            let (mut n, mut s1, mut s2) = (0.0, [0.0; 2], [0.0; 3]);
+            let (mut cs, mut sn) = (0.0, 0.0);
+            for (i, p) in points.iter().enumerate() {
+                let wr = p.w * scratch.resp[i * k + j];
+                if wr == 0.0 {
+                    continue;
+                }
+                let d = delta(p.x, mean, wraps);
+                n += wr;
+                s1[0] += wr * d[0];
+                s1[1] += wr * d[1];
+                s2[0] += wr * (d[0] * d[0] + p.spread[0]);
+                s2[1] += wr * d[0] * d[1];
+                s2[2] += wr * (d[1] * d[1] + p.spread[1]);
+                if wraps {
+                    cs += wr * d[1].cos();
+                    sn += wr * d[1].sin();
+                }
+            }
+            if n <= 1e-12 * total {
+                // Empty: re-seed at the worst-explained cell.
+                let c = points[worst.1].x;
+                let f = floor_at(c, settings);
+                gauss[j] = Gauss2 {
+                    mean: c,
+                    cov: regularise([f[0] * 4.0, 0.0, f[1] * 4.0], f, wraps),
+                };
+                weights[j] = 1e-3;
+                continue;
+            }
+            let mu = [s1[0] / n, s1[1] / n];
+            let mut cov = [
+                s2[0] / n - mu[0] * mu[0],
+                s2[1] / n - mu[0] * mu[1],
+                s2[2] / n - mu[1] * mu[1],
+            ];
+            if wraps {
+                // On the circle the linear variance of wrapped differences saturates at pi^2/3;
+                // the wrapped normal's own estimate is -2 ln R (mean resultant length R).
+                let r = ((cs * cs + sn * sn).sqrt() / n).clamp(1e-12, 1.0);
+                let circ = -2.0 * r.ln() + p_spread_mean(points, &scratch.resp, j, k, n);
+                if circ > cov[2] {
+                    cov[2] = circ;
+                }
+            }
+            let mut new_mean = [mean[0] + mu[0], mean[1] + mu[1]];
+            if wraps {
+                let (lo, hi) = settings.param.bounds();
+                new_mean[1] = new_mean[1].rem_euclid(TAU);
+                new_mean[0] = new_mean[0].clamp(lo, hi);
+            }
+            gauss[j] = Gauss2 {
+                mean: new_mean,
+                cov: regularise(cov, floor_at(new_mean, settings), wraps),
+            };
+            weights[j] = n * inv_total;
+        }
+        let sw: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= sw);
+        if (ll - prev_ll).abs() <= settings.tol * ll.abs().max(1.0) {
+            converged = true;
+            break;
+        }
+        prev_ll = ll;
+    }
+    Mixture {
+        weights,
+        gauss,
+        iterations,
+        log_likelihood: ll,
+        converged,
+    }
+}
+
+/// Responsibilities of the final mixture at each point (for per-channel weights): calls
+/// `visit(point index, responsibilities)` for every point, including zero-weight ones.
+pub fn responsibilities(
+    points: &[Point],
+    mix: &Mixture,
+    param: Param,
+    mut visit: impl FnMut(usize, &[f64]),
+) {
+    let comps: Vec<Comp> = mix
+        .gauss
+        .iter()
+        .zip(&mix.weights)
+        .map(|(g, &w)| prepare(g, w, param))
+        .collect();
+    let mut r = vec![0.0; comps.len()];
+    for (i, p) in points.iter().enumerate() {
+        let mut mx = f64::NEG_INFINITY;
+        for (j, c) in comps.iter().enumerate() {
+            r[j] = if mix.weights[j] > 0.0 {
+                log_weighted_density(c, p.x)
+            } else {
+                f64::NEG_INFINITY
+            };
+            mx = mx.max(r[j]);
+        }
+        if !mx.is_finite() {
+            r.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            let mut s = 0.0;
+            for v in r.iter_mut() {
+                *v = (*v - mx).exp();
+                s += *v;
+            }
+            r.iter_mut().for_each(|v| *v /= s);
+        }
+        visit(i, &r);
+    }
+}

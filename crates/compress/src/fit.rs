@@ -1,0 +1,309 @@
+//! Fitting a table: one weighted EM per stored incoming node, in parallel.
+
+use crate::em::{self, EmScratch, EmSettings, Point};
+use crate::gaussian::Param;
+use crate::model::{GmmModel, ModelMeta, StoredComponent, MODEL_FORMAT_VERSION};
+use filum_core::{check, Error, Result, Table};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Which symmetries of the table to exploit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Symmetry {
+    /// Detect each symmetry from the table (`mirror_nrmse`, `circular_nrmse` below 1e-3).
+    #[default]
+    Auto,
+    /// Store every node.
+    None,
+    /// Only the z-mirror symmetry.
+    Mirror,
+    /// Only the circular (azimuthal) symmetry.
+    Circular,
+    /// Both.
+    Both,
+}
+
+/// Options of [`fit_table`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitOptions {
+    /// Components per node.
+    pub components: usize,
+    /// Spacing of the incoming nodes in degrees (None: the table's resolution).
+    pub incoming_res: Option<f64>,
+    /// Parameter domain.
+    pub param: Param,
+    /// Symmetries to exploit.
+    pub symmetry: Symmetry,
+    /// Seed of the initialisation (each node's seed is derived from it and the node).
+    pub seed: u64,
+    /// EM iteration limit.
+    pub max_iter: usize,
+    /// EM stopping tolerance on the weighted mean log-likelihood.
+    pub tol: f64,
+    /// Cells lighter than this fraction of the heaviest cell of their slice are left out of
+    /// EM (they still count in the per-channel weights, so the albedo is kept).
+    pub skip: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            components: 8,
+            incoming_res: None,
+            param: Param::ThetaPhiWrapped,
+            symmetry: Symmetry::Auto,
+            seed: 1,
+            max_iter: 200,
+            tol: 1e-6,
+            skip: 1e-5,
+        }
+    }
+}
+
+/// What a fit did.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitReport {
+    /// Whether the z-mirror symmetry was used, and the table's `mirror_nrmse`.
+    pub mirror: bool,
+    /// The table's `mirror_nrmse`.
+    pub mirror_nrmse: f64,
+    /// Whether the circular symmetry was used.
+    pub circular: bool,
+    /// The table's `circular_nrmse`.
+    pub circular_nrmse: f64,
+    /// Nodes fitted.
+    pub nodes: usize,
+    /// Mean EM iterations per node.
+    pub iterations_mean: f64,
+    /// Fraction of nodes whose EM met the stopping test.
+    pub converged_fraction: f64,
+    /// Largest fraction of a slice's mass left out of EM by `skip`.
+    pub skipped_mass_max: f64,
+    /// Seconds spent fitting.
+    pub seconds: f64,
+}
+
+/// Node positions: for each wanted node angle, the centre of the nearest table cell.
+fn node_positions(n_nodes: usize, span: f64, cells: usize) -> Vec<(usize, f64)> {
+    let d = span / cells as f64;
+    (0..n_nodes)
+        .map(|i| {
+            let want = (i as f64 + 0.5) * span / n_nodes as f64;
+            let cell = ((want / d).round() as i64 - 1).clamp(0, cells as i64 - 1) as usize;
+            // The cell whose centre is nearest `want` (ties to the lower one).
+            let best = [cell, (cell + 1).min(cells - 1)]
+                .into_iter()
+                .min_by(|&a, &b| {
+                    ((a as f64 + 0.5) * d - want)
+                        .abs()
+                        .total_cmp(&((b as f64 + 0.5) * d - want).abs())
+                })
+                .unwrap();
+            (best, (best as f64 + 0.5) * d)
+        })
+        .collect()
+}
+
+/// Fits a Gaussian-mixture model to an RGB table.
+pub fn fit_table(
+    table: &Table,
+    opts: &FitOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<(GmmModel, FitReport)> {
+    let start = std::time::Instant::now();
+    if table.channels() != 3 {
+        return Err(Error::input(format!(
+            "fitting needs an RGB table; this one has {} channels",
+            table.channels()
+        )));
+    }
+    if opts.components == 0 || opts.components > 64 {
+        return Err(Error::input(format!(
+            "--components {}: must be in 1..=64",
+            opts.components
+        )));
+    }
+    let g = table.grid();
+    let res_in = opts.incoming_res.unwrap_or(g.res_deg());
+    let n_theta_nodes = filum_core::Grid::from_res_deg(res_in)
+        .map_err(|e| Error::input(format!("--incoming-res: {e}")))?
+        .n_theta;
+    if n_theta_nodes > g.n_theta {
+        return Err(Error::input(format!(
+            "--incoming-res {res_in}: finer than the table's {} degrees",
+            g.res_deg()
+        )));
+    }
+    let mirror_nrmse = check::mirror_nrmse(table);
+    let circular_nrmse = check::circular_nrmse(table);
+    let (mirror, circular) = match opts.symmetry {
+        Symmetry::Auto => (mirror_nrmse < 1e-3, circular_nrmse < 1e-3),
+        Symmetry::None => (false, false),
+        Symmetry::Mirror => (true, false),
+        Symmetry::Circular => (false, true),
+        Symmetry::Both => (true, true),
+    };
+    let rows = node_positions(n_theta_nodes, PI, g.n_theta);
+    let cols = if circular {
+        vec![(0, g.dphi() * 0.5)]
+    } else {
+        node_positions(2 * n_theta_nodes, 2.0 * PI, g.n_phi)
+    };
+    let mut node_theta: Vec<f64> = rows.iter().map(|r| r.1).collect();
+    if mirror {
+        // Logical rows past the middle are mirror images of stored ones.
+        let n = node_theta.len();
+        for i in n.div_ceil(2)..n {
+            node_theta[i] = PI - node_theta[n - 1 - i];
+        }
+    }
+    let stored_rows = if mirror {
+        n_theta_nodes.div_ceil(2)
+    } else {
+        n_theta_nodes
+    };
+    let k = opts.components;
+    let param = opts.param;
+    // Domain coordinates, spreads and solid angles of the outgoing cells.
+    let cell_geom: Vec<([f64; 2], [f64; 2], f64)> = (0..g.cells())
+        .map(|ko| {
+            let (i, j) = (ko / g.n_phi, ko % g.n_phi);
+            let (ta, tb) = g.theta_bounds(i);
+            let phi = (j as f64 + 0.5) * g.dphi();
+            let sp = g.dphi() * g.dphi() / 12.0;
+            match param {
+                Param::CosTheta => (
+                    [0.5 * (ta.cos() + tb.cos()), phi],
+                    [(ta.cos() - tb.cos()).powi(2) / 12.0, sp],
+                    g.cell_solid_angle(i),
+                ),
+                Param::ThetaPhi | Param::ThetaPhiWrapped => (
+                    [0.5 * (ta + tb), phi],
+                    [g.dtheta() * g.dtheta() / 12.0, sp],
+                    g.cell_solid_angle(i),
+                ),
+            }
+        })
+        .collect();
+    let nodes: Vec<(usize, usize)> = (0..stored_rows)
+        .flat_map(|r| (0..cols.len()).map(move |c| (r, c)))
+        .collect();
+    struct NodeFit {
+        comps: Vec<StoredComponent>,
+        iterations: usize,
+        converged: bool,
+        skipped: f64,
+    }
+    let fits: Vec<NodeFit> = nodes
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || {
+                (
+                    EmScratch::default(),
+                    Vec::<Point>::with_capacity(g.cells()),
+                    Vec::<usize>::with_capacity(g.cells()),
+                )
+            },
+            |(scratch, points, index), (n, &(r, c))| {
+                let ki = rows[r].0 * g.n_phi + cols[c].0;
+                let s = table.slice_flat(ki);
+                let mass = |ko: usize, ch: usize| s[ko * 3 + ch] as f64 * cell_geom[ko].2;
+                let mean_mass = |ko: usize| (mass(ko, 0) + mass(ko, 1) + mass(ko, 2)) / 3.0;
+                let max_w = (0..g.cells()).map(mean_mass).fold(0.0, f64::max);
+                points.clear();
+                index.clear();
+                let (mut total, mut skipped) = (0.0, 0.0);
+                for ko in 0..g.cells() {
+                    let w = mean_mass(ko);
+                    total += w;
+                    if w > opts.skip * max_w && w > 0.0 {
+                        points.push(Point {
+                            x: cell_geom[ko].0,
+                            w,
+                            spread: cell_geom[ko].1,
+                        });
+                        index.push(ko);
+                    } else {
+                        skipped += w;
+                    }
+                }
+                let settings = EmSettings {
+                    components: k,
+                    max_iter: opts.max_iter,
+                    tol: opts.tol,
+                    seed: opts.seed ^ ((n as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
+                    cell: [g.dtheta(), g.dphi()],
+                    param,
+                };
+                let mix = em::fit(points, &settings, scratch);
+                // Per-channel weights: every cell's mass (skipped ones too) by responsibility.
+                let all: Vec<Point> = (0..g.cells())
+                    .map(|ko| Point {
+                        x: cell_geom[ko].0,
+                        w: mean_mass(ko),
+                        spread: cell_geom[ko].1,
+                    })
+                    .collect();
+                let mut a = vec![[0.0f64; 3]; k];
+                em::responsibilities(&all, &mix, param, |ko, r| {
+                    for (j, rj) in r.iter().enumerate() {
+                        for ch in 0..3 {
+                            a[j][ch] += mass(ko, ch) * rj;
+                        }
+                    }
+                });
+                let comps = (0..k)
+                    .map(|j| {
+                        let gs = &mix.gauss[j];
+                        StoredComponent {
+                            a: [a[j][0] as f32, a[j][1] as f32, a[j][2] as f32],
+                            mean: [gs.mean[0] as f32, gs.mean[1] as f32],
+                            cov: [gs.cov[0] as f32, gs.cov[1] as f32, gs.cov[2] as f32],
+                        }
+                    })
+                    .collect();
+                progress(1);
+                NodeFit {
+                    comps,
+                    iterations: mix.iterations,
+                    converged: mix.converged,
+                    skipped: if total > 0.0 { skipped / total } else { 0.0 },
+                }
+            },
+        )
+        .collect();
+    let report = FitReport {
+        mirror,
+        mirror_nrmse,
+        circular,
+        circular_nrmse,
+        nodes: fits.len(),
+        iterations_mean: fits.iter().map(|f| f.iterations as f64).sum::<f64>()
+            / fits.len().max(1) as f64,
+        converged_fraction: fits.iter().filter(|f| f.converged).count() as f64
+            / fits.len().max(1) as f64,
+        skipped_mass_max: fits.iter().map(|f| f.skipped).fold(0.0, f64::max),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    let meta = ModelMeta {
+        format_version: MODEL_FORMAT_VERSION,
+        filum_version: env!("CARGO_PKG_VERSION").to_string(),
+        components: k,
+        param,
+        incoming_res_deg: res_in,
+        node_theta,
+        node_phi: cols.iter().map(|c| c.1).collect(),
+        mirror,
+        circular,
+        colour: "shared lobes, per-channel component weights".into(),
+        source: serde_json::to_value(table.meta()).expect("table metadata serialises"),
+        fit: serde_json::json!({ "options": opts, "report": &report }),
+    };
+    let comps: Vec<StoredComponent> = fits.into_iter().flat_map(|f| f.comps).collect();
+    let model = GmmModel::new(meta, comps)
+        .map_err(|e| Error::input(format!("fit produced an invalid model: {e}")))?;
+    Ok((model, report))
+}

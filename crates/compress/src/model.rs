@@ -1,0 +1,399 @@
+//! The compact BCSDF: one Gaussian mixture over outgoing directions per incoming node,
+//! interpolated between nodes, behind the common `Bcsdf` interface.
+//!
+//! **Colour.** The components (means, covariances) are shared by the three channels, and each
+//! channel has its own component weights `a[k][c]` (the channel's cell masses distributed by
+//! the fitted responsibilities), so a white R lobe and a dyed TT lobe keep their own colours.
+//! `f_c(wo) = sum_k a[k][c] N_k(wo)`; the sampling pdf uses the channel means of `a`, so it is
+//! exactly proportional to the channel mean of f. The weights of a node sum to its table
+//! cell's albedo, per channel.
+//!
+//! **Interpolation.** Nodes sit at the incoming cells they were fitted on; `wi` blends the two
+//! nearest theta rows (and the two nearest phi columns) with linear weights `b_n`. Then
+//! `f = sum_n b_n f_n`, `pdf = sum_n beta_n pdf_n` with `beta_n ∝ b_n albedo_n`, and sampling
+//! picks a node with probability `beta_n`, a component, then a point: `eval`, `pdf` and `sample`
+//! are continuous in `wi` and the pdf is exact.
+//!
+//! **Symmetries.** With the z-mirror symmetry only theta_i <= 90 degrees is stored (the other
+//! half reads its mirror node at `u -> -u`); for a circular fiber one phi column is stored and
+//! `wo` is rotated by `phi_ref - phi_i`.
+
+use crate::gaussian::{Gauss2, Param, Prepared};
+use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// One stored component: per-channel weights, mean and covariance in domain coordinates.
+#[repr(C)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable, Serialize, Deserialize,
+)]
+pub struct StoredComponent {
+    /// Weight per channel (these sum, over a node's components, to the node's albedo).
+    pub a: [f32; 3],
+    /// Mean `(u or t, phi)`.
+    pub mean: [f32; 2],
+    /// Covariance `[xx, xy, yy]`.
+    pub cov: [f32; 3],
+}
+
+/// Metadata of a model (stored as JSON in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelMeta {
+    /// Version of the model format.
+    pub format_version: u32,
+    /// Version of filum that wrote it.
+    pub filum_version: String,
+    /// Components per node K.
+    pub components: usize,
+    /// Parameter domain.
+    pub param: Param,
+    /// Nominal spacing of the incoming nodes, degrees.
+    pub incoming_res_deg: f64,
+    /// Theta of each logical node row over [0, pi] (radians), ascending.
+    pub node_theta: Vec<f64>,
+    /// Phi of each node column (radians), ascending; one entry for a circular fiber.
+    pub node_phi: Vec<f64>,
+    /// Whether the z-mirror symmetry is used (only the rows with theta <= 90 are stored).
+    pub mirror: bool,
+    /// Whether the fiber is circular (one stored column, `wo` rotated).
+    pub circular: bool,
+    /// How colour is represented.
+    pub colour: String,
+    /// The source table's metadata.
+    pub source: serde_json::Value,
+    /// Fit settings and figures.
+    pub fit: serde_json::Value,
+}
+
+/// Current model format version.
+pub const MODEL_FORMAT_VERSION: u32 = 1;
+
+impl ModelMeta {
+    /// Stored theta rows (half the logical rows, rounded up, with the mirror symmetry).
+    pub fn stored_rows(&self) -> usize {
+        let n = self.node_theta.len();
+        if self.mirror {
+            n.div_ceil(2)
+        } else {
+            n
+        }
+    }
+
+    /// Stored nodes.
+    pub fn stored_nodes(&self) -> usize {
+        self.stored_rows() * self.node_phi.len()
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Tap {
+    node: usize,
+    flip: bool,
+    rot: f64,
+    b: f64,
+}
+
+/// A Gaussian-mixture BCSDF.
+pub struct GmmModel {
+    meta: ModelMeta,
+    comps: Vec<StoredComponent>,
+    prepared: Vec<Prepared>,
+    /// Per component: its share of the node's channel-mean weight (pdf mixture weight).
+    pdf_w: Vec<f64>,
+    /// Per stored node: albedo per channel and its channel mean.
+    node_albedo: Vec<[f64; 3]>,
+    node_mean: Vec<f64>,
+}
+
+impl std::fmt::Debug for GmmModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GmmModel")
+            .field("meta", &self.meta)
+            .field("components", &self.comps.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl GmmModel {
+    /// A model from its metadata and components (`stored_nodes * components` of them).
+    pub fn new(meta: ModelMeta, comps: Vec<StoredComponent>) -> Result<Self, String> {
+        let k = meta.components;
+        if k == 0 {
+            return Err("components must be at least 1".into());
+        }
+        if meta.node_theta.is_empty() || meta.node_phi.is_empty() {
+            return Err("node_theta and node_phi must not be empty".into());
+        }
+        if meta.node_theta.windows(2).any(|w| w[1] <= w[0])
+            || meta.node_phi.windows(2).any(|w| w[1] <= w[0])
+        {
+            return Err("node_theta and node_phi must ascend".into());
+        }
+        if meta.circular != (meta.node_phi.len() == 1) {
+            return Err("a circular model has exactly one phi node".into());
+        }
+        let want = meta.stored_nodes() * k;
+        if comps.len() != want {
+            return Err(format!(
+                "{} components stored, the metadata needs {want}",
+                comps.len()
+            ));
+        }
+        let mut prepared = Vec::with_capacity(comps.len());
+        let mut pdf_w = Vec::with_capacity(comps.len());
+        let mut node_albedo = Vec::with_capacity(meta.stored_nodes());
+        let mut node_mean = Vec::with_capacity(meta.stored_nodes());
+        for (n, node) in comps.chunks(k).enumerate() {
+            let mut alb = [0.0f64; 3];
+            for (i, c) in node.iter().enumerate() {
+                let g = Gauss2 {
+                    mean: [c.mean[0] as f64, c.mean[1] as f64],
+                    cov: [c.cov[0] as f64, c.cov[1] as f64, c.cov[2] as f64],
+                };
+                if !g.is_valid() || c.a.iter().any(|a| !(a.is_finite() && *a >= 0.0)) {
+                    return Err(format!("node {n}, component {i}: invalid values {c:?}"));
+                }
+                prepared.push(Prepared::new(&g, meta.param));
+                for ch in 0..3 {
+                    alb[ch] += c.a[ch] as f64;
+                }
+            }
+            let mean = (alb[0] + alb[1] + alb[2]) / 3.0;
+            for c in node {
+                let m = (c.a[0] + c.a[1] + c.a[2]) as f64 / 3.0;
+                pdf_w.push(if mean > 0.0 { m / mean } else { 0.0 });
+            }
+            node_albedo.push(alb);
+            node_mean.push(mean);
+        }
+        Ok(GmmModel {
+            meta,
+            comps,
+            prepared,
+            pdf_w,
+            node_albedo,
+            node_mean,
+        })
+    }
+
+    /// Metadata.
+    pub fn meta(&self) -> &ModelMeta {
+        &self.meta
+    }
+
+    /// Stored components, node-major.
+    pub fn components(&self) -> &[StoredComponent] {
+        &self.comps
+    }
+
+    /// Bytes the model holds in memory (components, prepared forms, per-node sums).
+    pub fn memory_bytes(&self) -> usize {
+        self.comps.len()
+            * (std::mem::size_of::<StoredComponent>() + std::mem::size_of::<Prepared>() + 8)
+            + self.node_albedo.len() * 32
+    }
+
+    fn logical_row(&self, i: usize) -> (usize, bool) {
+        let n = self.meta.node_theta.len();
+        if self.meta.mirror && i >= n.div_ceil(2) {
+            (n - 1 - i, true)
+        } else {
+            (i, false)
+        }
+    }
+
+    fn taps(&self, wi: Dir, out: &mut [Tap; 4]) -> usize {
+        let nt = &self.meta.node_theta;
+        let (rows, rw): ([usize; 2], [f64; 2]) = {
+            let t = wi.theta;
+            if t <= nt[0] {
+                ([0, 0], [1.0, 0.0])
+            } else if t >= nt[nt.len() - 1] {
+                ([nt.len() - 1, 0], [1.0, 0.0])
+            } else {
+                let i = nt.partition_point(|&x| x <= t) - 1;
+                let f = (t - nt[i]) / (nt[i + 1] - nt[i]);
+                ([i, i + 1], [1.0 - f, f])
+            }
+        };
+        let np = &self.meta.node_phi;
+        let (cols, cw, rot): ([usize; 2], [f64; 2], f64) = if self.meta.circular {
+            ([0, 0], [1.0, 0.0], np[0] - wi.phi)
+        } else {
+            let n = np.len();
+            let p = wi.phi;
+            // Periodic neighbours: the last node below p (or the last node, wrapping).
+            let j = np.partition_point(|&x| x <= p);
+            let (j0, j1) = if j == 0 || j == n {
+                (n - 1, 0)
+            } else {
+                (j - 1, j)
+            };
+            let span = (np[j1] - np[j0]).rem_euclid(2.0 * PI);
+            let off = (p - np[j0]).rem_euclid(2.0 * PI);
+            let f = if span > 0.0 { off / span } else { 0.0 };
+            ([j0, j1], [1.0 - f, f], 0.0)
+        };
+        let ncol = np.len();
+        let mut count = 0;
+        for a in 0..2 {
+            if rw[a] == 0.0 {
+                continue;
+            }
+            let (row, flip) = self.logical_row(rows[a]);
+            for c in 0..2 {
+                if cw[c] == 0.0 {
+                    continue;
+                }
+                out[count] = Tap {
+                    node: row * ncol + cols[c],
+                    flip,
+                    rot,
+                    b: rw[a] * cw[c],
+                };
+                count += 1;
+            }
+        }
+        count
+    }
+
+    #[inline]
+    fn coords(&self, tap: &Tap, wo: Dir) -> ([f64; 2], f64) {
+        let theta = if tap.flip { PI - wo.theta } else { wo.theta };
+        let phi = (wo.phi + tap.rot).rem_euclid(2.0 * PI);
+        (
+            self.meta.param.coords(theta, phi),
+            self.meta.param.jacobian(theta),
+        )
+    }
+
+    /// `(f per channel, pdf)` at `wo` for the taps of `wi`.
+    fn eval_pdf(&self, taps: &[Tap], wo: Dir) -> (Rgb, f64) {
+        let k = self.meta.components;
+        let mut f = [0.0f64; 3];
+        let (mut pdf, mut beta_sum) = (0.0, 0.0);
+        for t in taps {
+            let (x, jac) = self.coords(t, wo);
+            let base = t.node * k;
+            let mut nf = [0.0f64; 3];
+            let mut np = 0.0;
+            for i in 0..k {
+                let d = self.prepared[base + i].density(x);
+                let a = &self.comps[base + i].a;
+                nf[0] += a[0] as f64 * d;
+                nf[1] += a[1] as f64 * d;
+                nf[2] += a[2] as f64 * d;
+                np += self.pdf_w[base + i] * d;
+            }
+            for c in 0..3 {
+                f[c] += t.b * nf[c] / jac;
+            }
+            let beta = t.b * self.node_mean[t.node];
+            pdf += beta * np / jac;
+            beta_sum += beta;
+        }
+        let pdf = if beta_sum > 0.0 { pdf / beta_sum } else { 0.0 };
+        (Rgb([f[0] as f32, f[1] as f32, f[2] as f32]), pdf)
+    }
+}
+
+/// Picks the bin of `weights` holding `v` (in units of the weights) and returns it with `v`
+/// remapped to [0, 1) inside it; rounding past the end picks the last bin of positive weight.
+fn pick(weights: impl Iterator<Item = f64> + Clone, mut v: f64) -> (usize, f64) {
+    let mut last = (0usize, 1.0f64);
+    for (i, w) in weights.enumerate() {
+        if w <= 0.0 {
+            continue;
+        }
+        if v < w {
+            return (i, (v / w).clamp(0.0, 1.0 - f64::EPSILON));
+        }
+        v -= w;
+        last = (i, w);
+    }
+    (last.0, 1.0 - f64::EPSILON)
+}
+
+impl Bcsdf for GmmModel {
+    fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
+        let mut taps = [Tap {
+            node: 0,
+            flip: false,
+            rot: 0.0,
+            b: 0.0,
+        }; 4];
+        let n = self.taps(wi, &mut taps);
+        self.eval_pdf(&taps[..n], wo).0
+    }
+
+    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError> {
+        if !self.meta.param.wraps() {
+            return Err(SampleError::Unsupported(
+                "the paper's plain (theta, phi) mixtures are not normalised on the sphere; fit with --param theta-phi-wrapped or cos-theta",
+            ));
+        }
+        let mut taps = [Tap {
+            node: 0,
+            flip: false,
+            rot: 0.0,
+            b: 0.0,
+        }; 4];
+        let n = self.taps(wi, &mut taps);
+        let taps = &taps[..n];
+        let total: f64 = taps.iter().map(|t| t.b * self.node_mean[t.node]).sum();
+        if total <= 0.0 {
+            return Err(SampleError::NoEnergy);
+        }
+        // Node, then component, from u[0] (remapped each time), then the point from the rest.
+        let betas = taps.iter().map(|t| t.b * self.node_mean[t.node]);
+        let (ti, mut v) = pick(betas, u[0] * total);
+        let tap = &taps[ti];
+        let k = self.meta.components;
+        let base = tap.node * k;
+        let (ci, vv) = pick(self.pdf_w[base..base + k].iter().copied(), v);
+        v = vv;
+        let chosen = base + ci;
+        let x = self.prepared[chosen].sample([v, u[1]]);
+        let theta = self.meta.param.theta(x[0]);
+        let theta = if tap.flip { PI - theta } else { theta };
+        let wo = Dir::new(theta, x[1] - tap.rot);
+        let (f, pdf) = self.eval_pdf(taps, wo);
+        if pdf <= 0.0 {
+            return Err(SampleError::NoEnergy);
+        }
+        Ok(BcsdfSample {
+            wo,
+            weight: f / pdf as f32,
+            pdf,
+        })
+    }
+
+    fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
+        let mut taps = [Tap {
+            node: 0,
+            flip: false,
+            rot: 0.0,
+            b: 0.0,
+        }; 4];
+        let n = self.taps(wi, &mut taps);
+        self.eval_pdf(&taps[..n], wo).1
+    }
+
+    fn albedo(&self, wi: Dir) -> Rgb {
+        let mut taps = [Tap {
+            node: 0,
+            flip: false,
+            rot: 0.0,
+            b: 0.0,
+        }; 4];
+        let n = self.taps(wi, &mut taps);
+        let mut a = [0.0f64; 3];
+        for t in &taps[..n] {
+            for c in 0..3 {
+                a[c] += t.b * self.node_albedo[t.node][c];
+            }
+        }
+        Rgb([a[0] as f32, a[1] as f32, a[2] as f32])
+    }
+}

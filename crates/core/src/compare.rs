@@ -1,0 +1,98 @@
+//! Error of any BCSDF against a reference table, with CONVENTIONS.md's metrics.
+//!
+//! The approximation is evaluated at the centre of every (incoming, outgoing) cell pair of the
+//! reference grid and compared with the reference's cell average:
+//! - `nrmse = sqrt(sum (g - f)^2 w / sum f^2 w)`, `w = Omega_I Omega_O`, all channels;
+//! - `nrmse_slice_mean`: the same per incoming cell, averaged over incoming cells;
+//! - `edge_nrmse`: the nrmse over the outgoing cells within `edge_deg` of the fiber axis
+//!   (`t_o < edge_deg` or `t_o > 180 - edge_deg`), where mixtures in (theta, phi) fail;
+//! - `seam_nrmse`: over the outgoing cells within `edge_deg` of `p_o = 0` (the phi seam).
+//!
+//! Sums run per incoming cell and are added in order: the same figures for any thread count.
+
+use crate::{Bcsdf, Table};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Errors of an approximation against a reference table.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ErrorReport {
+    /// Over all cells and channels.
+    pub nrmse: f64,
+    /// Per incoming cell, averaged.
+    pub nrmse_slice_mean: f64,
+    /// Over outgoing cells near the axis.
+    pub edge_nrmse: f64,
+    /// Over outgoing cells near phi = 0.
+    pub seam_nrmse: f64,
+    /// The edge width used, degrees.
+    pub edge_deg: f64,
+}
+
+/// Compares `approx` with the reference table (RGB, or one channel compared with the mean).
+pub fn compare(reference: &Table, approx: &dyn Bcsdf, edge_deg: f64) -> ErrorReport {
+    let g = reference.grid();
+    let c = reference.channels();
+    let edge = edge_deg.to_radians();
+    let per: Vec<[f64; 6]> = (0..g.cells())
+        .into_par_iter()
+        .map(|ki| {
+            let wi = g.cell_center(ki / g.n_phi, ki % g.n_phi);
+            let oi = g.cell_solid_angle(ki / g.n_phi);
+            let s = reference.slice_flat(ki);
+            // [num, den, edge num, edge den, seam num, seam den]
+            let mut acc = [0.0f64; 6];
+            for ko in 0..g.cells() {
+                let (to, po) = (ko / g.n_phi, ko % g.n_phi);
+                let wo = g.cell_center(to, po);
+                let w = oi * g.cell_solid_angle(to);
+                let v = approx.eval(wi, wo);
+                let is_edge = wo.theta < edge || wo.theta > std::f64::consts::PI - edge;
+                let is_seam = wo.phi < edge || wo.phi > std::f64::consts::TAU - edge;
+                for ch in 0..c {
+                    let f = s[ko * c + ch] as f64;
+                    let a = if c == 3 {
+                        v.0[ch] as f64
+                    } else {
+                        v.mean() as f64
+                    };
+                    let (e, r) = ((a - f) * (a - f) * w, f * f * w);
+                    acc[0] += e;
+                    acc[1] += r;
+                    if is_edge {
+                        acc[2] += e;
+                        acc[3] += r;
+                    }
+                    if is_seam {
+                        acc[4] += e;
+                        acc[5] += r;
+                    }
+                }
+            }
+            acc
+        })
+        .collect();
+    let mut tot = [0.0f64; 6];
+    let (mut slice_sum, mut slices) = (0.0, 0usize);
+    for a in &per {
+        for (t, v) in tot.iter_mut().zip(a) {
+            *t += v;
+        }
+        if a[1] > 0.0 {
+            slice_sum += (a[0] / a[1]).sqrt();
+            slices += 1;
+        }
+    }
+    let ratio = |n: f64, d: f64| if d > 0.0 { (n / d).sqrt() } else { 0.0 };
+    ErrorReport {
+        nrmse: ratio(tot[0], tot[1]),
+        nrmse_slice_mean: if slices > 0 {
+            slice_sum / slices as f64
+        } else {
+            0.0
+        },
+        edge_nrmse: ratio(tot[2], tot[3]),
+        seam_nrmse: ratio(tot[4], tot[5]),
+        edge_deg,
+    }
+}
