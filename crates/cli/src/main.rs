@@ -28,6 +28,12 @@ enum Command {
     Check(commands::check::Args),
     /// Picture one outgoing slice (theta_o by phi_o) as a false-colour heat map.
     Slice(commands::slice::Args),
+    /// Fit Gaussian mixtures to a table (the compact model); --sweep for rate-distortion.
+    Fit(commands::fit::Args),
+    /// Errors of a model or table against a reference table, with comparison pictures.
+    Compare(commands::compare::Args),
+    /// Write a model file as readable JSON.
+    Export(commands::export::Args),
     /// Spherical-harmonic spectra: error against SH levels for one or more tables.
     Sh(commands::sh::Args),
     /// Importance-sample outgoing directions for one incoming direction into an .npy file.
@@ -45,6 +51,9 @@ fn main() -> ExitCode {
         Command::Slice(a) => commands::slice::run(a),
         Command::Sample(a) => commands::sample::run(a),
         Command::Sh(a) => commands::sh::run(a),
+        Command::Fit(a) => commands::fit::run(a),
+        Command::Compare(a) => commands::compare::run(a),
+        Command::Export(a) => commands::export::run(a),
         Command::Demo(a) => commands::demo::run(a),
     };
     match result {

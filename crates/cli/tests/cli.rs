@@ -322,3 +322,109 @@ fn sh_reports_curves_for_one_and_several_tables() {
         "supports 1 to 18 levels",
     );
 }
+
+#[test]
+fn fit_compare_export_and_models_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = tabulate(
+        dir.path(),
+        "t",
+        &["--alpha", "1", "--sigma-a", "0.1,0.3,0.6"],
+    );
+    let ts = t.to_str().unwrap();
+    let m = dir.path().join("m.gmm");
+    let ms = m.to_str().unwrap();
+    let v = json(&filum(&[
+        "fit",
+        ts,
+        "--components",
+        "6",
+        "-o",
+        ms,
+        "--json",
+    ]));
+    for k in [
+        "bytes",
+        "nrmse",
+        "nrmse_slice_mean",
+        "edge_nrmse",
+        "seconds",
+        "components",
+        "compression_ratio",
+    ] {
+        assert!(v.get(k).is_some(), "fit --json lacks {k}");
+    }
+    assert_eq!(
+        v["bytes"].as_u64().unwrap(),
+        std::fs::metadata(&m).unwrap().len()
+    );
+    assert!(v["compression_ratio"].as_f64().unwrap() > 100.0);
+    assert!(v["nrmse"].as_f64().unwrap() < 0.2, "{}", v["nrmse"]);
+    // compare gives the same errors and writes the pictures.
+    let pics = dir.path().join("pics");
+    let c = json(&filum(&[
+        "compare",
+        ts,
+        ms,
+        "--plot",
+        pics.to_str().unwrap(),
+        "--json",
+    ]));
+    assert!((c["nrmse"].as_f64().unwrap() - v["nrmse"].as_f64().unwrap()).abs() < 1e-9);
+    assert_eq!(c["pictures"].as_array().unwrap().len(), 3);
+    // A table compared with itself has no error.
+    let same = json(&filum(&["compare", ts, ts, "--json"]));
+    assert!(same["nrmse"].as_f64().unwrap() < 1e-6);
+    // info and sample take models.
+    let i = json(&filum(&["info", ms, "--json"]));
+    assert_eq!(i["kind"], "model");
+    for k in ["res_deg", "n_theta", "n_phi", "channels", "bytes"] {
+        assert!(i.get(k).is_some(), "info lacks {k}");
+    }
+    let npy = dir.path().join("s.npy");
+    let s = json(&filum(&[
+        "sample",
+        ms,
+        "--theta-i",
+        "50",
+        "-n",
+        "4000",
+        "-o",
+        npy.to_str().unwrap(),
+        "--json",
+    ]));
+    let (mw, a) = (
+        s["mean_weight"].as_f64().unwrap(),
+        s["albedo"].as_f64().unwrap(),
+    );
+    assert!((mw - a).abs() < 0.03 * a, "mean weight {mw} vs albedo {a}");
+    let j = dir.path().join("m.json");
+    json(&filum(&["export", ms, "-o", j.to_str().unwrap(), "--json"]));
+    let e: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
+    assert_eq!(e["metadata"]["components"], 6);
+    // The rate-distortion sweep.
+    let rd = dir.path().join("rd.png");
+    let sw = json(&filum(&[
+        "fit",
+        ts,
+        "--sweep",
+        "-k",
+        "2,4",
+        "--incoming-res",
+        "10,20",
+        "--plot",
+        rd.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(sw["sweep"].as_array().unwrap().len(), 4);
+    assert_eq!(&std::fs::read(&rd).unwrap()[1..4], b"PNG");
+    // Bad input.
+    let mut b = std::fs::read(&m).unwrap();
+    b.truncate(b.len() - 5);
+    let bad = dir.path().join("bad.gmm");
+    std::fs::write(&bad, &b).unwrap();
+    expect_input_error(&filum(&["info", bad.to_str().unwrap()]), "truncated");
+    expect_input_error(&filum(&["fit", ts, "-k", "0", "-o", ms]), "--components 0");
+    expect_input_error(&filum(&["fit", ts, "-k", "4"]), "--output");
+    expect_input_error(&filum(&["compare", ts, bad.to_str().unwrap()]), "truncated");
+}

@@ -85,23 +85,16 @@ pub struct FitReport {
     pub seconds: f64,
 }
 
-/// Node positions: for each wanted node angle, the centre of the nearest table cell.
+/// Node positions: for each wanted node angle (evenly spaced over `span`), the table cell
+/// whose centre is nearest, ties (to within rounding) going to the lower cell so that the
+/// spacing stays regular.
 fn node_positions(n_nodes: usize, span: f64, cells: usize) -> Vec<(usize, f64)> {
     let d = span / cells as f64;
     (0..n_nodes)
         .map(|i| {
             let want = (i as f64 + 0.5) * span / n_nodes as f64;
-            let cell = ((want / d).round() as i64 - 1).clamp(0, cells as i64 - 1) as usize;
-            // The cell whose centre is nearest `want` (ties to the lower one).
-            let best = [cell, (cell + 1).min(cells - 1)]
-                .into_iter()
-                .min_by(|&a, &b| {
-                    ((a as f64 + 0.5) * d - want)
-                        .abs()
-                        .total_cmp(&((b as f64 + 0.5) * d - want).abs())
-                })
-                .unwrap();
-            (best, (best as f64 + 0.5) * d)
+            let cell = ((want / d - 0.5 - 1e-9).round().max(0.0) as usize).min(cells - 1);
+            (cell, (cell as f64 + 0.5) * d)
         })
         .collect()
 }

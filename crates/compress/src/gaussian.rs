@@ -108,6 +108,7 @@ pub fn norm_cdf(x: f64) -> f64 {
 
 /// Inverse standard normal CDF (Acklam's rational approximation, relative error < 1.2e-9:
 /// far below what any histogram test can see, and cheaper than a refined inverse).
+#[allow(clippy::excessive_precision)] // the published coefficients, as printed
 pub fn norm_inv_cdf(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,

@@ -9,10 +9,16 @@
 //! cell's albedo, per channel.
 //!
 //! **Interpolation.** Nodes sit at the incoming cells they were fitted on; `wi` blends the two
-//! nearest theta rows (and the two nearest phi columns) with linear weights `b_n`. Then
-//! `f = sum_n b_n f_n`, `pdf = sum_n beta_n pdf_n` with `beta_n ∝ b_n albedo_n`, and sampling
-//! picks a node with probability `beta_n`, a component, then a point: `eval`, `pdf` and `sample`
-//! are continuous in `wi` and the pdf is exact.
+//! nearest theta rows (and the two nearest phi columns) with linear weights `b_n`. A fiber's
+//! lobes ride on the specular cone `t_o = pi - t_i` and turn with `p_i`, so each node is first
+//! *moved* to the query: rotated in phi by `p_n - p_i`, and warped in theta by the
+//! piecewise-linear bijection `w` of [0, pi] that maps the query's cone onto the node's, with
+//! its Jacobian (`f_q(t_o) = f_n(w(t_o)) sin w(t_o) w'(t_o) / sin t_o`: an exact change of
+//! variables, so each moved node still integrates to its albedo). Then `f = sum_n b_n f_n`,
+//! `pdf = sum_n beta_n pdf_n` with `beta_n ∝ b_n albedo_n`, and sampling picks a node with
+//! probability `beta_n`, a component, a point, and maps it back through `w^-1`: `eval`, `pdf`
+//! and `sample` are continuous in `wi` and the pdf is exact. Blending unmoved nodes instead
+//! would show two ghost lobes between nodes (measured in docs/compress.md).
 //!
 //! **Symmetries.** With the z-mirror symmetry only theta_i <= 90 degrees is stored (the other
 //! half reads its mirror node at `u -> -u`); for a circular fiber one phi column is stored and
@@ -86,12 +92,53 @@ impl ModelMeta {
     }
 }
 
+/// One node's share of an incoming direction: which stored node, whether it is read through
+/// the z-mirror, the rotation to its azimuth, the two specular-cone positions of the theta
+/// warp (query and node), and its blend weight.
 #[derive(Debug, Clone, Copy)]
 struct Tap {
     node: usize,
     flip: bool,
     rot: f64,
+    cone_q: f64,
+    cone_n: f64,
     b: f64,
+}
+
+const NO_TAP: Tap = Tap {
+    node: 0,
+    flip: false,
+    rot: 0.0,
+    cone_q: PI / 2.0,
+    cone_n: PI / 2.0,
+    b: 0.0,
+};
+
+/// The theta warp of a tap: the piecewise-linear bijection of [0, pi] onto itself that moves
+/// the query's specular cone `pi - t_i` onto the node's. Returns `(w(t), w'(t))`.
+#[inline]
+fn warp(t: f64, cq: f64, cn: f64) -> (f64, f64) {
+    if t <= cq && cq > 0.0 {
+        let s = cn / cq;
+        (t * s, s)
+    } else if cq < PI {
+        let s = (PI - cn) / (PI - cq);
+        (cn + (t - cq) * s, s)
+    } else {
+        (t, 1.0)
+    }
+}
+
+/// The inverse of [`warp`].
+#[inline]
+fn unwarp(w: f64, cq: f64, cn: f64) -> f64 {
+    if w <= cn && cn > 0.0 {
+        w * cq / cn
+    } else if cn < PI {
+        cq + (w - cn) * (PI - cq) / (PI - cn)
+    } else {
+        w
+    }
 }
 
 /// A Gaussian-mixture BCSDF.
@@ -218,8 +265,8 @@ impl GmmModel {
             }
         };
         let np = &self.meta.node_phi;
-        let (cols, cw, rot): ([usize; 2], [f64; 2], f64) = if self.meta.circular {
-            ([0, 0], [1.0, 0.0], np[0] - wi.phi)
+        let (cols, cw): ([usize; 2], [f64; 2]) = if self.meta.circular {
+            ([0, 0], [1.0, 0.0])
         } else {
             let n = np.len();
             let p = wi.phi;
@@ -233,7 +280,7 @@ impl GmmModel {
             let span = (np[j1] - np[j0]).rem_euclid(2.0 * PI);
             let off = (p - np[j0]).rem_euclid(2.0 * PI);
             let f = if span > 0.0 { off / span } else { 0.0 };
-            ([j0, j1], [1.0 - f, f], 0.0)
+            ([j0, j1], [1.0 - f, f])
         };
         let ncol = np.len();
         let mut count = 0;
@@ -249,7 +296,9 @@ impl GmmModel {
                 out[count] = Tap {
                     node: row * ncol + cols[c],
                     flip,
-                    rot,
+                    rot: np[cols[c]] - wi.phi,
+                    cone_q: PI - wi.theta,
+                    cone_n: PI - nt[rows[a]],
                     b: rw[a] * cw[c],
                 };
                 count += 1;
@@ -258,14 +307,16 @@ impl GmmModel {
         count
     }
 
+    /// Domain coordinates of `wo` in a tap's stored node, and the factor turning the stored
+    /// density per unit domain area into the moved node's density per steradian at `wo`.
     #[inline]
     fn coords(&self, tap: &Tap, wo: Dir) -> ([f64; 2], f64) {
-        let theta = if tap.flip { PI - wo.theta } else { wo.theta };
+        let (tw, dw) = warp(wo.theta, tap.cone_q, tap.cone_n);
+        let theta = if tap.flip { PI - tw } else { tw };
         let phi = (wo.phi + tap.rot).rem_euclid(2.0 * PI);
-        (
-            self.meta.param.coords(theta, phi),
-            self.meta.param.jacobian(theta),
-        )
+        // Per steradian at the node: 1 / jacobian(theta); moved to wo: * sin(tw) w' / sin(t_o).
+        let factor = tw.sin() * dw / (self.meta.param.jacobian(theta) * wo.theta.sin().max(1e-12));
+        (self.meta.param.coords(theta, phi), factor)
     }
 
     /// `(f per channel, pdf)` at `wo` for the taps of `wi`.
@@ -274,7 +325,7 @@ impl GmmModel {
         let mut f = [0.0f64; 3];
         let (mut pdf, mut beta_sum) = (0.0, 0.0);
         for t in taps {
-            let (x, jac) = self.coords(t, wo);
+            let (x, factor) = self.coords(t, wo);
             let base = t.node * k;
             let mut nf = [0.0f64; 3];
             let mut np = 0.0;
@@ -287,10 +338,10 @@ impl GmmModel {
                 np += self.pdf_w[base + i] * d;
             }
             for c in 0..3 {
-                f[c] += t.b * nf[c] / jac;
+                f[c] += t.b * nf[c] * factor;
             }
             let beta = t.b * self.node_mean[t.node];
-            pdf += beta * np / jac;
+            pdf += beta * np * factor;
             beta_sum += beta;
         }
         let pdf = if beta_sum > 0.0 { pdf / beta_sum } else { 0.0 };
@@ -317,12 +368,7 @@ fn pick(weights: impl Iterator<Item = f64> + Clone, mut v: f64) -> (usize, f64) 
 
 impl Bcsdf for GmmModel {
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
-        let mut taps = [Tap {
-            node: 0,
-            flip: false,
-            rot: 0.0,
-            b: 0.0,
-        }; 4];
+        let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
         self.eval_pdf(&taps[..n], wo).0
     }
@@ -333,12 +379,7 @@ impl Bcsdf for GmmModel {
                 "the paper's plain (theta, phi) mixtures are not normalised on the sphere; fit with --param theta-phi-wrapped or cos-theta",
             ));
         }
-        let mut taps = [Tap {
-            node: 0,
-            flip: false,
-            rot: 0.0,
-            b: 0.0,
-        }; 4];
+        let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
         let taps = &taps[..n];
         let total: f64 = taps.iter().map(|t| t.b * self.node_mean[t.node]).sum();
@@ -356,8 +397,8 @@ impl Bcsdf for GmmModel {
         let chosen = base + ci;
         let x = self.prepared[chosen].sample([v, u[1]]);
         let theta = self.meta.param.theta(x[0]);
-        let theta = if tap.flip { PI - theta } else { theta };
-        let wo = Dir::new(theta, x[1] - tap.rot);
+        let tw = if tap.flip { PI - theta } else { theta };
+        let wo = Dir::new(unwarp(tw, tap.cone_q, tap.cone_n), x[1] - tap.rot);
         let (f, pdf) = self.eval_pdf(taps, wo);
         if pdf <= 0.0 {
             return Err(SampleError::NoEnergy);
@@ -370,23 +411,13 @@ impl Bcsdf for GmmModel {
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
-        let mut taps = [Tap {
-            node: 0,
-            flip: false,
-            rot: 0.0,
-            b: 0.0,
-        }; 4];
+        let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
         self.eval_pdf(&taps[..n], wo).1
     }
 
     fn albedo(&self, wi: Dir) -> Rgb {
-        let mut taps = [Tap {
-            node: 0,
-            flip: false,
-            rot: 0.0,
-            b: 0.0,
-        }; 4];
+        let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
         let mut a = [0.0f64; 3];
         for t in &taps[..n] {

@@ -8,15 +8,18 @@ use std::path::PathBuf;
 /// Arguments of `filum info`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A table file.
+    /// A table or model file.
     pub file: PathBuf,
     /// Print one JSON object with every figure on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
-/// The figures of `filum info` for one file.
+/// The figures of `filum info` for one file (a table or a model).
 pub fn info(path: &std::path::Path) -> Result<serde_json::Value> {
+    if file::detect(path)? == file::FileKind::GmmModel {
+        return model_info(path);
+    }
     let t = file::open_table_checked(path)?;
     let m = t.meta();
     let g = t.grid();
@@ -41,11 +44,74 @@ pub fn info(path: &std::path::Path) -> Result<serde_json::Value> {
     }))
 }
 
+/// The figures of a model: its own and its source table's grid, storage, albedo statistics
+/// over the source table's incoming cell centres.
+fn model_info(path: &std::path::Path) -> Result<serde_json::Value> {
+    let m = filum_compress::file::read_model(path)?;
+    let meta = m.meta();
+    let res = meta.source["res_deg"]
+        .as_f64()
+        .unwrap_or(meta.incoming_res_deg);
+    let g = filum_core::Grid::from_res_deg(res)
+        .map_err(|e| filum_core::Error::bad_file(path, format!("source res_deg: {e}")))?;
+    let albedo = check::Stats::of((0..g.cells()).map(|k| {
+        use filum_core::Bcsdf;
+        m.albedo(g.cell_center(k / g.n_phi, k % g.n_phi)).mean() as f64
+    }));
+    Ok(serde_json::json!({
+        "file": path,
+        "kind": "model",
+        "res_deg": res,
+        "n_theta": g.n_theta,
+        "n_phi": g.n_phi,
+        "channels": 3,
+        "bytes": file_bytes(path)?,
+        "memory_bytes": m.memory_bytes(),
+        "components": meta.components,
+        "param": meta.param,
+        "incoming_res_deg": meta.incoming_res_deg,
+        "stored_nodes": meta.stored_nodes(),
+        "mirror": meta.mirror,
+        "circular": meta.circular,
+        "albedo": albedo,
+        "metadata": meta,
+    }))
+}
+
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {
     let v = info(&a.file)?;
     if a.json {
         print_json(&v);
+        return Ok(());
+    }
+    if v["kind"] == "model" {
+        println!(
+            "{}: filum Gaussian-mixture model, {} components x {} stored nodes (incoming every {} deg, mirror {}, circular {}), param {}",
+            a.file.display(),
+            v["components"],
+            v["stored_nodes"],
+            v["incoming_res_deg"],
+            v["mirror"],
+            v["circular"],
+            v["param"]
+        );
+        println!(
+            "  bytes      {} on disk, {} in memory",
+            v["bytes"], v["memory_bytes"]
+        );
+        println!(
+            "  source     {} {} at {} deg",
+            v["metadata"]["source"]["source"]["kind"],
+            v["metadata"]["source"]["source"]["model"],
+            v["res_deg"]
+        );
+        println!(
+            "  albedo     min {:.4} max {:.4} mean {:.4}",
+            v["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN)
+        );
         return Ok(());
     }
     let m = &v["metadata"];

@@ -1,8 +1,12 @@
 //! One module per subcommand, plus the helpers they share.
 
 pub mod check;
+pub mod compare;
 pub mod demo;
+pub mod export;
+pub mod fit;
 pub mod info;
+pub mod open;
 pub mod sample;
 pub mod sh;
 pub mod slice;

@@ -1,7 +1,7 @@
 //! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
 
 use super::{incoming_dir, print_json};
-use filum_core::{file, npy, Bcsdf, Error, Interp, Result, SamplerKind, TabulatedBcsdf};
+use filum_core::{file, npy, Error, Result, SamplerKind};
 use rand::{RngExt, SeedableRng};
 use std::io::Write;
 use std::path::PathBuf;
@@ -18,7 +18,7 @@ pub enum Sampler {
 /// Arguments of `filum sample`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A table file.
+    /// A table or model file.
     pub file: PathBuf,
     /// Incoming theta, degrees from the fiber axis.
     #[arg(long)]
@@ -49,24 +49,12 @@ pub fn run(a: Args) -> Result<()> {
     if a.n == 0 {
         return Err(Error::input("-n 0: ask for at least one sample"));
     }
-    let table = file::open_table(&a.file)?;
-    let ki = table.incoming_cell(wi);
-    let g = table.grid();
-    table
-        .slice_flat(ki)
-        .iter()
-        .position(|v| !v.is_finite() || *v < 0.0)
-        .map_or(Ok(()), |i| {
-            Err(Error::bad_file(
-                &a.file,
-                format!("incoming cell {ki} holds an invalid value at index {i}"),
-            ))
-        })?;
     let kind = match a.sampler {
         Sampler::Cdf => SamplerKind::Cdf,
         Sampler::Alias => SamplerKind::Alias,
     };
-    let b = TabulatedBcsdf::new(table, kind, Interp::Nearest)?;
+    let loaded = super::open::open(&a.file, kind)?;
+    let b = loaded.bcsdf();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
     let mut data = Vec::with_capacity(4 * a.n);
     let mut sum_w = 0.0f64;
@@ -86,16 +74,16 @@ pub fn run(a: Args) -> Result<()> {
     let v = serde_json::json!({
         "output": a.output,
         "n": a.n,
-        "incoming_cell": [ki / g.n_phi, ki % g.n_phi],
+        "incoming": [wi.theta.to_degrees(), wi.phi.to_degrees()],
         "mean_weight": sum_w / a.n as f64,
-        "albedo": b.cell_albedo(ki).mean(),
+        "albedo": b.albedo(wi).mean(),
         "columns": ["theta", "phi", "pdf", "weight"],
     });
     if a.json {
         print_json(&v);
     } else {
         println!(
-            "wrote {} samples to {} (mean weight {:.4}, cell albedo {:.4})",
+            "wrote {} samples to {} (mean weight {:.4}, albedo {:.4})",
             a.n,
             a.output.display(),
             v["mean_weight"].as_f64().unwrap_or(f64::NAN),

@@ -85,6 +85,7 @@ fn plot_curves(
         "nrmse",
         &series,
         &[0.1, 0.05],
+        false,
     )
 }
 

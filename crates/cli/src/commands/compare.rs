@@ -1,0 +1,113 @@
+//! `filum compare`: a model or table against a reference table, with the paper's Figure 2.
+
+use super::{incoming_dir, open, print_json};
+use crate::plot;
+use filum_core::{compare, file, Error, Result, SamplerKind};
+use std::path::PathBuf;
+
+/// Arguments of `filum compare`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The reference table.
+    pub reference: PathBuf,
+    /// A model or a table to compare with it.
+    pub other: PathBuf,
+    /// Width of the edge band for `edge_nrmse`, degrees from the axis.
+    #[arg(long, default_value_t = 10.0)]
+    pub edge_deg: f64,
+    /// Write reference / approximation / absolute error pictures for a few incoming
+    /// directions into this folder.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Incoming theta values (degrees) for --plot.
+    #[arg(long, value_delimiter = ',', default_value = "30,60,90")]
+    pub theta_i: Vec<f64>,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `filum compare`.
+pub fn run(a: Args) -> Result<()> {
+    let reference = file::open_table_checked(&a.reference)?;
+    let other = open::open(&a.other, SamplerKind::Cdf)?;
+    let b = other.bcsdf();
+    let start = std::time::Instant::now();
+    let e = compare::compare(&reference, b, a.edge_deg);
+    let mut pictures = Vec::new();
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
+        let g = reference.grid();
+        for &t in &a.theta_i {
+            let wi = incoming_dir(t, 0.0)?;
+            let (ti, pi) = g.cell_of(wi);
+            let centre = g.cell_center(ti, pi);
+            let s = reference.slice(ti, pi);
+            let c = reference.channels();
+            let r: Vec<f64> = (0..g.cells())
+                .map(|k| s[k * c..k * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64)
+                .collect();
+            let m: Vec<f64> = (0..g.cells())
+                .map(|k| {
+                    b.eval(centre, g.cell_center(k / g.n_phi, k % g.n_phi))
+                        .mean() as f64
+                })
+                .collect();
+            let err: Vec<f64> = r.iter().zip(&m).map(|(x, y)| (x - y).abs()).collect();
+            let p = dir.join(format!("compare_theta{t:.0}.png"));
+            let title = format!(
+                "theta_i {t:.0} deg, phi_i 0: {} vs {}",
+                name(&a.reference),
+                name(&a.other)
+            );
+            plot::panels(
+                &p,
+                &title,
+                &[
+                    ("reference", &r),
+                    ("approximation", &m),
+                    ("absolute error", &err),
+                ],
+                g.n_theta,
+                g.n_phi,
+                false,
+            )?;
+            pictures.push(p);
+        }
+    }
+    let v = serde_json::json!({
+        "reference": a.reference,
+        "other": a.other,
+        "nrmse": e.nrmse,
+        "nrmse_slice_mean": e.nrmse_slice_mean,
+        "edge_nrmse": e.edge_nrmse,
+        "edge_deg": e.edge_deg,
+        "bytes": super::file_bytes(&a.other)?,
+        "reference_bytes": super::file_bytes(&a.reference)?,
+        "seconds": start.elapsed().as_secs_f64(),
+        "pictures": pictures,
+    });
+    if a.json {
+        print_json(&v);
+    } else {
+        println!(
+            "{} vs {}: nrmse {:.4}, slice mean {:.4}, edge ({} deg) {:.4}",
+            a.other.display(),
+            a.reference.display(),
+            e.nrmse,
+            e.nrmse_slice_mean,
+            e.edge_deg,
+            e.edge_nrmse
+        );
+        for p in &pictures {
+            println!("  picture {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn name(p: &std::path::Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
