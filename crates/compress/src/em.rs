@@ -14,7 +14,7 @@
 //!   re-seeding of empty components at the worst-explained cell, and a stopping test on the
 //!   relative change of the weighted log-likelihood.
 
-use crate::gaussian::{wrap_diff, Gauss2, Param, Prepared};
+use crate::gaussian::{wrap_diff, Gauss2, Param, Prepared, MAX_WRAP_SD};
 use rand::{RngExt, SeedableRng};
 use std::f64::consts::{PI, TAU};
 
@@ -117,8 +117,7 @@ fn regularise(cov: [f64; 3], floor: [f64; 2], wraps: bool) -> [f64; 3] {
         floor[1]
     };
     if wraps {
-        // Beyond sd = 5 a wrapped normal is uniform to 1e-5: no need for more.
-        c = c.min(25.0);
+        c = c.min(MAX_WRAP_SD * MAX_WRAP_SD);
     }
     a = a.max(1e-12);
     let lim = 0.99 * (a * c).sqrt();
@@ -192,6 +191,18 @@ fn seeds(
 /// Fits a K-component mixture to weighted points. Points of zero weight are ignored; an
 /// empty or all-zero input gives all-zero weights. Deterministic for `settings.seed`.
 pub fn fit(points: &[Point], settings: &EmSettings, scratch: &mut EmScratch) -> Mixture {
+    fit_from(points, settings, None, scratch)
+}
+
+/// Like [`fit`], starting from `init` (a neighbouring slice's mixture, say) instead of
+/// k-means++ when it has the right number of components and some weight: a warm start that
+/// converges in a fraction of the iterations on smoothly varying slices.
+pub fn fit_from(
+    points: &[Point],
+    settings: &EmSettings,
+    init: Option<&Mixture>,
+    scratch: &mut EmScratch,
+) -> Mixture {
     let k = settings.components.max(1);
     let wraps = settings.param.wraps();
     let total: f64 = points.iter().map(|p| p.w.max(0.0)).sum();
@@ -244,6 +255,18 @@ pub fn fit(points: &[Point], settings: &EmSettings, scratch: &mut EmScratch) -> 
         })
         .collect();
     let mut weights = vec![1.0 / kf; k];
+    if let Some(m) = init.filter(|m| m.gauss.len() == k && m.weights.iter().sum::<f64>() > 0.0) {
+        for j in 0..k {
+            gauss[j] = Gauss2 {
+                mean: m.gauss[j].mean,
+                cov: regularise(m.gauss[j].cov, floor_at(m.gauss[j].mean, settings), wraps),
+            };
+            // Keep every component alive so that none starts empty.
+            weights[j] = m.weights[j].max(1e-3);
+        }
+        let sw: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= sw);
+    }
     scratch.resp.resize(points.len() * k, 0.0);
     let mut comps: Vec<Comp> = Vec::with_capacity(k);
     let mut prev_ll = f64::NEG_INFINITY;

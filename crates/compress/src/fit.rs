@@ -180,93 +180,101 @@ pub fn fit_table(
             }
         })
         .collect();
-    let nodes: Vec<(usize, usize)> = (0..stored_rows)
-        .flat_map(|r| (0..cols.len()).map(move |c| (r, c)))
-        .collect();
     struct NodeFit {
         comps: Vec<StoredComponent>,
         iterations: usize,
         converged: bool,
         skipped: f64,
     }
-    let fits: Vec<NodeFit> = nodes
-        .par_iter()
-        .enumerate()
+    // Rows in parallel; within a row the phi nodes in order, each warm-started from its
+    // neighbour's mixture turned by the azimuth step (same results for any thread count).
+    let fits: Vec<NodeFit> = (0..stored_rows)
+        .into_par_iter()
         .map_init(
             || {
                 (
                     EmScratch::default(),
                     Vec::<Point>::with_capacity(g.cells()),
-                    Vec::<usize>::with_capacity(g.cells()),
+                    Vec::<Point>::with_capacity(g.cells()),
                 )
             },
-            |(scratch, points, index), (n, &(r, c))| {
-                let ki = rows[r].0 * g.n_phi + cols[c].0;
-                let s = table.slice_flat(ki);
-                let mass = |ko: usize, ch: usize| s[ko * 3 + ch] as f64 * cell_geom[ko].2;
-                let mean_mass = |ko: usize| (mass(ko, 0) + mass(ko, 1) + mass(ko, 2)) / 3.0;
-                let max_w = (0..g.cells()).map(mean_mass).fold(0.0, f64::max);
-                points.clear();
-                index.clear();
-                let (mut total, mut skipped) = (0.0, 0.0);
-                for ko in 0..g.cells() {
-                    let w = mean_mass(ko);
-                    total += w;
-                    if w > opts.skip * max_w && w > 0.0 {
-                        points.push(Point {
+            |(scratch, points, all), r| {
+                let mut out = Vec::with_capacity(cols.len());
+                let mut prev: Option<em::Mixture> = None;
+                for c in 0..cols.len() {
+                    let n = r * cols.len() + c;
+                    let ki = rows[r].0 * g.n_phi + cols[c].0;
+                    let s = table.slice_flat(ki);
+                    let mass = |ko: usize, ch: usize| s[ko * 3 + ch] as f64 * cell_geom[ko].2;
+                    let mean_mass = |ko: usize| (mass(ko, 0) + mass(ko, 1) + mass(ko, 2)) / 3.0;
+                    let max_w = (0..g.cells()).map(mean_mass).fold(0.0, f64::max);
+                    points.clear();
+                    all.clear();
+                    let (mut total, mut skipped) = (0.0, 0.0);
+                    for ko in 0..g.cells() {
+                        let w = mean_mass(ko);
+                        total += w;
+                        let p = Point {
                             x: cell_geom[ko].0,
                             w,
                             spread: cell_geom[ko].1,
-                        });
-                        index.push(ko);
-                    } else {
-                        skipped += w;
-                    }
-                }
-                let settings = EmSettings {
-                    components: k,
-                    max_iter: opts.max_iter,
-                    tol: opts.tol,
-                    seed: opts.seed ^ ((n as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
-                    cell: [g.dtheta(), g.dphi()],
-                    param,
-                };
-                let mix = em::fit(points, &settings, scratch);
-                // Per-channel weights: every cell's mass (skipped ones too) by responsibility.
-                let all: Vec<Point> = (0..g.cells())
-                    .map(|ko| Point {
-                        x: cell_geom[ko].0,
-                        w: mean_mass(ko),
-                        spread: cell_geom[ko].1,
-                    })
-                    .collect();
-                let mut a = vec![[0.0f64; 3]; k];
-                em::responsibilities(&all, &mix, param, |ko, r| {
-                    for (j, rj) in r.iter().enumerate() {
-                        for ch in 0..3 {
-                            a[j][ch] += mass(ko, ch) * rj;
+                        };
+                        all.push(p);
+                        if w > opts.skip * max_w && w > 0.0 {
+                            points.push(p);
+                        } else {
+                            skipped += w;
                         }
                     }
-                });
-                let comps = (0..k)
-                    .map(|j| {
-                        let gs = &mix.gauss[j];
-                        StoredComponent {
-                            a: [a[j][0] as f32, a[j][1] as f32, a[j][2] as f32],
-                            mean: [gs.mean[0] as f32, gs.mean[1] as f32],
-                            cov: [gs.cov[0] as f32, gs.cov[1] as f32, gs.cov[2] as f32],
+                    let settings = EmSettings {
+                        components: k,
+                        max_iter: opts.max_iter,
+                        tol: opts.tol,
+                        seed: opts.seed ^ ((n as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
+                        cell: [g.dtheta(), g.dphi()],
+                        param,
+                    };
+                    let init = prev.as_ref().map(|m: &em::Mixture| {
+                        let step = cols[c].1 - cols[c - 1].1;
+                        let mut m = m.clone();
+                        for gs in &mut m.gauss {
+                            gs.mean[1] = (gs.mean[1] + step).rem_euclid(2.0 * PI);
                         }
-                    })
-                    .collect();
-                progress(1);
-                NodeFit {
-                    comps,
-                    iterations: mix.iterations,
-                    converged: mix.converged,
-                    skipped: if total > 0.0 { skipped / total } else { 0.0 },
+                        m
+                    });
+                    let mix = em::fit_from(points, &settings, init.as_ref(), scratch);
+                    // Per-channel weights: every cell's mass (skipped ones too) by responsibility.
+                    let mut a = vec![[0.0f64; 3]; k];
+                    em::responsibilities(all, &mix, param, |ko, rr| {
+                        for (j, rj) in rr.iter().enumerate() {
+                            for ch in 0..3 {
+                                a[j][ch] += mass(ko, ch) * rj;
+                            }
+                        }
+                    });
+                    let comps = (0..k)
+                        .map(|j| {
+                            let gs = &mix.gauss[j];
+                            StoredComponent {
+                                a: [a[j][0] as f32, a[j][1] as f32, a[j][2] as f32],
+                                mean: [gs.mean[0] as f32, gs.mean[1] as f32],
+                                cov: [gs.cov[0] as f32, gs.cov[1] as f32, gs.cov[2] as f32],
+                            }
+                        })
+                        .collect();
+                    progress(1);
+                    out.push(NodeFit {
+                        comps,
+                        iterations: mix.iterations,
+                        converged: mix.converged,
+                        skipped: if total > 0.0 { skipped / total } else { 0.0 },
+                    });
+                    prev = Some(mix);
                 }
+                out
             },
         )
+        .flatten()
         .collect();
     let report = FitReport {
         mirror,

@@ -157,30 +157,30 @@ pub fn norm_inv_cdf(p: f64) -> f64 {
     }
 }
 
-/// The wrapped normal density on the circle, `sum_k N(x + 2 pi k; 0, sd)`, and its log.
-/// Below `sd = 1.2` three images are summed (the next ones weigh < e^-30); above, the dual
-/// Fourier series `(1 + 2 sum_n rho^(n^2) cos(n x)) / 2 pi` with `rho = e^(-sd^2/2)`, six terms.
+/// Largest conditional phi spread a wrapped component may have (EM caps it): up to here the
+/// wrapped normal is the sum of its two nearest images (the others lie 2 pi away or more and
+/// weigh < e^-13.7 = 1e-6 of the peak), which keeps evaluation to two exponentials. Broader,
+/// band-like lobes take several components.
+pub const MAX_WRAP_SD: f64 = 1.2;
+
+/// The wrapped normal density on the circle, `sum_k N(x + 2 pi k; 0, sd)`, by images: the
+/// nearest one alone below `sd = 0.5` (others < e^-19.7 relative), the nearest two up to
+/// [`MAX_WRAP_SD`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct WrappedNormal {
     sd: f64,
     inv_var: f64,
     norm: f64,
-    /// `rho^(n^2)` for n = 1..=6 (Fourier form), empty (zeros) in image form.
-    fourier: Option<[f64; 6]>,
     wraps: bool,
 }
 
 impl WrappedNormal {
     fn new(sd: f64, wraps: bool) -> Self {
-        let fourier = (wraps && sd >= 1.2).then(|| {
-            let rho = (-0.5 * sd * sd).exp();
-            std::array::from_fn(|n| rho.powi(((n + 1) * (n + 1)) as i32))
-        });
+        let sd = if wraps { sd.min(MAX_WRAP_SD) } else { sd };
         WrappedNormal {
             sd,
             inv_var: 1.0 / (sd * sd),
             norm: 1.0 / ((TAU).sqrt() * sd),
-            fourier,
             wraps,
         }
     }
@@ -191,35 +191,22 @@ impl WrappedNormal {
             return self.norm * (-0.5 * x * x * self.inv_var).exp();
         }
         let x = wrap_diff(x);
-        match &self.fourier {
-            None => {
-                let g = |d: f64| (-0.5 * d * d * self.inv_var).exp();
-                self.norm * (g(x) + g(x + TAU) + g(x - TAU))
-            }
-            Some(c) => {
-                // cos(n x) by the Chebyshev recurrence.
-                let c1 = x.cos();
-                let (mut prev, mut cur) = (1.0, c1);
-                let mut s = 1.0 + 2.0 * c[0] * c1;
-                for coef in &c[1..] {
-                    let next = 2.0 * c1 * cur - prev;
-                    prev = cur;
-                    cur = next;
-                    s += 2.0 * coef * cur;
-                }
-                s.max(1e-300) / TAU
-            }
+        let g = |d: f64| (-0.5 * d * d * self.inv_var).exp();
+        if self.sd < 0.5 {
+            self.norm * g(x)
+        } else {
+            // The nearest two images; the third lies 2 pi away or more (< 1e-6 of the peak).
+            self.norm * (g(x) + g(x - TAU.copysign(x)))
         }
     }
 
     #[inline]
     fn log_density(&self, x: f64) -> f64 {
-        if !self.wraps || (self.fourier.is_none() && self.sd < 0.5) {
-            // Far images weigh < e^-(pi^2/2 sd^2) = e^-19: the nearest image alone.
+        if !self.wraps || self.sd < 0.5 {
             let x = if self.wraps { wrap_diff(x) } else { x };
             return self.norm.ln() - 0.5 * x * x * self.inv_var;
         }
-        self.density(x).ln()
+        self.density(x).max(1e-300).ln()
     }
 }
 
@@ -286,8 +273,12 @@ impl Prepared {
     #[inline]
     pub fn density(&self, x: [f64; 2]) -> f64 {
         let du = x[0] - self.mean[0];
-        let nu = self.norm_u * (-0.5 * du * du * self.inv_var_u).exp();
-        nu * self.cond.density(x[1] - self.mean[1] - self.slope * du)
+        let e = -0.5 * du * du * self.inv_var_u;
+        // Beyond 9 standard deviations in u the component is < e^-40 of its peak: skip phi.
+        if e < -40.0 {
+            return 0.0;
+        }
+        self.norm_u * e.exp() * self.cond.density(x[1] - self.mean[1] - self.slope * du)
     }
 
     /// `ln` of [`Self::density`], accurate far in the tails.
@@ -296,6 +287,19 @@ impl Prepared {
         let du = x[0] - self.mean[0];
         self.norm_u.ln() - 0.5 * du * du * self.inv_var_u
             + self.cond.log_density(x[1] - self.mean[1] - self.slope * du)
+    }
+
+    /// The parameters of the fast evaluation path: `(mean, inv_var_u, slope, inv_var_phi,
+    /// norm)` with `norm = norm_u * norm_phi`, so that
+    /// `density = norm exp(-du^2 inv_var_u / 2) sum_images exp(-dp^2 inv_var_phi / 2)`.
+    pub fn fast_params(&self) -> ([f64; 2], f64, f64, f64, f64) {
+        (
+            self.mean,
+            self.inv_var_u,
+            self.slope,
+            self.cond.inv_var,
+            self.norm_u * self.cond.norm,
+        )
     }
 
     /// Draws a point of the domain from two uniforms (exact inversion; wrapped domains only).

@@ -141,6 +141,168 @@ fn unwarp(w: f64, cq: f64, cn: f64) -> f64 {
     }
 }
 
+/// Lanes of the structure-of-arrays evaluation: each node's components are padded to a
+/// multiple of this, so the compiler vectorises the loop over components.
+const LANES: usize = 8;
+
+/// Adding then subtracting 1.5 * 2^23 rounds an f32 of magnitude below 2^22 to the nearest
+/// integer with plain float arithmetic (the sum's mantissa has no fraction bits left), and the
+/// sum's low mantissa bits hold that integer. Float-to-int casts would not do: Rust's are
+/// saturating, and their range checks keep the loop from vectorising.
+const ROUND_MAGIC: f32 = 12_582_912.0;
+
+/// `e^x` in f32 for x <= 0 (to 2e-7 relative): `x log2(e) = n + r` with n the nearest integer,
+/// `2^n` assembled in the exponent bits, `e^(r ln 2)` by a degree-6 polynomial. Written out
+/// because `f32::exp` is a library call per lane; branch-free so that the loop vectorises.
+#[inline(always)]
+fn fast_exp(x: f32) -> f32 {
+    let t = x.max(-87.0) * std::f32::consts::LOG2_E;
+    let y = t + ROUND_MAGIC;
+    let n = y - ROUND_MAGIC;
+    let r = (t - n) * std::f32::consts::LN_2;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // The integer n sits in y's low mantissa bits (offset by the magic's own bits).
+    let bits = (y
+        .to_bits()
+        .wrapping_sub(ROUND_MAGIC.to_bits())
+        .wrapping_add(127))
+        << 23;
+    p * f32::from_bits(bits)
+}
+
+/// Whether the processor has AVX2 and FMA (detected once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+}
+
+/// One block of [`LANES`] components of a node, as f32 fields.
+#[derive(Clone, Copy, Default)]
+struct Block {
+    mu_u: [f32; LANES],
+    mu_p: [f32; LANES],
+    ivu: [f32; LANES],
+    slope: [f32; LANES],
+    ivp: [f32; LANES],
+    norm: [f32; LANES],
+    a: [[f32; LANES]; 3],
+    pw: [f32; LANES],
+}
+
+/// The components of every stored node in blocks of [`LANES`] (padding has zero weight):
+/// the fast path of `eval` and `pdf` for wrapped domains. Fixed-size blocks let the compiler
+/// vectorise the loop over components without bounds checks.
+struct Soa {
+    blocks_per_node: usize,
+    blocks: Vec<Block>,
+}
+
+impl Soa {
+    fn new(prepared: &[Prepared], comps: &[StoredComponent], pdf_w: &[f64], k: usize) -> Soa {
+        let nodes = comps.len() / k;
+        let bpn = k.div_ceil(LANES);
+        let mut blocks = vec![
+            Block {
+                ivu: [1.0; LANES],
+                ivp: [1.0; LANES],
+                ..Default::default()
+            };
+            nodes * bpn
+        ];
+        for node in 0..nodes {
+            for j in 0..k {
+                let src = node * k + j;
+                let b = &mut blocks[node * bpn + j / LANES];
+                let l = j % LANES;
+                let (mean, ivu, slope, ivp, norm) = prepared[src].fast_params();
+                b.mu_u[l] = mean[0] as f32;
+                b.mu_p[l] = mean[1] as f32;
+                b.ivu[l] = ivu as f32;
+                b.slope[l] = slope as f32;
+                b.ivp[l] = ivp as f32;
+                b.norm[l] = norm as f32;
+                for c in 0..3 {
+                    b.a[c][l] = comps[src].a[c];
+                }
+                b.pw[l] = pdf_w[src] as f32;
+            }
+        }
+        Soa {
+            blocks_per_node: bpn,
+            blocks,
+        }
+    }
+
+    /// `sum over items of sf * sum_j a_c[j] d_j` per channel and `sum of sp * sum_j pw[j] d_j`,
+    /// with `d_j` the wrapped density of the item node's component j at the item's point, from
+    /// its two nearest images (the third lies at least 2 pi away: below e^-13.7 = 1e-6 of the
+    /// peak for sd <= 1.2). Uses AVX2 and FMA where the processor has them (checked once at
+    /// run time), SSE2 otherwise.
+    #[inline]
+    fn eval(&self, items: &[Item]) -> ([f32; 3], f32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if has_avx2() {
+                // SAFETY: the processor supports AVX2 and FMA (checked above).
+                return unsafe { self.eval_avx2(items) };
+            }
+        }
+        self.eval_generic(items)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn eval_avx2(&self, items: &[Item]) -> ([f32; 3], f32) {
+        self.eval_generic(items)
+    }
+
+    #[inline(always)]
+    fn eval_generic(&self, items: &[Item]) -> ([f32; 3], f32) {
+        const TAU: f32 = std::f32::consts::TAU;
+        let mut acc = [[0.0f32; LANES]; 4];
+        for it in items {
+            let (u, p) = (it.x[0] as f32, it.x[1] as f32);
+            let blocks =
+                &self.blocks[it.node * self.blocks_per_node..(it.node + 1) * self.blocks_per_node];
+            for b in blocks {
+                for l in 0..LANES {
+                    let du = u - b.mu_u[l];
+                    let eu = -0.5 * du * du * b.ivu[l];
+                    let d = p - b.mu_p[l] - b.slope[l] * du;
+                    // Wrap to about [-pi, pi]: subtract the nearest multiple of 2 pi.
+                    let k = (d * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
+                    let d = d - TAU * k;
+                    // The second-nearest image, on the other side.
+                    let d2 = d - TAU.copysign(d);
+                    let h = -0.5 * b.ivp[l];
+                    let dens = b.norm[l] * (fast_exp(eu + h * d * d) + fast_exp(eu + h * d2 * d2));
+                    let df = dens * it.sf;
+                    acc[0][l] += b.a[0][l] * df;
+                    acc[1][l] += b.a[1][l] * df;
+                    acc[2][l] += b.a[2][l] * df;
+                    acc[3][l] += b.pw[l] * dens * it.sp;
+                }
+            }
+        }
+        let sum = |v: &[f32; LANES]| v.iter().sum::<f32>();
+        ([sum(&acc[0]), sum(&acc[1]), sum(&acc[2])], sum(&acc[3]))
+    }
+}
+
+/// One tap of a fast evaluation: node, domain point, and the scales of its f and pdf parts.
+#[derive(Clone, Copy)]
+struct Item {
+    node: usize,
+    x: [f64; 2],
+    sf: f32,
+    sp: f32,
+}
+
 /// A Gaussian-mixture BCSDF.
 pub struct GmmModel {
     meta: ModelMeta,
@@ -151,6 +313,7 @@ pub struct GmmModel {
     /// Per stored node: albedo per channel and its channel mean.
     node_albedo: Vec<[f64; 3]>,
     node_mean: Vec<f64>,
+    soa: Option<Soa>,
 }
 
 impl std::fmt::Debug for GmmModel {
@@ -214,6 +377,10 @@ impl GmmModel {
             node_albedo.push(alb);
             node_mean.push(mean);
         }
+        let soa = meta
+            .param
+            .wraps()
+            .then(|| Soa::new(&prepared, &comps, &pdf_w, k));
         Ok(GmmModel {
             meta,
             comps,
@@ -221,6 +388,7 @@ impl GmmModel {
             pdf_w,
             node_albedo,
             node_mean,
+            soa,
         })
     }
 
@@ -310,41 +478,72 @@ impl GmmModel {
     /// Domain coordinates of `wo` in a tap's stored node, and the factor turning the stored
     /// density per unit domain area into the moved node's density per steradian at `wo`.
     #[inline]
-    fn coords(&self, tap: &Tap, wo: Dir) -> ([f64; 2], f64) {
+    fn coords(&self, tap: &Tap, wo: Dir, inv_sin_o: f64) -> ([f64; 2], f64) {
         let (tw, dw) = warp(wo.theta, tap.cone_q, tap.cone_n);
         let theta = if tap.flip { PI - tw } else { tw };
-        let phi = (wo.phi + tap.rot).rem_euclid(2.0 * PI);
+        let phi = wo.phi + tap.rot;
+        let phi = if phi < 0.0 {
+            phi + 2.0 * PI
+        } else if phi >= 2.0 * PI {
+            phi - 2.0 * PI
+        } else {
+            phi
+        };
         // Per steradian at the node: 1 / jacobian(theta); moved to wo: * sin(tw) w' / sin(t_o).
-        let factor = tw.sin() * dw / (self.meta.param.jacobian(theta) * wo.theta.sin().max(1e-12));
+        // In (t, phi) the node's jacobian is sin(tw) itself, which cancels.
+        let factor = match self.meta.param {
+            Param::CosTheta => tw.sin() * dw * inv_sin_o,
+            Param::ThetaPhi | Param::ThetaPhiWrapped => dw * inv_sin_o,
+        };
         (self.meta.param.coords(theta, phi), factor)
     }
 
     /// `(f per channel, pdf)` at `wo` for the taps of `wi`.
     fn eval_pdf(&self, taps: &[Tap], wo: Dir) -> (Rgb, f64) {
         let k = self.meta.components;
+        let inv_sin_o = 1.0 / wo.theta.sin().max(1e-12);
+        let beta_sum: f64 = taps.iter().map(|t| t.b * self.node_mean[t.node]).sum();
+        let inv_beta = if beta_sum > 0.0 { 1.0 / beta_sum } else { 0.0 };
+        if let Some(soa) = &self.soa {
+            // All taps in one vectorised pass: per tap, its node, the point, and the scales of
+            // its f and pdf contributions.
+            let mut items = [Item {
+                node: 0,
+                x: [0.0; 2],
+                sf: 0.0,
+                sp: 0.0,
+            }; 4];
+            for (it, t) in items.iter_mut().zip(taps) {
+                let (x, factor) = self.coords(t, wo, inv_sin_o);
+                *it = Item {
+                    node: t.node,
+                    x,
+                    sf: (t.b * factor) as f32,
+                    sp: (t.b * self.node_mean[t.node] * factor * inv_beta) as f32,
+                };
+            }
+            let (f, p) = soa.eval(&items[..taps.len()]);
+            return (Rgb(f), p as f64);
+        }
         let mut f = [0.0f64; 3];
-        let (mut pdf, mut beta_sum) = (0.0, 0.0);
+        let mut pdf = 0.0;
         for t in taps {
-            let (x, factor) = self.coords(t, wo);
+            let (x, factor) = self.coords(t, wo, inv_sin_o);
             let base = t.node * k;
-            let mut nf = [0.0f64; 3];
-            let mut np = 0.0;
+            let (mut nf, mut np) = ([0.0f64; 3], 0.0);
             for i in 0..k {
                 let d = self.prepared[base + i].density(x);
                 let a = &self.comps[base + i].a;
-                nf[0] += a[0] as f64 * d;
-                nf[1] += a[1] as f64 * d;
-                nf[2] += a[2] as f64 * d;
+                for c in 0..3 {
+                    nf[c] += a[c] as f64 * d;
+                }
                 np += self.pdf_w[base + i] * d;
             }
             for c in 0..3 {
                 f[c] += t.b * nf[c] * factor;
             }
-            let beta = t.b * self.node_mean[t.node];
-            pdf += beta * np * factor;
-            beta_sum += beta;
+            pdf += t.b * self.node_mean[t.node] * np * factor * inv_beta;
         }
-        let pdf = if beta_sum > 0.0 { pdf / beta_sum } else { 0.0 };
         (Rgb([f[0] as f32, f[1] as f32, f[2] as f32]), pdf)
     }
 }
@@ -426,5 +625,25 @@ impl Bcsdf for GmmModel {
             }
         }
         Rgb([a[0] as f32, a[1] as f32, a[2] as f32])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fast_exp;
+
+    #[test]
+    fn fast_exp_is_accurate() {
+        let mut x = -87.0f32;
+        while x <= 0.0 {
+            let (got, want) = (fast_exp(x) as f64, (x as f64).exp());
+            // The f32 product x log2(e) carries a relative error of |x| eps.
+            assert!(
+                (got - want).abs() <= 3e-7 * want * (x.abs() as f64).max(1.0),
+                "exp({x}) = {got}, want {want}"
+            );
+            x += 0.013;
+        }
+        assert!(fast_exp(-1e9) >= 0.0 && fast_exp(-1e9) < 1e-37);
     }
 }
