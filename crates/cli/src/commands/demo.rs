@@ -1,8 +1,9 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder.
 //!
 //! Today it tabulates two analytic reference fibers (a clear, untilted one and a dyed one with
-//! tilted scales), prints their info and checks, writes slice pictures, and plots how many SH
-//! levels each needs. Each later stage of filum adds its step here.
+//! tilted scales), prints their info and checks, writes slice pictures, plots how many SH
+//! levels each needs, and compresses each into Gaussian mixtures with their error and a
+//! comparison picture. Each later stage of filum adds its step here.
 
 use super::print_json;
 use super::tabulate::{self, Model};
@@ -164,6 +165,72 @@ pub fn run(a: Args) -> Result<()> {
     }
     if !a.json {
         println!("  SH error curves {}", sh_plot.display());
+    }
+    // Compress: Gaussian mixtures of each table, their errors and a comparison picture.
+    for f in &FIBERS {
+        let table_path = a.out.join(format!("{}.filum", f.name));
+        let model_path = a.out.join(format!("{}.gmm", f.name));
+        let table = filum_core::file::open_table_checked(&table_path)?;
+        let (model, fit_report) = filum_compress::fit_table(
+            &table,
+            &filum_compress::FitOptions {
+                components: 8,
+                ..Default::default()
+            },
+            &|_| {},
+        )?;
+        let bytes = filum_compress::file::write_model(&model_path, &model)?;
+        let errors = filum_core::compare::compare(&table, &model, 10.0);
+        let picture = a.out.join(format!("{}_gmm_theta60.png", f.name));
+        let g = table.grid();
+        let (ti, pi) = g.cell_of(filum_core::Dir::from_degrees(60.0, 0.0));
+        let wi = g.cell_center(ti, pi);
+        let s = table.slice(ti, pi);
+        let reference: Vec<f64> = (0..g.cells())
+            .map(|k| (s[3 * k] + s[3 * k + 1] + s[3 * k + 2]) as f64 / 3.0)
+            .collect();
+        let approx: Vec<f64> = (0..g.cells())
+            .map(|k| {
+                filum_core::Bcsdf::eval(&model, wi, g.cell_center(k / g.n_phi, k % g.n_phi)).mean()
+                    as f64
+            })
+            .collect();
+        let err: Vec<f64> = reference
+            .iter()
+            .zip(&approx)
+            .map(|(x, y)| (x - y).abs())
+            .collect();
+        crate::plot::panels(
+            &picture,
+            &format!("{}: table vs 8-component mixtures, theta_i 60", f.name),
+            &[
+                ("table", &reference),
+                ("mixtures", &approx),
+                ("absolute error", &err),
+            ],
+            g.n_theta,
+            g.n_phi,
+            false,
+        )?;
+        let table_bytes = super::file_bytes(&table_path)?;
+        if !a.json {
+            println!(
+                "== GMM of {}: {} bytes ({:.0}x smaller), nrmse {:.4}, edge {:.4}; fit {:.2} s; picture {}",
+                f.name,
+                bytes,
+                table_bytes as f64 / bytes as f64,
+                errors.nrmse,
+                errors.edge_nrmse,
+                fit_report.seconds,
+                picture.display()
+            );
+        }
+        if let Some(entry) = report.get_mut(f.name) {
+            entry["gmm"] = serde_json::json!({
+                "model": model_path, "bytes": bytes, "compression_ratio": table_bytes as f64 / bytes as f64,
+                "errors": errors, "fit": fit_report, "picture": picture,
+            });
+        }
     }
     let seconds = start.elapsed().as_secs_f64();
     if a.json {
