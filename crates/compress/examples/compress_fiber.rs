@@ -8,9 +8,26 @@ use filum_core::{compare, Bcsdf, Dir, Grid};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let fiber = ChiangFiber::new(ChiangParams { beta_m: 0.3, beta_n: 0.4, sigma_a: [0.1, 0.4, 0.9], ..Default::default() })?;
-    let table = tabulate_chiang(&fiber, Grid::from_res_deg(6.0)?, Quadrature::default(), &|_| {})?;
-    let (model, report) = fit_table(&table, &FitOptions { components: 8, ..Default::default() }, &|_| {})?;
+    let fiber = ChiangFiber::new(ChiangParams {
+        beta_m: 0.3,
+        beta_n: 0.4,
+        sigma_a: [0.1, 0.4, 0.9],
+        ..Default::default()
+    })?;
+    let table = tabulate_chiang(
+        &fiber,
+        Grid::from_res_deg(6.0)?,
+        Quadrature::default(),
+        &|_| {},
+    )?;
+    let (model, report) = fit_table(
+        &table,
+        &FitOptions {
+            components: 8,
+            ..Default::default()
+        },
+        &|_| {},
+    )?;
     let errors = compare::compare(&table, &model, 10.0);
     println!(
         "{} nodes (mirror {}, circular {}) in {:.2} s: {} bytes vs {} MB, nrmse {:.4}, edge {:.4}",
@@ -27,12 +44,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n = 100_000;
     let mut mean = [0.0f64; 3];
     for k in 0..n {
-        let u = [(k as f64 + 0.5) / n as f64, (k as f64 * 0.618_033_988_7).fract()];
+        let u = [
+            (k as f64 + 0.5) / n as f64,
+            (k as f64 * 0.618_033_988_7).fract(),
+        ];
         let s = model.sample(wi, u)?;
         for c in 0..3 {
             mean[c] += s.weight.0[c] as f64 / n as f64;
         }
     }
-    println!("mean sample weight {mean:.4?} = albedo {:?}", model.albedo(wi).0);
+    println!(
+        "mean sample weight {mean:.4?} = albedo {:?}",
+        model.albedo(wi).0
+    );
     Ok(())
 }
