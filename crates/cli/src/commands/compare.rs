@@ -2,7 +2,7 @@
 
 use super::{incoming_dir, open, print_json};
 use crate::plot;
-use filum_core::{compare, file, Error, Result, SamplerKind};
+use filum_core::{compare, file, Bcsdf, Dir, Error, Result, SamplerKind, Table};
 use std::path::PathBuf;
 
 /// Arguments of `filum compare`.
@@ -37,41 +37,14 @@ pub fn run(a: Args) -> Result<()> {
     let mut pictures = Vec::new();
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
-        let g = reference.grid();
         for &t in &a.theta_i {
-            let wi = incoming_dir(t, 0.0)?;
-            let (ti, pi) = g.cell_of(wi);
-            let centre = g.cell_center(ti, pi);
-            let s = reference.slice(ti, pi);
-            let c = reference.channels();
-            let r: Vec<f64> = (0..g.cells())
-                .map(|k| s[k * c..k * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64)
-                .collect();
-            let m: Vec<f64> = (0..g.cells())
-                .map(|k| {
-                    b.eval(centre, g.cell_center(k / g.n_phi, k % g.n_phi))
-                        .mean() as f64
-                })
-                .collect();
-            let err: Vec<f64> = r.iter().zip(&m).map(|(x, y)| (x - y).abs()).collect();
             let p = dir.join(format!("compare_theta{t:.0}.png"));
             let title = format!(
                 "theta_i {t:.0} deg, phi_i 0: {} vs {}",
                 name(&a.reference),
                 name(&a.other)
             );
-            plot::panels(
-                &p,
-                &title,
-                &[
-                    ("reference", &r),
-                    ("approximation", &m),
-                    ("absolute error", &err),
-                ],
-                g.n_theta,
-                g.n_phi,
-                false,
-            )?;
+            picture(&reference, b, incoming_dir(t, 0.0)?, &p, &title)?;
             pictures.push(p);
         }
     }
@@ -104,6 +77,45 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The paper's Figure 2 for one incoming direction: the reference slice, the approximation at
+/// the cell centres, and their absolute difference, side by side on the reference's scale.
+pub fn picture(
+    reference: &Table,
+    approx: &dyn Bcsdf,
+    wi: Dir,
+    path: &std::path::Path,
+    title: &str,
+) -> Result<()> {
+    let g = reference.grid();
+    let (ti, pi) = g.cell_of(wi);
+    let centre = g.cell_center(ti, pi);
+    let s = reference.slice(ti, pi);
+    let c = reference.channels();
+    let r: Vec<f64> = (0..g.cells())
+        .map(|k| s[k * c..k * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64)
+        .collect();
+    let m: Vec<f64> = (0..g.cells())
+        .map(|k| {
+            approx
+                .eval(centre, g.cell_center(k / g.n_phi, k % g.n_phi))
+                .mean() as f64
+        })
+        .collect();
+    let err: Vec<f64> = r.iter().zip(&m).map(|(x, y)| (x - y).abs()).collect();
+    plot::panels(
+        path,
+        title,
+        &[
+            ("reference", &r),
+            ("approximation", &m),
+            ("absolute error", &err),
+        ],
+        g.n_theta,
+        g.n_phi,
+        false,
+    )
 }
 
 fn name(p: &std::path::Path) -> String {

@@ -182,35 +182,12 @@ pub fn run(a: Args) -> Result<()> {
         let bytes = filum_compress::file::write_model(&model_path, &model)?;
         let errors = filum_core::compare::compare(&table, &model, 10.0);
         let picture = a.out.join(format!("{}_gmm_theta60.png", f.name));
-        let g = table.grid();
-        let (ti, pi) = g.cell_of(filum_core::Dir::from_degrees(60.0, 0.0));
-        let wi = g.cell_center(ti, pi);
-        let s = table.slice(ti, pi);
-        let reference: Vec<f64> = (0..g.cells())
-            .map(|k| (s[3 * k] + s[3 * k + 1] + s[3 * k + 2]) as f64 / 3.0)
-            .collect();
-        let approx: Vec<f64> = (0..g.cells())
-            .map(|k| {
-                filum_core::Bcsdf::eval(&model, wi, g.cell_center(k / g.n_phi, k % g.n_phi)).mean()
-                    as f64
-            })
-            .collect();
-        let err: Vec<f64> = reference
-            .iter()
-            .zip(&approx)
-            .map(|(x, y)| (x - y).abs())
-            .collect();
-        crate::plot::panels(
+        super::compare::picture(
+            &table,
+            &model,
+            filum_core::Dir::from_degrees(60.0, 0.0),
             &picture,
             &format!("{}: table vs 8-component mixtures, theta_i 60", f.name),
-            &[
-                ("table", &reference),
-                ("mixtures", &approx),
-                ("absolute error", &err),
-            ],
-            g.n_theta,
-            g.n_phi,
-            false,
         )?;
         let table_bytes = super::file_bytes(&table_path)?;
         if !a.json {
