@@ -49,8 +49,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (k as f64 * 0.618_033_988_7).fract(),
         ];
         let s = model.sample(wi, u)?;
-        for c in 0..3 {
-            mean[c] += s.weight.0[c] as f64 / n as f64;
+        for (m, w) in mean.iter_mut().zip(s.weight.0) {
+            *m += w as f64 / n as f64;
         }
     }
     println!(
