@@ -412,11 +412,14 @@ fn fit_compare_export_and_models_everywhere() {
         "2,4",
         "--incoming-res",
         "10,20",
+        "--joint",
+        "4",
         "--plot",
         rd.to_str().unwrap(),
         "--json",
     ]));
     assert_eq!(sw["sweep"].as_array().unwrap().len(), 4);
+    assert!(sw["joint"][0]["nrmse"].as_f64().unwrap() > 0.0);
     assert_eq!(&std::fs::read(&rd).unwrap()[1..4], b"PNG");
     // Bad input.
     let mut b = std::fs::read(&m).unwrap();

@@ -16,6 +16,7 @@ pub mod em;
 pub mod file;
 pub mod fit;
 pub mod gaussian;
+pub mod joint;
 pub mod model;
 
 pub use fit::{fit_table, FitOptions, FitReport, Symmetry};

@@ -5,7 +5,7 @@ use filum_compress::em::{self, EmScratch, EmSettings, Point};
 use filum_compress::gaussian::{Gauss2, Param, Prepared};
 use filum_compress::{file, fit_table, FitOptions, GmmModel, Symmetry};
 use filum_core::validate::{chi_square, consistency, pdf_integral, sample_weights, sidak};
-use filum_core::{Bcsdf, Dir, Grid, Table};
+use filum_core::{compare, Bcsdf, Dir, Grid, Table};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
 use std::f64::consts::PI;
 
@@ -420,4 +420,35 @@ fn fits_are_deterministic_for_any_thread_count() {
     };
     assert_eq!(run(1).components(), run(2).components());
     let _ = PI;
+}
+
+#[test]
+fn joint_mixture_samples_exactly_and_keeps_energy() {
+    use filum_compress::joint::JointMixture;
+    let t = chiang(
+        10.0,
+        ChiangParams {
+            sigma_a: [0.1, 0.3, 0.6],
+            ..Default::default()
+        },
+    );
+    let j = JointMixture::fit(&t, 12, 2, 300).unwrap();
+    let alpha = sidak(0.01, 2);
+    for wi in [
+        Dir::from_degrees(50.0, 30.0),
+        Dir::from_degrees(115.0, 200.0),
+    ] {
+        let r = chi_square(&j, wi, 80, 160, 500_000, 9);
+        assert!(r.p_value > alpha, "{wi:?}: {r:?}");
+        let (we, pe) = sample_weights(&j, wi, 5000, 3);
+        assert!(we < 1e-4 && pe < 1e-6, "{we} {pe}");
+        let (is, _) = consistency(&j, wi, 200_000, 1, &|_| 1.0);
+        let a = j.albedo(wi).mean() as f64;
+        assert!((is - a).abs() < 3e-3 * a, "{is} vs albedo {a}");
+    }
+    // More components fit better; and the error is a real figure, not zero.
+    let e = |k| compare::compare(&t, &JointMixture::fit(&t, k, 2, 300).unwrap(), 10.0).nrmse;
+    let (e4, e16) = (e(4), e(16));
+    assert!(e16 < e4 && e16 > 0.0, "{e4} {e16}");
+    assert!(JointMixture::fit(&chiang(10.0, dyed()), 4, 1, 10).is_ok());
 }

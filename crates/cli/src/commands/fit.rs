@@ -71,6 +71,10 @@ pub struct Args {
     /// With --sweep: the rate-distortion plot (PNG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// With --sweep: also fit joint (t_i, t_o, dphi) mixtures with these component counts
+    /// (circular fibers only) and put them on the same curve.
+    #[arg(long, value_delimiter = ',')]
+    pub joint: Vec<usize>,
     /// Print one JSON object with every figure on stdout.
     #[arg(long)]
     pub json: bool,
@@ -212,8 +216,35 @@ pub fn run(a: Args) -> Result<()> {
             points.push(v);
         }
     }
+    let mut joint_points = Vec::new();
+    for &k in &a.joint {
+        let t0 = std::time::Instant::now();
+        let j = filum_compress::joint::JointMixture::fit(&table, k, a.seed, a.max_iter).map_err(
+            |e| match e {
+                Error::Input(m) => Error::bad_file(&a.table, m),
+                e => e,
+            },
+        )?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let e = compare::compare(&table, &j, a.edge_deg);
+        let v = serde_json::json!({
+            "joint_components": k, "bytes": j.bytes(), "bytes_are": "f32 payload (no file format yet)",
+            "nrmse": e.nrmse, "nrmse_slice_mean": e.nrmse_slice_mean, "edge_nrmse": e.edge_nrmse, "seconds": seconds,
+        });
+        if !a.json {
+            println!(
+                "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {:.4}, fit {:.1} s",
+                k,
+                j.bytes(),
+                e.nrmse,
+                e.edge_nrmse,
+                seconds
+            );
+        }
+        joint_points.push(v);
+    }
     if let Some(p) = &a.plot {
-        let series: Vec<plot::Series> = res
+        let mut series: Vec<plot::Series> = res
             .iter()
             .map(|r| {
                 let want = r.unwrap_or(table.grid().res_deg());
@@ -232,6 +263,18 @@ pub fn run(a: Args) -> Result<()> {
                 }
             })
             .collect();
+        if !joint_points.is_empty() {
+            let pts = joint_points.iter().map(|v| {
+                (
+                    v["bytes"].as_f64().unwrap_or(0.0),
+                    v["nrmse"].as_f64().unwrap_or(0.0),
+                )
+            });
+            series.push(plot::Series {
+                name: "joint (t_i, t_o, dphi) mixture".into(),
+                points: pts.collect(),
+            });
+        }
         plot::log_curves(
             p,
             "Rate-distortion of Gaussian-mixture fits",
@@ -246,7 +289,9 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     if a.json {
-        print_json(&serde_json::json!({ "table": a.table, "sweep": points }));
+        print_json(
+            &serde_json::json!({ "table": a.table, "sweep": points, "joint": joint_points }),
+        );
     }
     Ok(())
 }
