@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod chiang;
+pub mod cross_section;
 pub mod tabulate;
 
 pub use chiang::{ChiangFiber, ChiangParams};

@@ -1,0 +1,413 @@
+//! Fiber cross-sections: closed outlines in the xy-plane (the fiber axis is +z), with optional
+//! inner boundaries (cotton's lumen), as polygons. The virtual goniometer traces 2D rays
+//! against them (a straight extruded fiber's 3D path projects to a 2D ray), and tables record
+//! the projected width `D_proj(p)` they produce.
+//!
+//! Shapes are generated from parameters (circle, ellipse, kidney, rounded triangle, trilobal,
+//! serrated) or given as points, in micrometres. A description is checked before any work:
+//! at least three points, finite, a non-zero area, no self-intersection, inner boundaries
+//! inside the outer one and apart from each other.
+
+use filum_core::{Error, Result};
+use std::f64::consts::{PI, TAU};
+
+/// A 2D point or vector in micrometres.
+pub type P2 = [f64; 2];
+
+/// One closed boundary, counter-clockwise, as a polygon (the last point joins the first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outline {
+    /// Vertices, counter-clockwise.
+    pub points: Vec<P2>,
+}
+
+/// A cross-section: an outer boundary and inner boundaries (holes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossSection {
+    /// The outer boundary.
+    pub outer: Outline,
+    /// Holes (for example cotton's lumen), each inside `outer`.
+    pub inner: Vec<Outline>,
+}
+
+/// Where a 2D ray meets a boundary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Distance along the (unit) ray direction.
+    pub t: f64,
+    /// Unit normal of the edge hit, pointing out of the fiber material.
+    pub normal: P2,
+    /// Which boundary: 0 the outer one, i + 1 the inner one i.
+    pub boundary: usize,
+}
+
+fn cross(a: P2, b: P2) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+fn sub(a: P2, b: P2) -> P2 {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+impl Outline {
+    /// A polygon from points; made counter-clockwise.
+    pub fn new(mut points: Vec<P2>) -> Self {
+        if signed_area(&points) < 0.0 {
+            points.reverse();
+        }
+        Outline { points }
+    }
+
+    /// Signed area (positive: counter-clockwise), um^2.
+    pub fn area(&self) -> f64 {
+        signed_area(&self.points)
+    }
+
+    /// Edges as (start, end) pairs.
+    pub fn edges(&self) -> impl Iterator<Item = (P2, P2)> + '_ {
+        let n = self.points.len();
+        (0..n).map(move |i| (self.points[i], self.points[(i + 1) % n]))
+    }
+
+    /// Whether `p` lies inside (crossing-number test).
+    pub fn contains(&self, p: P2) -> bool {
+        let mut inside = false;
+        for (a, b) in self.edges() {
+            if (a[1] > p[1]) != (b[1] > p[1]) {
+                let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+                if x > p[0] {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// Width of the outline projected along azimuth `phi`: the extent of the points across the
+    /// direction `(cos phi, sin phi)` (a 3D direction with that azimuth sees this width).
+    pub fn projected_width(&self, phi: f64) -> f64 {
+        let n = [-phi.sin(), phi.cos()];
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in &self.points {
+            let s = p[0] * n[0] + p[1] * n[1];
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+        hi - lo
+    }
+}
+
+fn signed_area(p: &[P2]) -> f64 {
+    let n = p.len();
+    0.5 * (0..n).map(|i| cross(p[i], p[(i + 1) % n])).sum::<f64>()
+}
+
+/// Whether segments ab and cd intersect (sharing an endpoint does not count).
+fn segments_cross(a: P2, b: P2, c: P2, d: P2) -> bool {
+    let d1 = cross(sub(b, a), sub(c, a));
+    let d2 = cross(sub(b, a), sub(d, a));
+    let d3 = cross(sub(d, c), sub(a, c));
+    let d4 = cross(sub(d, c), sub(b, c));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
+fn self_intersects(o: &Outline) -> bool {
+    let e: Vec<(P2, P2)> = o.edges().collect();
+    let n = e.len();
+    for i in 0..n {
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            if segments_cross(e[i].0, e[i].1, e[j].0, e[j].1) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+fn check_outline(o: &Outline, name: &str) -> Result<()> {
+    if o.points.len() < 3 {
+        return Err(Error::input(format!(
+            "{name}: an outline needs at least 3 points, got {}",
+            o.points.len()
+        )));
+    }
+    if let Some(p) = o
+        .points
+        .iter()
+        .find(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(Error::input(format!("{name}: point {p:?} is not finite")));
+    }
+    if self_intersects(o) {
+        return Err(Error::input(format!(
+            "{name}: the outline intersects itself"
+        )));
+    }
+    if o.area().abs() < 1e-12 {
+        return Err(Error::input(format!(
+            "{name}: the outline encloses no area"
+        )));
+    }
+    Ok(())
+}
+
+impl CrossSection {
+    /// A cross-section, checked (see the module docs); holes are made clockwise-agnostic.
+    pub fn new(outer: Outline, inner: Vec<Outline>) -> Result<Self> {
+        check_outline(&outer, "cross_section.outline")?;
+        for (i, h) in inner.iter().enumerate() {
+            let name = format!("cross_section.inner[{i}]");
+            check_outline(h, &name)?;
+            if h.points.iter().any(|p| !outer.contains(*p)) {
+                return Err(Error::input(format!(
+                    "{name}: the inner boundary is not inside the outline"
+                )));
+            }
+            for (a, b) in h.edges() {
+                if outer.edges().any(|(c, d)| segments_cross(a, b, c, d)) {
+                    return Err(Error::input(format!(
+                        "{name}: the inner boundary crosses the outline"
+                    )));
+                }
+            }
+            for (j, other) in inner.iter().enumerate().take(i) {
+                if h.points.iter().any(|p| other.contains(*p))
+                    || other.points.iter().any(|p| h.contains(*p))
+                {
+                    return Err(Error::input(format!(
+                        "{name}: overlaps cross_section.inner[{j}]"
+                    )));
+                }
+            }
+        }
+        Ok(CrossSection { outer, inner })
+    }
+
+    /// Area of fiber material (outer minus holes), um^2.
+    pub fn area(&self) -> f64 {
+        self.outer.area().abs() - self.inner.iter().map(|h| h.area().abs()).sum::<f64>()
+    }
+
+    /// The reference diameter: the diameter of the circle of equal outer area.
+    pub fn reference_diameter(&self) -> f64 {
+        2.0 * (self.outer.area().abs() / PI).sqrt()
+    }
+
+    /// `D_proj(p) / D` averaged over each of `n_phi` equal azimuth cells (the table metadata
+    /// field `projected_width`), by 16 points per cell.
+    pub fn projected_width_cells(&self, n_phi: usize) -> Vec<f64> {
+        let d = self.reference_diameter();
+        (0..n_phi)
+            .map(|j| {
+                let s: f64 = (0..16)
+                    .map(|k| {
+                        self.outer.projected_width(
+                            (j as f64 + (k as f64 + 0.5) / 16.0) * TAU / n_phi as f64,
+                        )
+                    })
+                    .sum();
+                s / 16.0 / d
+            })
+            .collect()
+    }
+
+    /// The nearest boundary crossing of the ray `o + t dir` with `t > t_min` (dir a unit vector).
+    pub fn intersect(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for (b, outline) in std::iter::once(&self.outer).chain(&self.inner).enumerate() {
+            for (p, q) in outline.edges() {
+                let e = sub(q, p);
+                let den = cross(dir, e);
+                if den.abs() < 1e-300 {
+                    continue;
+                }
+                let w = sub(p, o);
+                let t = cross(w, e) / den;
+                let s = cross(w, dir) / den;
+                if t > t_min && (0.0..=1.0).contains(&s) && best.is_none_or(|h| t < h.t) {
+                    let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+                    // Counter-clockwise outline: the outward normal is the edge turned right;
+                    // a hole's material lies outside it, so its outward normal points inward.
+                    let right = [e[1] / len, -e[0] / len];
+                    let normal = if b == 0 {
+                        right
+                    } else {
+                        [-right[0], -right[1]]
+                    };
+                    best = Some(Hit {
+                        t,
+                        normal,
+                        boundary: b,
+                    });
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Shapes generated from parameters, `n` vertices each (all lengths in um).
+pub mod shapes {
+    use super::*;
+
+    /// A circle of diameter `d`.
+    pub fn circle(d: f64, n: usize) -> Outline {
+        ellipse(d, d, n)
+    }
+
+    /// An ellipse with axes `a` (along x) and `b`.
+    pub fn ellipse(a: f64, b: f64, n: usize) -> Outline {
+        Outline::new(
+            (0..n)
+                .map(|k| {
+                    let t = TAU * k as f64 / n as f64;
+                    [0.5 * a * t.cos(), 0.5 * b * t.sin()]
+                })
+                .collect(),
+        )
+    }
+
+    /// A kidney (bean): an ellipse of axes `a x b` whose top is pushed in by `depth` (a
+    /// fraction of b), the collapsed-tube shape of a cotton fiber.
+    pub fn kidney(a: f64, b: f64, depth: f64, n: usize) -> Outline {
+        Outline::new(
+            (0..n)
+                .map(|k| {
+                    let t = TAU * k as f64 / n as f64;
+                    let (x, y) = (0.5 * a * t.cos(), 0.5 * b * t.sin());
+                    let dent = depth
+                        * b
+                        * (1.0 - (2.0 * x / a).powi(2)).max(0.0).powi(2)
+                        * t.sin().max(0.0);
+                    [x, y - dent]
+                })
+                .collect(),
+        )
+    }
+
+    /// A rounded triangle of circumradius `r`, rounding `s` in [0, 1) (0: circle-like, near 1:
+    /// sharp), the shape of a silk fibroin filament.
+    pub fn rounded_triangle(r: f64, s: f64, n: usize) -> Outline {
+        lobed(r, s, 3, n)
+    }
+
+    /// A trilobal outline (nylon): three lobes of relative depth `s`.
+    pub fn trilobal(r: f64, s: f64, n: usize) -> Outline {
+        lobed(r, -s, 3, n)
+    }
+
+    /// A serrated outline (viscose): `teeth` small waves of relative depth `s`.
+    pub fn serrated(d: f64, s: f64, teeth: usize, n: usize) -> Outline {
+        Outline::new(
+            (0..n)
+                .map(|k| {
+                    let t = TAU * k as f64 / n as f64;
+                    let r = 0.5 * d * (1.0 - s * (0.5 + 0.5 * (teeth as f64 * t).cos()));
+                    [r * t.cos(), r * t.sin()]
+                })
+                .collect(),
+        )
+    }
+
+    fn lobed(r: f64, s: f64, lobes: usize, n: usize) -> Outline {
+        Outline::new(
+            (0..n)
+                .map(|k| {
+                    let t = TAU * k as f64 / n as f64;
+                    let rr = r * (1.0 + s * (lobes as f64 * t).cos()) / (1.0 + s.abs());
+                    [rr * t.cos(), rr * t.sin()]
+                })
+                .collect(),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn circle_area_width_and_ray_hits() {
+        let c = CrossSection::new(shapes::circle(20.0, 720), vec![]).unwrap();
+        assert!((c.area() - PI * 100.0).abs() < 1e-3 * PI * 100.0);
+        assert!((c.reference_diameter() - 20.0).abs() < 1e-3);
+        for w in c.projected_width_cells(36) {
+            assert!((w - 1.0).abs() < 1e-3, "{w}");
+        }
+        // A ray through the centre meets the far side at distance 20 from x = -10.
+        let h = c.intersect([-10.0 - 5.0, 0.0], [1.0, 0.0], 0.0).unwrap();
+        assert!((h.t - 5.0).abs() < 1e-3 && (h.normal[0] + 1.0).abs() < 1e-3);
+        let h2 = c.intersect([-10.0 + 1e-9, 0.0], [1.0, 0.0], 1e-6).unwrap();
+        assert!((h2.t - 20.0).abs() < 1e-3 && (h2.normal[0] - 1.0).abs() < 1e-3);
+        assert!(c.intersect([0.0, 15.0], [1.0, 0.0], 0.0).is_none());
+    }
+
+    #[test]
+    fn ellipse_projected_width_and_lumen() {
+        let e = shapes::ellipse(30.0, 10.0, 720);
+        assert!((e.projected_width(0.0) - 10.0).abs() < 1e-3); // seen along x: the y extent
+        assert!((e.projected_width(PI / 2.0) - 30.0).abs() < 1e-3);
+        let lumen = shapes::ellipse(10.0, 3.0, 64);
+        let c = CrossSection::new(e.clone(), vec![lumen]).unwrap();
+        assert!((c.area() - PI * (15.0 * 5.0 - 5.0 * 1.5)).abs() < 0.05);
+        // From inside the material, a ray towards the centre meets the lumen, whose outward
+        // (out-of-material) normal points into the lumen.
+        let h = c.intersect([-12.0, 0.0], [1.0, 0.0], 0.0).unwrap();
+        assert_eq!(h.boundary, 1);
+        // (The polygon's facet normal: within a facet's turn of the smooth one.)
+        assert!((h.t - 7.0).abs() < 1e-2 && h.normal[0] > 0.98, "{h:?}");
+    }
+
+    #[test]
+    fn bad_outlines_are_refused_with_the_field_named() {
+        let bow = Outline {
+            points: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+        };
+        let e = CrossSection::new(bow, vec![]).unwrap_err().to_string();
+        assert!(
+            e.contains("cross_section.outline") && e.contains("intersects itself"),
+            "{e}"
+        );
+        let line = Outline {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+        };
+        assert!(CrossSection::new(line, vec![])
+            .unwrap_err()
+            .to_string()
+            .contains("no area"));
+        let two = Outline {
+            points: vec![[0.0, 0.0], [1.0, 0.0]],
+        };
+        assert!(CrossSection::new(two, vec![])
+            .unwrap_err()
+            .to_string()
+            .contains("at least 3"));
+        let outside = shapes::circle(2.0, 16);
+        let moved = Outline::new(outside.points.iter().map(|p| [p[0] + 30.0, p[1]]).collect());
+        let e = CrossSection::new(shapes::circle(20.0, 64), vec![moved])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cross_section.inner[0]") && e.contains("not inside"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn generated_shapes_are_valid() {
+        for (name, o) in [
+            ("kidney", shapes::kidney(20.0, 12.0, 0.35, 256)),
+            ("rounded triangle", shapes::rounded_triangle(8.0, 0.12, 256)),
+            ("trilobal", shapes::trilobal(10.0, 0.3, 256)),
+            ("serrated", shapes::serrated(15.0, 0.06, 24, 512)),
+        ] {
+            let c = CrossSection::new(o, vec![]).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert!(c.area() > 0.0);
+            let w = c.projected_width_cells(36);
+            assert!(w.iter().all(|v| *v > 0.3 && *v < 3.0), "{name}: {w:?}");
+        }
+    }
+}
