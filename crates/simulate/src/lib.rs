@@ -11,6 +11,7 @@
 pub mod chiang;
 pub mod cross_section;
 pub mod tabulate;
+pub mod transport;
 
 pub use chiang::{ChiangFiber, ChiangParams};
 pub use tabulate::{tabulate_chiang, Quadrature};

@@ -1,0 +1,249 @@
+//! Light transport through a smooth, straight, extruded fiber: the first piece of the
+//! virtual goniometer (issue 3). Rough interfaces, internal scattering, presets, the
+//! tabulating goniometer and the `filum simulate` command are still to come, and so is an
+//! acceleration structure: `CrossSection::intersect` tests every edge.
+//!
+//! A path is traced exactly in 3D: between interfaces it is a straight line whose projection
+//! onto the cross-section plane is a 2D ray, so intersections are 2D problems and 3D lengths
+//! are 2D lengths divided by `sin t` of the current direction. At each interface (a dielectric
+//! step between the fiber's index `eta` and air, the outer boundary or a lumen's) the 3D
+//! direction is reflected or refracted by Snell's law about the 3D normal `(n_xy, 0)`, choosing
+//! reflection with the unpolarised Fresnel probability (total internal reflection: always), so
+//! every path carries weight 1 until absorbed: an unbiased estimator whose paths never gain
+//! energy. Inside the material the weight is multiplied by the Beer-Lambert transmittance
+//! `exp(-sigma_a L)` per channel. A path still inside after `max_events` interactions is
+//! counted as lost energy, never dropped silently.
+
+use crate::chiang::fresnel_dielectric;
+use crate::cross_section::{CrossSection, P2};
+use glam::DVec3;
+
+/// What happened to one path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PathEnd {
+    /// It left the fiber in `wo` (pointing away from the fiber) with this weight per channel,
+    /// after `internal` segments inside the material (0: R, 1: TT, 2: TRT, ...).
+    Exit {
+        /// Outgoing direction (unit).
+        wo: DVec3,
+        /// Weight per channel.
+        weight: [f64; 3],
+        /// Segments travelled inside the material.
+        internal: u32,
+    },
+    /// The beam missed the fiber (an offset outside the outline).
+    Missed,
+    /// Still inside after the event limit; its weight is the lost energy.
+    Lost {
+        /// Weight per channel at the limit.
+        weight: [f64; 3],
+    },
+}
+
+/// Optical parameters of a smooth fiber.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Optics {
+    /// Index of refraction of the material.
+    pub eta: f64,
+    /// Bulk absorption per channel, 1/um (CONVENTIONS.md units).
+    pub sigma_a: [f64; 3],
+    /// Interactions after which a path counts as lost.
+    pub max_events: u32,
+}
+
+fn reflect(d: DVec3, n: DVec3) -> DVec3 {
+    d - 2.0 * d.dot(n) * n
+}
+
+/// Refraction of unit `d` through a surface with unit normal `n` facing the incident side,
+/// relative index `eta = n_incident / n_transmitted`; None for total internal reflection.
+fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
+    let cos_i = -d.dot(n);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return None;
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    Some((eta * d + (eta * cos_i - cos_t) * n).normalize())
+}
+
+/// Traces one path: light arriving along `-wi` (so `wi` points towards the light) at offset `h`
+/// (um, across the width the fiber shows along the beam's azimuth, measured from the line
+/// through the origin). `u` supplies one uniform per event for the reflect/refract choice.
+pub fn trace(
+    cs: &CrossSection,
+    optics: &Optics,
+    wi: DVec3,
+    h: f64,
+    mut u: impl FnMut() -> f64,
+) -> PathEnd {
+    let mut d = -wi;
+    let dxy = [d.x, d.y];
+    let s = (dxy[0] * dxy[0] + dxy[1] * dxy[1]).sqrt();
+    if s < 1e-12 {
+        return PathEnd::Missed;
+    }
+    let dir2: P2 = [dxy[0] / s, dxy[1] / s];
+    let perp: P2 = [-dir2[1], dir2[0]];
+    // Start far upstream of the fiber.
+    let far = 1e3 * cs.reference_diameter().max(1.0);
+    let mut o: P2 = [h * perp[0] - far * dir2[0], h * perp[1] - far * dir2[1]];
+    let mut inside = false;
+    let mut weight = [1.0f64; 3];
+    let mut internal = 0u32;
+    let mut eps = 0.0;
+    for _ in 0..optics.max_events {
+        let s = (d.x * d.x + d.y * d.y).sqrt();
+        let dir2: P2 = [d.x / s, d.y / s];
+        let Some(hit) = cs.intersect(o, dir2, eps) else {
+            return if inside || internal > 0 {
+                // Cannot happen for a closed outline: leaving without a boundary.
+                PathEnd::Lost { weight }
+            } else if eps == 0.0 {
+                PathEnd::Missed
+            } else {
+                PathEnd::Exit {
+                    wo: d,
+                    weight,
+                    internal,
+                }
+            };
+        };
+        let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
+        if inside {
+            let l3 = hit.t / s;
+            for c in 0..3 {
+                weight[c] *= (-optics.sigma_a[c] * l3).exp();
+            }
+        }
+        // Normal out of the material; orient it against the travel direction.
+        let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
+        let (n, eta_rel) = if inside {
+            (-n_out, optics.eta)
+        } else {
+            (n_out, 1.0 / optics.eta)
+        };
+        let n = if d.dot(n) > 0.0 { -n } else { n };
+        let cos_i = (-d.dot(n)).clamp(0.0, 1.0);
+        // fresnel_dielectric takes the index of the far side over the near side.
+        let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
+        let refracted = if u() < f {
+            None
+        } else {
+            refract(d, n, eta_rel)
+        };
+        match refracted {
+            Some(t) => {
+                d = t;
+                inside = !inside;
+            }
+            None => d = reflect(d, n),
+        }
+        if inside {
+            internal += 1;
+        }
+        o = p;
+        eps = 1e-9 * cs.reference_diameter().max(1.0);
+        if !inside {
+            // Outside (or in a lumen): does the path leave for good? Ask the outline.
+            let s2 = (d.x * d.x + d.y * d.y).sqrt();
+            let dir_out: P2 = [d.x / s2, d.y / s2];
+            match cs.intersect(o, dir_out, eps) {
+                None => {
+                    return PathEnd::Exit {
+                        wo: d,
+                        weight,
+                        internal,
+                    }
+                }
+                Some(_) => continue,
+            }
+        }
+    }
+    PathEnd::Lost { weight }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cross_section::shapes;
+    use rand::{RngExt, SeedableRng};
+
+    fn circle() -> CrossSection {
+        CrossSection::new(shapes::circle(20.0, 1024), vec![]).unwrap()
+    }
+
+    /// Exact smooth-cylinder energies of R and TT at incidence t_i (Bravais' law, Fresnel,
+    /// Beer-Lambert), integrated over the offset h by the midpoint rule.
+    fn exact_r_tt(t_i: f64, eta: f64, sigma: f64, radius: f64) -> (f64, f64) {
+        let n = 20000;
+        let (st, ct) = (t_i.sin(), t_i.cos());
+        let eta_p = (eta * eta - ct * ct).sqrt() / st;
+        let sin_tt = (1.0 - ct * ct / (eta * eta)).sqrt();
+        let (mut r, mut tt) = (0.0, 0.0);
+        for k in 0..n {
+            let x = -1.0 + (2.0 * k as f64 + 1.0) / n as f64; // h / R
+            let g = x.asin();
+            let f = fresnel_dielectric(st * g.cos(), eta);
+            let gt = (x / eta_p).asin();
+            let len = 2.0 * radius * gt.cos() / sin_tt;
+            r += f / n as f64;
+            tt += (1.0 - f) * (1.0 - f) * (-sigma * len).exp() / n as f64;
+        }
+        (r, tt)
+    }
+
+    #[test]
+    fn smooth_circle_matches_the_exact_solution_lobe_by_lobe() {
+        let cs = circle();
+        let optics = Optics {
+            eta: 1.55,
+            sigma_a: [0.0, 0.02, 0.08],
+            max_events: 64,
+        };
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+        for t_deg in [30.0f64, 60.0, 90.0] {
+            let t = t_deg.to_radians();
+            let wi = DVec3::new(t.sin(), 0.0, t.cos());
+            let n = 40_000;
+            let (mut r, mut tt, mut total, mut lost) = (0.0, [0.0; 3], 0.0, 0.0);
+            for k in 0..n {
+                let h = 10.0 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
+                match trace(&cs, &optics, wi, h, || rng.random()) {
+                    PathEnd::Exit {
+                        wo,
+                        weight,
+                        internal,
+                    } => {
+                        // All light leaves on the specular cone t_o = pi - t_i.
+                        assert!((wo.z + wi.z).abs() < 1e-9, "off the cone: {wo:?}");
+                        total += weight[0];
+                        if internal == 0 {
+                            r += weight[0] / n as f64;
+                        }
+                        if internal == 1 {
+                            for c in 0..3 {
+                                tt[c] += weight[c] / n as f64;
+                            }
+                        }
+                    }
+                    PathEnd::Lost { weight } => lost += weight[0],
+                    PathEnd::Missed => panic!("an offset inside the circle missed it"),
+                }
+            }
+            // White furnace in the unabsorbed channel: everything leaves or is counted lost.
+            assert!(((total + lost) / n as f64 - 1.0).abs() < 1e-12);
+            let (er, _) = exact_r_tt(t, 1.55, 0.0, 10.0);
+            // Tolerance: Monte Carlo noise (about 1.5e-3 here) plus the 1024-gon's facets.
+            assert!((r - er).abs() < 5e-3, "t_i {t_deg}: R {r} vs exact {er}");
+            for c in 0..3 {
+                let (_, ett) = exact_r_tt(t, 1.55, optics.sigma_a[c], 10.0);
+                assert!(
+                    (tt[c] - ett).abs() < 6e-3,
+                    "t_i {t_deg}, channel {c}: TT {} vs exact {ett}",
+                    tt[c]
+                );
+            }
+        }
+    }
+}
