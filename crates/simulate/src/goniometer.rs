@@ -50,7 +50,7 @@ pub fn simulate(
             "--samples {samples}: need at least 2 paths per incoming cell"
         )));
     }
-    if !(optics.eta > 1.0) || optics.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+    if optics.eta.is_nan() || optics.eta <= 1.0 || optics.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
         return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
     }
     let start = std::time::Instant::now();
