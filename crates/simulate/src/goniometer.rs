@@ -50,7 +50,10 @@ pub fn simulate(
             "--samples {samples}: need at least 2 paths per incoming cell"
         )));
     }
-    if optics.eta.is_nan() || optics.eta <= 1.0 || optics.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+    if optics.eta.is_nan()
+        || optics.eta <= 1.0
+        || optics.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+    {
         return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
     }
     let start = std::time::Instant::now();
@@ -209,7 +212,7 @@ mod tests {
                 let a = albedo[3 * k];
                 // Every path leaves or is counted as lost: albedo + lost = 1 up to the misses.
                 assert!(
-                    a <= 1.0 + 1e-6 && a >= 1.0 - 0.02,
+                    (1.0 - 0.02..=1.0 + 1e-6).contains(&a),
                     "{name}, cell {k}: albedo {a}"
                 );
             }
