@@ -28,6 +28,65 @@ pub struct CrossSection {
     pub outer: Outline,
     /// Holes (for example cotton's lumen), each inside `outer`.
     pub inner: Vec<Outline>,
+    grid: EdgeGrid,
+}
+
+/// A uniform grid over the edges (about two cells per edge along each axis's square root),
+/// walked by a 2D DDA so that a ray tests only the edges near its path. Written here because
+/// it is forty lines; no 2D BVH crate handles segments with per-edge boundary ids.
+#[derive(Debug, Clone, PartialEq)]
+struct EdgeGrid {
+    lo: P2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// Per cell, indices into `edges`.
+    cells: Vec<Vec<u32>>,
+    /// Edge start, end, boundary index.
+    edges: Vec<(P2, P2, usize)>,
+}
+
+impl EdgeGrid {
+    fn new(boundaries: &[&Outline]) -> EdgeGrid {
+        let edges: Vec<(P2, P2, usize)> = boundaries
+            .iter()
+            .enumerate()
+            .flat_map(|(b, o)| o.edges().map(move |(p, q)| (p, q, b)))
+            .collect();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (p, q, _) in &edges {
+            for v in [p, q] {
+                for a in 0..2 {
+                    lo[a] = lo[a].min(v[a]);
+                    hi[a] = hi[a].max(v[a]);
+                }
+            }
+        }
+        let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
+        let pad = 1e-6 * size;
+        let lo = [lo[0] - pad, lo[1] - pad];
+        let n = ((2.0 * (edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
+        let cell = (size + 2.0 * pad) / n as f64;
+        let (nx, ny) = (n, n);
+        let mut cells = vec![Vec::new(); nx * ny];
+        for (i, (p, q, _)) in edges.iter().enumerate() {
+            let ix = |v: f64| (((v - lo[0]) / cell) as usize).min(nx - 1);
+            let iy = |v: f64| (((v - lo[1]) / cell) as usize).min(ny - 1);
+            for y in iy(p[1].min(q[1]))..=iy(p[1].max(q[1])) {
+                for x in ix(p[0].min(q[0]))..=ix(p[0].max(q[0])) {
+                    cells[y * nx + x].push(i as u32);
+                }
+            }
+        }
+        EdgeGrid {
+            lo,
+            cell,
+            nx,
+            ny,
+            cells,
+            edges,
+        }
+    }
 }
 
 /// Where a 2D ray meets a boundary.
@@ -183,7 +242,8 @@ impl CrossSection {
                 }
             }
         }
-        Ok(CrossSection { outer, inner })
+        let grid = EdgeGrid::new(&std::iter::once(&outer).chain(&inner).collect::<Vec<_>>());
+        Ok(CrossSection { outer, inner, grid })
     }
 
     /// Area of fiber material (outer minus holes), um^2.
@@ -214,38 +274,121 @@ impl CrossSection {
             .collect()
     }
 
-    /// The nearest boundary crossing of the ray `o + t dir` with `t > t_min` (dir a unit vector).
+    /// The nearest boundary crossing of the ray `o + t dir` with `t > t_min` (dir a unit
+    /// vector), walking the edge grid.
     pub fn intersect(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
+        let g = &self.grid;
+        let hi = [
+            g.lo[0] + g.cell * g.nx as f64,
+            g.lo[1] + g.cell * g.ny as f64,
+        ];
+        // Clip the ray to the grid's box.
+        let (mut t0, mut t1) = (t_min, f64::INFINITY);
+        for a in 0..2 {
+            if dir[a].abs() < 1e-300 {
+                if o[a] < g.lo[a] || o[a] > hi[a] {
+                    return None;
+                }
+            } else {
+                let (ta, tb) = ((g.lo[a] - o[a]) / dir[a], (hi[a] - o[a]) / dir[a]);
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            }
+        }
+        if t0 > t1 {
+            return None;
+        }
+        let start = [o[0] + t0 * dir[0], o[1] + t0 * dir[1]];
+        let mut ix = (((start[0] - g.lo[0]) / g.cell) as i64).clamp(0, g.nx as i64 - 1);
+        let mut iy = (((start[1] - g.lo[1]) / g.cell) as i64).clamp(0, g.ny as i64 - 1);
+        let step = [
+            if dir[0] > 0.0 { 1 } else { -1 },
+            if dir[1] > 0.0 { 1 } else { -1 },
+        ];
+        let next = |i: i64, a: usize| {
+            let edge = g.lo[a] + g.cell * (i + if step[a] > 0 { 1 } else { 0 }) as f64;
+            if dir[a].abs() < 1e-300 {
+                f64::INFINITY
+            } else {
+                (edge - o[a]) / dir[a]
+            }
+        };
+        let (mut tx, mut ty) = (next(ix, 0), next(iy, 1));
+        let delta = [
+            g.cell / dir[0].abs().max(1e-300),
+            g.cell / dir[1].abs().max(1e-300),
+        ];
+        let mut best: Option<Hit> = None;
+        loop {
+            for &e in &g.cells[iy as usize * g.nx + ix as usize] {
+                let (p, q, b) = g.edges[e as usize];
+                if let Some(h) = edge_hit(o, dir, t_min, p, q, b) {
+                    if best.is_none_or(|x| h.t < x.t) {
+                        best = Some(h);
+                    }
+                }
+            }
+            let t_exit = tx.min(ty);
+            if best.is_some_and(|h| h.t <= t_exit) || t_exit > t1 {
+                return best;
+            }
+            if tx < ty {
+                ix += step[0];
+                tx += delta[0];
+            } else {
+                iy += step[1];
+                ty += delta[1];
+            }
+            if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
+                return best;
+            }
+        }
+    }
+
+    /// [`Self::intersect`] by testing every edge (the reference the grid is tested against).
+    pub fn intersect_brute(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         for (b, outline) in std::iter::once(&self.outer).chain(&self.inner).enumerate() {
             for (p, q) in outline.edges() {
-                let e = sub(q, p);
-                let den = cross(dir, e);
-                if den.abs() < 1e-300 {
-                    continue;
-                }
-                let w = sub(p, o);
-                let t = cross(w, e) / den;
-                let s = cross(w, dir) / den;
-                if t > t_min && (0.0..=1.0).contains(&s) && best.is_none_or(|h| t < h.t) {
-                    let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
-                    // Counter-clockwise outline: the outward normal is the edge turned right;
-                    // a hole's material lies outside it, so its outward normal points inward.
-                    let right = [e[1] / len, -e[0] / len];
-                    let normal = if b == 0 {
-                        right
-                    } else {
-                        [-right[0], -right[1]]
-                    };
-                    best = Some(Hit {
-                        t,
-                        normal,
-                        boundary: b,
-                    });
+                if let Some(h) = edge_hit(o, dir, t_min, p, q, b) {
+                    if best.is_none_or(|x| h.t < x.t) {
+                        best = Some(h);
+                    }
                 }
             }
         }
         best
+    }
+}
+
+/// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
+#[inline]
+fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
+    let e = sub(q, p);
+    let den = cross(dir, e);
+    if den.abs() < 1e-300 {
+        return None;
+    }
+    let w = sub(p, o);
+    let t = cross(w, e) / den;
+    let s = cross(w, dir) / den;
+    if t > t_min && (0.0..=1.0).contains(&s) {
+        let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+        // Counter-clockwise outline: the outward normal is the edge turned right; a hole's
+        // material lies outside it, so its out-of-material normal points into the hole.
+        let right = [e[1] / len, -e[0] / len];
+        let normal = if b == 0 {
+            right
+        } else {
+            [-right[0], -right[1]]
+        };
+        Some(Hit {
+            t,
+            normal,
+            boundary: b,
+        })
+    } else {
+        None
     }
 }
 
@@ -394,6 +537,34 @@ mod tests {
             e.contains("cross_section.inner[0]") && e.contains("not inside"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn edge_grid_agrees_with_brute_force() {
+        use rand::{RngExt, SeedableRng};
+        let cs = CrossSection::new(
+            shapes::kidney(24.0, 14.0, 0.3, 300),
+            vec![shapes::ellipse(6.0, 2.0, 40)],
+        )
+        .unwrap();
+        let mut r = rand_pcg::Pcg64Mcg::seed_from_u64(1);
+        for _ in 0..20000 {
+            let o = [
+                r.random::<f64>() * 60.0 - 30.0,
+                r.random::<f64>() * 60.0 - 30.0,
+            ];
+            let a = r.random::<f64>() * TAU;
+            let d = [a.cos(), a.sin()];
+            let (g, b) = (cs.intersect(o, d, 1e-9), cs.intersect_brute(o, d, 1e-9));
+            match (g, b) {
+                (Some(x), Some(y)) => assert!(
+                    (x.t - y.t).abs() < 1e-9 && x.boundary == y.boundary,
+                    "{x:?} {y:?}"
+                ),
+                (None, None) => {}
+                other => panic!("grid and brute force disagree: {other:?} for {o:?} {d:?}"),
+            }
+        }
     }
 
     #[test]
