@@ -84,6 +84,41 @@ fn regularise(mut c: [[f64; 3]; 3], floor: [f64; 3]) -> [[f64; 3]; 3] {
     ]
 }
 
+/// Normalised responsibilities of point `x` under `comps` (with precomputed inverses and
+/// determinants) into `r`; returns the log of the unnormalised total (the point's
+/// log-likelihood up to a constant).
+fn responsibilities(
+    x: &[f64; 3],
+    comps: &[Joint3],
+    pre: &[([[f64; 3]; 3], f64)],
+    r: &mut [f64],
+) -> f64 {
+    let mut mx = f64::NEG_INFINITY;
+    for (q, c) in comps.iter().enumerate() {
+        let d = [
+            x[0] - c.mean[0],
+            x[1] - c.mean[1],
+            wrap_diff(x[2] - c.mean[2]),
+        ];
+        let (iv, det) = &pre[q];
+        let mut quad = 0.0;
+        for a in 0..3 {
+            for b in 0..3 {
+                quad += d[a] * iv[a][b] * d[b];
+            }
+        }
+        r[q] = c.a[0].max(1e-300).ln() - 0.5 * det.ln() - 0.5 * quad;
+        mx = mx.max(r[q]);
+    }
+    let mut s = 0.0;
+    for v in r.iter_mut() {
+        *v = (*v - mx).exp();
+        s += *v;
+    }
+    r.iter_mut().for_each(|v| *v /= s);
+    mx + s.ln()
+}
+
 impl JointMixture {
     /// Fits K components to a circular RGB table (checked: `circular_nrmse` must be small).
     pub fn fit(table: &Table, k: usize, seed: u64, max_iter: usize) -> Result<Self> {
@@ -175,31 +210,8 @@ impl JointMixture {
                 .collect();
             let mut ll = 0.0;
             for (jj, &i) in keep.iter().enumerate() {
-                let r = &mut resp[jj * k..(jj + 1) * k];
-                let mut mx = f64::NEG_INFINITY;
-                for (q, c) in comps.iter().enumerate() {
-                    let d = [
-                        x[i][0] - c.mean[0],
-                        x[i][1] - c.mean[1],
-                        wrap_diff(x[i][2] - c.mean[2]),
-                    ];
-                    let (iv, det) = &pre[q];
-                    let mut quad = 0.0;
-                    for a in 0..3 {
-                        for b in 0..3 {
-                            quad += d[a] * iv[a][b] * d[b];
-                        }
-                    }
-                    r[q] = c.a[0].max(1e-300).ln() - 0.5 * det.ln() - 0.5 * quad;
-                    mx = mx.max(r[q]);
-                }
-                let mut s = 0.0;
-                for v in r.iter_mut() {
-                    *v = (*v - mx).exp();
-                    s += *v;
-                }
-                r.iter_mut().for_each(|v| *v /= s);
-                ll += w[i] / total * (mx + s.ln());
+                let lp = responsibilities(&x[i], &comps, &pre, &mut resp[jj * k..(jj + 1) * k]);
+                ll += w[i] / total * lp;
             }
             for (q, c) in comps.iter_mut().enumerate() {
                 let (mut n, mut s1, mut s2) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
@@ -253,26 +265,9 @@ impl JointMixture {
         let mut a = vec![[0.0f64; 3]; k];
         let mut r = vec![0.0; k];
         for i in 0..x.len() {
-            let mut mx = f64::NEG_INFINITY;
-            for (q, c) in comps.iter().enumerate() {
-                let d = [
-                    x[i][0] - c.mean[0],
-                    x[i][1] - c.mean[1],
-                    wrap_diff(x[i][2] - c.mean[2]),
-                ];
-                let (iv, det) = &pre[q];
-                let mut quad = 0.0;
-                for p in 0..3 {
-                    for b in 0..3 {
-                        quad += d[p] * iv[p][b] * d[b];
-                    }
-                }
-                r[q] = c.a[0].max(1e-300).ln() - 0.5 * det.ln() - 0.5 * quad;
-                mx = mx.max(r[q]);
-            }
-            let s: f64 = r.iter().map(|v| (v - mx).exp()).sum();
+            responsibilities(&x[i], &comps, &pre, &mut r);
             for q in 0..k {
-                let rq = (r[q] - mx).exp() / s;
+                let rq = r[q];
                 for ch in 0..3 {
                     // Mass over all phi_i columns: n_phi slices of the circular fiber.
                     a[q][ch] += mass[i][ch] * rq * g.n_phi as f64;
@@ -364,17 +359,7 @@ impl Bcsdf for JointMixture {
         if total <= 0.0 {
             return Err(SampleError::NoEnergy);
         }
-        let mut v = u[0] * total;
-        let mut chosen = ws.len() - 1;
-        for (i, &w) in ws.iter().enumerate() {
-            if v < w {
-                chosen = i;
-                v /= w;
-                break;
-            }
-            v -= w;
-        }
-        let v = v.clamp(0.0, 1.0 - f64::EPSILON);
+        let (chosen, v) = crate::model::pick(ws.iter().copied(), u[0] * total);
         let x = cond[chosen].1.sample([v, u[1]]);
         let wo = Dir::new(x[0], wi.phi + x[1]);
         let (f, pdf) = self.eval_pdf(wi, wo);

@@ -550,7 +550,7 @@ impl GmmModel {
 
 /// Picks the bin of `weights` holding `v` (in units of the weights) and returns it with `v`
 /// remapped to [0, 1) inside it; rounding past the end picks the last bin of positive weight.
-fn pick(weights: impl Iterator<Item = f64> + Clone, mut v: f64) -> (usize, f64) {
+pub(crate) fn pick(weights: impl Iterator<Item = f64> + Clone, mut v: f64) -> (usize, f64) {
     let mut last = (0usize, 1.0f64);
     for (i, w) in weights.enumerate() {
         if w <= 0.0 {
