@@ -8,8 +8,7 @@
 //! only on (seed, cell), so the table is identical for any thread count. Even and odd paths
 //! also fill two half tables, whose difference gives `split_half_nrmse`, the table's own noise.
 //!
-//! Smooth interfaces only so far (issue 3 continues: roughness, scattering media, presets,
-//! `filum simulate`, shards).
+//! Still to come (issue 3): scattering media, presets, `filum simulate`, shards.
 
 use crate::cross_section::CrossSection;
 use crate::transport::{trace, Optics, PathEnd};
@@ -31,6 +30,9 @@ pub struct SimulationReport {
     pub energy_lost: f64,
     /// Fraction of paths that missed the outline (numerical grazing only).
     pub missed: f64,
+    /// Fraction of the intercepted energy removed by single-scattering microfacets (their
+    /// shadowing-masking and wrong-side directions; 0 for smooth fibers), mean of channels.
+    pub microfacet_loss: f64,
     /// nrmse between the tables of the even and the odd paths, divided by sqrt(2).
     pub split_half_nrmse: f64,
 }
@@ -60,7 +62,7 @@ pub fn simulate(
     let n = grid.cells() * 3;
     let d_ref = cs.reference_diameter();
     // Per incoming cell: the full slice, and (even - odd) and full squared sums for the noise.
-    let per: Vec<(Vec<f32>, f64, f64, f64, f64)> = (0..grid.cells())
+    let per: Vec<(Vec<f32>, f64, f64, f64, f64, f64)> = (0..grid.cells())
         .into_par_iter()
         .map(|k| {
             let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
@@ -69,14 +71,16 @@ pub fn simulate(
             );
             let mut even = vec![0.0f64; n];
             let mut odd = vec![0.0f64; n];
-            let (mut lost, mut missed) = (0.0, 0u64);
+            let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
             for s in 0..samples {
                 let wi = grid.point_in_cell(ti, pi, [rng.random(), rng.random()]);
                 let v = wi.to_vec();
                 // The offset spans the outline's extent across the beam's 2D direction.
                 let (lo, hi) = extent(cs, -v.x, -v.y);
                 let h = lo + (hi - lo) * rng.random::<f64>();
-                match trace(cs, optics, v, h, || rng.random()) {
+                let (end, loss) = trace(cs, optics, v, h, || rng.random());
+                mf += (loss[0] + loss[1] + loss[2]) / 3.0;
+                match end {
                     PathEnd::Exit { wo, weight, .. } => {
                         let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
                         let o = (to * grid.n_phi + po) * 3;
@@ -87,6 +91,7 @@ pub fn simulate(
                     }
                     PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
                     PathEnd::Missed => missed += 1,
+                    PathEnd::MicrofacetLost { .. } => {}
                 }
             }
             let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
@@ -108,12 +113,14 @@ pub fn simulate(
                 full2 * w,
                 lost / samples as f64,
                 missed as f64 / samples as f64,
+                mf / samples as f64,
             )
         })
         .collect();
-    let (mut diff2, mut full2, mut lost, mut missed) = (0.0, 0.0, 0.0, 0.0);
+    let (mut diff2, mut full2, mut lost, mut missed, mut mf) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut values = Vec::with_capacity(grid.cells() * n);
-    for (slice, d, f, l, m) in per {
+    for (slice, d, f, l, m, q) in per {
+        mf += q;
         values.extend_from_slice(&slice);
         diff2 += d;
         full2 += f;
@@ -156,6 +163,7 @@ pub fn simulate(
             paths_per_s: paths as f64 / seconds.max(1e-9),
             energy_lost: lost / cells,
             missed: missed / cells,
+            microfacet_loss: mf / cells,
             split_half_nrmse: split,
         },
     ))
@@ -192,6 +200,7 @@ mod tests {
     fn optics(sigma: f64) -> Optics {
         Optics {
             eta: 1.55,
+            alpha: 0.0,
             sigma_a: [0.0, sigma, 2.0 * sigma],
             max_events: 64,
         }
@@ -217,6 +226,35 @@ mod tests {
                 );
             }
             assert!(r.energy_lost < 0.01 && r.missed < 1e-3, "{name}: {r:?}");
+        }
+    }
+
+    #[test]
+    fn rough_furnace_accounts_for_every_joule() {
+        let grid = Grid::from_res_deg(30.0).unwrap();
+        let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
+        for alpha in [0.05, 0.2] {
+            let o = Optics {
+                alpha,
+                ..optics(0.0)
+            };
+            let (t, r) = simulate(&cs, &o, grid, 2000, 3, source(), &|_| {}).unwrap();
+            let a = check::albedo_mean_per_cell(&t);
+            let mean = a.iter().sum::<f64>() / a.len() as f64;
+            let total = mean + r.microfacet_loss + r.energy_lost + r.missed;
+            // Exact up to the f32 rounding of the stored table.
+            assert!(
+                (total - 1.0).abs() < 1e-6,
+                "alpha {alpha}: albedo {mean} + losses {r:?} = {total}"
+            );
+            assert!(
+                r.microfacet_loss > 0.0 && r.microfacet_loss < 0.4,
+                "alpha {alpha}: {r:?}"
+            );
+            eprintln!(
+                "alpha {alpha}: albedo {mean:.4}, microfacet_loss {:.4}, lost {:.1e}",
+                r.microfacet_loss, r.energy_lost
+            );
         }
     }
 

@@ -38,13 +38,60 @@ pub enum PathEnd {
         /// Weight per channel at the limit.
         weight: [f64; 3],
     },
+    /// A rough interface sent it to the wrong side of the macro surface (a microsurface
+    /// multiple-scattering event that single-scattering microfacets do not simulate).
+    MicrofacetLost {
+        /// Weight per channel at that moment.
+        weight: [f64; 3],
+    },
 }
 
-/// Optical parameters of a smooth fiber.
+/// GGX visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible
+/// normals"): a microfacet normal for the view direction `v` (pointing away from the surface,
+/// `v . n > 0`) around the macro normal `n`.
+fn sample_ggx_vnd(v: DVec3, n: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
+    let t1 = if n.z.abs() < 0.9 {
+        DVec3::Z.cross(n).normalize()
+    } else {
+        DVec3::X.cross(n).normalize()
+    };
+    let t2 = n.cross(t1);
+    let vl = DVec3::new(v.dot(t1), v.dot(t2), v.dot(n));
+    let vh = DVec3::new(alpha * vl.x, alpha * vl.y, vl.z).normalize();
+    let lensq = vh.x * vh.x + vh.y * vh.y;
+    let b1 = if lensq > 0.0 {
+        DVec3::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
+    } else {
+        DVec3::X
+    };
+    let b2 = vh.cross(b1);
+    let r = u1.sqrt();
+    let phi = std::f64::consts::TAU * u2;
+    let (p1, mut p2) = (r * phi.cos(), r * phi.sin());
+    let sh = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - sh) * (1.0 - p1 * p1).max(0.0).sqrt() + sh * p2;
+    let nh = p1 * b1 + p2 * b2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+    let ml = DVec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(1e-12)).normalize();
+    (ml.x * t1 + ml.y * t2 + ml.z * n).normalize()
+}
+
+/// Smith masking of GGX for direction `w` against macro normal `n`.
+fn ggx_g1(w: DVec3, n: DVec3, alpha: f64) -> f64 {
+    let c = w.dot(n).abs().min(1.0);
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let tan2 = (1.0 - c * c) / (c * c);
+    2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+}
+
+/// Optical parameters of a fiber.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Optics {
     /// Index of refraction of the material.
     pub eta: f64,
+    /// GGX roughness of every interface (0: smooth).
+    pub alpha: f64,
     /// Bulk absorption per channel, 1/um (CONVENTIONS.md units).
     pub sigma_a: [f64; 3],
     /// Interactions after which a path counts as lost.
@@ -69,13 +116,33 @@ fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
 
 /// Traces one path: light arriving along `-wi` (so `wi` points towards the light) at offset `h`
 /// (um, across the width the fiber shows along the beam's azimuth, measured from the line
-/// through the origin). `u` supplies one uniform per event for the reflect/refract choice.
+/// through the origin). `u` supplies the uniforms (one per smooth event, three per rough one).
+///
+/// Rough interfaces (alpha > 0) are single-scattering GGX microfacets: a visible normal is
+/// sampled, reflection or refraction about it is chosen by Fresnel, and the weight is
+/// multiplied by the Smith masking `G1` of the new direction (the unbiased estimator of the
+/// single-scattering BSDF); the energy this removes, and that of paths sent to the wrong side of
+/// the macro surface, is returned as the path's microfacet loss per channel, so that
+/// `albedo + microfacet_loss + lost = 1` for a lossless fiber.
 pub fn trace(
     cs: &CrossSection,
     optics: &Optics,
     wi: DVec3,
     h: f64,
     mut u: impl FnMut() -> f64,
+) -> (PathEnd, [f64; 3]) {
+    let mut mf_loss = [0.0f64; 3];
+    let end = trace_inner(cs, optics, wi, h, &mut u, &mut mf_loss);
+    (end, mf_loss)
+}
+
+fn trace_inner(
+    cs: &CrossSection,
+    optics: &Optics,
+    wi: DVec3,
+    h: f64,
+    u: &mut impl FnMut() -> f64,
+    mf_loss: &mut [f64; 3],
 ) -> PathEnd {
     let mut d = -wi;
     let dxy = [d.x, d.y];
@@ -124,20 +191,45 @@ pub fn trace(
             (n_out, 1.0 / optics.eta)
         };
         let n = if d.dot(n) > 0.0 { -n } else { n };
-        let cos_i = (-d.dot(n)).clamp(0.0, 1.0);
+        let m = if optics.alpha > 0.0 {
+            sample_ggx_vnd(-d, n, optics.alpha, u(), u())
+        } else {
+            n
+        };
+        let cos_i = (-d.dot(m)).clamp(0.0, 1.0);
         // fresnel_dielectric takes the index of the far side over the near side.
         let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
         let refracted = if u() < f {
             None
         } else {
-            refract(d, n, eta_rel)
+            refract(d, m, eta_rel)
         };
-        match refracted {
-            Some(t) => {
-                d = t;
-                inside = !inside;
+        let (new_d, crosses) = match refracted {
+            Some(t) => (t, true),
+            None => (reflect(d, m), false),
+        };
+        if optics.alpha > 0.0 {
+            // A reflection must stay on the incident side, a refraction cross the surface.
+            let side_ok = if crosses {
+                new_d.dot(n) < 0.0
+            } else {
+                new_d.dot(n) > 0.0
+            };
+            if !side_ok {
+                for c in 0..3 {
+                    mf_loss[c] += weight[c];
+                }
+                return PathEnd::MicrofacetLost { weight };
             }
-            None => d = reflect(d, n),
+            let g1 = ggx_g1(new_d, n, optics.alpha);
+            for c in 0..3 {
+                mf_loss[c] += weight[c] * (1.0 - g1);
+                weight[c] *= g1;
+            }
+        }
+        d = new_d;
+        if crosses {
+            inside = !inside;
         }
         if inside {
             internal += 1;
@@ -194,10 +286,45 @@ mod tests {
     }
 
     #[test]
+    fn nearly_smooth_microfacets_tend_to_the_smooth_result() {
+        let cs = circle();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(8);
+        let t = 60f64.to_radians();
+        let wi = DVec3::new(t.sin(), 0.0, t.cos());
+        let optics = Optics {
+            eta: 1.55,
+            alpha: 1e-4,
+            sigma_a: [0.0; 3],
+            max_events: 64,
+        };
+        let n = 40_000;
+        let (mut r, mut loss) = (0.0, 0.0);
+        for k in 0..n {
+            let h = 10.0 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
+            let (end, l) = trace(&cs, &optics, wi, h, || rng.random());
+            loss += l[0] / n as f64;
+            if let PathEnd::Exit {
+                weight,
+                internal: 0,
+                ..
+            } = end
+            {
+                r += weight[0] / n as f64;
+            }
+        }
+        let (er, _) = exact_r_tt(t, 1.55, 0.0, 10.0);
+        assert!(
+            (r - er).abs() < 5e-3 && loss < 1e-3,
+            "R {r} vs exact {er}, microfacet loss {loss}"
+        );
+    }
+
+    #[test]
     fn smooth_circle_matches_the_exact_solution_lobe_by_lobe() {
         let cs = circle();
         let optics = Optics {
             eta: 1.55,
+            alpha: 0.0,
             sigma_a: [0.0, 0.02, 0.08],
             max_events: 64,
         };
@@ -209,7 +336,7 @@ mod tests {
             let (mut r, mut tt, mut total, mut lost) = (0.0, [0.0; 3], 0.0, 0.0);
             for k in 0..n {
                 let h = 10.0 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
-                match trace(&cs, &optics, wi, h, || rng.random()) {
+                match trace(&cs, &optics, wi, h, || rng.random()).0 {
                     PathEnd::Exit {
                         wo,
                         weight,
@@ -229,6 +356,9 @@ mod tests {
                     }
                     PathEnd::Lost { weight } => lost += weight[0],
                     PathEnd::Missed => panic!("an offset inside the circle missed it"),
+                    PathEnd::MicrofacetLost { .. } => {
+                        panic!("a smooth fiber has no microfacet loss")
+                    }
                 }
             }
             // White furnace in the unabsorbed channel: everything leaves or is counted lost.
