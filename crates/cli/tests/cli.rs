@@ -221,11 +221,19 @@ fn bad_files_exit_2_naming_the_file() {
         (write("text", b"hello, I am not a table"), "bad magic"),
         (dir.path().join("does-not-exist"), "does-not-exist"),
     ];
+    let png_out = dir.path().join("slice-out.png");
     for (p, needle) in &cases {
         let ps = p.to_str().unwrap();
         for cmd in [
             vec!["info", ps, "--json"],
-            vec!["slice", ps, "--theta-i", "90", "-o", "/dev/null"],
+            vec![
+                "slice",
+                ps,
+                "--theta-i",
+                "90",
+                "-o",
+                png_out.to_str().unwrap(),
+            ],
         ] {
             let out = filum(&cmd);
             // The slice at 90 degrees does not hold the damaged value: slice checks only what it reads.

@@ -60,6 +60,24 @@ pub fn atomic_write_with(
     suffix: &str,
     write: impl FnOnce(&std::fs::File, &Path) -> std::io::Result<()>,
 ) -> Result<()> {
+    // A target that exists and is not a regular file (/dev/null, a named pipe, /dev/stdout)
+    // is written in place: renaming over it would replace the device with a plain file, and
+    // atomicity means nothing there.
+    if let Ok(m) = std::fs::metadata(path) {
+        if !m.is_file() {
+            if m.is_dir() {
+                return Err(Error::input(format!(
+                    "{}: is a folder, not a file to write",
+                    path.display()
+                )));
+            }
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(|e| Error::io(path, e))?;
+            return write(&f, path).map_err(|e| Error::io(path, e));
+        }
+    }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -237,6 +255,28 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn special_files_are_written_in_place_not_replaced() {
+        // Through a symlink to /dev/null: were the write a rename, it would replace the link
+        // (harmless here), not the device; written in place, the link survives.
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("sink");
+        if std::os::unix::fs::symlink("/dev/null", &link).is_err()
+            || !Path::new("/dev/null").exists()
+        {
+            return;
+        }
+        write_table(&link, &small_table()).unwrap();
+        let lt = std::fs::symlink_metadata(&link).unwrap().file_type();
+        assert!(
+            lt.is_symlink(),
+            "the link to /dev/null was replaced by a {lt:?}"
+        );
+        let e = write_table(dir.path(), &small_table()).unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
     }
 
     #[test]
