@@ -363,14 +363,7 @@ impl Bcsdf for JointMixture {
         let x = cond[chosen].1.sample([v, u[1]]);
         let wo = Dir::new(x[0], wi.phi + x[1]);
         let (f, pdf) = self.eval_pdf(wi, wo);
-        if pdf <= 0.0 {
-            return Err(SampleError::NoEnergy);
-        }
-        Ok(BcsdfSample {
-            wo,
-            weight: f / pdf as f32,
-            pdf,
-        })
+        BcsdfSample::from_eval(wo, f, pdf)
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {

@@ -599,14 +599,7 @@ impl Bcsdf for GmmModel {
         let tw = if tap.flip { PI - theta } else { theta };
         let wo = Dir::new(unwarp(tw, tap.cone_q, tap.cone_n), x[1] - tap.rot);
         let (f, pdf) = self.eval_pdf(taps, wo);
-        if pdf <= 0.0 {
-            return Err(SampleError::NoEnergy);
-        }
-        Ok(BcsdfSample {
-            wo,
-            weight: f / pdf as f32,
-            pdf,
-        })
+        BcsdfSample::from_eval(wo, f, pdf)
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {

@@ -21,6 +21,21 @@ pub struct BcsdfSample {
     pub pdf: f64,
 }
 
+impl BcsdfSample {
+    /// The sample for direction `wo` with value `f` and density `pdf` (`weight = f / pdf`);
+    /// a non-positive or non-finite pdf means nothing can be scattered there.
+    pub fn from_eval(wo: Dir, f: Rgb, pdf: f64) -> Result<Self, SampleError> {
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return Err(SampleError::NoEnergy);
+        }
+        Ok(BcsdfSample {
+            wo,
+            weight: f / pdf as f32,
+            pdf,
+        })
+    }
+}
+
 /// Why a representation could not sample.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SampleError {

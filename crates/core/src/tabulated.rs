@@ -233,11 +233,7 @@ impl Bcsdf for TabulatedBcsdf {
         };
         let wo = self.grid.point_in_cell(r, c, uu);
         let pdf = p / self.grid.cell_solid_angle(r);
-        if pdf <= 0.0 {
-            return Err(SampleError::NoEnergy);
-        }
-        let weight = self.eval(wi, wo) / pdf as f32;
-        Ok(BcsdfSample { wo, weight, pdf })
+        BcsdfSample::from_eval(wo, self.eval(wi, wo), pdf)
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
