@@ -20,6 +20,9 @@ pub enum Error {
         /// What the operating system said.
         source: std::io::Error,
     },
+    /// The user interrupted the work (Ctrl-C); nothing was written.
+    #[error("interrupted: {0}")]
+    Interrupted(String),
 }
 
 impl Error {
@@ -47,6 +50,8 @@ impl Error {
             Error::Input(_) => 2,
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } => 1,
+            // 128 + SIGINT, as shells report a process ended by Ctrl-C.
+            Error::Interrupted(_) => 130,
         }
     }
 }

@@ -23,6 +23,10 @@ use std::path::Path;
 pub const TABLE_MAGIC: &[u8; 8] = b"FILUMTAB";
 const FOOTER_LEN: usize = 24;
 
+/// The footer magic of a simulation shard (`filum-simulate`): a table file's layout holding
+/// only some incoming cells, joined into a table by `filum merge`.
+pub const SHARD_MAGIC: &[u8; 8] = b"FILUMPRT";
+
 /// The magic number at the start of a Gaussian-mixture model file (`filum-compress`).
 pub const GMM_MAGIC: &[u8; 8] = b"FILUMGMM";
 
@@ -33,6 +37,8 @@ pub enum FileKind {
     Table,
     /// A filum Gaussian-mixture model.
     GmmModel,
+    /// A shard of a simulation (some incoming cells of a table).
+    Shard,
     /// A plain `.npy` array without filum's trailer.
     PlainNpy,
     /// Something else.
@@ -104,14 +110,109 @@ pub fn atomic_write_with(
 /// Writes a table file (atomically).
 pub fn write_table(path: &Path, table: &Table) -> Result<()> {
     let meta = serde_json::to_vec(table.meta()).expect("table metadata serialises");
+    write_trailed(
+        path,
+        &table.meta().shape(),
+        table.values(),
+        &meta,
+        TABLE_MAGIC,
+    )
+}
+
+/// Writes (atomically) an `.npy` array of `shape` followed by a JSON trailer and the footer
+/// `magic`, version, 0, JSON length: the layout of table files, shared by simulation shards.
+pub fn write_trailed(
+    path: &Path,
+    shape: &[usize],
+    values: &[f32],
+    json: &[u8],
+    magic: &[u8; 8],
+) -> Result<()> {
     atomic_write(path, |w| {
-        w.write_all(&npy::header_f32(&table.meta().shape()))?;
-        npy::write_f32_data(w, table.values())?;
-        w.write_all(&meta)?;
-        w.write_all(TABLE_MAGIC)?;
+        w.write_all(&npy::header_f32(shape))?;
+        npy::write_f32_data(w, values)?;
+        w.write_all(json)?;
+        w.write_all(magic)?;
         w.write_all(&FORMAT_VERSION.to_le_bytes())?;
         w.write_all(&0u32.to_le_bytes())?;
-        w.write_all(&(meta.len() as u64).to_le_bytes())
+        w.write_all(&(json.len() as u64).to_le_bytes())
+    })
+}
+
+/// A memory-mapped `.npy` array with a JSON trailer, its structure checked.
+pub struct Trailed {
+    /// The whole file.
+    pub map: memmap2::Mmap,
+    /// The array's header.
+    pub header: npy::Header,
+    /// Byte range of the JSON trailer in `map`.
+    pub json: std::ops::Range<usize>,
+}
+
+impl Trailed {
+    /// The JSON trailer's bytes.
+    pub fn json(&self) -> &[u8] {
+        &self.map[self.json.clone()]
+    }
+
+    /// The array's values (the data offset is checked to be 4-byte aligned).
+    pub fn values(&self) -> &[f32] {
+        let n: usize = self.header.shape.iter().product();
+        bytemuck::cast_slice(&self.map[self.header.data_offset..self.header.data_offset + 4 * n])
+    }
+}
+
+/// Opens a file written by [`write_trailed`] with footer `magic`, checking magic, version,
+/// lengths and alignment; `what` names the kind of file in messages ("filum table").
+pub fn open_trailed(path: &Path, magic: &[u8; 8], what: &str) -> Result<Trailed> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len() as usize;
+    if len == 0 {
+        return Err(Error::bad_file(path, format!("empty file: not a {what}")));
+    }
+    // SAFETY: the map is read-only; filum never writes a file in place (writes are atomic
+    // renames), so the mapped bytes do not change under us unless another program edits it.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    let bytes = &map[..];
+    let header = npy::parse_header(bytes).map_err(|e| Error::bad_file(path, e))?;
+    let data_len = 4 * header.shape.iter().product::<usize>();
+    let data_end = header.data_offset + data_len;
+    let bad = |m: String| Error::bad_file(path, m);
+    if len < data_end {
+        return Err(bad(format!(
+            "truncated: the array of shape {:?} needs {data_end} bytes, the file has {len}",
+            header.shape
+        )));
+    }
+    if len < data_end + FOOTER_LEN || &bytes[len - FOOTER_LEN..len - 16] != magic {
+        return Err(bad(format!(
+            "no {what} trailer (bad magic at the end): a plain .npy array, another kind of \
+             filum file, or a file truncated while it was written"
+        )));
+    }
+    let foot = &bytes[len - 16..];
+    let version = u32::from_le_bytes(foot[0..4].try_into().unwrap());
+    if version != FORMAT_VERSION {
+        return Err(bad(format!(
+            "unknown {what} format version {version} (this filum reads version \
+             {FORMAT_VERSION}; a newer filum may read it)"
+        )));
+    }
+    let json_len = u64::from_le_bytes(foot[8..16].try_into().unwrap()) as usize;
+    if data_end + json_len + FOOTER_LEN != len {
+        return Err(bad(format!(
+            "size mismatch: header, data ({data_len} bytes), metadata ({json_len} bytes) and footer \
+             add up to {} bytes, the file has {len}",
+            data_end + json_len + FOOTER_LEN
+        )));
+    }
+    if !header.data_offset.is_multiple_of(4) {
+        return Err(bad("array data is not 4-byte aligned".into()));
+    }
+    Ok(Trailed {
+        map,
+        header,
+        json: data_end..data_end + json_len,
     })
 }
 
@@ -137,6 +238,8 @@ pub fn detect(path: &Path) -> Result<FileKind> {
     f.read_exact(&mut foot).map_err(|e| Error::io(path, e))?;
     Ok(if &foot == TABLE_MAGIC {
         FileKind::Table
+    } else if &foot == SHARD_MAGIC {
+        FileKind::Shard
     } else {
         FileKind::PlainNpy
     })
@@ -145,62 +248,26 @@ pub fn detect(path: &Path) -> Result<FileKind> {
 /// Opens a table file by memory-mapping it, checking its structure (magic, version, metadata,
 /// shape, length) but not its values; see [`open_table_checked`].
 pub fn open_table(path: &Path) -> Result<Table> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let len = file.metadata().map_err(|e| Error::io(path, e))?.len() as usize;
-    if len == 0 {
-        return Err(Error::bad_file(path, "empty file: not a filum table"));
-    }
-    // SAFETY: the map is read-only; filum never writes a file in place (writes are atomic
-    // renames), so the mapped bytes do not change under us unless another program edits it.
-    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
-    let bytes = &map[..];
-    let header = npy::parse_header(bytes).map_err(|e| Error::bad_file(path, e))?;
-    let data_len = 4 * header.shape.iter().product::<usize>();
-    let data_end = header.data_offset + data_len;
-    let bad = |m: String| Error::bad_file(path, m);
-    if len < data_end {
-        return Err(bad(format!(
-            "truncated: the array of shape {:?} needs {data_end} bytes, the file has {len}",
-            header.shape
-        )));
-    }
-    if len < data_end + FOOTER_LEN || &bytes[len - FOOTER_LEN..len - 16] != TABLE_MAGIC {
-        return Err(bad(
-            "no filum trailer (bad magic at the end): a plain .npy array, or a table truncated \
-             while it was written"
-                .into(),
+    if detect(path)? == FileKind::Shard {
+        return Err(Error::bad_file(
+            path,
+            "a shard of a simulation (part of the incoming cells), not a whole table: join the \
+             shards with `filum merge`",
         ));
     }
-    let foot = &bytes[len - 16..];
-    let version = u32::from_le_bytes(foot[0..4].try_into().unwrap());
-    if version != FORMAT_VERSION {
-        return Err(bad(format!(
-            "unknown table format version {version} (this filum reads version {FORMAT_VERSION}; \
-             a newer filum may read it)"
-        )));
-    }
-    let json_len = u64::from_le_bytes(foot[8..16].try_into().unwrap()) as usize;
-    if data_end + json_len + FOOTER_LEN != len {
-        return Err(bad(format!(
-            "size mismatch: header, data ({data_len} bytes), metadata ({json_len} bytes) and footer \
-             add up to {} bytes, the file has {len}",
-            data_end + json_len + FOOTER_LEN
-        )));
-    }
-    let meta: TableMeta = serde_json::from_slice(&bytes[data_end..data_end + json_len])
-        .map_err(|e| bad(format!("metadata: {e}")))?;
+    let t = open_trailed(path, TABLE_MAGIC, "filum table")?;
+    let bad = |m: String| Error::bad_file(path, m);
+    let meta: TableMeta =
+        serde_json::from_slice(t.json()).map_err(|e| bad(format!("metadata: {e}")))?;
     meta.validate().map_err(|e| bad(format!("metadata: {e}")))?;
-    if header.shape != meta.shape() {
+    if t.header.shape != meta.shape() {
         return Err(bad(format!(
             "shape mismatch: the array has shape {:?}, the metadata says {:?}",
-            header.shape,
+            t.header.shape,
             meta.shape()
         )));
     }
-    if !header.data_offset.is_multiple_of(4) {
-        return Err(bad("array data is not 4-byte aligned".into()));
-    }
-    Table::from_map(meta, map, header.data_offset)
+    Table::from_map(meta, t.map, t.header.data_offset)
 }
 
 /// Opens a table and checks every value (no NaN, no negative value).
@@ -306,9 +373,8 @@ mod tests {
         let mut b = bytes.clone();
         let n = b.len();
         b[n - 16] = 9;
-        assert!(
-            err(&write_bytes(dir.path(), "version", &b)).contains("unknown table format version 9")
-        );
+        assert!(err(&write_bytes(dir.path(), "version", &b))
+            .contains("unknown filum table format version 9"));
 
         // Shape mismatch: the array header says another shape than the metadata.
         let mut t = small_table();

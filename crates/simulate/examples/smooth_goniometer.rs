@@ -20,12 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ),
     ] {
         let cs = CrossSection::new(outline, vec![])?;
-        let optics = Optics {
-            eta: 1.55,
-            alpha: 0.0,
-            sigma_a: [0.0, 0.01, 0.03],
-            max_events: 64,
-        };
+        let optics = Optics::smooth(1.55, [0.0, 0.01, 0.03]);
         let source = Source {
             kind: "simulated".into(),
             model: name.into(),

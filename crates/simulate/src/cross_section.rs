@@ -29,6 +29,12 @@ pub struct CrossSection {
     /// Holes (for example cotton's lumen), each inside `outer`.
     pub inner: Vec<Outline>,
     grid: EdgeGrid,
+    /// An exact circle of this radius about the origin (from [`CrossSection::circle`]):
+    /// intersections and normals are then analytic, and `outer` is only its polygon for widths.
+    circle: Option<f64>,
+    /// The outer outline is convex and there are no holes: a path that leaves the material
+    /// outwards never meets the fiber again, so no further intersection is needed.
+    convex: bool,
 }
 
 /// A uniform grid over the edges (about two cells per edge along each axis's square root),
@@ -243,7 +249,49 @@ impl CrossSection {
             }
         }
         let grid = EdgeGrid::new(&std::iter::once(&outer).chain(&inner).collect::<Vec<_>>());
-        Ok(CrossSection { outer, inner, grid })
+        let convex = inner.is_empty() && is_convex(&outer);
+        Ok(CrossSection {
+            outer,
+            inner,
+            grid,
+            circle: None,
+            convex,
+        })
+    }
+
+    /// An exact circle of diameter `d` about the origin. Paths meet the true circle (not a
+    /// polygon): exact normals, and about three times fewer operations per intersection than
+    /// walking the edge grid.
+    pub fn circle(d: f64) -> Result<Self> {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Error::input(format!(
+                "cross_section.diameter: {d} must be a positive number of micrometres"
+            )));
+        }
+        let mut cs = CrossSection::new(shapes::circle(d, 1024), vec![])?;
+        cs.circle = Some(0.5 * d);
+        Ok(cs)
+    }
+
+    /// Whether a path leaving the outer boundary outwards is gone for good.
+    pub fn is_convex(&self) -> bool {
+        self.convex
+    }
+
+    /// The outline's extent `[lo, hi]` across the unit 2D direction `dir`, measured along
+    /// `(-dir.y, dir.x)`: the offsets a beam along `dir` can hit.
+    pub fn extent(&self, dir: P2) -> (f64, f64) {
+        if let Some(r) = self.circle {
+            return (-r, r);
+        }
+        let perp = [-dir[1], dir[0]];
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for p in &self.outer.points {
+            let v = p[0] * perp[0] + p[1] * perp[1];
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        (lo, hi)
     }
 
     /// Area of fiber material (outer minus holes), um^2.
@@ -277,6 +325,9 @@ impl CrossSection {
     /// The nearest boundary crossing of the ray `o + t dir` with `t > t_min` (dir a unit
     /// vector), walking the edge grid.
     pub fn intersect(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
+        if let Some(r) = self.circle {
+            return circle_hit(o, dir, t_min, r);
+        }
         let g = &self.grid;
         let hi = [
             g.lo[0] + g.cell * g.nx as f64,
@@ -359,6 +410,46 @@ impl CrossSection {
         }
         best
     }
+}
+
+/// The nearest crossing of the ray `o + t dir` (`t > t_min`, unit `dir`) with the circle of
+/// radius `r` about the origin: `t^2 + 2 b t + c = 0` with `b = o.dir`, `c = |o|^2 - r^2`,
+/// solved in the cancellation-free form (roots `q` and `c / q`).
+#[inline]
+fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
+    let b = o[0] * dir[0] + o[1] * dir[1];
+    let c = o[0] * o[0] + o[1] * o[1] - r * r;
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let q = -b - disc.sqrt().copysign(b);
+    let (mut t0, mut t1) = (q, if q != 0.0 { c / q } else { 0.0 });
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    let t = if t0 > t_min {
+        t0
+    } else if t1 > t_min {
+        t1
+    } else {
+        return None;
+    };
+    let p = [o[0] + t * dir[0], o[1] + t * dir[1]];
+    let len = (p[0] * p[0] + p[1] * p[1]).sqrt();
+    Some(Hit {
+        t,
+        normal: [p[0] / len, p[1] / len],
+        boundary: 0,
+    })
+}
+
+fn is_convex(o: &Outline) -> bool {
+    let n = o.points.len();
+    (0..n).all(|i| {
+        let (a, b, c) = (o.points[i], o.points[(i + 1) % n], o.points[(i + 2) % n]);
+        cross(sub(b, a), sub(c, b)) >= -1e-12 * (1.0 + o.area().abs())
+    })
 }
 
 /// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
@@ -486,6 +577,42 @@ mod tests {
         let h2 = c.intersect([-10.0 + 1e-9, 0.0], [1.0, 0.0], 1e-6).unwrap();
         assert!((h2.t - 20.0).abs() < 1e-3 && (h2.normal[0] - 1.0).abs() < 1e-3);
         assert!(c.intersect([0.0, 15.0], [1.0, 0.0], 0.0).is_none());
+    }
+
+    #[test]
+    fn exact_circle_agrees_with_a_fine_polygon() {
+        use rand::{RngExt, SeedableRng};
+        let exact = CrossSection::circle(20.0).unwrap();
+        let poly = CrossSection::new(shapes::circle(20.0, 4096), vec![]).unwrap();
+        assert!(exact.is_convex() && poly.is_convex());
+        let mut r = rand_pcg::Pcg64Mcg::seed_from_u64(2);
+        for _ in 0..20000 {
+            let o = [
+                r.random::<f64>() * 40.0 - 20.0,
+                r.random::<f64>() * 40.0 - 20.0,
+            ];
+            let a = r.random::<f64>() * TAU;
+            let d = [a.cos(), a.sin()];
+            match (exact.intersect(o, d, 1e-9), poly.intersect(o, d, 1e-9)) {
+                (Some(x), Some(y)) => assert!(
+                    (x.t - y.t).abs() < 2e-2 && (x.normal[0] - y.normal[0]).abs() < 2e-3,
+                    "{x:?} {y:?}"
+                ),
+                (None, None) => {}
+                // Rays within a polygon sagitta of tangency may disagree.
+                (Some(x), None) | (None, Some(x)) => {
+                    let p = [o[0] + x.t * d[0], o[1] + x.t * d[1]];
+                    let grazing = (p[0] * d[0] + p[1] * d[1]).abs() / 10.0;
+                    assert!(grazing < 0.01, "{x:?} grazing {grazing}")
+                }
+            }
+        }
+        assert_eq!(exact.extent([1.0, 0.0]), (-10.0, 10.0));
+        assert!(
+            !CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![])
+                .unwrap()
+                .is_convex()
+        );
     }
 
     #[test]

@@ -5,24 +5,26 @@
 //! an equal share of the intercepted power), traced by [`crate::transport::trace`]; each exit
 //! adds `weight / (samples * Omega(O))` to its outgoing cell O, which estimates the cell
 //! average of f over both cells (CONVENTIONS.md). Each incoming cell's random stream depends
-//! only on (seed, cell), so the table is identical for any thread count. Even and odd paths
-//! also fill two half tables, whose difference gives `split_half_nrmse`, the table's own noise.
-//!
-//! Still to come (issue 3): scattering media, presets, `filum simulate`, shards.
+//! only on (seed, cell), so the table is identical for any thread count, and a run split into
+//! ranges of incoming cells ([`simulate_cells`], `filum simulate --cells/--shard`) joins into
+//! exactly the table of the whole run. Even and odd paths also fill two half tables, whose
+//! difference gives `split_half_nrmse`, the table's own noise.
 
 use crate::cross_section::CrossSection;
 use crate::transport::{trace, Optics, PathEnd};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Figures of one simulation.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimulationReport {
     /// Paths traced.
     pub paths: u64,
-    /// Wall-clock seconds.
+    /// Seconds of simulation (summed over shards for a merged table).
     pub seconds: f64,
     /// Paths per second (all threads).
     pub paths_per_s: f64,
@@ -37,7 +39,280 @@ pub struct SimulationReport {
     pub split_half_nrmse: f64,
 }
 
-/// Tabulates a smooth fiber on `grid` with `samples` paths per incoming cell.
+/// Additive sums over a range of incoming cells, from which a [`SimulationReport`] follows;
+/// stored in shard files so that merged shards report what the whole run would.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartSums {
+    /// Paths traced.
+    pub paths: u64,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Sum over incoming cells of the squared (even - odd) difference, solid-angle weighted.
+    pub diff2: f64,
+    /// Sum over incoming cells of the squared table values, solid-angle weighted.
+    pub full2: f64,
+    /// Sum over incoming cells of the lost-energy fraction.
+    pub lost: f64,
+    /// Sum over incoming cells of the missed-path fraction.
+    pub missed: f64,
+    /// Sum over incoming cells of the microfacet-loss fraction.
+    pub microfacet_loss: f64,
+}
+
+impl PartSums {
+    /// The sums of two disjoint ranges together.
+    pub fn add(&self, o: &PartSums) -> PartSums {
+        PartSums {
+            paths: self.paths + o.paths,
+            seconds: self.seconds + o.seconds,
+            diff2: self.diff2 + o.diff2,
+            full2: self.full2 + o.full2,
+            lost: self.lost + o.lost,
+            missed: self.missed + o.missed,
+            microfacet_loss: self.microfacet_loss + o.microfacet_loss,
+        }
+    }
+
+    /// The report for `cells` incoming cells.
+    pub fn report(&self, cells: usize) -> SimulationReport {
+        let cells = cells.max(1) as f64;
+        SimulationReport {
+            paths: self.paths,
+            seconds: self.seconds,
+            paths_per_s: self.paths as f64 / self.seconds.max(1e-9),
+            energy_lost: self.lost / cells,
+            missed: self.missed / cells,
+            microfacet_loss: self.microfacet_loss / cells,
+            // Each half has half the paths: its noise variance is twice the full table's, and
+            // the difference of the halves carries four times the full table's variance.
+            split_half_nrmse: if self.full2 > 0.0 {
+                (self.diff2 / self.full2).sqrt() / 2.0
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The values of a range of incoming cells (`cells.len()` slices of `n_t * n_p * 3`).
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// Flat incoming cells `ti * n_phi + pi` covered.
+    pub cells: Range<usize>,
+    /// The slices, in cell order.
+    pub values: Vec<f32>,
+    /// Their sums.
+    pub sums: PartSums,
+}
+
+/// What a simulation needs besides the cells to compute.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup<'a> {
+    /// The cross-section.
+    pub cs: &'a CrossSection,
+    /// Optics.
+    pub optics: &'a Optics,
+    /// The table's grid.
+    pub grid: Grid,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl Setup<'_> {
+    fn check(&self) -> Result<()> {
+        if self.samples < 2 {
+            return Err(Error::input(format!(
+                "--samples {}: need at least 2 paths per incoming cell",
+                self.samples
+            )));
+        }
+        let o = self.optics;
+        if o.eta.is_nan() || o.eta <= 1.0 || o.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
+        }
+        Ok(())
+    }
+
+    /// The metadata of the table this setup produces (the same for every shard).
+    pub fn table_meta(&self, source: Source) -> TableMeta {
+        let mut meta = TableMeta::rgb(self.grid, source);
+        meta.samples_per_cell = Some(self.samples);
+        meta.seed = Some(self.seed);
+        meta.projected_width = Some(self.cs.projected_width_cells(self.grid.n_phi));
+        meta
+    }
+}
+
+/// The random stream of incoming cell `k`: a function of (seed, k) only.
+fn cell_rng(seed: u64, k: usize) -> rand_pcg::Pcg64Mcg {
+    rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// Simulates the incoming cells `cells` (flat indices `ti * n_phi + pi`). `progress` is called
+/// with 1 after each cell; when `cancel` becomes true, the remaining cells are skipped and
+/// [`Error::Interrupted`] is returned.
+pub fn simulate_cells(
+    setup: &Setup,
+    cells: Range<usize>,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<Part> {
+    setup.check()?;
+    let grid = setup.grid;
+    if cells.start > cells.end || cells.end > grid.cells() {
+        return Err(Error::input(format!(
+            "--cells {}..{}: the grid has incoming cells 0..{}",
+            cells.start,
+            cells.end,
+            grid.cells()
+        )));
+    }
+    let start = std::time::Instant::now();
+    let n = grid.cells() * 3;
+    let samples = setup.samples;
+    let mut values = vec![0.0f32; cells.len() * n];
+    let omega: Vec<f64> = (0..grid.n_theta)
+        .map(|t| grid.cell_solid_angle(t))
+        .collect();
+    let per: Vec<[f64; 5]> = values
+        .par_chunks_mut(n)
+        .enumerate()
+        .map_init(
+            // Per-thread accumulators for the even and odd paths, reused cell after cell.
+            || (vec![0.0f64; n], vec![0.0f64; n]),
+            |(even, odd), (i, slice)| {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return [0.0; 5];
+                }
+                let k = cells.start + i;
+                even.fill(0.0);
+                odd.fill(0.0);
+                let s = trace_cell(setup, k, even, odd);
+                let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
+                let (mut diff2, mut full2) = (0.0, 0.0);
+                for o in 0..n {
+                    let om = omega[o / 3 / grid.n_phi];
+                    let full = (even[o] + odd[o]) / (samples as f64 * om);
+                    let d = even[o] / (ne * om) - odd[o] / (no * om);
+                    slice[o] = full as f32;
+                    diff2 += d * d * om;
+                    full2 += full * full * om;
+                }
+                progress(1);
+                let w = omega[k / grid.n_phi];
+                [diff2 * w, full2 * w, s[0], s[1], s[2]]
+            },
+        )
+        .collect();
+    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        return Err(Error::Interrupted(
+            "the simulation was stopped before it finished".into(),
+        ));
+    }
+    let mut sums = PartSums {
+        paths: samples * cells.len() as u64,
+        seconds: 0.0,
+        diff2: 0.0,
+        full2: 0.0,
+        lost: 0.0,
+        missed: 0.0,
+        microfacet_loss: 0.0,
+    };
+    for p in per {
+        sums.diff2 += p[0];
+        sums.full2 += p[1];
+        sums.lost += p[2];
+        sums.missed += p[3];
+        sums.microfacet_loss += p[4];
+    }
+    sums.seconds = start.elapsed().as_secs_f64();
+    Ok(Part {
+        cells,
+        values,
+        sums,
+    })
+}
+
+/// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
+/// cell and channel); returns the fractions lost, missed and lost to microfacets.
+fn trace_cell(setup: &Setup, k: usize, even: &mut [f64], odd: &mut [f64]) -> [f64; 3] {
+    let grid = setup.grid;
+    let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
+    let mut rng = cell_rng(setup.seed, k);
+    let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
+    for s in 0..setup.samples {
+        let wi = grid.point_in_cell(ti, pi, [rng.random(), rng.random()]);
+        let v = wi.to_vec();
+        // The offset spans the outline's extent across the beam's 2D direction.
+        let s2 = (v.x * v.x + v.y * v.y).sqrt().max(1e-300);
+        let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
+        let h = lo + (hi - lo) * rng.random::<f64>();
+        let (end, loss) = trace(setup.cs, setup.optics, v, h, || rng.random());
+        mf += (loss[0] + loss[1] + loss[2]) / 3.0;
+        match end {
+            PathEnd::Exit { wo, weight, .. } => {
+                let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
+                let o = (to * grid.n_phi + po) * 3;
+                let buf = if s % 2 == 0 { &mut *even } else { &mut *odd };
+                for c in 0..3 {
+                    buf[o + c] += weight[c];
+                }
+            }
+            PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
+            PathEnd::Missed => missed += 1,
+            PathEnd::MicrofacetLost { .. } | PathEnd::Absorbed => {}
+        }
+    }
+    let n = setup.samples as f64;
+    [lost / n, missed as f64 / n, mf / n]
+}
+
+/// Joins parts that cover every incoming cell once into a table.
+pub fn assemble(meta: TableMeta, mut parts: Vec<Part>) -> Result<(Table, SimulationReport)> {
+    let grid = meta.validate().map_err(Error::input)?;
+    parts.sort_by_key(|p| p.cells.start);
+    let mut next = 0;
+    for p in &parts {
+        if p.cells.start != next {
+            return Err(Error::input(format!(
+                "incoming cells {}..{} are {}",
+                next.min(p.cells.start),
+                next.max(p.cells.start),
+                if p.cells.start > next {
+                    "missing"
+                } else {
+                    "covered twice"
+                }
+            )));
+        }
+        next = p.cells.end;
+    }
+    if next != grid.cells() {
+        return Err(Error::input(format!(
+            "incoming cells {next}..{} are missing",
+            grid.cells()
+        )));
+    }
+    let mut sums = parts[0].sums.clone();
+    for p in &parts[1..] {
+        sums = sums.add(&p.sums);
+    }
+    let values = if parts.len() == 1 {
+        parts.pop().expect("one part").values
+    } else {
+        let mut v = Vec::with_capacity(grid.cells() * grid.cells() * 3);
+        for p in parts {
+            v.extend_from_slice(&p.values);
+        }
+        v
+    };
+    Ok((Table::new(meta, values)?, sums.report(grid.cells())))
+}
+
+/// Tabulates a fiber on `grid` with `samples` paths per incoming cell (all cells).
 pub fn simulate(
     cs: &CrossSection,
     optics: &Optics,
@@ -47,140 +322,15 @@ pub fn simulate(
     source: Source,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(Table, SimulationReport)> {
-    if samples < 2 {
-        return Err(Error::input(format!(
-            "--samples {samples}: need at least 2 paths per incoming cell"
-        )));
-    }
-    if optics.eta.is_nan()
-        || optics.eta <= 1.0
-        || optics.sigma_a.iter().any(|s| !(s.is_finite() && *s >= 0.0))
-    {
-        return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
-    }
-    let start = std::time::Instant::now();
-    let n = grid.cells() * 3;
-    let d_ref = cs.reference_diameter();
-    // Per incoming cell: the full slice, and (even - odd) and full squared sums for the noise.
-    let per: Vec<(Vec<f32>, f64, f64, f64, f64, f64)> = (0..grid.cells())
-        .into_par_iter()
-        .map(|k| {
-            let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
-            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(
-                seed ^ (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            let mut even = vec![0.0f64; n];
-            let mut odd = vec![0.0f64; n];
-            let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
-            for s in 0..samples {
-                let wi = grid.point_in_cell(ti, pi, [rng.random(), rng.random()]);
-                let v = wi.to_vec();
-                // The offset spans the outline's extent across the beam's 2D direction.
-                let (lo, hi) = extent(cs, -v.x, -v.y);
-                let h = lo + (hi - lo) * rng.random::<f64>();
-                let (end, loss) = trace(cs, optics, v, h, || rng.random());
-                mf += (loss[0] + loss[1] + loss[2]) / 3.0;
-                match end {
-                    PathEnd::Exit { wo, weight, .. } => {
-                        let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
-                        let o = (to * grid.n_phi + po) * 3;
-                        let buf = if s % 2 == 0 { &mut even } else { &mut odd };
-                        for c in 0..3 {
-                            buf[o + c] += weight[c];
-                        }
-                    }
-                    PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
-                    PathEnd::Missed => missed += 1,
-                    PathEnd::MicrofacetLost { .. } => {}
-                }
-            }
-            let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
-            let mut slice = vec![0.0f32; n];
-            let (mut diff2, mut full2) = (0.0, 0.0);
-            for o in 0..n {
-                let omega = grid.cell_solid_angle(o / 3 / grid.n_phi);
-                let full = (even[o] + odd[o]) / (samples as f64 * omega);
-                let d = even[o] / (ne * omega) - odd[o] / (no * omega);
-                slice[o] = full as f32;
-                diff2 += d * d * omega;
-                full2 += full * full * omega;
-            }
-            progress(1);
-            let w = grid.cell_solid_angle(ti);
-            (
-                slice,
-                diff2 * w,
-                full2 * w,
-                lost / samples as f64,
-                missed as f64 / samples as f64,
-                mf / samples as f64,
-            )
-        })
-        .collect();
-    let (mut diff2, mut full2, mut lost, mut missed, mut mf) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let mut values = Vec::with_capacity(grid.cells() * n);
-    for (slice, d, f, l, m, q) in per {
-        mf += q;
-        values.extend_from_slice(&slice);
-        diff2 += d;
-        full2 += f;
-        lost += l;
-        missed += m;
-    }
-    let cells = grid.cells() as f64;
-    let mut meta = TableMeta::rgb(grid, source);
-    meta.samples_per_cell = Some(samples);
-    meta.seed = Some(seed);
-    meta.projected_width = Some(
-        (0..grid.n_phi)
-            .map(|j| {
-                let (a, b) = grid.phi_bounds(j);
-                (0..16)
-                    .map(|q| {
-                        cs.outer
-                            .projected_width(a + (b - a) * (q as f64 + 0.5) / 16.0)
-                    })
-                    .sum::<f64>()
-                    / 16.0
-                    / d_ref
-            })
-            .collect(),
-    );
-    let table = Table::new(meta, values)?;
-    let seconds = start.elapsed().as_secs_f64();
-    let paths = samples * grid.cells() as u64;
-    // Each half has half the paths: its noise variance is twice the full table's.
-    let split = if full2 > 0.0 {
-        (diff2 / full2).sqrt() / 2.0
-    } else {
-        0.0
+    let setup = Setup {
+        cs,
+        optics,
+        grid,
+        samples,
+        seed,
     };
-    Ok((
-        table,
-        SimulationReport {
-            paths,
-            seconds,
-            paths_per_s: paths as f64 / seconds.max(1e-9),
-            energy_lost: lost / cells,
-            missed: missed / cells,
-            microfacet_loss: mf / cells,
-            split_half_nrmse: split,
-        },
-    ))
-}
-
-/// The outline's extent `[lo, hi]` across a 2D beam direction `(dx, dy)`, measured along the
-/// perpendicular `(-dy, dx) / |d|` that [`trace`] uses for the offset.
-fn extent(cs: &CrossSection, dx: f64, dy: f64) -> (f64, f64) {
-    let s = (dx * dx + dy * dy).sqrt().max(1e-300);
-    let perp = [-dy / s, dx / s];
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in &cs.outer.points {
-        let v = p[0] * perp[0] + p[1] * perp[1];
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    (lo, hi)
+    let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
+    assemble(setup.table_meta(source), vec![part])
 }
 
 #[cfg(test)]
@@ -198,12 +348,7 @@ mod tests {
     }
 
     fn optics(sigma: f64) -> Optics {
-        Optics {
-            eta: 1.55,
-            alpha: 0.0,
-            sigma_a: [0.0, sigma, 2.0 * sigma],
-            max_events: 64,
-        }
+        Optics::smooth(1.55, [0.0, sigma, 2.0 * sigma])
     }
 
     #[test]
@@ -234,8 +379,10 @@ mod tests {
         let grid = Grid::from_res_deg(30.0).unwrap();
         let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
         for alpha in [0.05, 0.2] {
+            // Roulette off: the bookkeeping is then exact path by path, not only on average.
             let o = Optics {
                 alpha,
+                roulette: false,
                 ..optics(0.0)
             };
             let (t, r) = simulate(&cs, &o, grid, 2000, 3, source(), &|_| {}).unwrap();
@@ -286,5 +433,46 @@ mod tests {
             rec < 3.0 * noise,
             "reciprocity_nrmse {rec} vs noise {noise}"
         );
+    }
+
+    #[test]
+    fn parts_join_into_the_whole_run() {
+        let grid = Grid::from_res_deg(30.0).unwrap();
+        let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
+        let o = Optics {
+            alpha: 0.1,
+            ..optics(0.01)
+        };
+        let setup = Setup {
+            cs: &cs,
+            optics: &o,
+            grid,
+            samples: 500,
+            seed: 4,
+        };
+        let meta = setup.table_meta(source());
+        let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
+        let (tw, rw) = assemble(meta.clone(), vec![whole]).unwrap();
+        let cuts = [0, 5, 31, 32, grid.cells()];
+        let parts: Vec<Part> = cuts
+            .windows(2)
+            .rev()
+            .map(|w| simulate_cells(&setup, w[0]..w[1], &|_| {}, None).unwrap())
+            .collect();
+        let (tp, rp) = assemble(meta.clone(), parts.clone()).unwrap();
+        assert_eq!(tw.values(), tp.values());
+        assert!((rw.split_half_nrmse - rp.split_half_nrmse).abs() < 1e-12);
+        assert!((rw.microfacet_loss - rp.microfacet_loss).abs() < 1e-12);
+        // Gaps and overlaps are refused.
+        let e = assemble(meta.clone(), parts[1..].to_vec()).unwrap_err();
+        assert!(e.to_string().contains("missing"), "{e}");
+        let mut twice = parts.clone();
+        twice.push(parts[2].clone());
+        let e = assemble(meta, twice).unwrap_err();
+        assert!(e.to_string().contains("covered twice"), "{e}");
+        // Cancelled work is an interruption, not a table.
+        let stop = AtomicBool::new(true);
+        let e = simulate_cells(&setup, 0..4, &|_| {}, Some(&stop)).unwrap_err();
+        assert!(matches!(e, Error::Interrupted(_)));
     }
 }

@@ -1,18 +1,17 @@
-//! Light transport through a smooth, straight, extruded fiber: the first piece of the
-//! virtual goniometer (issue 3). Rough interfaces, internal scattering, presets, the
-//! tabulating goniometer and the `filum simulate` command are still to come, and so is an
-//! acceleration structure: `CrossSection::intersect` tests every edge.
+//! Light transport through a straight, extruded fiber: one Monte Carlo path at a time.
 //!
-//! A path is traced exactly in 3D: between interfaces it is a straight line whose projection
+//! A path is traced exactly in 3D: between events it is a straight line whose projection
 //! onto the cross-section plane is a 2D ray, so intersections are 2D problems and 3D lengths
 //! are 2D lengths divided by `sin t` of the current direction. At each interface (a dielectric
 //! step between the fiber's index `eta` and air, the outer boundary or a lumen's) the 3D
-//! direction is reflected or refracted by Snell's law about the 3D normal `(n_xy, 0)`, choosing
-//! reflection with the unpolarised Fresnel probability (total internal reflection: always), so
-//! every path carries weight 1 until absorbed: an unbiased estimator whose paths never gain
-//! energy. Inside the material the weight is multiplied by the Beer-Lambert transmittance
-//! `exp(-sigma_a L)` per channel. A path still inside after `max_events` interactions is
-//! counted as lost energy, never dropped silently.
+//! direction is reflected or refracted by Snell's law about the 3D normal `(n_xy, 0)` (or a
+//! microfacet normal about it), choosing reflection with the unpolarised Fresnel probability
+//! (total internal reflection: always), so a path's weight never grows. Inside the material
+//! the weight is multiplied by the Beer-Lambert transmittance `exp(-sigma_a L)` per channel,
+//! and an optional scattering medium (delustering particles) redirects it after exponential
+//! free flights with a Henyey-Greenstein phase function. Russian roulette ends faint paths
+//! without bias. A path still inside after `max_events` events is counted as lost energy,
+//! never dropped silently.
 
 use crate::chiang::fresnel_dielectric;
 use crate::cross_section::{CrossSection, P2};
@@ -33,6 +32,8 @@ pub enum PathEnd {
     },
     /// The beam missed the fiber (an offset outside the outline).
     Missed,
+    /// Ended by Russian roulette (its expected energy is carried by the survivors).
+    Absorbed,
     /// Still inside after the event limit; its weight is the lost energy.
     Lost {
         /// Weight per channel at the limit.
@@ -85,6 +86,15 @@ fn ggx_g1(w: DVec3, n: DVec3, alpha: f64) -> f64 {
     2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
 }
 
+/// A scattering medium inside the fiber material (delustering TiO2 particles).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Medium {
+    /// Scattering coefficient, 1/um.
+    pub sigma_s: f64,
+    /// Henyey-Greenstein asymmetry in (-1, 1).
+    pub g: f64,
+}
+
 /// Optical parameters of a fiber.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Optics {
@@ -92,11 +102,37 @@ pub struct Optics {
     pub eta: f64,
     /// GGX roughness of every interface (0: smooth).
     pub alpha: f64,
+    /// Tilt of the outer surface's normal towards +z, radians (wool's cuticle scales; 0 for
+    /// a plain extruded fiber). Lumen walls are not tilted.
+    pub tilt: f64,
     /// Bulk absorption per channel, 1/um (CONVENTIONS.md units).
     pub sigma_a: [f64; 3],
-    /// Interactions after which a path counts as lost.
+    /// Internal scattering medium, if any.
+    pub medium: Option<Medium>,
+    /// Events (interfaces and scatterings) after which a path counts as lost.
     pub max_events: u32,
+    /// Russian roulette on faint paths (unbiased; off only to check that it is unbiased).
+    pub roulette: bool,
 }
+
+impl Optics {
+    /// A smooth, untilted, non-scattering fiber with roulette on and a generous event limit.
+    pub fn smooth(eta: f64, sigma_a: [f64; 3]) -> Self {
+        Optics {
+            eta,
+            alpha: 0.0,
+            tilt: 0.0,
+            sigma_a,
+            medium: None,
+            max_events: 1000,
+            roulette: true,
+        }
+    }
+}
+
+/// Below this largest channel weight a path plays Russian roulette; survivors are scaled
+/// back up to it, so the estimator stays unbiased (E[w'] = q * w / q = w).
+const ROULETTE_WEIGHT: f64 = 0.05;
 
 fn reflect(d: DVec3, n: DVec3) -> DVec3 {
     d - 2.0 * d.dot(n) * n
@@ -114,16 +150,32 @@ fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
     Some((eta * d + (eta * cos_i - cos_t) * n).normalize())
 }
 
+/// A new propagation direction after scattering, from the Henyey-Greenstein phase function
+/// about the old one `d` (its inverse CDF in the cosine, e.g. pbrt-v4's `SampleHenyeyGreenstein`).
+fn sample_hg(d: DVec3, g: f64, u1: f64, u2: f64) -> DVec3 {
+    let cos = if g.abs() < 1e-3 {
+        1.0 - 2.0 * u1
+    } else {
+        let sq = (1.0 - g * g) / (1.0 + g - 2.0 * g * u1);
+        ((1.0 + g * g - sq * sq) / (2.0 * g)).clamp(-1.0, 1.0)
+    };
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    let phi = std::f64::consts::TAU * u2;
+    let (a, b) = d.any_orthonormal_pair();
+    (cos * d + sin * (phi.cos() * a + phi.sin() * b)).normalize()
+}
+
 /// Traces one path: light arriving along `-wi` (so `wi` points towards the light) at offset `h`
 /// (um, across the width the fiber shows along the beam's azimuth, measured from the line
-/// through the origin). `u` supplies the uniforms (one per smooth event, three per rough one).
+/// through the origin). `u` supplies the uniforms.
 ///
 /// Rough interfaces (alpha > 0) are single-scattering GGX microfacets: a visible normal is
 /// sampled, reflection or refraction about it is chosen by Fresnel, and the weight is
 /// multiplied by the Smith masking `G1` of the new direction (the unbiased estimator of the
-/// single-scattering BSDF); the energy this removes, and that of paths sent to the wrong side of
-/// the macro surface, is returned as the path's microfacet loss per channel, so that
-/// `albedo + microfacet_loss + lost = 1` for a lossless fiber.
+/// single-scattering BSDF); the energy this removes, and that of paths a microfacet or a tilted
+/// scale sends to the wrong side of the geometric surface, is returned as the path's
+/// microfacet loss per channel, so that `albedo + microfacet_loss + lost = 1` for a lossless
+/// fiber.
 pub fn trace(
     cs: &CrossSection,
     optics: &Optics,
@@ -145,29 +197,60 @@ fn trace_inner(
     mf_loss: &mut [f64; 3],
 ) -> PathEnd {
     let mut d = -wi;
-    let dxy = [d.x, d.y];
-    let s = (dxy[0] * dxy[0] + dxy[1] * dxy[1]).sqrt();
+    let s = (d.x * d.x + d.y * d.y).sqrt();
     if s < 1e-12 {
         return PathEnd::Missed;
     }
-    let dir2: P2 = [dxy[0] / s, dxy[1] / s];
+    let dir2: P2 = [d.x / s, d.y / s];
     let perp: P2 = [-dir2[1], dir2[0]];
     // Start far upstream of the fiber.
-    let far = 1e3 * cs.reference_diameter().max(1.0);
+    let d_ref = cs.reference_diameter().max(1.0);
+    let far = 1e3 * d_ref;
+    let eps = 1e-9 * d_ref;
     let mut o: P2 = [h * perp[0] - far * dir2[0], h * perp[1] - far * dir2[1]];
     let mut inside = false;
+    let mut started = false;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
-    let mut eps = 0.0;
+    let (cos_tilt, sin_tilt) = (optics.tilt.cos(), optics.tilt.sin());
+    let rough = optics.alpha > 0.0;
     for _ in 0..optics.max_events {
         let s = (d.x * d.x + d.y * d.y).sqrt();
-        let dir2: P2 = [d.x / s, d.y / s];
-        let Some(hit) = cs.intersect(o, dir2, eps) else {
-            return if inside || internal > 0 {
-                // Cannot happen for a closed outline: leaving without a boundary.
-                PathEnd::Lost { weight }
-            } else if eps == 0.0 {
+        let dir2: P2 = if s > 0.0 {
+            [d.x / s, d.y / s]
+        } else {
+            [1.0, 0.0]
+        };
+        // A path along the axis (s = 0) never meets a boundary.
+        let hit = if s > 1e-12 {
+            cs.intersect(o, dir2, if started { eps } else { 0.0 })
+        } else {
+            None
+        };
+        // 3D distance to the boundary.
+        let l_b = hit.map_or(f64::INFINITY, |h| h.t / s);
+        if inside {
+            if let Some(m) = optics.medium {
+                let l_s = -(1.0 - u()).ln() / m.sigma_s;
+                if l_s < l_b {
+                    for c in 0..3 {
+                        weight[c] *= (-optics.sigma_a[c] * l_s).exp();
+                    }
+                    o = [o[0] + l_s * s * dir2[0], o[1] + l_s * s * dir2[1]];
+                    d = sample_hg(d, m.g, u(), u());
+                    if !roulette(optics, &mut weight, u) {
+                        return PathEnd::Absorbed;
+                    }
+                    continue;
+                }
+            }
+        }
+        let Some(hit) = hit else {
+            return if !started {
                 PathEnd::Missed
+            } else if inside {
+                // Cannot happen for a closed outline: inside without a boundary ahead.
+                PathEnd::Lost { weight }
             } else {
                 PathEnd::Exit {
                     wo: d,
@@ -176,22 +259,29 @@ fn trace_inner(
                 }
             };
         };
-        let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
+        started = true;
         if inside {
-            let l3 = hit.t / s;
             for c in 0..3 {
-                weight[c] *= (-optics.sigma_a[c] * l3).exp();
+                weight[c] *= (-optics.sigma_a[c] * l_b).exp();
             }
         }
-        // Normal out of the material; orient it against the travel direction.
+        let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
+        // The geometric normal out of the material, turned to face the incoming path.
         let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
-        let (n, eta_rel) = if inside {
-            (-n_out, optics.eta)
-        } else {
-            (n_out, 1.0 / optics.eta)
-        };
-        let n = if d.dot(n) > 0.0 { -n } else { n };
-        let m = if optics.alpha > 0.0 {
+        let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
+        let n_geo = sign * n_out;
+        let eta_rel = if inside { optics.eta } else { 1.0 / optics.eta };
+        // The macro normal: tilted by the cuticle scales on the outer surface, unless the path
+        // would meet the back of the tilted scale (then the scale's riser, the plain normal).
+        let mut n = n_geo;
+        if hit.boundary == 0 && optics.tilt != 0.0 {
+            let nt =
+                sign * DVec3::new(cos_tilt * hit.normal[0], cos_tilt * hit.normal[1], sin_tilt);
+            if d.dot(nt) < 0.0 {
+                n = nt;
+            }
+        }
+        let m = if rough {
             sample_ggx_vnd(-d, n, optics.alpha, u(), u())
         } else {
             n
@@ -208,19 +298,18 @@ fn trace_inner(
             Some(t) => (t, true),
             None => (reflect(d, m), false),
         };
-        if optics.alpha > 0.0 {
-            // A reflection must stay on the incident side, a refraction cross the surface.
-            let side_ok = if crosses {
-                new_d.dot(n) < 0.0
-            } else {
-                new_d.dot(n) > 0.0
-            };
-            if !side_ok {
+        if rough || optics.tilt != 0.0 {
+            // A reflection must stay on the incident side of the real (extruded) surface, a
+            // refraction cross it.
+            let side = new_d.dot(n_geo);
+            if (crosses && side >= 0.0) || (!crosses && side <= 0.0) {
                 for c in 0..3 {
                     mf_loss[c] += weight[c];
                 }
                 return PathEnd::MicrofacetLost { weight };
             }
+        }
+        if rough {
             let g1 = ggx_g1(new_d, n, optics.alpha);
             for c in 0..3 {
                 mf_loss[c] += weight[c] * (1.0 - g1);
@@ -228,31 +317,42 @@ fn trace_inner(
             }
         }
         d = new_d;
+        o = p;
         if crosses {
             inside = !inside;
         }
         if inside {
             internal += 1;
-        }
-        o = p;
-        eps = 1e-9 * cs.reference_diameter().max(1.0);
-        if !inside {
-            // Outside (or in a lumen): does the path leave for good? Ask the outline.
-            let s2 = (d.x * d.x + d.y * d.y).sqrt();
-            let dir_out: P2 = [d.x / s2, d.y / s2];
-            match cs.intersect(o, dir_out, eps) {
-                None => {
-                    return PathEnd::Exit {
-                        wo: d,
-                        weight,
-                        internal,
-                    }
-                }
-                Some(_) => continue,
+            if !roulette(optics, &mut weight, u) {
+                return PathEnd::Absorbed;
             }
+        } else if hit.boundary == 0 && cs.is_convex() {
+            // Left a convex outline outwards: gone for good.
+            return PathEnd::Exit {
+                wo: d,
+                weight,
+                internal,
+            };
         }
     }
     PathEnd::Lost { weight }
+}
+
+/// Russian roulette: false when the path ends here.
+#[inline]
+fn roulette(optics: &Optics, weight: &mut [f64; 3], u: &mut impl FnMut() -> f64) -> bool {
+    let w = weight[0].max(weight[1]).max(weight[2]);
+    if !optics.roulette || w >= ROULETTE_WEIGHT {
+        return true;
+    }
+    let q = w / ROULETTE_WEIGHT;
+    if u() >= q {
+        return false;
+    }
+    for c in 0..3 {
+        weight[c] /= q;
+    }
+    true
 }
 
 #[cfg(test)]
@@ -292,10 +392,8 @@ mod tests {
         let t = 60f64.to_radians();
         let wi = DVec3::new(t.sin(), 0.0, t.cos());
         let optics = Optics {
-            eta: 1.55,
             alpha: 1e-4,
-            sigma_a: [0.0; 3],
-            max_events: 64,
+            ..Optics::smooth(1.55, [0.0; 3])
         };
         let n = 40_000;
         let (mut r, mut loss) = (0.0, 0.0);
@@ -323,10 +421,8 @@ mod tests {
     fn smooth_circle_matches_the_exact_solution_lobe_by_lobe() {
         let cs = circle();
         let optics = Optics {
-            eta: 1.55,
-            alpha: 0.0,
-            sigma_a: [0.0, 0.02, 0.08],
-            max_events: 64,
+            roulette: false,
+            ..Optics::smooth(1.55, [0.0, 0.02, 0.08])
         };
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
         for t_deg in [30.0f64, 60.0, 90.0] {
@@ -359,6 +455,7 @@ mod tests {
                     PathEnd::MicrofacetLost { .. } => {
                         panic!("a smooth fiber has no microfacet loss")
                     }
+                    PathEnd::Absorbed => panic!("roulette is off"),
                 }
             }
             // White furnace in the unabsorbed channel: everything leaves or is counted lost.

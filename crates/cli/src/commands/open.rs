@@ -32,6 +32,11 @@ pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
             Interp::Nearest,
         )?)),
         FileKind::GmmModel => Ok(Loaded::Model(filum_compress::file::read_model(path)?)),
+        FileKind::Shard => Err(Error::bad_file(
+            path,
+            "a shard of a simulation (part of the incoming cells), not a whole table: join the \
+             shards with `filum merge`",
+        )),
         FileKind::PlainNpy => Err(Error::bad_file(
             path,
             "a plain .npy array, not a filum table (no FILUMTAB trailer)",
