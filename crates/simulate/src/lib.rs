@@ -10,6 +10,7 @@
 
 pub mod chiang;
 pub mod cross_section;
+pub mod fiber;
 pub mod goniometer;
 pub mod tabulate;
 pub mod transport;

@@ -212,7 +212,7 @@ fn trace_inner(
     let mut started = false;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
-    let (cos_tilt, sin_tilt) = (optics.tilt.cos(), optics.tilt.sin());
+    let (cos_tilt, sin_tilt, tan_tilt) = (optics.tilt.cos(), optics.tilt.sin(), optics.tilt.tan());
     let rough = optics.alpha > 0.0;
     for _ in 0..optics.max_events {
         let s = (d.x * d.x + d.y * d.y).sqrt();
@@ -271,16 +271,28 @@ fn trace_inner(
         let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
         let n_geo = sign * n_out;
         let eta_rel = if inside { optics.eta } else { 1.0 / optics.eta };
-        // The macro normal: tilted by the cuticle scales on the outer surface, unless the path
-        // would meet the back of the tilted scale (then the scale's riser, the plain normal).
-        let mut n = n_geo;
-        if hit.boundary == 0 && optics.tilt != 0.0 {
-            let nt =
+        // Cuticle scales: a sawtooth of faces tilted towards +z and risers (see `Sawtooth`);
+        // the path meets a face or a riser in proportion to their visible areas.
+        let saw = (hit.boundary == 0 && optics.tilt != 0.0).then(|| {
+            let face =
                 sign * DVec3::new(cos_tilt * hit.normal[0], cos_tilt * hit.normal[1], sin_tilt);
-            if d.dot(nt) < 0.0 {
-                n = nt;
+            Sawtooth {
+                n: n_geo,
+                face,
+                riser: DVec3::new(0.0, 0.0, -sign),
+                tan: tan_tilt,
             }
-        }
+        });
+        let n = match &saw {
+            Some(st) => {
+                if u() < st.face_fraction(-d) {
+                    st.face
+                } else {
+                    st.riser
+                }
+            }
+            None => n_geo,
+        };
         let m = if rough {
             sample_ggx_vnd(-d, n, optics.alpha, u(), u())
         } else {
@@ -298,7 +310,7 @@ fn trace_inner(
             Some(t) => (t, true),
             None => (reflect(d, m), false),
         };
-        if rough || optics.tilt != 0.0 {
+        if rough || saw.is_some() {
             // A reflection must stay on the incident side of the real (extruded) surface, a
             // refraction cross it.
             let side = new_d.dot(n_geo);
@@ -309,11 +321,19 @@ fn trace_inner(
                 return PathEnd::MicrofacetLost { weight };
             }
         }
+        // Masking of the way out: by the microfacets, and by the next scale.
+        let mut g = 1.0;
         if rough {
-            let g1 = ggx_g1(new_d, n, optics.alpha);
+            g *= ggx_g1(new_d, n, optics.alpha);
+        }
+        if let Some(st) = &saw {
+            let side = if crosses { st.flipped() } else { *st };
+            g *= side.masking(new_d, n == st.face);
+        }
+        if g < 1.0 {
             for c in 0..3 {
-                mf_loss[c] += weight[c] * (1.0 - g1);
-                weight[c] *= g1;
+                mf_loss[c] += weight[c] * (1.0 - g);
+                weight[c] *= g;
             }
         }
         d = new_d;
@@ -336,6 +356,71 @@ fn trace_inner(
         }
     }
     PathEnd::Lost { weight }
+}
+
+/// Wool's cuticle scales on the outer surface, in the extruded model: along the axis the
+/// surface is a sawtooth of faces whose normal is tilted by `tau` towards +z, joined by risers
+/// of height `L tan(tau)` per period `L` whose normal is -z (outside). The faces' and risers'
+/// areas make the profile's mean normal the plain one, so, unlike a uniformly tilted normal,
+/// the scales cannot pump paths along the axis. Treated like microfacets (single scattering):
+/// a path meets a facet with probability proportional to its visible projected area, and the
+/// way out is masked by the neighbouring facet (the V-groove masking of Cook and Torrance,
+/// 1982, for a sawtooth); what is masked is counted in `microfacet_loss`.
+///
+/// All vectors face the side the light is on: `n` the plain normal, `face`, `riser`.
+#[derive(Debug, Clone, Copy)]
+struct Sawtooth {
+    n: DVec3,
+    face: DVec3,
+    riser: DVec3,
+    tan: f64,
+}
+
+impl Sawtooth {
+    /// The same profile seen from the other side.
+    fn flipped(&self) -> Sawtooth {
+        Sawtooth {
+            n: -self.n,
+            face: -self.face,
+            riser: -self.riser,
+            tan: self.tan,
+        }
+    }
+
+    /// Fraction of the visible projected area (along `v`, pointing away from the surface)
+    /// that belongs to faces; the rest is risers.
+    fn face_fraction(&self, v: DVec3) -> f64 {
+        let (vn, vr) = (v.dot(self.n), v.dot(self.riser));
+        if vr <= 0.0 {
+            1.0
+        } else {
+            (1.0 - self.tan * vr / vn.max(1e-300)).max(0.0)
+        }
+    }
+
+    /// Fraction of a face (or riser) visible from `v`: the masking of a path leaving along `v`.
+    fn masking(&self, v: DVec3, face: bool) -> f64 {
+        let (vn, vr, vf) = (v.dot(self.n), v.dot(self.riser), v.dot(self.face));
+        if vn <= 0.0 {
+            return 0.0;
+        }
+        if face {
+            if vf <= 0.0 {
+                0.0
+            } else if vr < 0.0 {
+                // The riser stands in the way: the face shows only the macro area.
+                (vn * (1.0 + self.tan * self.tan).sqrt().recip() / vf).min(1.0)
+            } else {
+                1.0
+            }
+        } else if vr <= 0.0 {
+            0.0
+        } else if vf < 0.0 {
+            (vn / (self.tan * vr)).min(1.0)
+        } else {
+            1.0
+        }
+    }
 }
 
 /// Russian roulette: false when the path ends here.

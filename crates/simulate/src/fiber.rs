@@ -1,0 +1,589 @@
+//! Fiber descriptions: what the virtual goniometer simulates, read from TOML files or taken
+//! from the built-in presets (`crates/simulate/fibers/*.toml`, each documenting where its
+//! numbers come from).
+//!
+//! A description holds the cross-section (a generated shape or given points, with optional
+//! lumens), the optics (mean index, GGX roughness, cuticle tilt, the fiber's own absorption),
+//! an optional dye (absorptivity per channel per % owf) and an optional internal scattering
+//! medium. [`Fiber::build`] checks everything, naming the field at fault, and turns it into
+//! the [`CrossSection`] and [`Optics`] the transport uses, with the depth of shade applied as
+//! CONVENTIONS.md says: `sigma_a = sigma_a_fiber + DoS * epsilon_dye`.
+//!
+//! Birefringence is not modelled: each preset uses the isotropic mean `(n_par + 2 n_perp) / 3`
+//! of its two indices and says so. Only GGX microfacets are offered (its visible normals have a
+//! closed-form sampler; Beckmann's do not).
+
+use crate::cross_section::{shapes, CrossSection, Outline, P2};
+use crate::transport::{Medium, Optics};
+use filum_core::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// A complete fiber description (the TOML file's top level).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fiber {
+    /// Short name (`cotton`).
+    pub name: String,
+    /// One line for listings.
+    #[serde(default)]
+    pub description: String,
+    /// Where the numbers come from.
+    #[serde(default)]
+    pub references: Vec<String>,
+    /// The outer boundary.
+    pub cross_section: ShapeSpec,
+    /// Holes in the material (cotton's lumen).
+    #[serde(default)]
+    pub lumen: Vec<ShapeSpec>,
+    /// Optical constants.
+    pub optics: OpticsSpec,
+    /// The dye whose amount `--dos` sets.
+    #[serde(default)]
+    pub dye: Option<Dye>,
+    /// Scatterers inside the material (delustering TiO2).
+    #[serde(default)]
+    pub medium: Option<MediumSpec>,
+    /// Monte Carlo settings.
+    #[serde(default)]
+    pub transport: TransportSpec,
+}
+
+/// Generated outline kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    /// `diameter`.
+    Circle,
+    /// `width` (along x) and `height`.
+    Ellipse,
+    /// `width`, `height`, `depth` (dent of the upper side, fraction of the height, [0, 0.5)).
+    Kidney,
+    /// `diameter` (circumscribed) and `depth` (how far the sides are pulled in, [0, 0.5)).
+    RoundedTriangle,
+    /// `diameter` (circumscribed) and `depth` (lobe depth, (0, 0.6)).
+    Trilobal,
+    /// `diameter`, `depth` (tooth depth, fraction of the radius, (0, 0.5)) and `teeth`.
+    Serrated,
+    /// `points`: the vertices, in micrometres, in order.
+    Polygon,
+}
+
+/// One boundary: a generated shape or given points, then rotated and moved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    /// Which shape.
+    pub shape: ShapeKind,
+    /// Diameter, um.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter: Option<f64>,
+    /// Width along x, um.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<f64>,
+    /// Height along y, um.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<f64>,
+    /// The shape's relative depth (see [`ShapeKind`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<f64>,
+    /// Teeth of a serrated outline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub teeth: Option<u32>,
+    /// Vertices of a polygon outline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<P2>>,
+    /// Vertices generated for a smooth shape (default 256; a circle outer boundary is exact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertices: Option<usize>,
+    /// Where the shape's centre goes, um.
+    #[serde(default, skip_serializing_if = "is_origin")]
+    pub center: P2,
+    /// Rotation about the centre, degrees counter-clockwise.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rotation_deg: f64,
+}
+
+fn is_origin(p: &P2) -> bool {
+    p[0] == 0.0 && p[1] == 0.0
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// Optical constants of the material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpticsSpec {
+    /// Mean index of refraction (> 1).
+    pub eta: f64,
+    /// GGX alpha of every interface, [0, 1].
+    #[serde(default)]
+    pub roughness: f64,
+    /// Tilt of the cuticle scales (outer surface normal towards +z), degrees.
+    #[serde(default)]
+    pub cuticle_tilt_deg: f64,
+    /// The undyed fiber's absorption per channel, 1/um.
+    #[serde(default)]
+    pub sigma_a: [f64; 3],
+}
+
+/// A dye: absorptivity per channel for 1 % owf, 1/um.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dye {
+    /// Name for reports.
+    #[serde(default)]
+    pub name: String,
+    /// `epsilon` per channel, 1/um per % owf.
+    pub epsilon: [f64; 3],
+}
+
+/// Internal scatterers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumSpec {
+    /// Scattering coefficient, 1/um.
+    pub sigma_s: f64,
+    /// Henyey-Greenstein asymmetry in (-1, 1).
+    #[serde(default)]
+    pub g: f64,
+}
+
+/// Monte Carlo settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransportSpec {
+    /// Events after which a path counts as lost (and is reported as `energy_lost`).
+    #[serde(default = "default_max_events")]
+    pub max_events: u32,
+}
+
+fn default_max_events() -> u32 {
+    1000
+}
+
+impl Default for TransportSpec {
+    fn default() -> Self {
+        TransportSpec {
+            max_events: default_max_events(),
+        }
+    }
+}
+
+/// The built-in presets: name and TOML source.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("cotton", include_str!("../fibers/cotton.toml")),
+    ("silk", include_str!("../fibers/silk.toml")),
+    ("polyester", include_str!("../fibers/polyester.toml")),
+    (
+        "polyester_delustered",
+        include_str!("../fibers/polyester_delustered.toml"),
+    ),
+    ("nylon", include_str!("../fibers/nylon.toml")),
+    ("wool", include_str!("../fibers/wool.toml")),
+    ("viscose", include_str!("../fibers/viscose.toml")),
+];
+
+/// The TOML source of a preset.
+pub fn preset_source(name: &str) -> Result<&'static str> {
+    PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| *s)
+        .ok_or_else(|| {
+            Error::input(format!(
+                "unknown fiber {name:?}: the presets are {} (or give a TOML file)",
+                PRESETS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+            ))
+        })
+}
+
+/// A preset by name.
+pub fn preset(name: &str) -> Result<Fiber> {
+    Fiber::from_toml(preset_source(name)?, &format!("preset {name}"))
+}
+
+/// Every preset.
+pub fn presets() -> Vec<Fiber> {
+    PRESETS
+        .iter()
+        .map(|(n, _)| preset(n).expect("built-in presets are valid"))
+        .collect()
+}
+
+/// A preset name or a TOML file path.
+pub fn load(name_or_path: &str) -> Result<Fiber> {
+    if PRESETS.iter().any(|(n, _)| *n == name_or_path) {
+        return preset(name_or_path);
+    }
+    let path = std::path::Path::new(name_or_path);
+    if !path.exists() {
+        // Neither: say both.
+        preset_source(name_or_path)?;
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    Fiber::from_toml(&text, &path.display().to_string())
+}
+
+fn positive(v: Option<f64>, field: &str) -> Result<f64> {
+    match v {
+        None => Err(Error::input(format!("{field}: missing"))),
+        Some(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Some(x) => Err(Error::input(format!(
+            "{field} = {x}: must be a positive number of micrometres"
+        ))),
+    }
+}
+
+fn fraction(v: Option<f64>, field: &str, lo: f64, hi: f64) -> Result<f64> {
+    match v {
+        None => Err(Error::input(format!("{field}: missing"))),
+        Some(x) if x.is_finite() && x >= lo && x < hi => Ok(x),
+        Some(x) => Err(Error::input(format!(
+            "{field} = {x}: must be in [{lo}, {hi})"
+        ))),
+    }
+}
+
+impl ShapeSpec {
+    /// The outline, checked; `field` names it in messages (`cross_section`, `lumen[0]`).
+    pub fn outline(&self, field: &str) -> Result<Outline> {
+        use ShapeKind::*;
+        let f = |name: &str| format!("{field}.{name}");
+        let used: &[&str] = match self.shape {
+            Circle => &["diameter"],
+            Ellipse => &["width", "height"],
+            Kidney => &["width", "height", "depth"],
+            RoundedTriangle | Trilobal => &["diameter", "depth"],
+            Serrated => &["diameter", "depth", "teeth"],
+            Polygon => &["points"],
+        };
+        for (name, given) in [
+            ("diameter", self.diameter.is_some()),
+            ("width", self.width.is_some()),
+            ("height", self.height.is_some()),
+            ("depth", self.depth.is_some()),
+            ("teeth", self.teeth.is_some()),
+            ("points", self.points.is_some()),
+            ("vertices", self.vertices.is_some() && self.shape == Polygon),
+        ] {
+            if given && !used.contains(&name) {
+                return Err(Error::input(format!(
+                    "{}: not a parameter of shape {:?} (it takes {})",
+                    f(name),
+                    self.shape,
+                    used.join(", ")
+                )));
+            }
+        }
+        let n = self.vertices.unwrap_or(256);
+        if !(16..=65536).contains(&n) {
+            return Err(Error::input(format!(
+                "{} = {n}: must be in [16, 65536]",
+                f("vertices")
+            )));
+        }
+        let o = match self.shape {
+            Circle => shapes::circle(positive(self.diameter, &f("diameter"))?, n),
+            Ellipse => shapes::ellipse(
+                positive(self.width, &f("width"))?,
+                positive(self.height, &f("height"))?,
+                n,
+            ),
+            Kidney => shapes::kidney(
+                positive(self.width, &f("width"))?,
+                positive(self.height, &f("height"))?,
+                fraction(self.depth, &f("depth"), 0.0, 0.5)?,
+                n,
+            ),
+            RoundedTriangle => shapes::rounded_triangle(
+                0.5 * positive(self.diameter, &f("diameter"))?,
+                fraction(self.depth, &f("depth"), 0.0, 0.5)?,
+                n,
+            ),
+            Trilobal => shapes::trilobal(
+                0.5 * positive(self.diameter, &f("diameter"))?,
+                fraction(self.depth, &f("depth"), 0.0, 0.6)?,
+                n,
+            ),
+            Serrated => {
+                let teeth = match self.teeth {
+                    Some(t) if (3..=1000).contains(&t) => t as usize,
+                    Some(t) => {
+                        return Err(Error::input(format!(
+                            "{} = {t}: must be in [3, 1000]",
+                            f("teeth")
+                        )))
+                    }
+                    None => return Err(Error::input(format!("{}: missing", f("teeth")))),
+                };
+                if n < 8 * teeth {
+                    return Err(Error::input(format!(
+                        "{} = {n}: a serrated outline needs at least 8 per tooth ({})",
+                        f("vertices"),
+                        8 * teeth
+                    )));
+                }
+                shapes::serrated(
+                    positive(self.diameter, &f("diameter"))?,
+                    fraction(self.depth, &f("depth"), 0.0, 0.5)?,
+                    teeth,
+                    n,
+                )
+            }
+            Polygon => match &self.points {
+                Some(p) => Outline::new(p.clone()),
+                None => return Err(Error::input(format!("{}: missing", f("points")))),
+            },
+        };
+        let (c, r) = (self.center, self.rotation_deg);
+        if !(c[0].is_finite() && c[1].is_finite() && r.is_finite()) {
+            return Err(Error::input(format!(
+                "{}/{}: must be finite",
+                f("center"),
+                f("rotation_deg")
+            )));
+        }
+        let (sn, cs) = r.to_radians().sin_cos();
+        Ok(Outline::new(
+            o.points
+                .iter()
+                .map(|p| [c[0] + cs * p[0] - sn * p[1], c[1] + sn * p[0] + cs * p[1]])
+                .collect(),
+        ))
+    }
+}
+
+impl Fiber {
+    /// Parses a TOML description; `origin` (a file name) prefixes messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Fiber> {
+        let f: Fiber = toml::from_str(text)
+            .map_err(|e| Error::input(format!("{origin}: {}", e.to_string().trim_end())))?;
+        f.build(0.0)
+            .map_err(|e| Error::input(format!("{origin}: {e}")))?;
+        Ok(f)
+    }
+
+    /// The description as TOML (without the comments of a preset's file).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a fiber description serialises")
+    }
+
+    /// The cross-section and optics at depth of shade `dos` (% owf), every field checked.
+    pub fn build(&self, dos: f64) -> Result<(CrossSection, Optics)> {
+        let cs = if self.cross_section.shape == ShapeKind::Circle
+            && self.lumen.is_empty()
+            && is_origin(&self.cross_section.center)
+        {
+            self.cross_section.outline("cross_section")?;
+            CrossSection::circle(positive(
+                self.cross_section.diameter,
+                "cross_section.diameter",
+            )?)?
+        } else {
+            let outer = self.cross_section.outline("cross_section")?;
+            let inner = self
+                .lumen
+                .iter()
+                .enumerate()
+                .map(|(i, l)| l.outline(&format!("lumen[{i}]")))
+                .collect::<Result<Vec<_>>>()?;
+            // CrossSection names the outer boundary `cross_section.outline` and holes
+            // `cross_section.inner[i]`; here they are `cross_section` and `lumen[i]`.
+            CrossSection::new(outer, inner).map_err(|e| {
+                Error::input(
+                    e.to_string()
+                        .replace("cross_section.inner[", "lumen[")
+                        .replace("cross_section.outline", "cross_section"),
+                )
+            })?
+        };
+        let o = &self.optics;
+        if !(o.eta.is_finite() && o.eta > 1.0 && o.eta < 4.0) {
+            return Err(Error::input(format!(
+                "optics.eta = {}: must be in (1, 4) (a dielectric denser than air)",
+                o.eta
+            )));
+        }
+        if !(o.roughness.is_finite() && (0.0..=1.0).contains(&o.roughness)) {
+            return Err(Error::input(format!(
+                "optics.roughness = {}: the GGX alpha must be in [0, 1]",
+                o.roughness
+            )));
+        }
+        if !(o.cuticle_tilt_deg.is_finite() && o.cuticle_tilt_deg.abs() <= 20.0) {
+            return Err(Error::input(format!(
+                "optics.cuticle_tilt_deg = {}: must be within [-20, 20] degrees",
+                o.cuticle_tilt_deg
+            )));
+        }
+        non_negative(&o.sigma_a, "optics.sigma_a")?;
+        if !(dos.is_finite() && dos >= 0.0) {
+            return Err(Error::input(format!(
+                "--dos {dos}: the depth of shade is a concentration in % owf, >= 0"
+            )));
+        }
+        let mut sigma_a = o.sigma_a;
+        match &self.dye {
+            Some(d) => {
+                non_negative(&d.epsilon, "dye.epsilon")?;
+                for c in 0..3 {
+                    sigma_a[c] += dos * d.epsilon[c];
+                }
+            }
+            None if dos > 0.0 => {
+                return Err(Error::input(format!(
+                    "--dos {dos}: fiber {:?} has no [dye] section to dose",
+                    self.name
+                )))
+            }
+            None => {}
+        }
+        let medium = match &self.medium {
+            None => None,
+            Some(m) => {
+                if !(m.sigma_s.is_finite() && m.sigma_s >= 0.0) {
+                    return Err(Error::input(format!(
+                        "medium.sigma_s = {}: must be a finite number >= 0 (1/um)",
+                        m.sigma_s
+                    )));
+                }
+                if !(m.g.is_finite() && m.g > -1.0 && m.g < 1.0) {
+                    return Err(Error::input(format!(
+                        "medium.g = {}: the Henyey-Greenstein asymmetry must be in (-1, 1)",
+                        m.g
+                    )));
+                }
+                (m.sigma_s > 0.0).then_some(Medium {
+                    sigma_s: m.sigma_s,
+                    g: m.g,
+                })
+            }
+        };
+        if self.transport.max_events == 0 {
+            return Err(Error::input("transport.max_events = 0: must be at least 1"));
+        }
+        Ok((
+            cs,
+            Optics {
+                eta: o.eta,
+                alpha: o.roughness,
+                tilt: o.cuticle_tilt_deg.to_radians(),
+                sigma_a,
+                medium,
+                max_events: self.transport.max_events,
+                roulette: true,
+            },
+        ))
+    }
+}
+
+fn non_negative(v: &[f64; 3], field: &str) -> Result<()> {
+    match v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+        Some(c) => Err(Error::input(format!(
+            "{field}[{c}] = {}: must be a finite number >= 0 (1/um)",
+            v[c]
+        ))),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_parses_builds_and_round_trips() {
+        assert!(PRESETS.len() >= 7);
+        for f in presets() {
+            let (cs, o) = f.build(1.0).unwrap();
+            assert!(cs.area() > 0.0 && o.eta > 1.4, "{}", f.name);
+            assert!(!f.references.is_empty() && !f.description.is_empty());
+            let back = Fiber::from_toml(&f.to_toml(), "round trip").unwrap();
+            assert_eq!(back, f);
+        }
+        let (_, o) = preset("cotton").unwrap().build(2.0).unwrap();
+        assert!((o.sigma_a[1] - (0.0007 + 2.0 * 0.06)).abs() < 1e-12);
+        assert!(preset("polyester")
+            .unwrap()
+            .build(0.0)
+            .unwrap()
+            .0
+            .is_convex());
+        assert!(preset("polyester_delustered")
+            .unwrap()
+            .build(0.0)
+            .unwrap()
+            .1
+            .medium
+            .is_some());
+        assert!(preset("wool").unwrap().build(0.0).unwrap().1.tilt > 0.05);
+    }
+
+    fn err(toml: &str) -> String {
+        Fiber::from_toml(toml, "f.toml").unwrap_err().to_string()
+    }
+
+    const BASE: &str = "name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = 10.0\n";
+
+    #[test]
+    fn bad_descriptions_name_the_field() {
+        let e = err(&format!("{BASE}[optics]\neta = 1.0\n"));
+        assert!(e.starts_with("f.toml: optics.eta = 1"), "{e}");
+        let e = err(&format!("{BASE}[optics]\neta = 1.5\nroughness = -0.1\n"));
+        assert!(e.contains("optics.roughness = -0.1"), "{e}");
+        let e = err(&format!(
+            "{BASE}[optics]\neta = 1.5\nsigma_a = [0, -1, 0]\n"
+        ));
+        assert!(e.contains("optics.sigma_a[1] = -1"), "{e}");
+        let e = err(&format!("{BASE}[optics]\neta = 1.5\ncolour = 3\n"));
+        assert!(e.contains("unknown field") && e.contains("colour"), "{e}");
+        let e = err(&format!(
+            "{BASE}[optics]\neta = 1.5\n[medium]\nsigma_s = 0.1\ng = 1.0\n"
+        ));
+        assert!(e.contains("medium.g = 1"), "{e}");
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = -3.0\n[optics]\neta = 1.5\n");
+        assert!(e.contains("cross_section.diameter = -3"), "{e}");
+        let e = err(
+            "name = \"x\"\n[cross_section]\nshape = \"circle\"\nwidth = 3.0\n[optics]\neta = 1.5\n",
+        );
+        assert!(
+            e.contains("cross_section.width: not a parameter of shape Circle"),
+            "{e}"
+        );
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"hexagon\"\n[optics]\neta = 1.5\n");
+        assert!(
+            e.contains("unknown variant") && e.contains("hexagon"),
+            "{e}"
+        );
+        // A bow-tie polygon intersects itself.
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0],[10,10],[10,0],[0,10]]\n[optics]\neta = 1.5\n");
+        assert!(
+            e.contains("cross_section: the outline intersects itself"),
+            "{e}"
+        );
+        // An open outline (fewer than three points).
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0],[10,10]]\n[optics]\neta = 1.5\n");
+        assert!(e.contains("at least 3 points"), "{e}");
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = 10.0\n[[lumen]]\nshape = \"circle\"\ndiameter = 4.0\ncenter = [20.0, 0.0]\n[optics]\neta = 1.5\n");
+        assert!(
+            e.contains("lumen[0]: the inner boundary is not inside"),
+            "{e}"
+        );
+        let f = Fiber::from_toml(&format!("{BASE}[optics]\neta = 1.5\n"), "f").unwrap();
+        let e = f.build(1.0).unwrap_err().to_string();
+        assert!(e.contains("no [dye] section"), "{e}");
+        let e = preset("cotton")
+            .unwrap()
+            .build(-1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--dos -1"), "{e}");
+        let e = load("satin").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown fiber \"satin\"") && e.contains("cotton"),
+            "{e}"
+        );
+    }
+}
