@@ -20,6 +20,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Simulate a fiber with the virtual goniometer into a table (or a shard of one).
+    Simulate(commands::simulate::Args),
+    /// Join the shards of one simulation into its table.
+    Merge(commands::merge::Args),
+    /// List the built-in fibers, print one as TOML, or check a description file.
+    Fibers(commands::fibers::Args),
     /// Tabulate an analytic fiber model into a table file.
     Tabulate(commands::tabulate::Args),
     /// Describe a table: shape, resolution, metadata, bytes, albedo statistics.
@@ -45,6 +51,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Simulate(a) => commands::simulate::run(a),
+        Command::Merge(a) => commands::merge::run(a),
+        Command::Fibers(a) => commands::fibers::run(a),
         Command::Tabulate(a) => commands::tabulate::run(a),
         Command::Info(a) => commands::info::run(a),
         Command::Check(a) => commands::check::run(a),

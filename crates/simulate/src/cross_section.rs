@@ -35,6 +35,14 @@ pub struct CrossSection {
     /// The outer outline is convex and there are no holes: a path that leaves the material
     /// outwards never meets the fiber again, so no further intersection is needed.
     convex: bool,
+    /// Cached [`CrossSection::reference_diameter`] (every path needs it).
+    d_ref: f64,
+    /// The outer outline's convex hull, counter-clockwise, for the support function.
+    hull: Vec<P2>,
+    /// Outward normal angle of hull edge k (from vertex k to k + 1), ascending from the
+    /// smallest, with `hull_first` the index of the edge that comes first.
+    hull_angles: Vec<f64>,
+    hull_first: usize,
 }
 
 /// A uniform grid over the edges (about two cells per edge along each axis's square root),
@@ -71,7 +79,7 @@ impl EdgeGrid {
         let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
         let pad = 1e-6 * size;
         let lo = [lo[0] - pad, lo[1] - pad];
-        let n = ((2.0 * (edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
+        let n = ((1.0 * (edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
         let cell = (size + 2.0 * pad) / n as f64;
         let (nx, ny) = (n, n);
         let mut cells = vec![Vec::new(); nx * ny];
@@ -250,12 +258,30 @@ impl CrossSection {
         }
         let grid = EdgeGrid::new(&std::iter::once(&outer).chain(&inner).collect::<Vec<_>>());
         let convex = inner.is_empty() && is_convex(&outer);
+        let d_ref = 2.0 * (outer.area().abs() / PI).sqrt();
+        let hull = convex_hull(&outer.points);
+        let m = hull.len();
+        // Outward normal of a counter-clockwise edge e = q - p: (e.y, -e.x).
+        let raw: Vec<f64> = (0..m)
+            .map(|k| {
+                let (p, q) = (hull[k], hull[(k + 1) % m]);
+                (-(q[0] - p[0])).atan2(q[1] - p[1]).rem_euclid(TAU)
+            })
+            .collect();
+        let hull_first = (0..m)
+            .min_by(|a, b| raw[*a].total_cmp(&raw[*b]))
+            .unwrap_or(0);
+        let hull_angles = (0..m).map(|i| raw[(hull_first + i) % m]).collect();
         Ok(CrossSection {
             outer,
             inner,
             grid,
             circle: None,
             convex,
+            d_ref,
+            hull,
+            hull_angles,
+            hull_first,
         })
     }
 
@@ -270,6 +296,7 @@ impl CrossSection {
         }
         let mut cs = CrossSection::new(shapes::circle(d, 1024), vec![])?;
         cs.circle = Some(0.5 * d);
+        cs.d_ref = d;
         Ok(cs)
     }
 
@@ -285,13 +312,19 @@ impl CrossSection {
             return (-r, r);
         }
         let perp = [-dir[1], dir[0]];
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in &self.outer.points {
-            let v = p[0] * perp[0] + p[1] * perp[1];
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-        (lo, hi)
+        (-self.support([-perp[0], -perp[1]]), self.support(perp))
+    }
+
+    /// The support function `max_p p . u` of the outline for a unit `u`: the hull vertex whose
+    /// two edges' outward normals bracket `u`, found by binary search (O(log n), not a loop
+    /// over every vertex for every path).
+    pub fn support(&self, u: P2) -> f64 {
+        let a = u[1].atan2(u[0]).rem_euclid(TAU);
+        let m = self.hull.len();
+        // First edge (in angle order) whose normal angle is >= a; its start vertex is extreme.
+        let i = self.hull_angles.partition_point(|x| *x < a) % m;
+        let p = self.hull[(self.hull_first + i) % m];
+        p[0] * u[0] + p[1] * u[1]
     }
 
     /// Area of fiber material (outer minus holes), um^2.
@@ -301,7 +334,7 @@ impl CrossSection {
 
     /// The reference diameter: the diameter of the circle of equal outer area.
     pub fn reference_diameter(&self) -> f64 {
-        2.0 * (self.outer.area().abs() / PI).sqrt()
+        self.d_ref
     }
 
     /// `D_proj(p) / D` averaged over each of `n_phi` equal azimuth cells (the table metadata
@@ -442,6 +475,34 @@ fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
         normal: [p[0] / len, p[1] / len],
         boundary: 0,
     })
+}
+
+/// Andrew's monotone chain: the convex hull, counter-clockwise, without collinear points.
+fn convex_hull(points: &[P2]) -> Vec<P2> {
+    let mut p = points.to_vec();
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let turn = |o: P2, a: P2, b: P2| cross(sub(a, o), sub(b, o));
+    let mut h: Vec<P2> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &P2>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while h.len() >= start + 2 && turn(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
 }
 
 fn is_convex(o: &Outline) -> bool {
@@ -608,6 +669,24 @@ mod tests {
             }
         }
         assert_eq!(exact.extent([1.0, 0.0]), (-10.0, 10.0));
+        // The support function by binary search on the hull equals the loop over every vertex.
+        for o in [
+            shapes::kidney(24.0, 14.0, 0.3, 300),
+            shapes::trilobal(16.0, 0.25, 256),
+            shapes::serrated(14.0, 0.06, 24, 512),
+        ] {
+            let cs = CrossSection::new(o.clone(), vec![]).unwrap();
+            for k in 0..5000 {
+                let a = TAU * k as f64 / 5000.0 + 1e-4;
+                let u = [a.cos(), a.sin()];
+                let brute = o
+                    .points
+                    .iter()
+                    .map(|p| p[0] * u[0] + p[1] * u[1])
+                    .fold(f64::NEG_INFINITY, f64::max);
+                assert!((cs.support(u) - brute).abs() < 1e-12, "angle {a}");
+            }
+        }
         assert!(
             !CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![])
                 .unwrap()

@@ -1,8 +1,12 @@
 //! filum-simulate: where tables come from.
 //!
-//! Today: the analytic reference fiber of Chiang et al. 2016 ([`chiang`]) and its tabulation
-//! into a filum table by quadrature ([`tabulate`]). The Monte Carlo virtual goniometer over
-//! explicit fiber cross-sections joins it here.
+//! - [`fiber`]: fiber descriptions (TOML) and the built-in presets;
+//! - [`cross_section`]: outlines and their 2D intersection;
+//! - [`transport`]: one Monte Carlo path through an extruded fiber;
+//! - [`goniometer`]: the virtual goniometer, paths into a table;
+//! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
+//! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
+//!   quadrature (for tests and for the later stages before simulated tables exist).
 
 #![warn(missing_docs)]
 // Numerical code indexes several parallel arrays by the same loop variable.
@@ -12,8 +16,10 @@ pub mod chiang;
 pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
+pub mod shard;
 pub mod tabulate;
 pub mod transport;
 
 pub use chiang::{ChiangFiber, ChiangParams};
+pub use fiber::Fiber;
 pub use tabulate::{tabulate_chiang, Quadrature};

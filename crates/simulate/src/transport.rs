@@ -47,33 +47,29 @@ pub enum PathEnd {
     },
 }
 
-/// GGX visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible
-/// normals"): a microfacet normal for the view direction `v` (pointing away from the surface,
-/// `v . n > 0`) around the macro normal `n`.
+/// GGX visible-normal sampling: a microfacet normal for the view direction `v` (pointing away
+/// from the surface, `v . n > 0`) around the macro normal `n`. Heitz 2018's method in the
+/// spherical-cap form of Dupuy & Benyoub 2023 ("Sampling Visible GGX Normals with Spherical
+/// Caps"): the same distribution with no per-sample frame on the hemisphere.
 fn sample_ggx_vnd(v: DVec3, n: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
-    let t1 = if n.z.abs() < 0.9 {
-        DVec3::Z.cross(n).normalize()
+    // A frame around n; the fiber's normals are mostly horizontal, where Z x n is unit already.
+    let l2 = n.x * n.x + n.y * n.y;
+    let t1 = if l2 > 0.01 {
+        DVec3::new(-n.y, n.x, 0.0) / l2.sqrt()
     } else {
         DVec3::X.cross(n).normalize()
     };
     let t2 = n.cross(t1);
     let vl = DVec3::new(v.dot(t1), v.dot(t2), v.dot(n));
+    // The view direction in the stretched (alpha = 1) configuration.
     let vh = DVec3::new(alpha * vl.x, alpha * vl.y, vl.z).normalize();
-    let lensq = vh.x * vh.x + vh.y * vh.y;
-    let b1 = if lensq > 0.0 {
-        DVec3::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
-    } else {
-        DVec3::X
-    };
-    let b2 = vh.cross(b1);
-    let r = u1.sqrt();
-    let phi = std::f64::consts::TAU * u2;
-    let (p1, mut p2) = (r * phi.cos(), r * phi.sin());
-    let sh = 0.5 * (1.0 + vh.z);
-    p2 = (1.0 - sh) * (1.0 - p1 * p1).max(0.0).sqrt() + sh * p2;
-    let nh = p1 * b1 + p2 * b2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
-    let ml = DVec3::new(alpha * nh.x, alpha * nh.y, nh.z.max(1e-12)).normalize();
-    (ml.x * t1 + ml.y * t2 + ml.z * n).normalize()
+    let phi = std::f64::consts::TAU * u1;
+    let z = (1.0 - u2) * (1.0 + vh.z) - vh.z;
+    let sin = (1.0 - z * z).max(0.0).sqrt();
+    let (sp, cp) = phi.sin_cos();
+    let h = DVec3::new(sin * cp, sin * sp, z) + vh;
+    let ml = DVec3::new(alpha * h.x, alpha * h.y, h.z.max(1e-12)).normalize();
+    ml.x * t1 + ml.y * t2 + ml.z * n
 }
 
 /// Smith masking of GGX for direction `w` against macro normal `n`.
@@ -233,9 +229,7 @@ fn trace_inner(
             if let Some(m) = optics.medium {
                 let l_s = -(1.0 - u()).ln() / m.sigma_s;
                 if l_s < l_b {
-                    for c in 0..3 {
-                        weight[c] *= (-optics.sigma_a[c] * l_s).exp();
-                    }
+                    attenuate(&mut weight, &optics.sigma_a, l_s);
                     o = [o[0] + l_s * s * dir2[0], o[1] + l_s * s * dir2[1]];
                     d = sample_hg(d, m.g, u(), u());
                     if !roulette(optics, &mut weight, u) {
@@ -261,9 +255,7 @@ fn trace_inner(
         };
         started = true;
         if inside {
-            for c in 0..3 {
-                weight[c] *= (-optics.sigma_a[c] * l_b).exp();
-            }
+            attenuate(&mut weight, &optics.sigma_a, l_b);
         }
         let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
         // The geometric normal out of the material, turned to face the incoming path.
@@ -419,6 +411,16 @@ impl Sawtooth {
             (vn / (self.tan * vr)).min(1.0)
         } else {
             1.0
+        }
+    }
+}
+
+/// Beer-Lambert over a 3D length `l` (clear channels skip the exponential).
+#[inline]
+fn attenuate(weight: &mut [f64; 3], sigma_a: &[f64; 3], l: f64) {
+    for c in 0..3 {
+        if sigma_a[c] > 0.0 {
+            weight[c] *= (-sigma_a[c] * l).exp();
         }
     }
 }

@@ -4,11 +4,14 @@ pub mod check;
 pub mod compare;
 pub mod demo;
 pub mod export;
+pub mod fibers;
 pub mod fit;
 pub mod info;
+pub mod merge;
 pub mod open;
 pub mod sample;
 pub mod sh;
+pub mod simulate;
 pub mod slice;
 pub mod tabulate;
 

@@ -1,0 +1,231 @@
+//! `filum simulate`: the virtual goniometer on a fiber description into a table (or a shard).
+
+use super::{file_bytes, print_json};
+use crate::progress;
+use filum_core::{check, file, Error, Grid, Result, Source};
+use filum_simulate::goniometer::{assemble, simulate_cells, Part, Setup};
+use filum_simulate::{fiber, shard};
+use std::ops::Range;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Arguments of `filum simulate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A preset name (`filum fibers` lists them) or a fiber description TOML file.
+    #[arg(long)]
+    pub fiber: String,
+    /// Depth of shade: dye concentration in % on weight of fiber.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub dos: f64,
+    /// Cell size in degrees (must divide 180).
+    #[arg(long, default_value_t = 2.0)]
+    pub res: f64,
+    /// Paths per incoming cell.
+    #[arg(long, default_value_t = 10_000)]
+    pub samples: u64,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Only incoming cells A..B (flat index t_i * n_phi + p_i): writes a shard for `filum merge`.
+    #[arg(long, value_parser = parse_range, conflicts_with = "shard")]
+    pub cells: Option<Range<usize>>,
+    /// Only shard I of N (0-based, equal ranges of incoming cells): writes a shard.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Output file (a table, or a shard with --cells/--shard).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_range(s: &str) -> std::result::Result<Range<usize>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("{s:?}: expected A..B, e.g. 0..4050"))?;
+    let a: usize = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("{a:?} is not a cell index"))?;
+    let b: usize = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("{b:?} is not a cell index"))?;
+    if a >= b {
+        return Err(format!("{s:?}: the range is empty"));
+    }
+    Ok(a..b)
+}
+
+fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/16"))?;
+    let i: usize = i
+        .trim()
+        .parse()
+        .map_err(|_| format!("{i:?} is not a shard index"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("{n:?} is not a shard count"))?;
+    if n == 0 || i >= n {
+        return Err(format!("{s:?}: need 0 <= I < N"));
+    }
+    Ok((i, n))
+}
+
+/// The incoming cells of shard `i` of `n` over `cells` cells: contiguous, sizes differ by <= 1.
+pub fn shard_range(i: usize, n: usize, cells: usize) -> Range<usize> {
+    (i * cells / n)..((i + 1) * cells / n)
+}
+
+/// Stops the simulation at the next incoming cell on Ctrl-C; a second Ctrl-C exits at once
+/// (atomic writes still leave no partial file under the output name).
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn install_ctrl_c() {
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nfilum: stopping after the cells in progress (Ctrl-C again to quit now)");
+    });
+}
+
+/// Albedo statistics (mean of channels) of the slices of a part.
+fn part_albedo(grid: Grid, part: &Part) -> check::Stats {
+    let n = grid.cells() * 3;
+    let omega: Vec<f64> = (0..grid.n_theta)
+        .map(|t| grid.cell_solid_angle(t))
+        .collect();
+    check::Stats::of(part.values.chunks(n).map(|s| {
+        s.iter()
+            .enumerate()
+            .map(|(o, v)| *v as f64 * omega[o / 3 / grid.n_phi])
+            .sum::<f64>()
+            / 3.0
+    }))
+}
+
+/// Simulates and writes; returns the figures as JSON.
+pub fn simulate(a: &Args) -> Result<serde_json::Value> {
+    let fib = fiber::load(&a.fiber)?;
+    let (cs, optics) = fib.build(a.dos)?;
+    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    if a.samples < 2 {
+        return Err(Error::input(format!(
+            "--samples {}: need at least 2 paths per incoming cell",
+            a.samples
+        )));
+    }
+    let cells = match (&a.cells, a.shard) {
+        (Some(r), _) => {
+            if r.end > grid.cells() {
+                return Err(Error::input(format!(
+                    "--cells {}..{}: the {} degree grid has incoming cells 0..{}",
+                    r.start,
+                    r.end,
+                    a.res,
+                    grid.cells()
+                )));
+            }
+            r.clone()
+        }
+        (None, Some((i, n))) => {
+            if n > grid.cells() {
+                return Err(Error::input(format!(
+                    "--shard {i}/{n}: more shards than the {} incoming cells",
+                    grid.cells()
+                )));
+            }
+            shard_range(i, n, grid.cells())
+        }
+        (None, None) => 0..grid.cells(),
+    };
+    let partial = cells.len() != grid.cells();
+    let setup = Setup {
+        cs: &cs,
+        optics: &optics,
+        grid,
+        samples: a.samples,
+        seed: a.seed,
+    };
+    let source = Source {
+        kind: "simulated".into(),
+        model: fib.name.clone(),
+        params: serde_json::json!({ "fiber": fib, "dos": a.dos }),
+    };
+    let mut meta = setup.table_meta(source);
+    meta.depth_of_shade = Some(a.dos);
+    install_ctrl_c();
+    let pb = progress::paths_bar(cells.len() as u64 * a.samples, &fib.name, a.quiet || a.json);
+    let samples = a.samples;
+    let part = simulate_cells(
+        &setup,
+        cells.clone(),
+        &|n| pb.inc(n as u64 * samples),
+        Some(&STOP),
+    )?;
+    pb.finish_and_clear();
+    let albedo = part_albedo(grid, &part);
+    let report = part.sums.report(cells.len());
+    if partial {
+        shard::write_shard(&a.output, &meta, &part)?;
+    } else {
+        let (table, _) = assemble(meta, vec![part])?;
+        file::write_table(&a.output, &table)?;
+    }
+    Ok(serde_json::json!({
+        "output": a.output,
+        "kind": if partial { "shard" } else { "table" },
+        "fiber": fib.name,
+        "dos": a.dos,
+        "res_deg": grid.res_deg(),
+        "samples": a.samples,
+        "seed": a.seed,
+        "cells": [cells.start, cells.end],
+        "threads": rayon::current_num_threads(),
+        "paths": report.paths,
+        "seconds": report.seconds,
+        "paths_per_s": report.paths_per_s,
+        "paths_per_s_per_thread": report.paths_per_s / rayon::current_num_threads() as f64,
+        "energy_lost": report.energy_lost,
+        "missed": report.missed,
+        "microfacet_loss": report.microfacet_loss,
+        "albedo": albedo,
+        "split_half_nrmse": report.split_half_nrmse,
+        "bytes": file_bytes(&a.output)?,
+    }))
+}
+
+/// Runs `filum simulate`.
+pub fn run(a: Args) -> Result<()> {
+    let v = simulate(&a)?;
+    if a.json {
+        print_json(&v);
+    } else {
+        println!(
+            "wrote {} {} ({} bytes): {} paths in {:.1} s ({:.2} M/s), albedo mean {:.4} \
+             [{:.4}, {:.4}], microfacet_loss {:.4}, energy_lost {:.1e}, split_half_nrmse {:.4}",
+            v["kind"].as_str().unwrap_or(""),
+            a.output.display(),
+            v["bytes"],
+            v["paths"],
+            v["seconds"].as_f64().unwrap_or(0.0),
+            v["paths_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+            v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
+            v["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
+            v["microfacet_loss"].as_f64().unwrap_or(f64::NAN),
+            v["energy_lost"].as_f64().unwrap_or(f64::NAN),
+            v["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    Ok(())
+}
