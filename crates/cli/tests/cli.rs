@@ -2,36 +2,8 @@
 //! arguments and bad files give exit status 2 and a message, never a panic.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn filum(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_filum"))
-        .args(args)
-        .output()
-        .expect("filum runs")
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "filum failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "stdout is not one JSON object ({e}): {}",
-            String::from_utf8_lossy(&out.stdout)
-        )
-    })
-}
-
-fn expect_input_error(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
-    assert!(!err.contains("panicked"), "a panic: {err}");
-    assert!(out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains('{'));
-}
+mod common;
+use common::{expect_input_error, filum, json};
 
 fn tabulate(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
     let p = dir.join(name);
@@ -216,7 +188,7 @@ fn bad_files_exit_2_naming_the_file() {
         (write("neg", &neg), "negative"),
         (
             write("version", &version),
-            "unknown table format version 42",
+            "unknown filum table format version 42",
         ),
         (write("text", b"hello, I am not a table"), "bad magic"),
         (dir.path().join("does-not-exist"), "does-not-exist"),

@@ -190,7 +190,7 @@ pub fn simulate_cells(
                 let k = cells.start + i;
                 even.fill(0.0);
                 odd.fill(0.0);
-                let s = trace_cell(setup, k, even, odd);
+                let s = trace_cell(setup, k, even, odd, cancel);
                 let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
                 let (mut diff2, mut full2) = (0.0, 0.0);
                 for o in 0..n {
@@ -238,12 +238,22 @@ pub fn simulate_cells(
 
 /// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
 /// cell and channel); returns the fractions lost, missed and lost to microfacets.
-fn trace_cell(setup: &Setup, k: usize, even: &mut [f64], odd: &mut [f64]) -> [f64; 3] {
+fn trace_cell(
+    setup: &Setup,
+    k: usize,
+    even: &mut [f64],
+    odd: &mut [f64],
+    cancel: Option<&AtomicBool>,
+) -> [f64; 3] {
     let grid = setup.grid;
     let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
     let mut rng = cell_rng(setup.seed, k);
     let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
     for s in 0..setup.samples {
+        // An interrupted cell is thrown away: stop it early.
+        if s % 4096 == 4095 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            break;
+        }
         let wi = grid.point_in_cell(ti, pi, [rng.random(), rng.random()]);
         let v = wi.to_vec();
         // The offset spans the outline's extent across the beam's 2D direction.

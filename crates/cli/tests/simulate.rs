@@ -1,0 +1,262 @@
+//! End-to-end tests of `filum simulate`, `filum merge` and `filum fibers`.
+
+mod common;
+use common::{expect_input_error, filum, json};
+
+#[test]
+fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path().join("poly.table");
+    let t = t.to_str().unwrap();
+    let v = json(&filum(&[
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--dos",
+        "0",
+        "--res",
+        "10",
+        "--samples",
+        "3000",
+        "-o",
+        t,
+        "--json",
+    ]));
+    for key in [
+        "paths",
+        "seconds",
+        "paths_per_s",
+        "energy_lost",
+        "microfacet_loss",
+        "albedo",
+        "split_half_nrmse",
+    ] {
+        assert!(!v[key].is_null(), "--json lacks {key}: {v}");
+    }
+    assert_eq!(v["paths"].as_u64(), Some(3000 * 18 * 36));
+    let albedo = v["albedo"]["mean"].as_f64().unwrap();
+    let loss = v["microfacet_loss"].as_f64().unwrap() + v["energy_lost"].as_f64().unwrap();
+    assert!(
+        (albedo + loss - 1.0).abs() < 0.01 && loss > 0.0,
+        "albedo {albedo} + losses {loss}"
+    );
+    let noise = v["split_half_nrmse"].as_f64().unwrap();
+    let c = json(&filum(&["check", t, "--json"]));
+    let (rec, mir) = (
+        c["reciprocity_nrmse"].as_f64().unwrap(),
+        c["mirror_nrmse"].as_f64().unwrap(),
+    );
+    // Comparing a noisy table with its own mirror image carries sqrt(2) of its noise.
+    assert!(
+        rec < 2.0 * noise && mir < 2.0 * noise,
+        "noise {noise}, reciprocity {rec}, mirror {mir}"
+    );
+    let info = json(&filum(&["info", t, "--json"]));
+    assert_eq!(info["metadata"]["source"]["model"], "polyester");
+    assert_eq!(info["metadata"]["depth_of_shade"], 0.0);
+    assert_eq!(info["metadata"]["samples_per_cell"], 3000);
+}
+
+#[test]
+fn shards_merge_into_the_whole_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let common = [
+        "--fiber",
+        "cotton",
+        "--dos",
+        "1.5",
+        "--res",
+        "30",
+        "--samples",
+        "400",
+        "--seed",
+        "3",
+    ];
+    let whole = p("whole");
+    json(&filum(
+        &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
+    ));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let s = p(&format!("s{i}"));
+        let shard = format!("{i}/3");
+        let v = json(&filum(
+            &[
+                &["simulate"][..],
+                &common,
+                &["--shard", &shard, "-o", &s, "--json"],
+            ]
+            .concat(),
+        ));
+        assert_eq!(v["kind"], "shard");
+        shards.push(s);
+    }
+    // A shard is not a table.
+    expect_input_error(&filum(&["check", &shards[0]]), "filum merge");
+    let merged = p("merged");
+    let mut args = vec!["merge", "-o", merged.as_str(), "--json"];
+    args.extend(shards.iter().rev().map(|s| s.as_str()));
+    let v = json(&filum(&args));
+    assert_eq!(v["shards"], 3);
+    // Bit-identical values: the same bytes after the header.
+    let (a, b) = (
+        std::fs::read(&whole).unwrap(),
+        std::fs::read(&merged).unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    assert!(a == b, "merged table differs from the whole run");
+    // A missing shard and a stranger are refused.
+    expect_input_error(
+        &filum(&["merge", "-o", &p("m2"), &shards[0], &shards[2]]),
+        "missing",
+    );
+    let stranger = p("stranger");
+    json(&filum(&[
+        "simulate",
+        "--fiber",
+        "cotton",
+        "--dos",
+        "2",
+        "--res",
+        "30",
+        "--samples",
+        "400",
+        "--seed",
+        "3",
+        "--cells",
+        "0..10",
+        "-o",
+        &stranger,
+        "--json",
+    ]));
+    expect_input_error(
+        &filum(&["merge", "-o", &p("m3"), &shards[1], &shards[2], &stranger]),
+        "differ in",
+    );
+}
+
+#[test]
+fn fibers_list_print_and_check() {
+    let v = json(&filum(&["fibers", "--json"]));
+    let names: Vec<&str> = v["fibers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    for n in [
+        "cotton",
+        "silk",
+        "polyester",
+        "polyester_delustered",
+        "nylon",
+        "wool",
+        "viscose",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    let out = filum(&["fibers", "wool", "--toml"]);
+    assert!(out.status.success());
+    let toml = String::from_utf8(out.stdout).unwrap();
+    assert!(toml.contains("cuticle_tilt_deg") && toml.contains("# Fine (merino) wool"));
+    // The printed TOML is a working starting point for a custom fiber.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("my.toml");
+    std::fs::write(&f, toml.replace("eta = 1.550", "eta = 1.56")).unwrap();
+    let v = json(&filum(&["fibers", f.to_str().unwrap(), "--json"]));
+    assert_eq!(v["eta"], 1.56);
+    std::fs::write(&f, toml.replace("roughness = 0.05", "roughness = -0.05")).unwrap();
+    expect_input_error(
+        &filum(&["fibers", f.to_str().unwrap()]),
+        "optics.roughness = -0.05",
+    );
+    let o = dir.path().join("never");
+    let out = filum(&[
+        "simulate",
+        "--fiber",
+        f.to_str().unwrap(),
+        "--res",
+        "30",
+        "--samples",
+        "10",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    expect_input_error(&out, "my.toml: optics.roughness");
+    assert!(!o.exists(), "a failed simulation wrote its output");
+}
+
+#[test]
+fn simulate_refuses_bad_arguments() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("x");
+    let o = o.to_str().unwrap();
+    let base = ["simulate", "--res", "30", "--samples", "10", "-o", o];
+    expect_input_error(
+        &filum(&[&base[..], &["--fiber", "satin"]].concat()),
+        "unknown fiber \"satin\"",
+    );
+    expect_input_error(
+        &filum(&[&base[..], &["--fiber", "cotton", "--dos", "-1"]].concat()),
+        "--dos -1",
+    );
+    expect_input_error(
+        &filum(&[&base[..], &["--fiber", "cotton", "--cells", "0..999"]].concat()),
+        "--cells 0..999",
+    );
+    expect_input_error(
+        &filum(&[&base[..], &["--fiber", "cotton", "--shard", "3/3"]].concat()),
+        "0 <= I < N",
+    );
+    expect_input_error(
+        &filum(&[
+            "simulate",
+            "--fiber",
+            "cotton",
+            "--res",
+            "7",
+            "--samples",
+            "10",
+            "-o",
+            o,
+        ]),
+        "--res",
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_without_writing() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("big.table");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args([
+            "simulate",
+            "--fiber",
+            "cotton",
+            "--res",
+            "10",
+            "--samples",
+            "2000000",
+        ])
+        .arg("-o")
+        .arg(&o)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    // Nothing under the output name, and no temporary left beside it.
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+}
