@@ -230,7 +230,7 @@ fn simulate_refuses_bad_arguments() {
 fn ctrl_c_stops_without_writing() {
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("big.table");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_filum"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_filum"))
         .args([
             "simulate",
             "--fiber",
