@@ -44,6 +44,8 @@ enum Command {
     Sh(commands::sh::Args),
     /// Importance-sample outgoing directions for one incoming direction into an .npy file.
     Sample(commands::sample::Args),
+    /// Measure speed (paths per second, noise against time) side by side in one run.
+    Bench(commands::bench::Args),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
 }
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => commands::compare::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -181,26 +181,37 @@ pub fn simulate_cells(
         .par_chunks_mut(n)
         .enumerate()
         .map_init(
-            // Per-thread accumulators for the even and odd paths, reused cell after cell.
-            || (vec![0.0f64; n], vec![0.0f64; n]),
-            |(even, odd), (i, slice)| {
+            // Per-thread accumulators, reused cell after cell; only the outgoing cells a path
+            // reached are visited and reset, so a cell costs O(samples), not O(cells).
+            || Acc {
+                even: vec![0.0; n],
+                odd: vec![0.0; n],
+                seen: vec![false; grid.cells()],
+                touched: Vec::new(),
+            },
+            |acc, (i, slice)| {
                 if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                     return [0.0; 5];
                 }
                 let k = cells.start + i;
-                even.fill(0.0);
-                odd.fill(0.0);
-                let s = trace_cell(setup, k, even, odd, cancel);
+                let s = trace_cell(setup, k, acc, cancel);
                 let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
                 let (mut diff2, mut full2) = (0.0, 0.0);
-                for o in 0..n {
-                    let om = omega[o / 3 / grid.n_phi];
-                    let full = (even[o] + odd[o]) / (samples as f64 * om);
-                    let d = even[o] / (ne * om) - odd[o] / (no * om);
-                    slice[o] = full as f32;
-                    diff2 += d * d * om;
-                    full2 += full * full * om;
+                for &oc in &acc.touched {
+                    let oc = oc as usize;
+                    let om = omega[oc / grid.n_phi];
+                    for o in 3 * oc..3 * oc + 3 {
+                        let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
+                        let d = acc.even[o] / (ne * om) - acc.odd[o] / (no * om);
+                        slice[o] = full as f32;
+                        diff2 += d * d * om;
+                        full2 += full * full * om;
+                        acc.even[o] = 0.0;
+                        acc.odd[o] = 0.0;
+                    }
+                    acc.seen[oc] = false;
                 }
+                acc.touched.clear();
                 progress(1);
                 let w = omega[k / grid.n_phi];
                 [diff2 * w, full2 * w, s[0], s[1], s[2]]
@@ -236,15 +247,18 @@ pub fn simulate_cells(
     })
 }
 
+/// Per-thread accumulators of one incoming cell's paths (weights per outgoing cell and
+/// channel for the even and the odd paths, and which outgoing cells were reached).
+struct Acc {
+    even: Vec<f64>,
+    odd: Vec<f64>,
+    seen: Vec<bool>,
+    touched: Vec<u32>,
+}
+
 /// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
 /// cell and channel); returns the fractions lost, missed and lost to microfacets.
-fn trace_cell(
-    setup: &Setup,
-    k: usize,
-    even: &mut [f64],
-    odd: &mut [f64],
-    cancel: Option<&AtomicBool>,
-) -> [f64; 3] {
+fn trace_cell(setup: &Setup, k: usize, acc: &mut Acc, cancel: Option<&AtomicBool>) -> [f64; 3] {
     let grid = setup.grid;
     let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
     let mut rng = cell_rng(setup.seed, k);
@@ -265,8 +279,17 @@ fn trace_cell(
         match end {
             PathEnd::Exit { wo, weight, .. } => {
                 let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
-                let o = (to * grid.n_phi + po) * 3;
-                let buf = if s % 2 == 0 { &mut *even } else { &mut *odd };
+                let oc = to * grid.n_phi + po;
+                if !acc.seen[oc] {
+                    acc.seen[oc] = true;
+                    acc.touched.push(oc as u32);
+                }
+                let o = oc * 3;
+                let buf = if s % 2 == 0 {
+                    &mut acc.even
+                } else {
+                    &mut acc.odd
+                };
                 for c in 0..3 {
                     buf[o + c] += weight[c];
                 }

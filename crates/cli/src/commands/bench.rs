@@ -1,0 +1,198 @@
+//! `filum bench`: measured speed, side by side in one run (the machines are shared and noisy).
+//!
+//! `filum bench simulate`: paths per second per thread for every preset (one thread, then all
+//! threads, same work), and the noise-against-time curve of one fiber at a chosen resolution
+//! (`split_half_nrmse` against seconds for growing `--samples`), with the samples and time a
+//! target noise needs, extrapolated by noise ~ 1/sqrt(paths).
+
+use super::print_json;
+use crate::{plot, progress};
+use filum_core::{Error, Grid, Result};
+use filum_simulate::fiber;
+use filum_simulate::goniometer::{simulate_cells, Setup};
+
+/// Arguments of `filum bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    pub what: What,
+}
+
+/// What to measure.
+#[derive(clap::Subcommand, Debug)]
+pub enum What {
+    /// The virtual goniometer: paths/s per preset and a noise-against-time curve.
+    Simulate(SimArgs),
+}
+
+/// Arguments of `filum bench simulate`.
+#[derive(clap::Args, Debug)]
+pub struct SimArgs {
+    /// Resolution of the per-preset speed runs, degrees.
+    #[arg(long, default_value_t = 10.0)]
+    pub speed_res: f64,
+    /// Paths per incoming cell of the speed runs.
+    #[arg(long, default_value_t = 1000)]
+    pub speed_samples: u64,
+    /// Fiber of the noise-against-time curve.
+    #[arg(long, default_value = "cotton")]
+    pub fiber: String,
+    /// Resolution of the noise curve, degrees.
+    #[arg(long, default_value_t = 2.0)]
+    pub res: f64,
+    /// Paths per incoming cell of the curve's points.
+    #[arg(long, value_delimiter = ',', default_value = "16,64,256")]
+    pub samples: Vec<u64>,
+    /// Target noise for the extrapolation.
+    #[arg(long, default_value_t = 0.05)]
+    pub target: f64,
+    /// Write the curve as a PNG here.
+    #[arg(long)]
+    pub plot: Option<std::path::PathBuf>,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn run_sim(f: &fiber::Fiber, grid: Grid, samples: u64, threads: usize) -> Result<(f64, f64)> {
+    let (cs, optics) = f.build(0.0)?;
+    let setup = Setup {
+        cs: &cs,
+        optics: &optics,
+        grid,
+        samples,
+        seed: 1,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::input(format!("thread pool: {e}")))?;
+    let part = pool.install(|| simulate_cells(&setup, 0..grid.cells(), &|_| {}, None))?;
+    let r = part.sums.report(grid.cells());
+    Ok((r.paths_per_s, r.split_half_nrmse))
+}
+
+fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
+    let threads = rayon::current_num_threads();
+    let speed_grid =
+        Grid::from_res_deg(a.speed_res).map_err(|e| Error::input(format!("--speed-res: {e}")))?;
+    let quiet = a.json;
+    let mut presets = Vec::new();
+    for f in fiber::presets() {
+        let (one, _) = run_sim(&f, speed_grid, a.speed_samples, 1)?;
+        let (all, _) = run_sim(&f, speed_grid, a.speed_samples, threads)?;
+        if !quiet {
+            eprintln!(
+                "{:22} {:6.3} M paths/s on 1 thread, {:6.3} M/s on {threads} ({:.2} per thread)",
+                f.name,
+                one / 1e6,
+                all / 1e6,
+                all / 1e6 / threads as f64
+            );
+        }
+        presets.push(serde_json::json!({
+            "fiber": f.name,
+            "paths_per_s_1_thread": one,
+            "paths_per_s_all_threads": all,
+            "paths_per_s_per_thread": all / threads as f64,
+        }));
+    }
+    let f = fiber::load(&a.fiber)?;
+    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    let (cs, optics) = f.build(0.0)?;
+    let mut curve = Vec::new();
+    for &n in &a.samples {
+        let setup = Setup {
+            cs: &cs,
+            optics: &optics,
+            grid,
+            samples: n,
+            seed: 1,
+        };
+        let pb = progress::paths_bar(n * grid.cells() as u64, &f.name, quiet);
+        let part = simulate_cells(&setup, 0..grid.cells(), &|k| pb.inc(k as u64 * n), None)?;
+        pb.finish_and_clear();
+        let r = part.sums.report(grid.cells());
+        if !quiet {
+            eprintln!(
+                "{} at {} deg, {n} paths/cell: {:.1} s, split_half_nrmse {:.4}",
+                f.name, a.res, r.seconds, r.split_half_nrmse
+            );
+        }
+        curve.push(serde_json::json!({
+            "samples": n, "paths": r.paths, "seconds": r.seconds,
+            "split_half_nrmse": r.split_half_nrmse, "paths_per_s": r.paths_per_s,
+        }));
+    }
+    // Extrapolate from the largest run: noise^2 * samples is constant for a Monte Carlo mean.
+    let last = curve.last().cloned().unwrap_or_default();
+    let (e, n, s) = (
+        last["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
+        last["samples"].as_f64().unwrap_or(f64::NAN),
+        last["seconds"].as_f64().unwrap_or(f64::NAN),
+    );
+    let need = n * (e / a.target).powi(2);
+    let need_seconds = s * need / n;
+    if let Some(p) = &a.plot {
+        let pts = curve
+            .iter()
+            .map(|c| {
+                (
+                    c["seconds"].as_f64().unwrap_or(0.0),
+                    c["split_half_nrmse"].as_f64().unwrap_or(0.0),
+                )
+            })
+            .collect();
+        plot::log_curves(
+            p,
+            &format!(
+                "{} at {} deg: table noise against time ({threads} threads)",
+                f.name, a.res
+            ),
+            "seconds",
+            "split_half_nrmse",
+            &[plot::Series {
+                name: f.name.clone(),
+                points: pts,
+            }],
+            &[a.target],
+            true,
+        )?;
+    }
+    Ok(serde_json::json!({
+        "threads": threads,
+        "speed_res_deg": a.speed_res,
+        "speed_samples": a.speed_samples,
+        "presets": presets,
+        "noise_curve": {
+            "fiber": f.name, "res_deg": a.res, "points": curve,
+            "target_nrmse": a.target,
+            "samples_for_target": need.ceil(),
+            "seconds_for_target": need_seconds,
+        },
+    }))
+}
+
+/// Runs `filum bench`.
+pub fn run(a: Args) -> Result<()> {
+    match a.what {
+        What::Simulate(s) => {
+            let v = simulate(&s)?;
+            if s.json {
+                print_json(&v);
+            } else {
+                let c = &v["noise_curve"];
+                println!(
+                    "{}: split_half_nrmse {} needs about {} paths per cell, {:.0} s ({:.2} h) on {} threads",
+                    c["fiber"].as_str().unwrap_or(""),
+                    s.target,
+                    c["samples_for_target"],
+                    c["seconds_for_target"].as_f64().unwrap_or(f64::NAN),
+                    c["seconds_for_target"].as_f64().unwrap_or(f64::NAN) / 3600.0,
+                    v["threads"]
+                );
+            }
+            Ok(())
+        }
+    }
+}
