@@ -46,9 +46,10 @@ fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
         c["reciprocity_nrmse"].as_f64().unwrap(),
         c["mirror_nrmse"].as_f64().unwrap(),
     );
-    // Comparing a noisy table with its own mirror image carries sqrt(2) of its noise.
+    // Comparing a noisy table with its own mirror image carries sqrt(2) of its noise, which
+    // is what split_half_nrmse (the noise of a half table) measures.
     assert!(
-        rec < 2.0 * noise && mir < 2.0 * noise,
+        rec < 1.5 * noise && mir < 1.5 * noise,
         "noise {noise}, reciprocity {rec}, mirror {mir}"
     );
     let info = json(&filum(&["info", t, "--json"]));

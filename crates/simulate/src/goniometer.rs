@@ -35,7 +35,9 @@ pub struct SimulationReport {
     /// Fraction of the intercepted energy removed by single-scattering microfacets (their
     /// shadowing-masking and wrong-side directions; 0 for smooth fibers), mean of channels.
     pub microfacet_loss: f64,
-    /// nrmse between the tables of the even and the odd paths, divided by sqrt(2).
+    /// nrmse between the tables of the even and the odd paths, divided by sqrt(2) (issue 3's
+    /// definition: the noise of a table with half the paths; the full table's own noise is
+    /// this divided by sqrt(2) again).
     pub split_half_nrmse: f64,
 }
 
@@ -49,7 +51,8 @@ pub struct PartSums {
     pub seconds: f64,
     /// Sum over incoming cells of the squared (even - odd) difference, solid-angle weighted.
     pub diff2: f64,
-    /// Sum over incoming cells of the squared table values, solid-angle weighted.
+    /// Sum over incoming cells of the mean of the two halves' squared values, solid-angle
+    /// weighted (the nrmse's denominator, symmetric in the halves).
     pub full2: f64,
     /// Sum over incoming cells of the lost-energy fraction.
     pub lost: f64,
@@ -83,10 +86,10 @@ impl PartSums {
             energy_lost: self.lost / cells,
             missed: self.missed / cells,
             microfacet_loss: self.microfacet_loss / cells,
-            // Each half has half the paths: its noise variance is twice the full table's, and
-            // the difference of the halves carries four times the full table's variance.
+            // nrmse(even, odd) / sqrt(2): the difference of two independent halves carries
+            // twice one half's noise variance.
             split_half_nrmse: if self.full2 > 0.0 {
-                (self.diff2 / self.full2).sqrt() / 2.0
+                (self.diff2 / self.full2 / 2.0).sqrt()
             } else {
                 0.0
             },
@@ -202,10 +205,10 @@ pub fn simulate_cells(
                     let om = omega[oc / grid.n_phi];
                     for o in 3 * oc..3 * oc + 3 {
                         let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
-                        let d = acc.even[o] / (ne * om) - acc.odd[o] / (no * om);
+                        let (e, h) = (acc.even[o] / (ne * om), acc.odd[o] / (no * om));
                         slice[o] = full as f32;
-                        diff2 += d * d * om;
-                        full2 += full * full * om;
+                        diff2 += (e - h) * (e - h) * om;
+                        full2 += 0.5 * (e * e + h * h) * om;
                         acc.even[o] = 0.0;
                         acc.odd[o] = 0.0;
                     }
@@ -459,11 +462,12 @@ mod tests {
         let noise = r1.split_half_nrmse;
         let (m, rec) = (check::mirror_nrmse(&t1), check::reciprocity_nrmse(&t1));
         eprintln!("split_half {noise:.4}, mirror {m:.4}, reciprocity {rec:.4}");
-        // The table's own noise is that of one table; a comparison of two noisy tables carries
-        // about sqrt(2) of it; allow a margin for binning.
-        assert!(m < 3.0 * noise, "mirror_nrmse {m} vs noise {noise}");
+        // split_half_nrmse is the noise of a half table, sqrt(2) times the full table's; a
+        // comparison of the table with its mirror image carries sqrt(2) times the full table's
+        // noise too: equal within a margin for binning.
+        assert!(m < 1.5 * noise, "mirror_nrmse {m} vs noise {noise}");
         assert!(
-            rec < 3.0 * noise,
+            rec < 1.5 * noise,
             "reciprocity_nrmse {rec} vs noise {noise}"
         );
     }
