@@ -1,6 +1,8 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder.
 //!
-//! Today it tabulates two analytic reference fibers (a clear, untilted one and a dyed one with
+//! It simulates every built-in fiber preset with the virtual goniometer (10-degree tables,
+//! their energy balance, noise and symmetry checks), then tabulates two analytic reference
+//! fibers (a clear, untilted one and a dyed one with
 //! tilted scales), prints their info and checks, writes slice pictures, plots how many SH
 //! levels each needs, and compresses each into Gaussian mixtures with their error and a
 //! comparison picture. Each later stage of filum adds its step here.
@@ -60,6 +62,47 @@ pub fn run(a: Args) -> Result<()> {
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
     let start = std::time::Instant::now();
     let mut report = serde_json::Map::new();
+    // Simulate: every preset through the virtual goniometer, checked.
+    let mut simulated = serde_json::Map::new();
+    if !a.json {
+        println!("== virtual goniometer: every preset at 10 degrees, 1000 paths per cell ==");
+    }
+    for (name, _) in filum_simulate::fiber::PRESETS {
+        let out = a.out.join(format!("{name}_sim10.filum"));
+        let sargs = super::simulate::Args {
+            fiber: name.to_string(),
+            dos: if *name == "cotton" { 1.0 } else { 0.0 },
+            res: 10.0,
+            samples: 1000,
+            seed: 1,
+            cells: None,
+            shard: None,
+            output: out.clone(),
+            json: true,
+            quiet: a.quiet || a.json,
+        };
+        let sim = super::simulate::simulate(&sargs)?;
+        let check = super::check::report(&out)?;
+        if !a.json {
+            println!(
+                "  {name:22} dos {:3}: albedo {:.4} + microfacet_loss {:.4} + lost {:.1e}; \
+                 split_half_nrmse {:.3}, reciprocity {:.3}, mirror {:.3}; {:.2} M paths/s",
+                sargs.dos,
+                sim["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
+                sim["microfacet_loss"].as_f64().unwrap_or(f64::NAN),
+                sim["energy_lost"].as_f64().unwrap_or(f64::NAN),
+                sim["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
+                check["reciprocity_nrmse"].as_f64().unwrap_or(f64::NAN),
+                check["mirror_nrmse"].as_f64().unwrap_or(f64::NAN),
+                sim["paths_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+            );
+        }
+        simulated.insert(
+            name.to_string(),
+            serde_json::json!({ "simulate": sim, "check": check }),
+        );
+    }
+    report.insert("simulated".into(), serde_json::Value::Object(simulated));
     for f in &FIBERS {
         let table = a.out.join(format!("{}.filum", f.name));
         if !a.json {
