@@ -300,6 +300,11 @@ impl CrossSection {
         Ok(cs)
     }
 
+    /// Whether this is an exact circle (from [`CrossSection::circle`]) without holes.
+    pub fn is_exact_circle(&self) -> bool {
+        self.circle.is_some() && self.inner.is_empty()
+    }
+
     /// Whether a path leaving the outer boundary outwards is gone for good.
     pub fn is_convex(&self) -> bool {
         self.convex

@@ -11,6 +11,7 @@
 //! difference gives `split_half_nrmse`, the table's own noise.
 
 use crate::cross_section::CrossSection;
+use crate::symmetry::FiberSymmetry;
 use crate::transport::{trace, Optics, PathEnd};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use rand::{RngExt, SeedableRng};
@@ -121,9 +122,28 @@ pub struct Setup<'a> {
     pub samples: u64,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Symmetries to exploit: one incoming cell of each orbit is traced, the others are its
+    /// moved copies ([`crate::symmetry`]); `FiberSymmetry::none()` traces every cell.
+    pub symmetry: FiberSymmetry,
 }
 
 impl Setup<'_> {
+    /// How many incoming cells of `cells` are traced (the rest are symmetric copies).
+    pub fn traced_cells(&self, cells: Range<usize>) -> usize {
+        if !self.symmetry.any() {
+            return cells.len();
+        }
+        let mut r: Vec<usize> = self
+            .symmetry
+            .representatives(self.grid, cells)
+            .into_iter()
+            .map(|x| x.0)
+            .collect();
+        r.sort_unstable();
+        r.dedup();
+        r.len()
+    }
+
     fn check(&self) -> Result<()> {
         if self.samples < 2 {
             return Err(Error::input(format!(
@@ -180,54 +200,84 @@ pub fn simulate_cells(
     let omega: Vec<f64> = (0..grid.n_theta)
         .map(|t| grid.cell_solid_angle(t))
         .collect();
-    let per: Vec<[f64; 5]> = values
-        .par_chunks_mut(n)
-        .enumerate()
-        .map_init(
-            // Per-thread accumulators, reused cell after cell; only the outgoing cells a path
-            // reached are visited and reset, so a cell costs O(samples), not O(cells).
-            || Acc {
-                even: vec![0.0; n],
-                odd: vec![0.0; n],
-                seen: vec![false; grid.cells()],
-                touched: Vec::new(),
-            },
-            |acc, (i, slice)| {
-                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    return [0.0; 5];
-                }
-                let k = cells.start + i;
-                let s = trace_cell(setup, k, acc, cancel);
-                let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
-                let (mut diff2, mut full2) = (0.0, 0.0);
-                for &oc in &acc.touched {
-                    let oc = oc as usize;
-                    let om = omega[oc / grid.n_phi];
-                    for o in 3 * oc..3 * oc + 3 {
-                        let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
-                        let (e, h) = (acc.even[o] / (ne * om), acc.odd[o] / (no * om));
-                        slice[o] = full as f32;
-                        diff2 += (e - h) * (e - h) * om;
-                        full2 += 0.5 * (e * e + h * h) * om;
-                        acc.even[o] = 0.0;
-                        acc.odd[o] = 0.0;
+    // Per-thread accumulators, reused cell after cell; only the outgoing cells a path reached
+    // are visited and reset, so a cell costs O(samples), not O(cells).
+    let new_acc = || Acc {
+        even: vec![0.0; n],
+        odd: vec![0.0; n],
+        seen: vec![false; grid.cells()],
+        touched: Vec::new(),
+    };
+    let one = |acc: &mut Acc, k: usize, slice: &mut [f32]| -> [f64; 5] {
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return [0.0; 5];
+        }
+        let s = finish_cell(setup, k, acc, slice, &omega, cancel);
+        progress(1);
+        s
+    };
+    let (per, traced): (Vec<[f64; 5]>, usize) = if !setup.symmetry.any() {
+        let per = values
+            .par_chunks_mut(n)
+            .enumerate()
+            .map_init(new_acc, |acc, (i, slice)| one(acc, cells.start + i, slice))
+            .collect();
+        (per, cells.len())
+    } else {
+        let maps = setup.symmetry.representatives(grid, cells.clone());
+        let mut reps: Vec<usize> = maps.iter().map(|m| m.0).collect();
+        reps.sort_unstable();
+        reps.dedup();
+        let group = setup.symmetry.group(grid);
+        let done: Vec<(Vec<f32>, [f64; 5])> = reps
+            .par_iter()
+            .map_init(new_acc, |acc, &r| {
+                let mut slice = vec![0.0f32; n];
+                let s = one(acc, r, &mut slice);
+                // A map that fixes r (the z-mirror on the middle row, a mirror through r's
+                // azimuth) makes r's own slice symmetric: average it over those maps, exactly
+                // symmetric and less noisy.
+                let stab: Vec<_> = group.iter().filter(|g| g.apply(grid, r) == r).collect();
+                if stab.len() > 1 {
+                    let mut avg = vec![0.0f64; n];
+                    for g in &stab {
+                        for o in 0..grid.cells() {
+                            let src = g.apply(grid, o);
+                            for c in 0..3 {
+                                avg[3 * o + c] += slice[3 * src + c] as f64;
+                            }
+                        }
                     }
-                    acc.seen[oc] = false;
+                    for (v, a) in slice.iter_mut().zip(&avg) {
+                        *v = (*a / stab.len() as f64) as f32;
+                    }
                 }
-                acc.touched.clear();
-                progress(1);
-                let w = omega[k / grid.n_phi];
-                [diff2 * w, full2 * w, s[0], s[1], s[2]]
-            },
-        )
-        .collect();
+                (slice, s)
+            })
+            .collect();
+        let per = values
+            .par_chunks_mut(n)
+            .zip(maps.par_iter())
+            .map(|(out, (r, h))| {
+                let (slice, s) = &done[reps.binary_search(r).expect("a traced representative")];
+                // f(h r, o) = f(r, h^-1 o).
+                let inv = h.inverse();
+                for o in 0..grid.cells() {
+                    let src = inv.apply(grid, o);
+                    out[3 * o..3 * o + 3].copy_from_slice(&slice[3 * src..3 * src + 3]);
+                }
+                *s
+            })
+            .collect();
+        (per, reps.len())
+    };
     if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
         return Err(Error::Interrupted(
             "the simulation was stopped before it finished".into(),
         ));
     }
     let mut sums = PartSums {
-        paths: samples * cells.len() as u64,
+        paths: samples * traced as u64,
         seconds: 0.0,
         diff2: 0.0,
         full2: 0.0,
@@ -248,6 +298,39 @@ pub fn simulate_cells(
         values,
         sums,
     })
+}
+
+/// Traces incoming cell `k` and writes its slice; returns its solid-angle weighted noise
+/// sums and loss fractions `[diff2, full2, lost, missed, microfacet_loss]`.
+fn finish_cell(
+    setup: &Setup,
+    k: usize,
+    acc: &mut Acc,
+    slice: &mut [f32],
+    omega: &[f64],
+    cancel: Option<&AtomicBool>,
+) -> [f64; 5] {
+    let (grid, samples) = (setup.grid, setup.samples);
+    let s = trace_cell(setup, k, acc, cancel);
+    let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
+    let (mut diff2, mut full2) = (0.0, 0.0);
+    for &oc in &acc.touched {
+        let oc = oc as usize;
+        let om = omega[oc / grid.n_phi];
+        for o in 3 * oc..3 * oc + 3 {
+            let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
+            let (e, h) = (acc.even[o] / (ne * om), acc.odd[o] / (no * om));
+            slice[o] = full as f32;
+            diff2 += (e - h) * (e - h) * om;
+            full2 += 0.5 * (e * e + h * h) * om;
+            acc.even[o] = 0.0;
+            acc.odd[o] = 0.0;
+        }
+        acc.seen[oc] = false;
+    }
+    acc.touched.clear();
+    let w = omega[k / grid.n_phi];
+    [diff2 * w, full2 * w, s[0], s[1], s[2]]
 }
 
 /// Per-thread accumulators of one incoming cell's paths (weights per outgoing cell and
@@ -364,6 +447,7 @@ pub fn simulate(
         grid,
         samples,
         seed,
+        symmetry: FiberSymmetry::none(),
     };
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
@@ -486,6 +570,7 @@ mod tests {
             grid,
             samples: 500,
             seed: 4,
+            symmetry: FiberSymmetry::none(),
         };
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
@@ -511,5 +596,71 @@ mod tests {
         let stop = AtomicBool::new(true);
         let e = simulate_cells(&setup, 0..4, &|_| {}, Some(&stop)).unwrap_err();
         assert!(matches!(e, Error::Interrupted(_)));
+    }
+
+    /// CONVENTIONS.md's nrmse of `g` against `f`, weighted by both cells' solid angles.
+    fn table_nrmse(f: &Table, g: &Table) -> f64 {
+        let grid = f.grid();
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, (a, b)) in f.values().iter().zip(g.values()).enumerate() {
+            let [ti, _, to, _, _] = f.unflatten(i);
+            let w = grid.cell_solid_angle(ti) * grid.cell_solid_angle(to);
+            num += ((*b - *a) as f64).powi(2) * w;
+            den += (*a as f64).powi(2) * w;
+        }
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn symmetric_runs_trace_fewer_cells_and_agree_with_full_runs() {
+        let grid = Grid::from_res_deg(20.0).unwrap();
+        for (cs, expect_traced) in [
+            (
+                CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap(),
+                // z-mirror and x -> -x: 9 rows -> 5, 18 columns -> 9 or 10.
+                50,
+            ),
+            // Circular and z-mirror: one cell per row, 5 rows.
+            (CrossSection::circle(15.0).unwrap(), 5),
+        ] {
+            let o = Optics {
+                alpha: 0.1,
+                ..optics(0.01)
+            };
+            let base = Setup {
+                cs: &cs,
+                optics: &o,
+                grid,
+                samples: 3000,
+                seed: 5,
+                symmetry: FiberSymmetry::none(),
+            };
+            let sym = Setup {
+                symmetry: FiberSymmetry::detect(&cs, &o),
+                ..base
+            };
+            assert_eq!(sym.traced_cells(0..grid.cells()), expect_traced);
+            let meta = base.table_meta(source());
+            let full = simulate_cells(&base, 0..grid.cells(), &|_| {}, None).unwrap();
+            let (tf, rf) = assemble(meta.clone(), vec![full]).unwrap();
+            let part = simulate_cells(&sym, 0..grid.cells(), &|_| {}, None).unwrap();
+            assert_eq!(part.sums.paths, 3000 * expect_traced as u64);
+            let (ts, _) = assemble(meta.clone(), vec![part]).unwrap();
+            // Exactly symmetric, and equal to the full run within the noise.
+            assert_eq!(check::mirror_nrmse(&ts), 0.0);
+            let d = table_nrmse(&tf, &ts);
+            assert!(
+                d < 1.5 * rf.split_half_nrmse,
+                "{d} vs noise {}",
+                rf.split_half_nrmse
+            );
+            // Ranges of a symmetric run join into the whole symmetric run.
+            let parts = [0..7, 7..grid.cells()]
+                .into_iter()
+                .map(|r| simulate_cells(&sym, r, &|_| {}, None).unwrap())
+                .collect();
+            let (tp, _) = assemble(meta, parts).unwrap();
+            assert_eq!(tp.values(), ts.values());
+        }
     }
 }

@@ -17,6 +17,7 @@ pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
 pub mod shard;
+pub mod symmetry;
 pub mod tabulate;
 pub mod transport;
 

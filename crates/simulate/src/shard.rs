@@ -169,6 +169,7 @@ mod tests {
             grid,
             samples: 300,
             seed: 7,
+            symmetry: crate::symmetry::FiberSymmetry::none(),
         };
         let source = Source {
             kind: "simulated".into(),

@@ -10,6 +10,7 @@ use crate::{plot, progress};
 use filum_core::{Error, Grid, Result};
 use filum_simulate::fiber;
 use filum_simulate::goniometer::{simulate_cells, Setup};
+use filum_simulate::symmetry::FiberSymmetry;
 
 /// Arguments of `filum bench`.
 #[derive(clap::Args, Debug)]
@@ -43,6 +44,9 @@ pub struct SimArgs {
     /// Paths per incoming cell of the curve's points.
     #[arg(long, value_delimiter = ',', default_value = "16,64,256")]
     pub samples: Vec<u64>,
+    /// Exploit the fiber's symmetries in the noise curve (`filum simulate --symmetry`).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub symmetry: super::simulate::SymmetryArg,
     /// Target noise for the extrapolation.
     #[arg(long, default_value_t = 0.05)]
     pub target: f64,
@@ -62,6 +66,7 @@ fn run_sim(f: &fiber::Fiber, grid: Grid, samples: u64, threads: usize) -> Result
         grid,
         samples,
         seed: 1,
+        symmetry: FiberSymmetry::none(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -100,6 +105,10 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
     let f = fiber::load(&a.fiber)?;
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     let (cs, optics) = f.build(0.0)?;
+    let symmetry = match a.symmetry {
+        super::simulate::SymmetryArg::None => FiberSymmetry::none(),
+        super::simulate::SymmetryArg::Auto => FiberSymmetry::detect(&cs, &optics),
+    };
     let mut curve = Vec::new();
     for &n in &a.samples {
         let setup = Setup {
@@ -108,8 +117,10 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
             grid,
             samples: n,
             seed: 1,
+            symmetry,
         };
-        let pb = progress::paths_bar(n * grid.cells() as u64, &f.name, quiet);
+        let traced = setup.traced_cells(0..grid.cells());
+        let pb = progress::paths_bar(n * traced as u64, &f.name, quiet);
         let part = simulate_cells(&setup, 0..grid.cells(), &|k| pb.inc(k as u64 * n), None)?;
         pb.finish_and_clear();
         let r = part.sums.report(grid.cells());
@@ -165,7 +176,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
         "speed_samples": a.speed_samples,
         "presets": presets,
         "noise_curve": {
-            "fiber": f.name, "res_deg": a.res, "points": curve,
+            "fiber": f.name, "res_deg": a.res, "points": curve, "symmetry": symmetry,
             "target_nrmse": a.target,
             "samples_for_target": need.ceil(),
             "seconds_for_target": need_seconds,

@@ -77,6 +77,7 @@ pub fn run(a: Args) -> Result<()> {
             seed: 1,
             cells: None,
             shard: None,
+            symmetry: super::simulate::SymmetryArg::None,
             output: out.clone(),
             json: true,
             quiet: a.quiet || a.json,

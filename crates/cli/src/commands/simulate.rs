@@ -4,6 +4,7 @@ use super::{file_bytes, print_json};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result, Source};
 use filum_simulate::goniometer::{assemble, simulate_cells, Part, Setup};
+use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::{fiber, shard};
 use std::ops::Range;
 use std::path::PathBuf;
@@ -33,6 +34,11 @@ pub struct Args {
     /// Only shard I of N (0-based, equal ranges of incoming cells): writes a shard.
     #[arg(long, value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
+    /// Exploit the fiber's exact symmetries (`auto`: z-mirror without tilt, the outline's
+    /// mirrors, rotations of a circle): trace one incoming cell per orbit, copy the rest.
+    /// Faster by the orbit size; the table is then exactly symmetric.
+    #[arg(long, value_enum, default_value = "none")]
+    pub symmetry: SymmetryArg,
     /// Output file (a table, or a shard with --cells/--shard).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -42,6 +48,15 @@ pub struct Args {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `--symmetry`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SymmetryArg {
+    /// Trace every incoming cell.
+    None,
+    /// Every symmetry the fiber has.
+    Auto,
 }
 
 fn parse_range(s: &str) -> std::result::Result<Range<usize>, String> {
@@ -149,22 +164,28 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         (None, None) => 0..grid.cells(),
     };
     let partial = cells.len() != grid.cells();
+    let symmetry = match a.symmetry {
+        SymmetryArg::None => FiberSymmetry::none(),
+        SymmetryArg::Auto => FiberSymmetry::detect(&cs, &optics),
+    };
     let setup = Setup {
         cs: &cs,
         optics: &optics,
         grid,
         samples: a.samples,
         seed: a.seed,
+        symmetry,
     };
     let source = Source {
         kind: "simulated".into(),
         model: fib.name.clone(),
-        params: serde_json::json!({ "fiber": fib, "dos": a.dos }),
+        params: serde_json::json!({ "fiber": fib, "dos": a.dos, "symmetry": symmetry }),
     };
     let mut meta = setup.table_meta(source);
     meta.depth_of_shade = Some(a.dos);
     install_ctrl_c();
-    let pb = progress::paths_bar(cells.len() as u64 * a.samples, &fib.name, a.quiet || a.json);
+    let traced = setup.traced_cells(cells.clone());
+    let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
     let samples = a.samples;
     let part = simulate_cells(
         &setup,
@@ -190,6 +211,8 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         "samples": a.samples,
         "seed": a.seed,
         "cells": [cells.start, cells.end],
+        "symmetry": symmetry,
+        "traced_cells": traced,
         "threads": rayon::current_num_threads(),
         "paths": report.paths,
         "seconds": report.seconds,
