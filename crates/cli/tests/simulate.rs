@@ -37,7 +37,7 @@ fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
     let albedo = v["albedo"]["mean"].as_f64().unwrap();
     let loss = v["microfacet_loss"].as_f64().unwrap() + v["energy_lost"].as_f64().unwrap();
     assert!(
-        (albedo + loss - 1.0).abs() < 0.01 && loss > 0.0,
+        (albedo + loss - 1.0).abs() < 0.01 && (albedo - 1.0).abs() < 0.01,
         "albedo {albedo} + losses {loss}"
     );
     let noise = v["split_half_nrmse"].as_f64().unwrap();

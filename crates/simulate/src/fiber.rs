@@ -157,6 +157,22 @@ pub struct TransportSpec {
     /// Events after which a path counts as lost (and is reported as `energy_lost`).
     #[serde(default = "default_max_events")]
     pub max_events: u32,
+    /// How rough interfaces scatter: `multiple` (the random walk on the microsurface, Heitz et
+    /// al. 2016: energy conserving) or `single` (single-scattering microfacets; what they lose
+    /// is reported as `microfacet_loss`).
+    #[serde(default)]
+    pub microsurface: MicrosurfaceKind,
+}
+
+/// Rough-interface model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MicrosurfaceKind {
+    /// Random walk on the microsurface (multiple scattering).
+    #[default]
+    Multiple,
+    /// Single scattering (the loss is counted).
+    Single,
 }
 
 fn default_max_events() -> u32 {
@@ -167,6 +183,7 @@ impl Default for TransportSpec {
     fn default() -> Self {
         TransportSpec {
             max_events: default_max_events(),
+            microsurface: MicrosurfaceKind::Multiple,
         }
     }
 }
@@ -474,6 +491,7 @@ impl Fiber {
                 medium,
                 max_events: self.transport.max_events,
                 roulette: true,
+                multiple_scattering: self.transport.microsurface == MicrosurfaceKind::Multiple,
             },
         ))
     }

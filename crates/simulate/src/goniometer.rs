@@ -498,30 +498,43 @@ mod tests {
     fn rough_furnace_accounts_for_every_joule() {
         let grid = Grid::from_res_deg(30.0).unwrap();
         let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
-        for alpha in [0.05, 0.2] {
-            // Roulette off: the bookkeeping is then exact path by path, not only on average.
-            let o = Optics {
-                alpha,
-                roulette: false,
-                ..optics(0.0)
-            };
-            let (t, r) = simulate(&cs, &o, grid, 2000, 3, source(), &|_| {}).unwrap();
-            let a = check::albedo_mean_per_cell(&t);
-            let mean = a.iter().sum::<f64>() / a.len() as f64;
-            let total = mean + r.microfacet_loss + r.energy_lost + r.missed;
-            // Exact up to the f32 rounding of the stored table.
-            assert!(
-                (total - 1.0).abs() < 1e-6,
-                "alpha {alpha}: albedo {mean} + losses {r:?} = {total}"
-            );
-            assert!(
-                r.microfacet_loss > 0.0 && r.microfacet_loss < 0.4,
-                "alpha {alpha}: {r:?}"
-            );
-            eprintln!(
-                "alpha {alpha}: albedo {mean:.4}, microfacet_loss {:.4}, lost {:.1e}",
-                r.microfacet_loss, r.energy_lost
-            );
+        for alpha in [0.05, 0.2, 0.5] {
+            for multiple in [false, true] {
+                // Roulette off: the bookkeeping is then exact path by path, not only on average.
+                let o = Optics {
+                    alpha,
+                    roulette: false,
+                    multiple_scattering: multiple,
+                    ..optics(0.0)
+                };
+                let (t, r) = simulate(&cs, &o, grid, 2000, 3, source(), &|_| {}).unwrap();
+                let a = check::albedo_mean_per_cell(&t);
+                let mean = a.iter().sum::<f64>() / a.len() as f64;
+                let total = mean + r.microfacet_loss + r.energy_lost + r.missed;
+                // Exact up to the f32 rounding of the stored table.
+                assert!(
+                    (total - 1.0).abs() < 1e-6,
+                    "alpha {alpha}: albedo {mean} + losses {r:?} = {total}"
+                );
+                if multiple {
+                    // The walk on the microsurface returns the energy single scattering loses.
+                    assert!(r.microfacet_loss < 1e-4, "alpha {alpha}: {r:?}");
+                    let worst = a.iter().cloned().fold(f64::INFINITY, f64::min);
+                    assert!(worst > 0.999, "alpha {alpha}: albedo down to {worst}");
+                } else {
+                    assert!(
+                        r.microfacet_loss > 0.0 && r.microfacet_loss < 0.7,
+                        "alpha {alpha}: {r:?}"
+                    );
+                }
+                eprintln!(
+                    "alpha {alpha} multiple {multiple}: albedo {mean:.4}, microfacet_loss {:.4}, \
+                     lost {:.1e}, {:.2} M paths/s",
+                    r.microfacet_loss,
+                    r.energy_lost,
+                    r.paths_per_s / 1e6
+                );
+            }
         }
     }
 

@@ -3,6 +3,7 @@
 //! - [`fiber`]: fiber descriptions (TOML) and the built-in presets;
 //! - [`cross_section`]: outlines and their 2D intersection;
 //! - [`transport`]: one Monte Carlo path through an extruded fiber;
+//! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
@@ -16,6 +17,7 @@ pub mod chiang;
 pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
+pub mod microsurface;
 pub mod shard;
 pub mod symmetry;
 pub mod tabulate;

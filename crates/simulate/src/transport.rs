@@ -15,6 +15,7 @@
 
 use crate::chiang::fresnel_dielectric;
 use crate::cross_section::{CrossSection, P2};
+use crate::microsurface;
 use glam::DVec3;
 
 /// What happened to one path.
@@ -52,14 +53,7 @@ pub enum PathEnd {
 /// spherical-cap form of Dupuy & Benyoub 2023 ("Sampling Visible GGX Normals with Spherical
 /// Caps"): the same distribution with no per-sample frame on the hemisphere.
 fn sample_ggx_vnd(v: DVec3, n: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
-    // A frame around n; the fiber's normals are mostly horizontal, where Z x n is unit already.
-    let l2 = n.x * n.x + n.y * n.y;
-    let t1 = if l2 > 0.01 {
-        DVec3::new(-n.y, n.x, 0.0) / l2.sqrt()
-    } else {
-        DVec3::X.cross(n).normalize()
-    };
-    let t2 = n.cross(t1);
+    let (t1, t2) = frame(n);
     let vl = DVec3::new(v.dot(t1), v.dot(t2), v.dot(n));
     // The view direction in the stretched (alpha = 1) configuration.
     let vh = DVec3::new(alpha * vl.x, alpha * vl.y, vl.z).normalize();
@@ -109,6 +103,9 @@ pub struct Optics {
     pub max_events: u32,
     /// Russian roulette on faint paths (unbiased; off only to check that it is unbiased).
     pub roulette: bool,
+    /// Rough interfaces scatter by the random walk on the microsurface (Heitz et al. 2016),
+    /// which conserves energy; false: single scattering, whose loss is counted.
+    pub multiple_scattering: bool,
 }
 
 impl Optics {
@@ -122,8 +119,21 @@ impl Optics {
             medium: None,
             max_events: 1000,
             roulette: true,
+            multiple_scattering: true,
         }
     }
+}
+
+/// An orthonormal pair perpendicular to unit `n` (cheap when n is horizontal, as the fiber's
+/// plain normals are).
+fn frame(n: DVec3) -> (DVec3, DVec3) {
+    let l2 = n.x * n.x + n.y * n.y;
+    let t1 = if l2 > 0.01 {
+        DVec3::new(-n.y, n.x, 0.0) / l2.sqrt()
+    } else {
+        DVec3::X.cross(n).normalize()
+    };
+    (t1, n.cross(t1))
 }
 
 /// Below this largest channel weight a path plays Russian roulette; survivors are scaled
@@ -285,22 +295,37 @@ fn trace_inner(
             }
             None => n_geo,
         };
-        let m = if rough {
-            sample_ggx_vnd(-d, n, optics.alpha, u(), u())
+        let (new_d, crosses) = if rough && optics.multiple_scattering {
+            // The random walk on the microsurface (Heitz et al. 2016) in a frame around n.
+            let (t1, t2) = frame(n);
+            let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
+            match microsurface::walk(wi_l, optics.alpha, 1.0 / eta_rel, &mut *u) {
+                Some((w, upper)) => (w.x * t1 + w.y * t2 + w.z * n, !upper),
+                None => {
+                    for c in 0..3 {
+                        mf_loss[c] += weight[c];
+                    }
+                    return PathEnd::MicrofacetLost { weight };
+                }
+            }
         } else {
-            n
-        };
-        let cos_i = (-d.dot(m)).clamp(0.0, 1.0);
-        // fresnel_dielectric takes the index of the far side over the near side.
-        let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
-        let refracted = if u() < f {
-            None
-        } else {
-            refract(d, m, eta_rel)
-        };
-        let (new_d, crosses) = match refracted {
-            Some(t) => (t, true),
-            None => (reflect(d, m), false),
+            let m = if rough {
+                sample_ggx_vnd(-d, n, optics.alpha, u(), u())
+            } else {
+                n
+            };
+            let cos_i = (-d.dot(m)).clamp(0.0, 1.0);
+            // fresnel_dielectric takes the index of the far side over the near side.
+            let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
+            let refracted = if u() < f {
+                None
+            } else {
+                refract(d, m, eta_rel)
+            };
+            match refracted {
+                Some(t) => (t, true),
+                None => (reflect(d, m), false),
+            }
         };
         if rough || saw.is_some() {
             // A reflection must stay on the incident side of the real (extruded) surface, a
@@ -315,7 +340,7 @@ fn trace_inner(
         }
         // Masking of the way out: by the microfacets, and by the next scale.
         let mut g = 1.0;
-        if rough {
+        if rough && !optics.multiple_scattering {
             g *= ggx_g1(new_d, n, optics.alpha);
         }
         if let Some(st) = &saw {

@@ -60,9 +60,19 @@ pub struct SimArgs {
 
 fn run_sim(f: &fiber::Fiber, grid: Grid, samples: u64, threads: usize) -> Result<(f64, f64)> {
     let (cs, optics) = f.build(0.0)?;
+    run_optics(&cs, &optics, grid, samples, threads)
+}
+
+fn run_optics(
+    cs: &filum_simulate::cross_section::CrossSection,
+    optics: &filum_simulate::transport::Optics,
+    grid: Grid,
+    samples: u64,
+    threads: usize,
+) -> Result<(f64, f64)> {
     let setup = Setup {
-        cs: &cs,
-        optics: &optics,
+        cs,
+        optics,
         grid,
         samples,
         seed: 1,
@@ -101,6 +111,41 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
             "paths_per_s_all_threads": all,
             "paths_per_s_per_thread": all / threads as f64,
         }));
+    }
+    // The cost of rough interfaces, one thread, side by side: smooth, single scattering, the
+    // random walk on the microsurface.
+    let mut interfaces = Vec::new();
+    for name in ["polyester", "cotton"] {
+        let f = fiber::preset(name)?;
+        let (cs, o) = f.build(0.0)?;
+        let mut row = serde_json::json!({ "fiber": name, "alpha": o.alpha });
+        for (key, optics) in [
+            (
+                "smooth",
+                filum_simulate::transport::Optics { alpha: 0.0, ..o },
+            ),
+            (
+                "single_scattering",
+                filum_simulate::transport::Optics {
+                    multiple_scattering: false,
+                    ..o
+                },
+            ),
+            (
+                "multiple_scattering",
+                filum_simulate::transport::Optics {
+                    multiple_scattering: true,
+                    ..o
+                },
+            ),
+        ] {
+            let (pps, _) = run_optics(&cs, &optics, speed_grid, a.speed_samples, 1)?;
+            row[key] = serde_json::json!(pps);
+        }
+        if !quiet {
+            eprintln!("{name}: paths/s on 1 thread by interface model {row}");
+        }
+        interfaces.push(row);
     }
     let f = fiber::load(&a.fiber)?;
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
@@ -175,6 +220,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
         "speed_res_deg": a.speed_res,
         "speed_samples": a.speed_samples,
         "presets": presets,
+        "interfaces": interfaces,
         "noise_curve": {
             "fiber": f.name, "res_deg": a.res, "points": curve, "symmetry": symmetry,
             "target_nrmse": a.target,
