@@ -676,4 +676,25 @@ mod tests {
             assert_eq!(tp.values(), ts.values());
         }
     }
+
+    #[test]
+    fn tilted_scales_keep_reciprocity_and_break_the_mirror() {
+        let grid = Grid::from_res_deg(20.0).unwrap();
+        let cs = CrossSection::new(shapes::ellipse(20.0, 18.0, 128), vec![]).unwrap();
+        let o = Optics {
+            tilt: 5f64.to_radians(),
+            alpha: 0.05,
+            ..optics(0.01)
+        };
+        let (t, r) = simulate(&cs, &o, grid, 4000, 2, source(), &|_| {}).unwrap();
+        let noise = r.split_half_nrmse;
+        let (m, rec) = (check::mirror_nrmse(&t), check::reciprocity_nrmse(&t));
+        eprintln!("tilted: noise {noise:.4}, reciprocity {rec:.4}, mirror {m:.4}, {r:?}");
+        assert!(rec < 1.5 * noise, "reciprocity {rec} vs noise {noise}");
+        assert!(
+            m > 3.0 * noise,
+            "mirror {m} should show the tilt (noise {noise})"
+        );
+        assert!(r.microfacet_loss < 1e-3, "{r:?}");
+    }
 }

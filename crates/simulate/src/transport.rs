@@ -218,8 +218,6 @@ fn trace_inner(
     let mut started = false;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
-    let (cos_tilt, sin_tilt, tan_tilt) = (optics.tilt.cos(), optics.tilt.sin(), optics.tilt.tan());
-    let rough = optics.alpha > 0.0;
     for _ in 0..optics.max_events {
         let s = (d.x * d.x + d.y * d.y).sqrt();
         let dir2: P2 = if s > 0.0 {
@@ -273,86 +271,18 @@ fn trace_inner(
         let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
         let n_geo = sign * n_out;
         let eta_rel = if inside { optics.eta } else { 1.0 / optics.eta };
-        // Cuticle scales: a sawtooth of faces tilted towards +z and risers (see `Sawtooth`);
-        // the path meets a face or a riser in proportion to their visible areas.
-        let saw = (hit.boundary == 0 && optics.tilt != 0.0).then(|| {
-            let face =
-                sign * DVec3::new(cos_tilt * hit.normal[0], cos_tilt * hit.normal[1], sin_tilt);
-            Sawtooth {
-                n: n_geo,
-                face,
-                riser: DVec3::new(0.0, 0.0, -sign),
-                tan: tan_tilt,
-            }
-        });
-        let n = match &saw {
-            Some(st) => {
-                if u() < st.face_fraction(-d) {
-                    st.face
-                } else {
-                    st.riser
-                }
-            }
-            None => n_geo,
-        };
-        let (new_d, crosses) = if rough && optics.multiple_scattering {
-            // The random walk on the microsurface (Heitz et al. 2016) in a frame around n.
-            let (t1, t2) = frame(n);
-            let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
-            match microsurface::walk(wi_l, optics.alpha, 1.0 / eta_rel, &mut *u) {
-                Some((w, upper)) => (w.x * t1 + w.y * t2 + w.z * n, !upper),
-                None => {
-                    for c in 0..3 {
-                        mf_loss[c] += weight[c];
-                    }
-                    return PathEnd::MicrofacetLost { weight };
-                }
-            }
+        let scattered = if hit.boundary == 0 && optics.tilt != 0.0 {
+            // Cuticle scales: an explicit walk on the sawtooth profile (see `scales_walk`).
+            scales_walk(d, n_out, inside, optics, u, &mut weight, mf_loss)
         } else {
-            let m = if rough {
-                sample_ggx_vnd(-d, n, optics.alpha, u(), u())
-            } else {
-                n
-            };
-            let cos_i = (-d.dot(m)).clamp(0.0, 1.0);
-            // fresnel_dielectric takes the index of the far side over the near side.
-            let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
-            let refracted = if u() < f {
-                None
-            } else {
-                refract(d, m, eta_rel)
-            };
-            match refracted {
-                Some(t) => (t, true),
-                None => (reflect(d, m), false),
-            }
+            scatter(d, n_geo, eta_rel, optics, u, &mut weight, mf_loss)
         };
-        if rough || saw.is_some() {
-            // A reflection must stay on the incident side of the real (extruded) surface, a
-            // refraction cross it.
-            let side = new_d.dot(n_geo);
-            if (crosses && side >= 0.0) || (!crosses && side <= 0.0) {
-                for c in 0..3 {
-                    mf_loss[c] += weight[c];
-                }
-                return PathEnd::MicrofacetLost { weight };
-            }
-        }
-        // Masking of the way out: by the microfacets, and by the next scale.
-        let mut g = 1.0;
-        if rough && !optics.multiple_scattering {
-            g *= ggx_g1(new_d, n, optics.alpha);
-        }
-        if let Some(st) = &saw {
-            let side = if crosses { st.flipped() } else { *st };
-            g *= side.masking(new_d, n == st.face);
-        }
-        if g < 1.0 {
+        let Some((new_d, crosses)) = scattered else {
             for c in 0..3 {
-                mf_loss[c] += weight[c] * (1.0 - g);
-                weight[c] *= g;
+                mf_loss[c] += weight[c];
             }
-        }
+            return PathEnd::MicrofacetLost { weight };
+        };
         d = new_d;
         o = p;
         if crosses {
@@ -375,69 +305,196 @@ fn trace_inner(
     PathEnd::Lost { weight }
 }
 
-/// Wool's cuticle scales on the outer surface, in the extruded model: along the axis the
-/// surface is a sawtooth of faces whose normal is tilted by `tau` towards +z, joined by risers
-/// of height `L tan(tau)` per period `L` whose normal is -z (outside). The faces' and risers'
-/// areas make the profile's mean normal the plain one, so, unlike a uniformly tilted normal,
-/// the scales cannot pump paths along the axis. Treated like microfacets (single scattering):
-/// a path meets a facet with probability proportional to its visible projected area, and the
-/// way out is masked by the neighbouring facet (the V-groove masking of Cook and Torrance,
-/// 1982, for a sawtooth); what is masked is counted in `microfacet_loss`.
-///
-/// All vectors face the side the light is on: `n` the plain normal, `face`, `riser`.
-#[derive(Debug, Clone, Copy)]
-struct Sawtooth {
+/// Scattering at a dielectric interface with (macro) normal `n` facing the incoming direction
+/// `d`, relative index `eta_rel = n_incident / n_transmitted`: the new direction and whether it
+/// crossed. Smooth: Fresnel's choice. Rough: the random walk on the microsurface, or single
+/// scattering whose masking `G1` is taken from `weight` into `mf_loss`. None: the energy left
+/// on the microsurface (a walk over its step limit, or a single-scattering direction on the
+/// wrong side), which the caller counts.
+fn scatter(
+    d: DVec3,
     n: DVec3,
-    face: DVec3,
-    riser: DVec3,
-    tan: f64,
+    eta_rel: f64,
+    optics: &Optics,
+    u: &mut impl FnMut() -> f64,
+    weight: &mut [f64; 3],
+    mf_loss: &mut [f64; 3],
+) -> Option<(DVec3, bool)> {
+    let rough = optics.alpha > 0.0;
+    if rough && optics.multiple_scattering {
+        // The random walk on the microsurface (Heitz et al. 2016) in a frame around n.
+        let (t1, t2) = frame(n);
+        let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
+        let (w, upper) = microsurface::walk(wi_l, optics.alpha, 1.0 / eta_rel, &mut *u)?;
+        return Some((w.x * t1 + w.y * t2 + w.z * n, !upper));
+    }
+    let m = if rough {
+        sample_ggx_vnd(-d, n, optics.alpha, u(), u())
+    } else {
+        n
+    };
+    let cos_i = (-d.dot(m)).clamp(0.0, 1.0);
+    // fresnel_dielectric takes the index of the far side over the near side.
+    let f = fresnel_dielectric(cos_i, 1.0 / eta_rel);
+    let refracted = if u() < f {
+        None
+    } else {
+        refract(d, m, eta_rel)
+    };
+    let (new_d, crosses) = match refracted {
+        Some(t) => (t, true),
+        None => (reflect(d, m), false),
+    };
+    if rough {
+        // A reflection must stay on the incident side of the macro surface, a refraction
+        // cross it; then the way out is masked.
+        let side = new_d.dot(n);
+        if (crosses && side >= 0.0) || (!crosses && side <= 0.0) {
+            return None;
+        }
+        let g1 = ggx_g1(new_d, n, optics.alpha);
+        for c in 0..3 {
+            mf_loss[c] += weight[c] * (1.0 - g1);
+            weight[c] *= g1;
+        }
+    }
+    Some((new_d, crosses))
 }
 
-impl Sawtooth {
-    /// The same profile seen from the other side.
-    fn flipped(&self) -> Sawtooth {
-        Sawtooth {
-            n: -self.n,
-            face: -self.face,
-            riser: -self.riser,
-            tan: self.tan,
-        }
-    }
+/// Periods a ray may cross on the scale profile before the walk gives up (grazing rays).
+const MAX_SCALE_PERIODS: i64 = 100_000;
+/// Facet events on the scale profile before the walk gives up.
+const MAX_SCALE_EVENTS: u32 = 64;
 
-    /// Fraction of the visible projected area (along `v`, pointing away from the surface)
-    /// that belongs to faces; the rest is risers.
-    fn face_fraction(&self, v: DVec3) -> f64 {
-        let (vn, vr) = (v.dot(self.n), v.dot(self.riser));
-        if vr <= 0.0 {
-            1.0
-        } else {
-            (1.0 - self.tan * vr / vn.max(1e-300)).max(0.0)
-        }
-    }
-
-    /// Fraction of a face (or riser) visible from `v`: the masking of a path leaving along `v`.
-    fn masking(&self, v: DVec3, face: bool) -> f64 {
-        let (vn, vr, vf) = (v.dot(self.n), v.dot(self.riser), v.dot(self.face));
-        if vn <= 0.0 {
-            return 0.0;
-        }
-        if face {
-            if vf <= 0.0 {
-                0.0
-            } else if vr < 0.0 {
-                // The riser stands in the way: the face shows only the macro area.
-                (vn * (1.0 + self.tan * self.tan).sqrt().recip() / vf).min(1.0)
+/// Wool's cuticle scales, walked explicitly. Along the axis the outer surface is a sawtooth
+/// (period 1, the scale length; the lateral scale of the fiber does not enter): faces whose
+/// outward normal is tilted by `tau` towards +z, from height 0 down to `-tan(tau)`, then a
+/// riser (outward normal -z) back up to 0. A path meeting the outer boundary starts at a
+/// uniformly random point of a period (parallel rays cross a line above the profile
+/// uniformly), is traced against the profile in the (z, n) plane, scatters at every facet it
+/// meets ([`scatter`], rough facets included), and leaves when it clears the profile:
+/// upwards into the air or downwards into the fiber. This is exact for a sawtooth small
+/// against the fiber's curvature and conserves energy (nothing is masked away); the profile's
+/// mean normal is the plain one, so the scales cannot pump paths along the axis.
+///
+/// `n_out`: the plain outward normal (horizontal); `inside`: whether the path arrives from
+/// within the fiber. Returns the new direction and whether it crossed the surface.
+fn scales_walk(
+    d: DVec3,
+    n_out: DVec3,
+    inside: bool,
+    optics: &Optics,
+    u: &mut impl FnMut() -> f64,
+    weight: &mut [f64; 3],
+    mf_loss: &mut [f64; 3],
+) -> Option<(DVec3, bool)> {
+    // Work with |tau| and mirror z for a negative tilt.
+    let s = optics.tilt.signum();
+    let (sin_t, cos_t) = optics.tilt.abs().sin_cos();
+    let tan_t = sin_t / cos_t;
+    let zhat = DVec3::new(0.0, 0.0, s);
+    let face = sin_t * zhat + cos_t * n_out;
+    let riser = -zhat;
+    // Profile coordinates: along the axis (mirrored) and along the plain normal.
+    let uv = |w: DVec3| (w.dot(zhat), w.dot(n_out));
+    let mut above = !inside;
+    let mut p = (u(), if above { 0.0 } else { -tan_t });
+    let mut d = d;
+    let mut last: Option<(bool, i64)> = None;
+    for _ in 0..MAX_SCALE_EVENTS {
+        let (wu, wv) = uv(d);
+        let Some((t, is_face, k)) = profile_hit(p, (wu, wv), tan_t, last) else {
+            // Cleared the profile: it must be heading away from it.
+            return if (above && wv > 0.0) || (!above && wv < 0.0) {
+                Some((d, above == inside))
             } else {
-                1.0
-            }
-        } else if vr <= 0.0 {
-            0.0
-        } else if vf < 0.0 {
-            (vn / (self.tan * vr)).min(1.0)
+                None
+            };
+        };
+        p = (p.0 + t * wu, p.1 + t * wv);
+        last = Some((is_face, k));
+        let m_air = if is_face { face } else { riser };
+        let (n, eta_rel) = if above {
+            (m_air, 1.0 / optics.eta)
         } else {
-            1.0
+            (-m_air, optics.eta)
+        };
+        let (nd, crosses) = scatter(d, n, eta_rel, optics, u, weight, mf_loss)?;
+        d = nd;
+        if crosses {
+            above = !above;
         }
     }
+    None
+}
+
+/// The first crossing of the ray `p + t w` (profile coordinates) with the sawtooth of depth
+/// `tan_t`, other than the facet `last` just left: `(t, is_face, period)`.
+fn profile_hit(
+    p: (f64, f64),
+    w: (f64, f64),
+    tan_t: f64,
+    last: Option<(bool, i64)>,
+) -> Option<(f64, bool, i64)> {
+    let (wu, wv) = w;
+    // The stretch of the ray inside the band -tan_t <= v <= 0.
+    let (t_lo, t_hi) = if wv.abs() < 1e-300 {
+        if p.1 < -tan_t || p.1 > 0.0 {
+            return None;
+        }
+        (0.0, f64::INFINITY)
+    } else {
+        let (a, b) = ((0.0 - p.1) / wv, (-tan_t - p.1) / wv);
+        (a.min(b).max(0.0), a.max(b))
+    };
+    if t_hi <= 0.0 {
+        return None;
+    }
+    let u_lo = p.0 + t_lo * wu;
+    let step: i64 = if wu >= 0.0 { 1 } else { -1 };
+    let mut k = u_lo.floor() as i64;
+    let u_hi = if t_hi.is_finite() {
+        p.0 + t_hi * wu
+    } else {
+        u_lo + step as f64 * MAX_SCALE_PERIODS as f64
+    };
+    let k_end = u_hi.floor() as i64;
+    let eps = 1e-12;
+    for _ in 0..MAX_SCALE_PERIODS {
+        let mut best: Option<(f64, bool, i64)> = None;
+        let mut take = |t: f64, is_face: bool, kk: i64| {
+            if t > eps && last != Some((is_face, kk)) && best.is_none_or(|b| t < b.0) {
+                best = Some((t, is_face, kk));
+            }
+        };
+        // Face k: v = -(u - k) tan_t for u in [k, k + 1].
+        let den = wv + wu * tan_t;
+        if den.abs() > 1e-300 {
+            let t = (-(p.0 - k as f64) * tan_t - p.1) / den;
+            let uh = p.0 + t * wu;
+            if uh >= k as f64 && uh <= (k + 1) as f64 {
+                take(t, true, k);
+            }
+        }
+        // Risers at u = k and u = k + 1 (riser j joins face j - 1's foot to face j's top).
+        if wu.abs() > 1e-300 {
+            for j in [k, k + 1] {
+                let t = (j as f64 - p.0) / wu;
+                let vh = p.1 + t * wv;
+                if (-tan_t..=0.0).contains(&vh) {
+                    take(t, false, j);
+                }
+            }
+        }
+        if best.is_some() {
+            return best;
+        }
+        if k == k_end {
+            return None;
+        }
+        k += step;
+    }
+    None
 }
 
 /// Beer-Lambert over a 3D length `l` (clear channels skip the exponential).
@@ -584,5 +641,52 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn scales_tilt_the_reflection_as_their_faces_do() {
+        // At t_i = 90 degrees an incoming ray meets no riser: an R path reflects off a face tilted by
+        // tau, so its exit has w_z = cos(gamma) sin(2 tau), gamma the angle of incidence in the
+        // cross-section (h = R sin gamma), and the lobe moves towards +z.
+        let cs = CrossSection::circle(20.0).unwrap();
+        let tau = 3.5f64.to_radians();
+        let optics = Optics {
+            tilt: tau,
+            ..Optics::smooth(1.55, [0.0; 3])
+        };
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);
+        let wi = DVec3::new(1.0, 0.0, 0.0);
+        let (mut r, mut face, mut total, n) = (0, 0, 0.0, 20_000);
+        for k in 0..n {
+            let h = 10.0 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
+            let (end, loss) = trace(&cs, &optics, wi, h, || rng.random());
+            assert_eq!(loss, [0.0; 3]);
+            if let PathEnd::Exit {
+                wo,
+                weight,
+                internal,
+            } = end
+            {
+                total += weight[0];
+                if internal == 0 {
+                    // One face reflection, unless the reflected ray meets the next riser (a
+                    // reflection close to the riser's foot) or the path passes through the
+                    // scale and out again.
+                    let cos_g = (1.0 - (h / 10.0) * (h / 10.0)).sqrt();
+                    if (wo.z - cos_g * (2.0 * tau).sin()).abs() < 1e-9 {
+                        face += 1;
+                    }
+                    r += 1;
+                }
+            }
+        }
+        assert!(
+            r > 500 && (total / n as f64 - 1.0).abs() < 1e-3,
+            "{r} R paths, {total}"
+        );
+        assert!(
+            face as f64 > 0.97 * r as f64,
+            "{face} of {r} R paths off one face"
+        );
     }
 }

@@ -53,32 +53,23 @@ fn white_furnace_for_every_preset_smooth_rough_and_scattering() {
             let a = check::albedo_mean_per_cell(&t);
             let mean = a.iter().sum::<f64>() / a.len() as f64;
             let total = mean + r.microfacet_loss + r.energy_lost + r.missed;
-            // Without absorption a weight only changes through G1 (counted) or roulette, which
-            // never fires on weights near 1: the sum is exact up to f32 rounding.
+            // Without absorption a weight never changes (roulette never fires on weights near
+            // 1): the sum is exact up to f32 rounding.
             assert!(
                 (total - 1.0).abs() < 1e-5,
                 "{} {variant}: albedo {mean} + {r:?} = {total}",
                 fiber.name
             );
+            // Rough interfaces walk the microsurface and wool's scales are walked explicitly:
+            // nothing is masked away, every cell keeps its energy.
             let worst = a.iter().cloned().fold(f64::INFINITY, f64::min);
-            // Single-scattering microfacets and scales lose energy, most at grazing incidence
-            // (wool's scales near the axis: up to half, see docs/simulate.md).
-            let floor = if optics.alpha == 0.0 && optics.tilt == 0.0 {
-                0.99
-            } else if optics.tilt == 0.0 {
-                0.6
-            } else {
-                0.35
-            };
             assert!(
-                worst > floor && a.iter().all(|v| *v < 1.0 + 1e-5),
+                worst > 0.99 && a.iter().all(|v| *v < 1.0 + 1e-5),
                 "{} {variant}: albedo per cell in [{worst}, ..]",
                 fiber.name
             );
+            assert!(r.microfacet_loss < 1e-3, "{} {variant}: {r:?}", fiber.name);
             assert!(r.energy_lost < 1e-3, "{} {variant}: {r:?}", fiber.name);
-            if optics.alpha == 0.0 && optics.tilt == 0.0 {
-                assert_eq!(r.microfacet_loss, 0.0);
-            }
             eprintln!(
                 "{:22} {variant:18} albedo {mean:.4} microfacet_loss {:.4} lost {:.1e} {:.2} Mpaths/s",
                 fiber.name,
