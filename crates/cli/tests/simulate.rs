@@ -93,8 +93,12 @@ fn shards_merge_into_the_whole_run() {
         assert_eq!(v["kind"], "shard");
         shards.push(s);
     }
-    // A shard is not a table.
+    // A shard is not a table, but `info` describes it.
     expect_input_error(&filum(&["check", &shards[0]]), "filum merge");
+    let i = json(&filum(&["info", &shards[1], "--json"]));
+    assert_eq!(i["kind"], "shard");
+    assert_eq!(i["cells"], serde_json::json!([24, 48]));
+    assert_eq!(i["total_cells"], 72);
     let merged = p("merged");
     let mut args = vec!["merge", "-o", merged.as_str(), "--json"];
     args.extend(shards.iter().rev().map(|s| s.as_str()));

@@ -79,7 +79,7 @@ impl EdgeGrid {
         let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
         let pad = 1e-6 * size;
         let lo = [lo[0] - pad, lo[1] - pad];
-        let n = ((1.0 * (edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
+        let n = (((edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
         let cell = (size + 2.0 * pad) / n as f64;
         let (nx, ny) = (n, n);
         let mut cells = vec![Vec::new(); nx * ny];

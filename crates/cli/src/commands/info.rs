@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// Arguments of `filum info`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A table or model file.
+    /// A table, model or shard file.
     pub file: PathBuf,
     /// Print one JSON object with every figure on stdout.
     #[arg(long)]
@@ -17,8 +17,10 @@ pub struct Args {
 
 /// The figures of `filum info` for one file (a table or a model).
 pub fn info(path: &std::path::Path) -> Result<serde_json::Value> {
-    if file::detect(path)? == file::FileKind::GmmModel {
-        return model_info(path);
+    match file::detect(path)? {
+        file::FileKind::GmmModel => return model_info(path),
+        file::FileKind::Shard => return shard_info(path),
+        _ => {}
     }
     let t = file::open_table_checked(path)?;
     let m = t.meta();
@@ -78,11 +80,42 @@ fn model_info(path: &std::path::Path) -> Result<serde_json::Value> {
     }))
 }
 
+/// The figures of a simulation shard: its cells, its run, its report sums.
+fn shard_info(path: &std::path::Path) -> Result<serde_json::Value> {
+    let (meta, part) = filum_simulate::shard::read_shard(path)?;
+    let g = meta.validate().map_err(filum_core::Error::input)?;
+    let report = part.sums.report(part.cells.len());
+    Ok(serde_json::json!({
+        "file": path,
+        "kind": "shard",
+        "res_deg": g.res_deg(),
+        "cells": [part.cells.start, part.cells.end],
+        "total_cells": g.cells(),
+        "bytes": file_bytes(path)?,
+        "report": report,
+        "metadata": meta,
+    }))
+}
+
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {
     let v = info(&a.file)?;
     if a.json {
         print_json(&v);
+        return Ok(());
+    }
+    if v["kind"] == "shard" {
+        println!(
+            "{}: shard of a simulation, incoming cells {}..{} of {} ({} fiber at {} deg, seed {}); \
+             join every shard with `filum merge`",
+            a.file.display(),
+            v["cells"][0],
+            v["cells"][1],
+            v["total_cells"],
+            v["metadata"]["source"]["model"],
+            v["res_deg"],
+            v["metadata"]["seed"]
+        );
         return Ok(());
     }
     if v["kind"] == "model" {
