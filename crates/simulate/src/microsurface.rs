@@ -35,35 +35,34 @@ fn lambda(w: DVec3, alpha: f64) -> f64 {
     0.5 * (-1.0 + z.signum() * (1.0 + alpha * alpha * t2).sqrt())
 }
 
-fn c1(h: f64) -> f64 {
-    (0.5 * (h + 1.0)).clamp(0.0, 1.0)
-}
-
-fn inv_c1(u: f64) -> f64 {
-    (2.0 * u - 1.0).clamp(-1.0, 1.0)
-}
-
-/// The height of the next intersection of a ray at height `h` travelling along `w` (upper
-/// side), or None when it leaves the microsurface. From `P(no hit above h') = (C1(h')/C1(h))^
-/// Lambda(w)` for a rising ray, and certain intersection for a falling one.
-fn next_height(w: DVec3, h: f64, alpha: f64, u: f64) -> Option<f64> {
+/// The next intersection of a ray travelling along `w` (upper side) from the height whose
+/// `ln C1` is `lc`: `ln C1` of the new height, or None when the ray leaves. Smith's masking at
+/// height h is `G1(w, h) = C1(h)^Lambda(w)`: a rising ray escapes when `u > 1 - G1`, i.e.
+/// `ln(1 - u) < Lambda lc`; otherwise, and always for a falling ray, the next height solves
+/// `(C1(h) / C1(h'))^Lambda = 1 - u`: `lc' = lc - ln(1 - u) / Lambda`. Carrying `ln C1` makes a
+/// step cost one logarithm (the direct form costs two powers).
+fn next_log_c1(w: DVec3, lc: f64, alpha: f64, u: f64) -> Option<f64> {
     if w.z > 0.9999 {
         return None;
     }
     if w.z < -0.9999 {
-        return Some(inv_c1(u * c1(h)));
+        return Some(lc + u.ln());
     }
     if w.z.abs() < 1e-4 {
-        return Some(h);
+        return Some(lc);
     }
     let lam = lambda(w, alpha);
-    if w.z > 0.0 {
-        let g1 = c1(h).powf(lam);
-        if u > 1.0 - g1 {
-            return None;
-        }
+    let l = (1.0 - u).ln();
+    if w.z > 0.0 && l < lam * lc {
+        return None;
     }
-    Some(inv_c1(c1(h) / (1.0 - u).powf(1.0 / lam)))
+    Some((lc - l / lam).min(0.0))
+}
+
+/// `ln C1(-h)` from `ln C1(h)`: the same height seen from the other side,
+/// `C1(-h) = 1 - C1(h)`.
+fn flip_log_c1(lc: f64) -> f64 {
+    (-lc.exp_m1()).ln()
 }
 
 /// A visible GGX normal for the direction `v` (pointing away from the surface; it may lie
@@ -87,18 +86,15 @@ pub fn sample_visible_normal(v: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
 pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Option<(DVec3, bool)> {
     // `eta`: index below the surface over index above.
     let mut w = -wi;
-    // Start above every microfacet.
-    let mut h = 1.0 + inv_c1(0.999);
+    // ln C1 of the height, in the frame of the current side; 0: above every microfacet.
+    let mut lc = 0.0f64;
     let mut upper = true;
     for _ in 0..MAX_ORDER {
-        let next = if upper {
-            next_height(w, h, alpha, u())
-        } else {
-            next_height(-w, -h, alpha, u()).map(|x| -x)
-        };
-        match next {
+        // On the lower side the walk sees the mirrored microsurface: direction -w.
+        let ws = if upper { w } else { -w };
+        match next_log_c1(ws, lc, alpha, u()) {
             None => return Some((w, upper)),
-            Some(x) => h = x,
+            Some(x) => lc = x,
         }
         // Scatter: `o` points back along the ray, away from the microfacet.
         let o = -w;
@@ -123,6 +119,7 @@ pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Opti
                 let ct = (1.0 - sin2).sqrt();
                 w = ((e * cos - ct) * m - e * o).normalize();
                 upper = !upper;
+                lc = flip_log_c1(lc);
             }
         }
     }
@@ -133,6 +130,110 @@ pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Opti
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    fn c1(h: f64) -> f64 {
+        (0.5 * (h + 1.0)).clamp(0.0, 1.0)
+    }
+
+    fn inv_c1(u: f64) -> f64 {
+        (2.0 * u - 1.0).clamp(-1.0, 1.0)
+    }
+
+    /// The height of the next intersection of a ray at height `h` travelling along `w` (upper
+    /// side), or None when it leaves the microsurface. From `P(no hit above h') = (C1(h')/C1(h))^
+    /// Lambda(w)` for a rising ray, and certain intersection for a falling one.
+    fn next_height(w: DVec3, h: f64, alpha: f64, u: f64) -> Option<f64> {
+        if w.z > 0.9999 {
+            return None;
+        }
+        if w.z < -0.9999 {
+            return Some(inv_c1(u * c1(h)));
+        }
+        if w.z.abs() < 1e-4 {
+            return Some(h);
+        }
+        let lam = lambda(w, alpha);
+        if w.z > 0.0 {
+            let g1 = c1(h).powf(lam);
+            if u > 1.0 - g1 {
+                return None;
+            }
+        }
+        Some(inv_c1(c1(h) / (1.0 - u).powf(1.0 / lam)))
+    }
+
+    /// The walk with heights in the direct form of Heitz et al.'s paper (two powers a step),
+    /// the same uniforms in the same order: the reference for the log form.
+    fn walk_reference(
+        wi: DVec3,
+        alpha: f64,
+        eta: f64,
+        mut u: impl FnMut() -> f64,
+    ) -> Option<(DVec3, bool)> {
+        let mut w = -wi;
+        let mut h = 1.0 + inv_c1(0.999);
+        let mut upper = true;
+        for _ in 0..MAX_ORDER {
+            let next = if upper {
+                next_height(w, h, alpha, u())
+            } else {
+                next_height(-w, -h, alpha, u()).map(|x| -x)
+            };
+            match next {
+                None => return Some((w, upper)),
+                Some(x) => h = x,
+            }
+            let o = -w;
+            let m = if upper {
+                sample_visible_normal(o, alpha, u(), u())
+            } else {
+                -sample_visible_normal(-o, alpha, u(), u())
+            };
+            let cos = o.dot(m);
+            let ratio = if upper { eta } else { 1.0 / eta };
+            let f = fresnel_dielectric(cos.clamp(0.0, 1.0), ratio);
+            if u() < f {
+                w = 2.0 * cos * m - o;
+            } else {
+                let e = 1.0 / ratio;
+                let sin2 = e * e * (1.0 - cos * cos);
+                if sin2 >= 1.0 {
+                    w = 2.0 * cos * m - o;
+                } else {
+                    let ct = (1.0 - sin2).sqrt();
+                    w = ((e * cos - ct) * m - e * o).normalize();
+                    upper = !upper;
+                }
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn the_log_form_walks_like_the_direct_form() {
+        // Same uniforms: the same outcome walk by walk, up to rounding at a decision.
+        for alpha in [0.1, 0.6] {
+            for cz in [0.8f64, 0.1] {
+                let wi = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
+                let (mut same, n) = (0, 20_000);
+                for k in 0..n {
+                    let mut r1 = rand_pcg::Pcg64Mcg::seed_from_u64(k);
+                    let mut r2 = rand_pcg::Pcg64Mcg::seed_from_u64(k);
+                    let a = walk(wi, alpha, 1.5, || r1.random());
+                    let b = walk_reference(wi, alpha, 1.5, || r2.random());
+                    if let (Some((wa, ua)), Some((wb, ub))) = (a, b) {
+                        if ua == ub && (wa - wb).length() < 1e-9 {
+                            same += 1;
+                        }
+                    }
+                }
+                assert!(
+                    same as f64 > 0.999 * n as f64,
+                    "alpha {alpha}, cos {cz}: {same}/{n}"
+                );
+            }
+        }
+    }
 
     /// The GGX normal distribution D(m) for alpha.
     fn d_ggx(m: DVec3, alpha: f64) -> f64 {
