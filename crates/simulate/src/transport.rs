@@ -537,21 +537,30 @@ mod tests {
     /// Exact smooth-cylinder energies of R and TT at incidence t_i (Bravais' law, Fresnel,
     /// Beer-Lambert), integrated over the offset h by the midpoint rule.
     fn exact_r_tt(t_i: f64, eta: f64, sigma: f64, radius: f64) -> (f64, f64) {
+        let (r, tt, _) = exact_lobes(t_i, eta, sigma, radius);
+        (r, tt)
+    }
+
+    /// R, TT and TRT: per offset `F`, `(1 - F)^2 T` and `(1 - F)^2 F T^2` (the internal
+    /// Fresnel factor equals the external one on a circle), integrated over h.
+    fn exact_lobes(t_i: f64, eta: f64, sigma: f64, radius: f64) -> (f64, f64, f64) {
         let n = 20000;
         let (st, ct) = (t_i.sin(), t_i.cos());
         let eta_p = (eta * eta - ct * ct).sqrt() / st;
         let sin_tt = (1.0 - ct * ct / (eta * eta)).sqrt();
-        let (mut r, mut tt) = (0.0, 0.0);
+        let (mut r, mut tt, mut trt) = (0.0, 0.0, 0.0);
         for k in 0..n {
             let x = -1.0 + (2.0 * k as f64 + 1.0) / n as f64; // h / R
             let g = x.asin();
             let f = fresnel_dielectric(st * g.cos(), eta);
             let gt = (x / eta_p).asin();
             let len = 2.0 * radius * gt.cos() / sin_tt;
+            let t = (-sigma * len).exp();
             r += f / n as f64;
-            tt += (1.0 - f) * (1.0 - f) * (-sigma * len).exp() / n as f64;
+            tt += (1.0 - f) * (1.0 - f) * t / n as f64;
+            trt += (1.0 - f) * (1.0 - f) * f * t * t / n as f64;
         }
-        (r, tt)
+        (r, tt, trt)
     }
 
     #[test]
@@ -588,17 +597,18 @@ mod tests {
 
     #[test]
     fn smooth_circle_matches_the_exact_solution_lobe_by_lobe() {
-        let cs = circle();
+        // An exact circle; sigma_a 0, s, 2s: the doubling shows Beer-Lambert lobe by lobe.
+        let cs = CrossSection::circle(20.0).unwrap();
         let optics = Optics {
             roulette: false,
-            ..Optics::smooth(1.55, [0.0, 0.02, 0.08])
+            ..Optics::smooth(1.55, [0.0, 0.03, 0.06])
         };
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
         for t_deg in [30.0f64, 60.0, 90.0] {
             let t = t_deg.to_radians();
             let wi = DVec3::new(t.sin(), 0.0, t.cos());
             let n = 40_000;
-            let (mut r, mut tt, mut total, mut lost) = (0.0, [0.0; 3], 0.0, 0.0);
+            let (mut r, mut tt, mut trt, mut total, mut lost) = (0.0, [0.0; 3], [0.0; 3], 0.0, 0.0);
             for k in 0..n {
                 let h = 10.0 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
                 match trace(&cs, &optics, wi, h, || rng.random()).0 {
@@ -613,9 +623,12 @@ mod tests {
                         if internal == 0 {
                             r += weight[0] / n as f64;
                         }
-                        if internal == 1 {
-                            for c in 0..3 {
+                        for c in 0..3 {
+                            if internal == 1 {
                                 tt[c] += weight[c] / n as f64;
+                            }
+                            if internal == 2 {
+                                trt[c] += weight[c] / n as f64;
                             }
                         }
                     }
@@ -629,15 +642,20 @@ mod tests {
             }
             // White furnace in the unabsorbed channel: everything leaves or is counted lost.
             assert!(((total + lost) / n as f64 - 1.0).abs() < 1e-12);
-            let (er, _) = exact_r_tt(t, 1.55, 0.0, 10.0);
-            // Tolerance: Monte Carlo noise (about 1.5e-3 here) plus the 1024-gon's facets.
+            let (er, _, _) = exact_lobes(t, 1.55, 0.0, 10.0);
+            // Tolerance: Monte Carlo noise (R about 1.5e-3, TT about 2.5e-3, TRT about 1e-3).
             assert!((r - er).abs() < 5e-3, "t_i {t_deg}: R {r} vs exact {er}");
             for c in 0..3 {
-                let (_, ett) = exact_r_tt(t, 1.55, optics.sigma_a[c], 10.0);
+                let (_, ett, etrt) = exact_lobes(t, 1.55, optics.sigma_a[c], 10.0);
                 assert!(
                     (tt[c] - ett).abs() < 6e-3,
                     "t_i {t_deg}, channel {c}: TT {} vs exact {ett}",
                     tt[c]
+                );
+                assert!(
+                    (trt[c] - etrt).abs() < 3e-3,
+                    "t_i {t_deg}, channel {c}: TRT {} vs exact {etrt}",
+                    trt[c]
                 );
             }
         }
