@@ -54,10 +54,21 @@ struct EdgeGrid {
     cell: f64,
     nx: usize,
     ny: usize,
-    /// Per cell, indices into `edges`.
-    cells: Vec<Vec<u32>>,
-    /// Edge start, end, boundary index.
-    edges: Vec<(P2, P2, usize)>,
+    /// Cell c's edges are `items[starts[c]..starts[c + 1]]` (flat, one allocation).
+    starts: Vec<u32>,
+    items: Vec<u32>,
+    edges: Vec<Edge>,
+}
+
+/// One polygon edge, prepared for the intersection test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Edge {
+    p: P2,
+    /// q - p.
+    e: P2,
+    /// Unit normal out of the material.
+    normal: P2,
+    boundary: usize,
 }
 
 impl EdgeGrid {
@@ -92,12 +103,42 @@ impl EdgeGrid {
                 }
             }
         }
+        let mut starts = Vec::with_capacity(cells.len() + 1);
+        let mut items = Vec::new();
+        for c in &cells {
+            starts.push(items.len() as u32);
+            items.extend_from_slice(c);
+        }
+        starts.push(items.len() as u32);
+        let edges = edges
+            .into_iter()
+            .map(|(p, q, b)| {
+                let e = sub(q, p);
+                let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+                // Counter-clockwise outline: the outward normal is the edge turned right; a
+                // hole's material lies outside it, so its out-of-material normal points into
+                // the hole.
+                let right = [e[1] / len, -e[0] / len];
+                let normal = if b == 0 {
+                    right
+                } else {
+                    [-right[0], -right[1]]
+                };
+                Edge {
+                    p,
+                    e,
+                    normal,
+                    boundary: b,
+                }
+            })
+            .collect();
         EdgeGrid {
             lo,
             cell,
             nx,
             ny,
-            cells,
+            starts,
+            items,
             edges,
         }
     }
@@ -407,19 +448,38 @@ impl CrossSection {
             g.cell / dir[0].abs().max(1e-300),
             g.cell / dir[1].abs().max(1e-300),
         ];
-        let mut best: Option<Hit> = None;
+        let (mut best_t, mut best_e) = (f64::INFINITY, usize::MAX);
+        let found = |t: f64, e: usize| {
+            (e != usize::MAX).then(|| {
+                let ed = &g.edges[e];
+                Hit {
+                    t,
+                    normal: ed.normal,
+                    boundary: ed.boundary,
+                }
+            })
+        };
         loop {
-            for &e in &g.cells[iy as usize * g.nx + ix as usize] {
-                let (p, q, b) = g.edges[e as usize];
-                if let Some(h) = edge_hit(o, dir, t_min, p, q, b) {
-                    if best.is_none_or(|x| h.t < x.t) {
-                        best = Some(h);
-                    }
+            let c = iy as usize * g.nx + ix as usize;
+            for &i in &g.items[g.starts[c] as usize..g.starts[c + 1] as usize] {
+                let ed = &g.edges[i as usize];
+                let den = cross(dir, ed.e);
+                if den.abs() < 1e-300 {
+                    continue;
+                }
+                // One division per edge: t along the ray, s along the edge.
+                let inv = 1.0 / den;
+                let w = sub(ed.p, o);
+                let t = cross(w, ed.e) * inv;
+                let s = cross(w, dir) * inv;
+                if t > t_min && t < best_t && (0.0..=1.0).contains(&s) {
+                    best_t = t;
+                    best_e = i as usize;
                 }
             }
             let t_exit = tx.min(ty);
-            if best.is_some_and(|h| h.t <= t_exit) || t_exit > t1 {
-                return best;
+            if best_t <= t_exit || t_exit > t1 {
+                return found(best_t, best_e);
             }
             if tx < ty {
                 ix += step[0];
@@ -429,7 +489,7 @@ impl CrossSection {
                 ty += delta[1];
             }
             if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
-                return best;
+                return found(best_t, best_e);
             }
         }
     }
