@@ -4,9 +4,11 @@
 //! onto the cross-section plane is a 2D ray, so intersections are 2D problems and 3D lengths
 //! are 2D lengths divided by `sin t` of the current direction. At each interface (a dielectric
 //! step between the fiber's index `eta` and air, the outer boundary or a lumen's) the 3D
-//! direction is reflected or refracted by Snell's law about the 3D normal `(n_xy, 0)` (or a
-//! microfacet normal about it), choosing reflection with the unpolarised Fresnel probability
-//! (total internal reflection: always), so a path's weight never grows. Inside the material
+//! direction is reflected or refracted by Snell's law about the 3D normal `(n_xy, 0)`,
+//! choosing reflection with the unpolarised Fresnel probability (total internal reflection:
+//! always), so a path's weight never grows. Rough interfaces scatter by the random walk on
+//! their microsurface ([`crate::microsurface`]); wool's cuticle scales are walked explicitly on
+//! a sawtooth profile (`scales_walk`). Inside the material
 //! the weight is multiplied by the Beer-Lambert transmittance `exp(-sigma_a L)` per channel,
 //! and an optional scattering medium (delustering particles) redirects it after exponential
 //! free flights with a Henyey-Greenstein phase function. Russian roulette ends faint paths
