@@ -80,6 +80,39 @@ pub fn sample_visible_normal(v: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
     DVec3::new(alpha * h.x, alpha * h.y, h.z.max(1e-12)).normalize()
 }
 
+/// One step of the walk at an intersection: a visible microfacet for the ray travelling
+/// along `w` on the `upper` (or lower) side, then Fresnel's choice about it. Returns the new
+/// direction and whether it crossed to the other side. `eta`: index below over index above.
+fn scatter_on_facet(
+    w: DVec3,
+    upper: bool,
+    alpha: f64,
+    eta: f64,
+    u: &mut impl FnMut() -> f64,
+) -> (DVec3, bool) {
+    // `o` points back along the ray, away from the microfacet.
+    let o = -w;
+    let m = if upper {
+        sample_visible_normal(o, alpha, u(), u())
+    } else {
+        -sample_visible_normal(-o, alpha, u(), u())
+    };
+    let cos = o.dot(m);
+    // Index of the far side over the near side for Fresnel.
+    let ratio = if upper { eta } else { 1.0 / eta };
+    let f = fresnel_dielectric(cos.clamp(0.0, 1.0), ratio);
+    if u() >= f {
+        // Snell about m: relative index near / far.
+        let e = 1.0 / ratio;
+        let sin2 = e * e * (1.0 - cos * cos);
+        if sin2 < 1.0 {
+            let ct = (1.0 - sin2).sqrt();
+            return (((e * cos - ct) * m - e * o).normalize(), true);
+        }
+    }
+    (2.0 * cos * m - o, false)
+}
+
 /// The outcome of a walk: the direction it leaves along (local frame), and whether it left
 /// on the upper side (a reflection) or the lower one (a transmission); None after
 /// [`MAX_ORDER`] steps.
@@ -96,31 +129,11 @@ pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Opti
             None => return Some((w, upper)),
             Some(x) => lc = x,
         }
-        // Scatter: `o` points back along the ray, away from the microfacet.
-        let o = -w;
-        let m = if upper {
-            sample_visible_normal(o, alpha, u(), u())
-        } else {
-            -sample_visible_normal(-o, alpha, u(), u())
-        };
-        let cos = o.dot(m);
-        // Index of the far side over the near side for Fresnel.
-        let ratio = if upper { eta } else { 1.0 / eta };
-        let f = fresnel_dielectric(cos.clamp(0.0, 1.0), ratio);
-        if u() < f {
-            w = 2.0 * cos * m - o;
-        } else {
-            // Snell about m: relative index near / far.
-            let e = 1.0 / ratio;
-            let sin2 = e * e * (1.0 - cos * cos);
-            if sin2 >= 1.0 {
-                w = 2.0 * cos * m - o;
-            } else {
-                let ct = (1.0 - sin2).sqrt();
-                w = ((e * cos - ct) * m - e * o).normalize();
-                upper = !upper;
-                lc = flip_log_c1(lc);
-            }
+        let crossed;
+        (w, crossed) = scatter_on_facet(w, upper, alpha, eta, &mut u);
+        if crossed {
+            upper = !upper;
+            lc = flip_log_c1(lc);
         }
     }
     None
@@ -183,28 +196,9 @@ mod tests {
                 None => return Some((w, upper)),
                 Some(x) => h = x,
             }
-            let o = -w;
-            let m = if upper {
-                sample_visible_normal(o, alpha, u(), u())
-            } else {
-                -sample_visible_normal(-o, alpha, u(), u())
-            };
-            let cos = o.dot(m);
-            let ratio = if upper { eta } else { 1.0 / eta };
-            let f = fresnel_dielectric(cos.clamp(0.0, 1.0), ratio);
-            if u() < f {
-                w = 2.0 * cos * m - o;
-            } else {
-                let e = 1.0 / ratio;
-                let sin2 = e * e * (1.0 - cos * cos);
-                if sin2 >= 1.0 {
-                    w = 2.0 * cos * m - o;
-                } else {
-                    let ct = (1.0 - sin2).sqrt();
-                    w = ((e * cos - ct) * m - e * o).normalize();
-                    upper = !upper;
-                }
-            }
+            let crossed;
+            (w, crossed) = scatter_on_facet(w, upper, alpha, eta, &mut u);
+            upper ^= crossed;
         }
         None
     }
