@@ -114,20 +114,10 @@ impl EdgeGrid {
             .into_iter()
             .map(|(p, q, b)| {
                 let e = sub(q, p);
-                let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
-                // Counter-clockwise outline: the outward normal is the edge turned right; a
-                // hole's material lies outside it, so its out-of-material normal points into
-                // the hole.
-                let right = [e[1] / len, -e[0] / len];
-                let normal = if b == 0 {
-                    right
-                } else {
-                    [-right[0], -right[1]]
-                };
                 Edge {
                     p,
                     e,
-                    normal,
+                    normal: edge_normal(e, b),
                     boundary: b,
                 }
             })
@@ -578,6 +568,19 @@ fn is_convex(o: &Outline) -> bool {
     })
 }
 
+/// The unit normal out of the material of edge vector `e` on boundary `b`: a
+/// counter-clockwise outline's outward normal is the edge turned right; a hole's material lies
+/// outside it, so its out-of-material normal points into the hole.
+fn edge_normal(e: P2, b: usize) -> P2 {
+    let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+    let right = [e[1] / len, -e[0] / len];
+    if b == 0 {
+        right
+    } else {
+        [-right[0], -right[1]]
+    }
+}
+
 /// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
 #[inline]
 fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
@@ -590,18 +593,9 @@ fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
     let t = cross(w, e) / den;
     let s = cross(w, dir) / den;
     if t > t_min && (0.0..=1.0).contains(&s) {
-        let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
-        // Counter-clockwise outline: the outward normal is the edge turned right; a hole's
-        // material lies outside it, so its out-of-material normal points into the hole.
-        let right = [e[1] / len, -e[0] / len];
-        let normal = if b == 0 {
-            right
-        } else {
-            [-right[0], -right[1]]
-        };
         Some(Hit {
             t,
-            normal,
+            normal: edge_normal(e, b),
             boundary: b,
         })
     } else {
