@@ -9,8 +9,9 @@
 //! the [`CrossSection`] and [`Optics`] the transport uses, with the depth of shade applied as
 //! CONVENTIONS.md says: `sigma_a = sigma_a_fiber + DoS * epsilon_dye`.
 //!
-//! Birefringence is not modelled: each preset uses the isotropic mean `(n_par + 2 n_perp) / 3`
-//! of its two indices and says so. Only GGX microfacets are offered (its visible normals have a
+//! Birefringence is optional (`optics.birefringence = [n_par, n_perp]`, a two-polarisation
+//! model, see [`crate::transport::Optics::material_index`]); the presets use the isotropic
+//! mean `(n_par + 2 n_perp) / 3` of their two indices and show the option commented out. Only GGX microfacets are offered (its visible normals have a
 //! closed-form sampler; Beckmann's do not).
 
 use crate::cross_section::{shapes, CrossSection, Outline, P2};
@@ -126,6 +127,11 @@ pub struct OpticsSpec {
     /// The undyed fiber's absorption per channel, 1/um.
     #[serde(default)]
     pub sigma_a: [f64; 3],
+    /// Optional uniaxial birefringence `[n_parallel, n_perpendicular]` (optic axis along the
+    /// fiber), replacing `eta` in the transport: each path is ordinary or extraordinary
+    /// ([`crate::transport::Optics::material_index`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub birefringence: Option<[f64; 2]>,
 }
 
 /// A dye: absorptivity per channel for 1 % owf, 1/um.
@@ -436,6 +442,15 @@ impl Fiber {
             )));
         }
         non_negative(&o.sigma_a, "optics.sigma_a")?;
+        if let Some(b) = o.birefringence {
+            for (i, v) in b.iter().enumerate() {
+                if !(v.is_finite() && *v > 1.0 && *v < 4.0) {
+                    return Err(Error::input(format!(
+                        "optics.birefringence[{i}] = {v}: an index must be in (1, 4)"
+                    )));
+                }
+            }
+        }
         if !(dos.is_finite() && dos >= 0.0) {
             return Err(Error::input(format!(
                 "--dos {dos}: the depth of shade is a concentration in % owf, >= 0"
@@ -492,6 +507,7 @@ impl Fiber {
                 max_events: self.transport.max_events,
                 roulette: true,
                 multiple_scattering: self.transport.microsurface == MicrosurfaceKind::Multiple,
+                birefringence: o.birefringence.map(|b| (b[0], b[1])),
             },
         ))
     }
@@ -555,6 +571,10 @@ mod tests {
             "{BASE}[optics]\neta = 1.5\nsigma_a = [0, -1, 0]\n"
         ));
         assert!(e.contains("optics.sigma_a[1] = -1"), "{e}");
+        let e = err(&format!(
+            "{BASE}[optics]\neta = 1.5\nbirefringence = [1.7, 0.9]\n"
+        ));
+        assert!(e.contains("optics.birefringence[1] = 0.9"), "{e}");
         let e = err(&format!("{BASE}[optics]\neta = 1.5\ncolour = 3\n"));
         assert!(e.contains("unknown field") && e.contains("colour"), "{e}");
         let e = err(&format!(

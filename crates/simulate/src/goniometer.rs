@@ -697,4 +697,25 @@ mod tests {
         );
         assert!(r.microfacet_loss < 1e-3, "{r:?}");
     }
+
+    #[test]
+    fn birefringent_fibers_conserve_energy_and_keep_their_symmetries() {
+        let grid = Grid::from_res_deg(20.0).unwrap();
+        let cs = CrossSection::new(shapes::ellipse(18.0, 14.0, 128), vec![]).unwrap();
+        let o = Optics {
+            birefringence: Some((1.725, 1.537)),
+            alpha: 0.05,
+            ..optics(0.0)
+        };
+        let (t, r) = simulate(&cs, &o, grid, 4000, 8, source(), &|_| {}).unwrap();
+        let a = check::albedo_mean_per_cell(&t);
+        assert!(a.iter().all(|v| (v - 1.0).abs() < 1e-3), "{r:?}");
+        let noise = r.split_half_nrmse;
+        let (m, rec) = (check::mirror_nrmse(&t), check::reciprocity_nrmse(&t));
+        eprintln!("birefringent: noise {noise:.4}, reciprocity {rec:.4}, mirror {m:.4}");
+        assert!(
+            m < 1.5 * noise && rec < 1.5 * noise,
+            "noise {noise}, mirror {m}, rec {rec}"
+        );
+    }
 }

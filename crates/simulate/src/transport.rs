@@ -108,6 +108,9 @@ pub struct Optics {
     /// Rough interfaces scatter by the random walk on the microsurface (Heitz et al. 2016),
     /// which conserves energy; false: single scattering, whose loss is counted.
     pub multiple_scattering: bool,
+    /// Uniaxial birefringence with the optic axis along the fiber: `(n_parallel,
+    /// n_perpendicular)`, replacing `eta` in the transport (see [`Optics::material_index`]).
+    pub birefringence: Option<(f64, f64)>,
 }
 
 impl Optics {
@@ -122,6 +125,30 @@ impl Optics {
             max_events: 1000,
             roulette: true,
             multiple_scattering: true,
+            birefringence: None,
+        }
+    }
+
+    /// The material's index for a path travelling along `d` inside it, or (`entering`)
+    /// arriving along `d` from air. Birefringent fibers (optic axis z): a path is ordinary or
+    /// extraordinary for its whole life (drawn 50/50 at its start; the exchange between the two
+    /// at interfaces is not modelled, and Fresnel is the unpolarised average). The ordinary
+    /// index is `n_perp`; the extraordinary one depends on the angle to the axis,
+    /// `1 / n^2 = cos^2 / n_perp^2 + sin^2 / n_par^2`. Entering from air the wave's axial
+    /// component `k_z = d_z` is kept (z lies in every interface of an extruded fiber), which
+    /// gives the refracted index in closed form: `n^2 = n_par^2 + d_z^2 (1 - n_par^2 / n_perp^2)`.
+    pub fn material_index(&self, extraordinary: bool, d: DVec3, entering: bool) -> f64 {
+        match self.birefringence {
+            None => self.eta,
+            Some((_, n_perp)) if !extraordinary => n_perp,
+            Some((n_par, n_perp)) => {
+                let z2 = d.z * d.z;
+                if entering {
+                    (n_par * n_par + z2 * (1.0 - n_par * n_par / (n_perp * n_perp))).sqrt()
+                } else {
+                    1.0 / (z2 / (n_perp * n_perp) + (1.0 - z2) / (n_par * n_par)).sqrt()
+                }
+            }
         }
     }
 }
@@ -220,6 +247,7 @@ fn trace_inner(
     let mut started = false;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
+    let extraordinary = optics.birefringence.is_some() && u() < 0.5;
     for _ in 0..optics.max_events {
         let s = (d.x * d.x + d.y * d.y).sqrt();
         let dir2: P2 = if s > 0.0 {
@@ -272,10 +300,23 @@ fn trace_inner(
         let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
         let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
         let n_geo = sign * n_out;
-        let eta_rel = if inside { optics.eta } else { 1.0 / optics.eta };
+        let eta_rel = if inside {
+            optics.material_index(extraordinary, d, false)
+        } else {
+            1.0 / optics.material_index(extraordinary, d, true)
+        };
         let scattered = if hit.boundary == 0 && optics.tilt != 0.0 {
             // Cuticle scales: an explicit walk on the sawtooth profile (see `scales_walk`).
-            scales_walk(d, n_out, inside, optics, u, &mut weight, mf_loss)
+            scales_walk(
+                d,
+                n_out,
+                inside,
+                extraordinary,
+                optics,
+                u,
+                &mut weight,
+                mf_loss,
+            )
         } else {
             scatter(d, n_geo, eta_rel, optics, u, &mut weight, mf_loss)
         };
@@ -380,11 +421,13 @@ const MAX_SCALE_EVENTS: u32 = 64;
 /// mean normal is the plain one, so the scales cannot pump paths along the axis.
 ///
 /// `n_out`: the plain outward normal (horizontal); `inside`: whether the path arrives from
-/// within the fiber. Returns the new direction and whether it crossed the surface.
+/// within the fiber; `extraordinary`: its polarisation in a birefringent fiber. Returns the new direction and whether it crossed the surface.
+#[allow(clippy::too_many_arguments)]
 fn scales_walk(
     d: DVec3,
     n_out: DVec3,
     inside: bool,
+    extraordinary: bool,
     optics: &Optics,
     u: &mut impl FnMut() -> f64,
     weight: &mut [f64; 3],
@@ -417,9 +460,9 @@ fn scales_walk(
         last = Some((is_face, k));
         let m_air = if is_face { face } else { riser };
         let (n, eta_rel) = if above {
-            (m_air, 1.0 / optics.eta)
+            (m_air, 1.0 / optics.material_index(extraordinary, d, true))
         } else {
-            (-m_air, optics.eta)
+            (-m_air, optics.material_index(extraordinary, d, false))
         };
         let (nd, crosses) = scatter(d, n, eta_rel, optics, u, weight, mf_loss)?;
         d = nd;
@@ -708,5 +751,45 @@ mod tests {
             face as f64 > 0.97 * r as f64,
             "{face} of {r} R paths off one face"
         );
+    }
+
+    #[test]
+    fn birefringent_paths_stay_on_the_cone_and_keep_their_energy() {
+        // k_z is kept at every interface of an extruded fiber, for both polarisations: every
+        // exit lies on the specular cone. The extraordinary index follows the direction.
+        let cs = CrossSection::circle(15.0).unwrap();
+        let optics = Optics {
+            birefringence: Some((1.725, 1.537)),
+            roulette: false,
+            ..Optics::smooth(1.6, [0.0; 3])
+        };
+        let o = Optics { eta: 0.0, ..optics };
+        assert_eq!(o.material_index(false, DVec3::X, false), 1.537);
+        assert!((o.material_index(true, DVec3::X, false) - 1.725).abs() < 1e-12);
+        assert!((o.material_index(true, DVec3::Z, false) - 1.537).abs() < 1e-12);
+        // Entering at t_i = 60: the refracted index is the extraordinary index of the
+        // refracted direction, whose axial component is cos(t_i) / n.
+        let dz = 60f64.to_radians().cos();
+        let n = o.material_index(true, DVec3::new(0.0, 0.0, dz), true);
+        let inside = DVec3::new((1.0 - (dz / n).powi(2)).sqrt(), 0.0, dz / n);
+        assert!((o.material_index(true, inside, false) - n).abs() < 1e-12);
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(6);
+        for t_deg in [20.0f64, 60.0, 90.0] {
+            let t = t_deg.to_radians();
+            let wi = DVec3::new(t.sin(), 0.0, t.cos());
+            let (mut total, mut lost, n) = (0.0, 0.0, 20_000);
+            for k in 0..n {
+                let h = 7.5 * (-1.0 + (2.0 * k as f64 + 1.0) / n as f64);
+                match trace(&cs, &optics, wi, h, || rng.random()).0 {
+                    PathEnd::Exit { wo, weight, .. } => {
+                        assert!((wo.z + wi.z).abs() < 1e-9, "off the cone: {wo:?}");
+                        total += weight[0];
+                    }
+                    PathEnd::Lost { weight } => lost += weight[0],
+                    other => panic!("{other:?}"),
+                }
+            }
+            assert!(((total + lost) / n as f64 - 1.0).abs() < 1e-12);
+        }
     }
 }
