@@ -204,13 +204,10 @@ fn sample_hg(d: DVec3, g: f64, u1: f64, u2: f64) -> DVec3 {
 /// (um, across the width the fiber shows along the beam's azimuth, measured from the line
 /// through the origin). `u` supplies the uniforms.
 ///
-/// Rough interfaces (alpha > 0) are single-scattering GGX microfacets: a visible normal is
-/// sampled, reflection or refraction about it is chosen by Fresnel, and the weight is
-/// multiplied by the Smith masking `G1` of the new direction (the unbiased estimator of the
-/// single-scattering BSDF); the energy this removes, and that of paths a microfacet or a tilted
-/// scale sends to the wrong side of the geometric surface, is returned as the path's
-/// microfacet loss per channel, so that `albedo + microfacet_loss + lost = 1` for a lossless
-/// fiber.
+/// Also returns the path's microfacet loss per channel: the energy a rough interface keeps on
+/// its microsurface (a walk over its step limit; with `multiple_scattering` off, the masking
+/// `G1` of single scattering and its wrong-side directions) and that of walks on the scale
+/// profile that do not end, so that `albedo + microfacet_loss + lost = 1` for a lossless fiber.
 pub fn trace(
     cs: &CrossSection,
     optics: &Optics,
