@@ -69,10 +69,17 @@ struct Edge {
     /// Unit normal out of the material.
     normal: P2,
     boundary: usize,
+    /// On the convex hull of the outer outline.
+    on_hull: bool,
 }
 
 impl EdgeGrid {
-    fn new(boundaries: &[&Outline]) -> EdgeGrid {
+    /// `hull`: the outer outline's convex hull, counter-clockwise.
+    fn new(boundaries: &[&Outline], hull: &[P2]) -> EdgeGrid {
+        let key = |p: P2| (p[0].to_bits(), p[1].to_bits());
+        let hull_edges: std::collections::HashSet<_> = (0..hull.len())
+            .map(|k| (key(hull[k]), key(hull[(k + 1) % hull.len()])))
+            .collect();
         let edges: Vec<(P2, P2, usize)> = boundaries
             .iter()
             .enumerate()
@@ -118,6 +125,7 @@ impl EdgeGrid {
                     p,
                     e,
                     normal: edge_normal(e, b),
+                    on_hull: b == 0 && hull_edges.contains(&(key(p), key(q))),
                     boundary: b,
                 }
             })
@@ -143,6 +151,10 @@ pub struct Hit {
     pub normal: P2,
     /// Which boundary: 0 the outer one, i + 1 the inner one i.
     pub boundary: usize,
+    /// The edge lies on the outline's convex hull: a path leaving the material outwards here
+    /// is gone for good (no need to look for another crossing). Always false from
+    /// [`CrossSection::intersect_brute`].
+    pub final_exit: bool,
 }
 
 fn cross(a: P2, b: P2) -> f64 {
@@ -287,10 +299,13 @@ impl CrossSection {
                 }
             }
         }
-        let grid = EdgeGrid::new(&std::iter::once(&outer).chain(&inner).collect::<Vec<_>>());
         let convex = inner.is_empty() && is_convex(&outer);
         let d_ref = 2.0 * (outer.area().abs() / PI).sqrt();
         let hull = convex_hull(&outer.points);
+        let grid = EdgeGrid::new(
+            &std::iter::once(&outer).chain(&inner).collect::<Vec<_>>(),
+            &hull,
+        );
         let m = hull.len();
         // Outward normal of a counter-clockwise edge e = q - p: (e.y, -e.x).
         let raw: Vec<f64> = (0..m)
@@ -446,6 +461,7 @@ impl CrossSection {
                     t,
                     normal: ed.normal,
                     boundary: ed.boundary,
+                    final_exit: ed.on_hull,
                 }
             })
         };
@@ -529,6 +545,7 @@ fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
         t,
         normal: [p[0] / len, p[1] / len],
         boundary: 0,
+        final_exit: true,
     })
 }
 
@@ -597,6 +614,7 @@ fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
             t,
             normal: edge_normal(e, b),
             boundary: b,
+            final_exit: false,
         })
     } else {
         None
@@ -728,6 +746,23 @@ mod tests {
             }
         }
         assert_eq!(exact.extent([1.0, 0.0]), (-10.0, 10.0));
+        // Edges on the hull: all of a convex outline's, part of a kidney's, none of a hole's.
+        let on_hull = |cs: &CrossSection| {
+            let e = &cs.grid.edges;
+            (
+                e.iter().filter(|x| x.on_hull).count(),
+                e.iter().filter(|x| x.boundary == 0).count(),
+            )
+        };
+        let (h, n) = on_hull(&poly);
+        assert_eq!(h, n);
+        let kidney = CrossSection::new(
+            shapes::kidney(24.0, 14.0, 0.3, 256),
+            vec![shapes::ellipse(6.0, 1.2, 32)],
+        )
+        .unwrap();
+        let (h, n) = on_hull(&kidney);
+        assert!(h > n / 2 && h < n, "{h} of {n} kidney edges on the hull");
         // The support function by binary search on the hull equals the loop over every vertex.
         for o in [
             shapes::kidney(24.0, 14.0, 0.3, 300),

@@ -333,8 +333,8 @@ fn trace_inner(
             if !roulette(optics, &mut weight, u) {
                 return PathEnd::Absorbed;
             }
-        } else if hit.boundary == 0 && cs.is_convex() {
-            // Left a convex outline outwards: gone for good.
+        } else if hit.final_exit {
+            // Left the outline outwards through an edge of its convex hull: gone for good.
             return PathEnd::Exit {
                 wo: d,
                 weight,
