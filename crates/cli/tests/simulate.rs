@@ -228,6 +228,26 @@ fn simulate_refuses_bad_arguments() {
         ]),
         "--res",
     );
+    // An output that cannot be written is refused before the work, not after it.
+    let missing = dir.path().join("no/such/folder/t");
+    let small = [
+        "simulate",
+        "--fiber",
+        "cotton",
+        "--res",
+        "30",
+        "--samples",
+        "10",
+        "-o",
+    ];
+    expect_input_error(
+        &filum(&[&small[..], &[missing.to_str().unwrap()]].concat()),
+        "does not exist",
+    );
+    expect_input_error(
+        &filum(&[&small[..], &[dir.path().to_str().unwrap()]].concat()),
+        "is a folder",
+    );
 }
 
 #[cfg(unix)]

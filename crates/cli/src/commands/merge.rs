@@ -21,6 +21,7 @@ pub struct Args {
 
 /// Runs `filum merge`.
 pub fn run(a: Args) -> Result<()> {
+    super::check_output(&a.output)?;
     let (table, r) = shard::merge(&a.shards)?;
     file::write_table(&a.output, &table)?;
     let albedo = check::Stats::of(check::albedo_mean_per_cell(&table));

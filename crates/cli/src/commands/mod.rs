@@ -68,3 +68,30 @@ pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
     }
     Ok(filum_core::Dir::from_degrees(theta_deg, phi_deg))
 }
+
+/// Refuses an output that cannot be written before long work, not after it: its folder must
+/// exist and take a new file, and it must not be a folder itself.
+pub fn check_output(path: &std::path::Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::input(format!(
+            "-o {}: is a folder; give a file name",
+            path.display()
+        )));
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => std::path::Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(Error::input(format!(
+            "-o {}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    tempfile::Builder::new()
+        .prefix(".filum-probe-")
+        .tempfile_in(dir)
+        .map(drop)
+        .map_err(|e| Error::io(dir, e))
+}
