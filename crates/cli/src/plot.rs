@@ -10,6 +10,23 @@ use std::path::Path;
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
+/// DejaVu Sans (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`), compiled into the
+/// binary: plotters then draws text in pure Rust (its `ab_glyph` feature) instead of asking
+/// the system's fontconfig and freetype, so filum builds on a machine with only Rust.
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+/// Registers [`FONT`] as "sans-serif" once per process, before the first picture.
+fn bitmap<'a>(path: &'a Path, size: (u32, u32)) -> BitMapBackend<'a> {
+    static REGISTERED: std::sync::Once = std::sync::Once::new();
+    REGISTERED.call_once(|| {
+        // The font is a fixed, valid TTF: failing to parse it is a build defect.
+        if plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_err() {
+            panic!("the bundled DejaVu Sans font does not parse");
+        }
+    });
+    BitMapBackend::new(path, size)
+}
+
 fn draw_err(e: impl std::fmt::Display) -> std::io::Error {
     std::io::Error::other(format!("drawing failed: {e}"))
 }
@@ -149,7 +166,7 @@ pub fn heatmap(
 ) -> Result<[f64; 2]> {
     let scale = Scale::new(values.iter().cloned().fold(0.0, f64::max), log);
     file::atomic_write_with(path, ".png", |_, tmp| {
-        let root = BitMapBackend::new(tmp, (1000, 560)).into_drawing_area();
+        let root = bitmap(tmp, (1000, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
         let (left, right) = root.split_horizontally(870);
         panel(&left, values, n_theta, n_phi, title, scale)?;
@@ -174,7 +191,7 @@ pub fn panels(
     let scale = Scale::new(max, log);
     let w = 560 * slices.len() as u32 + 130;
     file::atomic_write_with(path, ".png", |_, tmp| {
-        let root = BitMapBackend::new(tmp, (w, 360)).into_drawing_area();
+        let root = bitmap(tmp, (w, 360)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
         let root = root.titled(title, ("sans-serif", 20)).map_err(draw_err)?;
         let (left, right) = root.split_horizontally(w - 130);
@@ -235,7 +252,7 @@ pub fn log_curves(
         (1e-3, 1.0)
     };
     file::atomic_write_with(path, ".png", |_, tmp| {
-        let root = BitMapBackend::new(tmp, (900, 600)).into_drawing_area();
+        let root = bitmap(tmp, (900, 600)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
         let mut b = ChartBuilder::on(&root);
         b.caption(title, ("sans-serif", 20))
