@@ -90,10 +90,17 @@ impl Bcsdf for ShBcsdf {
         })
     }
 
-    fn sample(&self, _wi: Dir, _u: [f64; 2]) -> Result<BcsdfSample, SampleError> {
+    fn sample(&self, _wi: Dir, _u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
         Err(SampleError::Unsupported(
             "spherical harmonics ring negative on peaked lobes; sample the table or a Gaussian-mixture model",
         ))
+    }
+
+    fn flags(&self) -> filum_core::BcsdfFlags {
+        filum_core::BcsdfFlags {
+            sampling: false,
+            non_negative: false,
+        }
     }
 
     fn pdf(&self, _wi: Dir, _wo: Dir) -> f64 {

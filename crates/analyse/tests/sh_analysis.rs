@@ -147,7 +147,7 @@ fn table_of_a_known_combination_through_the_whole_pipeline() {
     let table_albedo = t.albedo_per_cell()[3 * grid.flat_of(wi)];
     assert!((b.albedo(wi).0[0] as f64 - table_albedo).abs() < 1e-5 * table_albedo);
     assert!(matches!(
-        b.sample(wi, [0.5, 0.5]),
+        b.sample(wi, [0.5, 0.5, 0.5]),
         Err(SampleError::Unsupported(_))
     ));
 }

@@ -54,10 +54,12 @@ fn bench(c: &mut Criterion) {
             )
         })
         .collect();
-    let us: Vec<[f64; 2]> = (0..4096).map(|_| [rng.random(), rng.random()]).collect();
+    let us: Vec<[f64; 3]> = (0..4096)
+        .map(|_| [rng.random(), rng.random(), rng.random()])
+        .collect();
     // Warm the table sampler's lazily built distributions for the incoming directions used.
     for d in &dirs {
-        let _ = tab.sample(*d, [0.5, 0.5]);
+        let _ = tab.sample(*d, [0.5, 0.5, 0.5]);
     }
     eprintln!(
         "memory: table {} MB + CDF sampler {} MB (all cells); model {} KB in memory, {} KB on disk",

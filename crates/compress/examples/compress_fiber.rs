@@ -47,6 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let u = [
             (k as f64 + 0.5) / n as f64,
             (k as f64 * 0.618_033_988_7).fract(),
+            (k as f64 * 0.414_213_562_4).fract(),
         ];
         let s = model.sample(wi, u)?;
         for (m, w) in mean.iter_mut().zip(s.weight.0) {

@@ -319,7 +319,7 @@ impl JointMixture {
             .collect()
     }
 
-    fn eval_pdf(&self, wi: Dir, wo: Dir) -> (Rgb, f64) {
+    fn value_and_pdf(&self, wi: Dir, wo: Dir) -> (Rgb, f64) {
         let cond = self.conditionals(wi.theta);
         let x = [wo.theta, (wo.phi - wi.phi).rem_euclid(TAU)];
         let norm = 1.0 / (TAU * wi.theta.sin().max(1e-12) * wo.theta.sin().max(1e-12));
@@ -344,10 +344,10 @@ impl JointMixture {
 
 impl Bcsdf for JointMixture {
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
-        self.eval_pdf(wi, wo).0
+        self.value_and_pdf(wi, wo).0
     }
 
-    fn sample(&self, wi: Dir, u: [f64; 2]) -> std::result::Result<BcsdfSample, SampleError> {
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> std::result::Result<BcsdfSample, SampleError> {
         let cond = self.conditionals(wi.theta);
         let ws: Vec<f64> = self
             .comps
@@ -359,15 +359,19 @@ impl Bcsdf for JointMixture {
         if total <= 0.0 {
             return Err(SampleError::NoEnergy);
         }
-        let (chosen, v) = crate::model::pick(ws.iter().copied(), u[0] * total);
-        let x = cond[chosen].1.sample([v, u[1]]);
+        let (chosen, _) = crate::model::pick(ws.iter().copied(), u[2] * total);
+        let x = cond[chosen].1.sample([u[0], u[1]]);
         let wo = Dir::new(x[0], wi.phi + x[1]);
-        let (f, pdf) = self.eval_pdf(wi, wo);
+        let (f, pdf) = self.value_and_pdf(wi, wo);
         BcsdfSample::from_eval(wo, f, pdf)
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
-        self.eval_pdf(wi, wo).1
+        self.value_and_pdf(wi, wo).1
+    }
+
+    fn eval_pdf(&self, wi: Dir, wo: Dir) -> (Rgb, f64) {
+        self.value_and_pdf(wi, wo)
     }
 
     fn albedo(&self, wi: Dir) -> Rgb {

@@ -314,6 +314,7 @@ pub struct GmmModel {
     node_albedo: Vec<[f64; 3]>,
     node_mean: Vec<f64>,
     soa: Option<Soa>,
+    width: filum_core::WidthProfile,
 }
 
 impl std::fmt::Debug for GmmModel {
@@ -381,7 +382,18 @@ impl GmmModel {
             .param
             .wraps()
             .then(|| Soa::new(&prepared, &comps, &pdf_w, k));
+        // The source table's projected width, if it recorded one (absent: circular).
+        let cells = match meta.source.get("projected_width") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(v) => Some(
+                serde_json::from_value::<Vec<f64>>(v.clone())
+                    .map_err(|e| format!("source.projected_width: {e}"))?,
+            ),
+        };
+        let width =
+            filum_core::WidthProfile::from_cells(cells).map_err(|e| format!("source.{e}"))?;
         Ok(GmmModel {
+            width,
             meta,
             comps,
             prepared,
@@ -499,7 +511,7 @@ impl GmmModel {
     }
 
     /// `(f per channel, pdf)` at `wo` for the taps of `wi`.
-    fn eval_pdf(&self, taps: &[Tap], wo: Dir) -> (Rgb, f64) {
+    fn eval_pdf_taps(&self, taps: &[Tap], wo: Dir) -> (Rgb, f64) {
         let k = self.meta.components;
         let inv_sin_o = 1.0 / wo.theta.sin().max(1e-12);
         let beta_sum: f64 = taps.iter().map(|t| t.b * self.node_mean[t.node]).sum();
@@ -569,10 +581,10 @@ impl Bcsdf for GmmModel {
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
         let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
-        self.eval_pdf(&taps[..n], wo).0
+        self.eval_pdf_taps(&taps[..n], wo).0
     }
 
-    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError> {
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
         if !self.meta.param.wraps() {
             return Err(SampleError::Unsupported(
                 "the paper's plain (theta, phi) mixtures are not normalised on the sphere; fit with --param theta-phi-wrapped or cos-theta",
@@ -585,27 +597,48 @@ impl Bcsdf for GmmModel {
         if total <= 0.0 {
             return Err(SampleError::NoEnergy);
         }
-        // Node, then component, from u[0] (remapped each time), then the point from the rest.
+        // Node, then component, from u[2] (remapped between the two choices); the point
+        // inside the component from u[0] and u[1], which no choice has touched.
         let betas = taps.iter().map(|t| t.b * self.node_mean[t.node]);
-        let (ti, mut v) = pick(betas, u[0] * total);
+        let (ti, v) = pick(betas, u[2] * total);
         let tap = &taps[ti];
         let k = self.meta.components;
         let base = tap.node * k;
-        let (ci, vv) = pick(self.pdf_w[base..base + k].iter().copied(), v);
-        v = vv;
+        let (ci, _) = pick(self.pdf_w[base..base + k].iter().copied(), v);
         let chosen = base + ci;
-        let x = self.prepared[chosen].sample([v, u[1]]);
+        let x = self.prepared[chosen].sample([u[0], u[1]]);
         let theta = self.meta.param.theta(x[0]);
         let tw = if tap.flip { PI - theta } else { theta };
         let wo = Dir::new(unwarp(tw, tap.cone_q, tap.cone_n), x[1] - tap.rot);
-        let (f, pdf) = self.eval_pdf(taps, wo);
+        let (f, pdf) = self.eval_pdf_taps(taps, wo);
         BcsdfSample::from_eval(wo, f, pdf)
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
         let mut taps = [NO_TAP; 4];
         let n = self.taps(wi, &mut taps);
-        self.eval_pdf(&taps[..n], wo).1
+        self.eval_pdf_taps(&taps[..n], wo).1
+    }
+
+    fn eval_pdf(&self, wi: Dir, wo: Dir) -> (Rgb, f64) {
+        let mut taps = [NO_TAP; 4];
+        let n = self.taps(wi, &mut taps);
+        self.eval_pdf_taps(&taps[..n], wo)
+    }
+
+    fn flags(&self) -> filum_core::BcsdfFlags {
+        filum_core::BcsdfFlags {
+            sampling: self.meta.param.wraps(),
+            non_negative: true,
+        }
+    }
+
+    fn projected_width(&self, phi: f64) -> f64 {
+        self.width.at(phi)
+    }
+
+    fn max_projected_width(&self) -> f64 {
+        self.width.max()
     }
 
     fn albedo(&self, wi: Dir) -> Rgb {

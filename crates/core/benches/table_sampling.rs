@@ -59,7 +59,9 @@ fn bench(c: &mut Criterion) {
             )
         })
         .collect();
-    let us: Vec<[f64; 2]> = (0..4096).map(|_| [rng.random(), rng.random()]).collect();
+    let us: Vec<[f64; 3]> = (0..4096)
+        .map(|_| [rng.random(), rng.random(), rng.random()])
+        .collect();
     let mut group = c.benchmark_group(format!("table_{res}deg"));
     for kind in [SamplerKind::Cdf, SamplerKind::Alias] {
         let b = TabulatedBcsdf::new(synthetic_table(res), kind, Interp::Nearest).unwrap();

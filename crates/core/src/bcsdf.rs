@@ -48,17 +48,60 @@ pub enum SampleError {
     NoEnergy,
 }
 
+/// What a representation can do, so that a renderer can choose its strategy without knowing
+/// which representation it holds (Mitsuba's BSDF flags).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BcsdfFlags {
+    /// [`Bcsdf::sample`] draws directions and [`Bcsdf::pdf`] is their exact density.
+    pub sampling: bool,
+    /// `eval` is never negative (false for spherical harmonics, which ring).
+    pub non_negative: bool,
+}
+
+impl BcsdfFlags {
+    /// A representation that samples exactly and is never negative.
+    pub const SAMPLED: BcsdfFlags = BcsdfFlags {
+        sampling: true,
+        non_negative: true,
+    };
+}
+
 /// A bidirectional curve scattering distribution function of a fiber.
 pub trait Bcsdf: Send + Sync {
     /// `f(wi, wo)` in 1/sr, per channel.
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb;
 
-    /// Draws an outgoing direction for `wi` from two uniform numbers in [0, 1).
-    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError>;
+    /// Draws an outgoing direction for `wi` from three uniform numbers in [0, 1): `u[0]` and
+    /// `u[1]` place the direction, `u[2]` makes the discrete choices (a mixture's node and
+    /// component, a lobe), so that no dimension is reused.
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError>;
 
     /// The density (per steradian) with which [`Bcsdf::sample`] produces `wo`.
     fn pdf(&self, wi: Dir, wo: Dir) -> f64;
 
+    /// `eval` and `pdf` together; representations that share work between them override it
+    /// (a renderer with MIS needs both for every light sample).
+    fn eval_pdf(&self, wi: Dir, wo: Dir) -> (Rgb, f64) {
+        (self.eval(wi, wo), self.pdf(wi, wo))
+    }
+
     /// Directional albedo `integral of f(wi, wo) dwo`, per channel.
     fn albedo(&self, wi: Dir) -> Rgb;
+
+    /// What this representation can do.
+    fn flags(&self) -> BcsdfFlags {
+        BcsdfFlags::SAMPLED
+    }
+
+    /// The fiber's projected width seen along azimuth `phi`, relative to its reference
+    /// diameter (`D_proj(p) / D`, 1 for a circular fiber): a renderer needs it to know how
+    /// much of a round proxy's silhouette the real cross-section covers.
+    fn projected_width(&self, _phi: f64) -> f64 {
+        1.0
+    }
+
+    /// The largest [`Bcsdf::projected_width`] over all azimuths (the proxy's diameter).
+    fn max_projected_width(&self) -> f64 {
+        1.0
+    }
 }

@@ -86,6 +86,50 @@ impl Dir {
     }
 }
 
+/// The local frame of a fiber at a point: `z` its tangent, `x` the cross-section's own reference
+/// axis (which turns with the fiber's twist), `y = z x x`. Converting between world and fiber
+/// coordinates is three dot products (no trigonometry); only the representations that are
+/// parameterised by angles take [`Dir::from_vec`] of the local vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// The cross-section's x axis (unit, orthogonal to `z`).
+    pub x: DVec3,
+    /// `z x x`.
+    pub y: DVec3,
+    /// The fiber's tangent (unit).
+    pub z: DVec3,
+}
+
+impl Frame {
+    /// The frame of tangent `t` whose x axis is `x_hint` made orthogonal to `t` (Gram-Schmidt).
+    /// A hint (nearly) parallel to the tangent is replaced by any perpendicular direction.
+    pub fn new(t: DVec3, x_hint: DVec3) -> Self {
+        let z = t.normalize();
+        let mut x = x_hint - z * z.dot(x_hint);
+        if x.length_squared() < 1e-20 {
+            x = z.any_orthonormal_vector();
+        }
+        let x = x.normalize();
+        Frame {
+            x,
+            y: z.cross(x),
+            z,
+        }
+    }
+
+    /// World vector to fiber coordinates.
+    #[inline]
+    pub fn to_local(&self, v: DVec3) -> DVec3 {
+        DVec3::new(self.x.dot(v), self.y.dot(v), self.z.dot(v))
+    }
+
+    /// Fiber coordinates to a world vector.
+    #[inline]
+    pub fn to_world(&self, v: DVec3) -> DVec3 {
+        self.x * v.x + self.y * v.y + self.z * v.z
+    }
+}
+
 /// Fraction of a cell by which an angle may fall short of a cell boundary and still count as
 /// on it: directions given in degrees convert to radians with rounding error.
 const BOUNDARY_SLACK: f64 = 1e-9;
@@ -241,6 +285,24 @@ mod tests {
         let r = d.rotate_phi(7.0).to_vec();
         let (s, c) = 7.0f64.sin_cos();
         assert!((r - DVec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)).length() < 1e-12);
+    }
+
+    #[test]
+    fn frame_is_orthonormal_and_round_trips() {
+        let f = Frame::new(DVec3::new(0.3, -1.0, 0.5), DVec3::new(1.0, 0.2, 0.0));
+        for (a, b) in [(f.x, f.y), (f.y, f.z), (f.z, f.x)] {
+            assert!(a.dot(b).abs() < 1e-12);
+        }
+        for v in [f.x, f.y, f.z] {
+            assert!((v.length() - 1.0).abs() < 1e-12);
+        }
+        assert!((f.x.cross(f.y) - f.z).length() < 1e-12, "right-handed");
+        let w = DVec3::new(0.2, 0.7, -0.4);
+        assert!((f.to_world(f.to_local(w)) - w).length() < 1e-12);
+        assert!((f.to_local(f.z) - DVec3::Z).length() < 1e-12);
+        // A hint along the tangent still gives a frame.
+        let g = Frame::new(DVec3::Z, DVec3::Z);
+        assert!(g.x.dot(DVec3::Z).abs() < 1e-12 && (g.x.length() - 1.0).abs() < 1e-12);
     }
 
     #[test]

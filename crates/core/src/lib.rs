@@ -22,10 +22,12 @@ pub mod sampling;
 pub mod table;
 pub mod tabulated;
 pub mod validate;
+pub mod width;
 
-pub use bcsdf::{Bcsdf, BcsdfSample, SampleError};
+pub use bcsdf::{Bcsdf, BcsdfFlags, BcsdfSample, SampleError};
 pub use color::Rgb;
 pub use error::{Error, Result};
-pub use frame::{Dir, Grid};
+pub use frame::{Dir, Frame, Grid};
 pub use table::{Source, Table, TableMeta};
 pub use tabulated::{Interp, SamplerKind, TabulatedBcsdf};
+pub use width::WidthProfile;

@@ -46,6 +46,7 @@ pub struct TabulatedBcsdf {
     sampler: SamplerKind,
     interp: Interp,
     dists: Vec<OnceLock<SliceSampler>>,
+    width: crate::WidthProfile,
 }
 
 impl TabulatedBcsdf {
@@ -72,6 +73,8 @@ impl TabulatedBcsdf {
             .collect();
         let grid = table.grid();
         let dists = (0..grid.cells()).map(|_| OnceLock::new()).collect();
+        let width = crate::WidthProfile::from_cells(table.meta().projected_width.clone())
+            .map_err(Error::input)?;
         Ok(TabulatedBcsdf {
             table,
             grid,
@@ -79,6 +82,7 @@ impl TabulatedBcsdf {
             sampler,
             interp,
             dists,
+            width,
         })
     }
 
@@ -208,14 +212,14 @@ impl Bcsdf for TabulatedBcsdf {
         }
     }
 
-    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError> {
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
         let ki = self.grid.flat_of(wi);
         let (r, c, uu, p) = match self.dist(ki) {
             SliceSampler::Cdf(d) => {
                 if d.total() <= 0.0 {
                     return Err(SampleError::NoEnergy);
                 }
-                let (r, c, uu) = d.sample(u);
+                let (r, c, uu) = d.sample([u[0], u[1]]);
                 (r, c, uu, d.prob(r, c))
             }
             SliceSampler::Alias(a) => {
@@ -248,5 +252,13 @@ impl Bcsdf for TabulatedBcsdf {
 
     fn albedo(&self, wi: Dir) -> Rgb {
         self.albedo[self.grid.flat_of(wi)]
+    }
+
+    fn projected_width(&self, phi: f64) -> f64 {
+        self.width.at(phi)
+    }
+
+    fn max_projected_width(&self) -> f64 {
+        self.width.max()
     }
 }

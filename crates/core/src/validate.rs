@@ -83,7 +83,7 @@ pub fn chi_square(
             let mut h = vec![0u32; nt * np];
             let mut failed = 0usize;
             for _ in c * CHUNK..((c + 1) * CHUNK).min(samples) {
-                match b.sample(wi, [r.random(), r.random()]) {
+                match b.sample(wi, [r.random(), r.random(), r.random()]) {
                     Ok(s) => {
                         let i = ((s.wo.theta / PI * nt as f64) as usize).min(nt - 1);
                         let j = ((s.wo.phi / TAU * np as f64) as usize).min(np - 1);
@@ -164,7 +164,7 @@ pub fn sample_weights(b: &dyn Bcsdf, wi: Dir, n: usize, seed: u64) -> (f64, f64)
     let mut r = rng(seed, 0);
     let (mut we, mut pe) = (0.0f64, 0.0f64);
     for _ in 0..n {
-        if let Ok(s) = b.sample(wi, [r.random(), r.random()]) {
+        if let Ok(s) = b.sample(wi, [r.random(), r.random(), r.random()]) {
             let f = b.eval(wi, s.wo);
             for c in 0..3 {
                 let want = f.0[c] as f64 / s.pdf;
@@ -199,7 +199,7 @@ pub fn consistency(
             let mut r = rng(seed, c);
             let (mut is, mut un) = (0.0, 0.0);
             for _ in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                if let Ok(s) = b.sample(wi, [r.random(), r.random()]) {
+                if let Ok(s) = b.sample(wi, [r.random(), r.random(), r.random()]) {
                     is += s.weight.mean() as f64 * g(s.wo);
                 }
                 let z: f64 = 1.0 - 2.0 * r.random::<f64>();

@@ -50,6 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let u = [
             (k as f64 + 0.5) / n as f64,
             ((k as f64) * 0.618_033_988_7).fract(),
+            ((k as f64) * 0.414_213_562_4).fract(),
         ];
         mean += bcsdf.sample(wi, u)?.weight.mean() as f64 / n as f64;
     }

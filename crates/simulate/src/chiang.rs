@@ -102,7 +102,7 @@ impl ChiangParams {
 pub struct ChiangFiber {
     /// The parameters.
     pub params: ChiangParams,
-    v: [f64; P_MAX + 1],
+    pub(crate) v: [f64; P_MAX + 1],
     s: f64,
     sin2k_alpha: [f64; 3],
     cos2k_alpha: [f64; 3],
@@ -162,7 +162,7 @@ fn logistic(x: f64, s: f64) -> f64 {
     e / (s * (1.0 + e) * (1.0 + e))
 }
 
-fn logistic_cdf(x: f64, s: f64) -> f64 {
+pub(crate) fn logistic_cdf(x: f64, s: f64) -> f64 {
     1.0 / (1.0 + (-x / s).exp())
 }
 
@@ -227,6 +227,26 @@ impl ChiangFiber {
         self.s
     }
 
+    /// `(sin, cos)` of pbrt's theta_o for order p after the scale tilt (`sin = cos t_o`,
+    /// `cos = sin t_o` untilted), rotated by the scale tilt as pbrt does for order p.
+    pub(crate) fn tilted(&self, p: usize, sin_o: f64, cos_o: f64) -> (f64, f64) {
+        match p {
+            0 => (
+                sin_o * self.cos2k_alpha[1] - cos_o * self.sin2k_alpha[1],
+                cos_o * self.cos2k_alpha[1] + sin_o * self.sin2k_alpha[1],
+            ),
+            1 => (
+                sin_o * self.cos2k_alpha[0] + cos_o * self.sin2k_alpha[0],
+                cos_o * self.cos2k_alpha[0] - sin_o * self.sin2k_alpha[0],
+            ),
+            2 => (
+                sin_o * self.cos2k_alpha[2] + cos_o * self.sin2k_alpha[2],
+                cos_o * self.cos2k_alpha[2] - sin_o * self.sin2k_alpha[2],
+            ),
+            _ => (sin_o, cos_o),
+        }
+    }
+
     /// `M_p(theta_i, theta_o)` for p = 0..=P_MAX, with the scale tilt applied to theta_o as in
     /// pbrt. Arguments are filum's theta (from the axis).
     pub fn longitudinal(&self, t_i: f64, t_o: f64) -> [f64; P_MAX + 1] {
@@ -235,21 +255,7 @@ impl ChiangFiber {
         let (sin_o, cos_o) = (t_o.cos(), t_o.sin().abs());
         let mut m = [0.0; P_MAX + 1];
         for (p, mp_out) in m.iter_mut().enumerate() {
-            let (sp, cp) = match p {
-                0 => (
-                    sin_o * self.cos2k_alpha[1] - cos_o * self.sin2k_alpha[1],
-                    cos_o * self.cos2k_alpha[1] + sin_o * self.sin2k_alpha[1],
-                ),
-                1 => (
-                    sin_o * self.cos2k_alpha[0] + cos_o * self.sin2k_alpha[0],
-                    cos_o * self.cos2k_alpha[0] - sin_o * self.sin2k_alpha[0],
-                ),
-                2 => (
-                    sin_o * self.cos2k_alpha[2] + cos_o * self.sin2k_alpha[2],
-                    cos_o * self.cos2k_alpha[2] - sin_o * self.sin2k_alpha[2],
-                ),
-                _ => (sin_o, cos_o),
-            };
+            let (sp, cp) = self.tilted(p, sin_o, cos_o);
             *mp_out = mp(cos_i, cp.abs(), sin_i, sp, self.v[p]);
         }
         m

@@ -6,6 +6,7 @@
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
+//! - [`chiang_bcsdf`]: the analytic fiber behind the `Bcsdf` interface, for renderers;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
 //!   quadrature (for tests and for the later stages before simulated tables exist).
 
@@ -14,6 +15,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod chiang;
+pub mod chiang_bcsdf;
 pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
@@ -24,5 +26,6 @@ pub mod tabulate;
 pub mod transport;
 
 pub use chiang::{ChiangFiber, ChiangParams};
+pub use chiang_bcsdf::ChiangBcsdf;
 pub use fiber::Fiber;
 pub use tabulate::{tabulate_chiang, Quadrature};

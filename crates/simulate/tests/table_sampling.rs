@@ -62,7 +62,7 @@ impl Bcsdf for WrongPdf {
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
         self.0.eval(wi, wo)
     }
-    fn sample(&self, wi: Dir, u: [f64; 2]) -> Result<BcsdfSample, SampleError> {
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
         self.0.sample(wi, u)
     }
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {

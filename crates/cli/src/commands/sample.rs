@@ -59,7 +59,11 @@ pub fn run(a: Args) -> Result<()> {
     let mut data = Vec::with_capacity(4 * a.n);
     let mut sum_w = 0.0f64;
     for _ in 0..a.n {
-        let u = [rng.random::<f64>(), rng.random::<f64>()];
+        let u = [
+            rng.random::<f64>(),
+            rng.random::<f64>(),
+            rng.random::<f64>(),
+        ];
         let s = b
             .sample(wi, u)
             .map_err(|e| Error::input(format!("{}: {e}", a.file.display())))?;

@@ -1,0 +1,236 @@
+//! The analytic Chiang fiber behind the common [`Bcsdf`] interface, so that a renderer can
+//! use it without a table.
+//!
+//! `eval` is filum's `f(wi, wo) = <fsum>_h sin t_o / sin t_i` ([`crate::chiang`]), the mean over
+//! `n_h` offsets at the midpoints of `n_h` equal strips of [-1, 1]. Sampling is pbrt-v4's
+//! `HairBxDF::Sample_f` with the fixed direction in pbrt's camera role, made a mixture over the
+//! same offsets: `u[2]` picks a strip's offset `h_k` (probability `1/n_h`), then, remapped, the
+//! lobe `p` with probability proportional to the channel mean of `A_p(h_k)`, then, remapped
+//! again, the azimuth from the trimmed logistic around `Phi(p, h_k)`; `u[0]`, `u[1]` sample the
+//! longitudinal lobe `M_p` (d'Eon et al. 2011, as pbrt). The density of the whole mixture is
+//! `pdf = (1/n_h) sum_k pdf_pbrt(w | h_k)`, exact, so `weight = f / pdf` is unbiased.
+//!
+//! pbrt's sampler follows `fsum` with the *sampled* direction as the light; filum's `f(wi, ·)`
+//! has the fixed one as the light. The two agree where the model is reciprocal (the Chiang
+//! model is only approximately so): the pdf stays exact, only the variance pays.
+
+use crate::chiang::{logistic_cdf, ChiangFiber, P_MAX};
+use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
+use std::f64::consts::{PI, TAU};
+
+/// Offsets across the fiber's width used by default (midpoints of equal strips).
+pub const DEFAULT_OFFSETS: usize = 8;
+
+/// The Chiang et al. 2016 fiber as a [`Bcsdf`].
+#[derive(Debug, Clone)]
+pub struct ChiangBcsdf {
+    fiber: ChiangFiber,
+    n_h: usize,
+}
+
+impl ChiangBcsdf {
+    /// The model averaged over `n_h >= 1` offsets across the width.
+    pub fn new(fiber: ChiangFiber, n_h: usize) -> Self {
+        ChiangBcsdf {
+            fiber,
+            n_h: n_h.max(1),
+        }
+    }
+
+    /// The underlying model.
+    pub fn fiber(&self) -> &ChiangFiber {
+        &self.fiber
+    }
+
+    fn offset(&self, k: usize) -> f64 {
+        -1.0 + (2.0 * k as f64 + 1.0) / self.n_h as f64
+    }
+
+    /// Lobe probabilities at offset `h` seen from the fixed direction `a` (channel means of
+    /// `A_p`, normalised).
+    fn lobe_pdf(ap: &[[f64; 3]; P_MAX + 1]) -> [f64; P_MAX + 1] {
+        let mut w = [0.0; P_MAX + 1];
+        for (p, v) in w.iter_mut().enumerate() {
+            *v = (ap[p][0] + ap[p][1] + ap[p][2]) / 3.0;
+        }
+        let total: f64 = w.iter().sum();
+        if total > 0.0 {
+            w.iter_mut().for_each(|v| *v /= total);
+        }
+        w
+    }
+
+    /// pbrt's sampling density of `b` with `a` in the camera role, at offset `h`.
+    fn pdf_at(&self, h: f64, a: Dir, b: Dir) -> f64 {
+        let o = self.fiber.outgoing_terms(a.theta, h);
+        let lobe = Self::lobe_pdf(&o.ap);
+        let m = self.fiber.longitudinal(b.theta, a.theta);
+        let dphi = b.phi - a.phi;
+        let mut pdf = 0.0;
+        for p in 0..P_MAX {
+            pdf += m[p] * lobe[p] * self.fiber.azimuthal(dphi, o.phi[p]);
+        }
+        pdf + m[P_MAX] * lobe[P_MAX] / TAU
+    }
+}
+
+/// Picks the bin of `w` (summing to 1) holding `u`; returns it and `u` remapped into [0, 1).
+fn pick(w: &[f64], u: f64) -> (usize, f64) {
+    let mut acc = 0.0;
+    for (i, &p) in w.iter().enumerate() {
+        if p > 0.0 && u < acc + p {
+            return (i, ((u - acc) / p).clamp(0.0, 1.0 - f64::EPSILON));
+        }
+        acc += p;
+    }
+    let last = w.iter().rposition(|&p| p > 0.0).unwrap_or(0);
+    (last, 1.0 - f64::EPSILON)
+}
+
+/// pbrt's inverse CDF of the logistic of scale `s` trimmed to [-pi, pi].
+fn sample_trimmed_logistic(u: f64, s: f64) -> f64 {
+    let (ca, cb) = (logistic_cdf(-PI, s), logistic_cdf(PI, s));
+    let k = cb - ca;
+    let x = -s * (1.0 / (u * k + ca) - 1.0).ln();
+    x.clamp(-PI, PI)
+}
+
+impl Bcsdf for ChiangBcsdf {
+    fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
+        let f = self.fiber.f(wi, wo, self.n_h);
+        Rgb([f[0] as f32, f[1] as f32, f[2] as f32])
+    }
+
+    fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
+        let k = ((u[2] * self.n_h as f64) as usize).min(self.n_h - 1);
+        let uc = u[2] * self.n_h as f64 - k as f64;
+        let h = self.offset(k);
+        let o = self.fiber.outgoing_terms(wi.theta, h);
+        let lobe = Self::lobe_pdf(&o.ap);
+        if lobe.iter().all(|&p| p <= 0.0) {
+            return Err(SampleError::NoEnergy);
+        }
+        let (p, uc) = pick(&lobe, uc);
+        // pbrt's angles of the fixed direction: sin(theta) = cos t, cos(theta) = sin t.
+        let (sin_o, cos_o) = self.fiber.tilted(p, wi.theta.cos(), wi.theta.sin());
+        let v = self.fiber.v[p];
+        let u0 = u[0].max(1e-5);
+        let cos_theta = 1.0 + v * (u0 + (1.0 - u0) * (-2.0 / v).exp()).ln();
+        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+        let sin_b = (-cos_theta * sin_o + sin_theta * (TAU * u[1]).cos() * cos_o).clamp(-1.0, 1.0);
+        let dphi = if p < P_MAX {
+            o.phi[p] + sample_trimmed_logistic(uc, self.fiber.azimuthal_scale())
+        } else {
+            TAU * uc
+        };
+        let wo = Dir::new(sin_b.acos(), wi.phi + dphi);
+        let (f, pdf) = self.eval_pdf(wi, wo);
+        BcsdfSample::from_eval(wo, f, pdf)
+    }
+
+    fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
+        (0..self.n_h)
+            .map(|k| self.pdf_at(self.offset(k), wi, wo))
+            .sum::<f64>()
+            / self.n_h as f64
+    }
+
+    fn albedo(&self, wi: Dir) -> Rgb {
+        // Midpoint quadrature in (cos t, phi): the lobes are smooth at the model's roughness
+        // range (beta >= 0.05 keeps them several cells wide at this resolution).
+        let (nt, np) = (128usize, 128usize);
+        let mut a = [0.0f64; 3];
+        let dw = (2.0 / nt as f64) * (TAU / np as f64);
+        for i in 0..nt {
+            let ct = -1.0 + (i as f64 + 0.5) * 2.0 / nt as f64;
+            for j in 0..np {
+                let wo = Dir::new(ct.acos(), (j as f64 + 0.5) * TAU / np as f64);
+                let f = self.fiber.f(wi, wo, self.n_h);
+                for c in 0..3 {
+                    a[c] += f[c] * dw;
+                }
+            }
+        }
+        Rgb([a[0] as f32, a[1] as f32, a[2] as f32])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ChiangParams;
+    use rand::{RngExt, SeedableRng};
+
+    fn model() -> ChiangBcsdf {
+        let fib = ChiangFiber::new(ChiangParams {
+            beta_m: 0.3,
+            beta_n: 0.4,
+            alpha_deg: 2.0,
+            sigma_a: [0.2, 0.5, 1.0],
+            ..Default::default()
+        })
+        .unwrap();
+        ChiangBcsdf::new(fib, 4)
+    }
+
+    #[test]
+    fn pdf_integrates_to_one() {
+        let m = model();
+        let wi = Dir::new(1.0, 0.4);
+        let (nt, np) = (200usize, 200usize);
+        let mut total = 0.0;
+        for i in 0..nt {
+            let ct = -1.0 + (i as f64 + 0.5) * 2.0 / nt as f64;
+            for j in 0..np {
+                let wo = Dir::new(ct.acos(), (j as f64 + 0.5) * TAU / np as f64);
+                total += m.pdf(wi, wo) * (2.0 / nt as f64) * (TAU / np as f64);
+            }
+        }
+        assert!((total - 1.0).abs() < 0.01, "pdf integrates to {total}");
+    }
+
+    #[test]
+    fn sampled_weights_average_to_the_albedo() {
+        // The sampler's weight f/pdf estimates the albedo for any exact pdf; pbrt's
+        // consistency test, here against filum's quadrature albedo.
+        let m = model();
+        let wi = Dir::new(1.2, 0.0);
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+        let n = 200_000;
+        let mut acc = [0.0f64; 3];
+        let mut acc2 = [0.0f64; 3];
+        for _ in 0..n {
+            if let Ok(s) = m.sample(wi, [rng.random(), rng.random(), rng.random()]) {
+                for c in 0..3 {
+                    let w = s.weight.0[c] as f64;
+                    acc[c] += w;
+                    acc2[c] += w * w;
+                }
+                // Returned pdf is the density pdf() reports.
+                let p = m.pdf(wi, s.wo);
+                assert!((p - s.pdf).abs() <= 1e-9 * p.max(1e-9), "{p} {}", s.pdf);
+            }
+        }
+        let alb = m.albedo(wi);
+        for c in 0..3 {
+            let mean = acc[c] / n as f64;
+            let se = ((acc2[c] / n as f64 - mean * mean) / n as f64).sqrt();
+            let want = alb.0[c] as f64;
+            assert!(
+                (mean - want).abs() < 4.0 * se + 2e-3,
+                "channel {c}: mean weight {mean} +- {se}, albedo {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn histogram_matches_pdf() {
+        // pbrt-v4's chi-square test: 10^5 samples against the integrated pdf on a theta-phi
+        // grid, cells expecting fewer than 5 samples pooled.
+        let m = model();
+        for wi in [Dir::new(0.8, 1.0), Dir::new(2.2, 4.0)] {
+            let stat = filum_core::validate::chi_square(&m, wi, 16, 32, 100_000, 9);
+            assert!(stat.p_value > 0.001, "wi {wi:?}: {stat:?}");
+        }
+    }
+}
