@@ -46,6 +46,10 @@ enum Command {
     Sample(commands::sample::Args),
     /// Measure speed (paths per second, noise against time) side by side in one run.
     Bench(commands::bench::Args),
+    /// Path-trace a cloth scene shaded by a table, a mixture model or the analytic fiber.
+    Render(commands::render::Args),
+    /// List the built-in scenes, print one as TOML, or check a scene file.
+    Scenes(commands::scenes::Args),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
 }
@@ -66,6 +70,8 @@ fn main() -> ExitCode {
         Command::Compare(a) => commands::compare::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Render(a) => commands::render::run(a),
+        Command::Scenes(a) => commands::scenes::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -28,8 +28,10 @@ use std::f64::consts::{PI, TAU};
 /// Number of explicit scattering orders (R, TT, TRT); higher orders are lumped.
 pub const P_MAX: usize = 3;
 
-/// Parameters of the Chiang et al. 2016 model, as in pbrt-v4.
+/// Parameters of the Chiang et al. 2016 model, as in pbrt-v4 (missing fields take pbrt's
+/// defaults when read).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ChiangParams {
     /// Index of refraction of the fiber (pbrt's default 1.55).
     pub eta: f64,
@@ -59,27 +61,27 @@ impl Default for ChiangParams {
 impl ChiangParams {
     /// Checks every parameter; the message names the one at fault.
     pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, v: f64, why: &str| Err(Error::input(format!("--{name} {v}: {why}")));
+        let bad = |name: &str, v: f64, why: &str| Err(Error::input(format!("{name} = {v}: {why}")));
         if !(self.eta.is_finite() && self.eta > 1.0) {
             return bad("eta", self.eta, "the index of refraction must be > 1");
         }
         if !(self.beta_m > 0.0 && self.beta_m <= 1.0) {
             return bad(
-                "beta-m",
+                "beta_m",
                 self.beta_m,
                 "longitudinal roughness must be in (0, 1]",
             );
         }
         if !(self.beta_n > 0.0 && self.beta_n <= 1.0) {
             return bad(
-                "beta-n",
+                "beta_n",
                 self.beta_n,
                 "azimuthal roughness must be in (0, 1]",
             );
         }
         if !(self.alpha_deg.is_finite() && self.alpha_deg.abs() <= 20.0) {
             return bad(
-                "alpha",
+                "alpha_deg",
                 self.alpha_deg,
                 "scale tilt must be within [-20, 20] degrees",
             );
@@ -87,7 +89,7 @@ impl ChiangParams {
         for (c, &s) in self.sigma_a.iter().enumerate() {
             if !(s.is_finite() && s >= 0.0) {
                 return bad(
-                    "sigma-a",
+                    "sigma_a",
                     s,
                     &format!("channel {c}: absorption must be finite and >= 0"),
                 );

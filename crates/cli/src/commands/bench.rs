@@ -24,6 +24,112 @@ pub struct Args {
 pub enum What {
     /// The virtual goniometer: paths/s per preset and a noise-against-time curve.
     Simulate(SimArgs),
+    /// The renderer: BVH throughput and each BCSDF and strategy rendered side by side.
+    Render(RenderArgs),
+}
+
+/// Arguments of `filum bench render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// A built-in scene or a scene file.
+    #[arg(long, default_value = "cotton-patch")]
+    pub scene: String,
+    /// BCSDF files to render with, each with every strategy (default: the scene's own).
+    #[arg(long = "bcsdf")]
+    pub bcsdf: Vec<std::path::PathBuf>,
+    /// Samples per pixel of each render.
+    #[arg(long, default_value_t = 4)]
+    pub spp: u32,
+    /// Image size WIDTHxHEIGHT (default: the scene's).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `filum bench render`'s report.
+#[derive(serde::Serialize)]
+struct RenderBench {
+    scene: String,
+    segments: usize,
+    bvh_build_seconds: f64,
+    bvh_bytes: usize,
+    threads: usize,
+    camera_rays: filum_render::bench::RayFigures,
+    bounce_rays: filum_render::bench::RayFigures,
+    renders: Vec<BcsdfRenders>,
+}
+
+#[derive(serde::Serialize)]
+struct BcsdfRenders {
+    bcsdf: String,
+    kind: &'static str,
+    strategies: Vec<filum_render::bench::StrategyFigures>,
+}
+
+fn render_bench(a: &RenderArgs) -> Result<RenderBench> {
+    use filum_render::{BuildOptions, Scene, SceneFile, Strategy};
+    if a.spp == 0 {
+        return Err(filum_core::Error::input(
+            "--spp 0: ask for at least one sample per pixel",
+        ));
+    }
+    let size = a
+        .size
+        .as_deref()
+        .map(super::render::parse_size)
+        .transpose()?;
+    let (file, src) = SceneFile::load(&a.scene)?;
+    let sets: Vec<Option<std::path::PathBuf>> = if a.bcsdf.is_empty() {
+        vec![None]
+    } else {
+        a.bcsdf.iter().cloned().map(Some).collect()
+    };
+    // Every file is opened before any work.
+    let mut scenes = Vec::new();
+    for b in &sets {
+        scenes.push(Scene::build(
+            &file,
+            &src,
+            &BuildOptions {
+                bcsdf: b.clone(),
+                size,
+                ..Default::default()
+            },
+        )?);
+    }
+    let (camera_rays, bounce_rays) = filum_render::bench::rays(&scenes[0]);
+    let mut renders = Vec::new();
+    for (b, scene) in sets.iter().zip(&scenes) {
+        let mut list = vec![(Strategy::Uniform, true)];
+        if scene
+            .materials
+            .iter()
+            .all(|m| m.bcsdf.bcsdf().flags().sampling)
+        {
+            list.push((Strategy::Bcsdf, false));
+            list.push((Strategy::Bcsdf, true));
+        }
+        renders.push(BcsdfRenders {
+            bcsdf: b
+                .as_ref()
+                .map_or_else(|| "scene materials".into(), |p| p.display().to_string()),
+            kind: scene.materials[0].bcsdf.kind(),
+            strategies: filum_render::bench::strategies(scene, &list, a.spp, 1)?,
+        });
+    }
+    let s = &scenes[0].stats;
+    Ok(RenderBench {
+        scene: src.name,
+        segments: s.segments,
+        bvh_build_seconds: s.bvh_build_seconds,
+        bvh_bytes: s.bvh_bytes,
+        threads: rayon::current_num_threads(),
+        camera_rays,
+        bounce_rays,
+        renders,
+    })
 }
 
 /// Arguments of `filum bench simulate`.
@@ -248,6 +354,32 @@ pub fn run(a: Args) -> Result<()> {
                     c["seconds_for_target"].as_f64().unwrap_or(f64::NAN) / 3600.0,
                     v["threads"]
                 );
+            }
+            Ok(())
+        }
+        What::Render(r) => {
+            let b = render_bench(&r)?;
+            if r.json {
+                print_json(&serde_json::to_value(&b).expect("report serialises"));
+            } else {
+                println!(
+                    "{}: {} segments, BVH {:.2} s ({} MB); closest hit: camera {:.2} Mrays/s, bounce {:.2} Mrays/s ({} threads)",
+                    b.scene,
+                    b.segments,
+                    b.bvh_build_seconds,
+                    b.bvh_bytes / 1_000_000,
+                    b.camera_rays.mrays_per_s,
+                    b.bounce_rays.mrays_per_s,
+                    b.threads
+                );
+                for r in &b.renders {
+                    for s in &r.strategies {
+                        println!(
+                            "  {:>10} {:>10}: {:.2} s, {:.2} Mrays/s with shading, {:.0} ns per path",
+                            r.kind, s.name, s.seconds, s.mrays_per_s, s.ns_per_path
+                        );
+                    }
+                }
             }
             Ok(())
         }

@@ -1,6 +1,6 @@
 //! `filum compare`: a model or table against a reference table, with the paper's Figure 2.
 
-use super::{incoming_dir, open, print_json};
+use super::{incoming_dir, print_json};
 use crate::plot;
 use filum_core::{compare, file, Bcsdf, Dir, Error, Result, SamplerKind, Table};
 use std::path::PathBuf;
@@ -30,7 +30,7 @@ pub struct Args {
 /// Runs `filum compare`.
 pub fn run(a: Args) -> Result<()> {
     let reference = file::open_table_checked(&a.reference)?;
-    let other = open::open(&a.other, SamplerKind::Cdf)?;
+    let other = filum_render::bcsdf_file::open(&a.other, SamplerKind::Cdf)?;
     let b = other.bcsdf();
     let start = std::time::Instant::now();
     let e = compare::compare(&reference, b, a.edge_deg);

@@ -9,8 +9,9 @@ pub mod fibers;
 pub mod fit;
 pub mod info;
 pub mod merge;
-pub mod open;
+pub mod render;
 pub mod sample;
+pub mod scenes;
 pub mod sh;
 pub mod simulate;
 pub mod slice;
@@ -94,4 +95,17 @@ pub fn check_output(path: &std::path::Path) -> Result<()> {
         .tempfile_in(dir)
         .map(drop)
         .map_err(|e| Error::io(dir, e))
+}
+
+/// A library error whose message starts with a parameter name (`eta = 0.9: ...`), retold with
+/// the command's flag for it (`--eta 0.9: ...`); other errors pass unchanged.
+pub fn flag_error(e: filum_core::Error, flags: &[(&str, &str)]) -> filum_core::Error {
+    if let filum_core::Error::Input(msg) = &e {
+        for (param, flag) in flags {
+            if let Some(rest) = msg.strip_prefix(&format!("{param} = ")) {
+                return filum_core::Error::input(format!("{flag} {rest}"));
+            }
+        }
+    }
+    e
 }

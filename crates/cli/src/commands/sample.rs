@@ -53,7 +53,7 @@ pub fn run(a: Args) -> Result<()> {
         Sampler::Cdf => SamplerKind::Cdf,
         Sampler::Alias => SamplerKind::Alias,
     };
-    let loaded = super::open::open(&a.file, kind)?;
+    let loaded = filum_render::bcsdf_file::open(&a.file, kind)?;
     let b = loaded.bcsdf();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
     let mut data = Vec::with_capacity(4 * a.n);

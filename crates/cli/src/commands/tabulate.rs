@@ -4,6 +4,15 @@ use super::{file_bytes, parse_rgb, print_json};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+
+/// The library's parameter names and this command's flags for them.
+const CHIANG_FLAGS: &[(&str, &str)] = &[
+    ("eta", "--eta"),
+    ("beta_m", "--beta-m"),
+    ("beta_n", "--beta-n"),
+    ("alpha_deg", "--alpha"),
+    ("sigma_a", "--sigma-a"),
+];
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -66,7 +75,7 @@ pub fn tabulate(a: &Args) -> Result<serde_json::Value> {
         alpha_deg: a.alpha,
         sigma_a: a.sigma_a,
     };
-    let fiber = ChiangFiber::new(params)?;
+    let fiber = ChiangFiber::new(params).map_err(|e| super::flag_error(e, CHIANG_FLAGS))?;
     let q = Quadrature {
         theta_points: a.theta_points,
         phi_points: a.phi_points,

@@ -1,0 +1,314 @@
+//! `filum render`: a scene (built-in or TOML) path-traced with a table, a mixture model or the
+//! analytic fiber, into a linear OpenEXR or a tone-mapped PNG (and the other one beside it).
+
+use super::check_output;
+use crate::progress;
+use filum_core::{Error, Result, SamplerKind};
+use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Direction sampling at each scattering event.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampler {
+    /// Uniform directions on the sphere, the BCSDF only evaluated (the paper's baseline).
+    Uniform,
+    /// The table's own importance sampling (needs a table).
+    Table,
+    /// The Gaussian-mixture model's sampling (needs a model).
+    Gmm,
+    /// Whatever representation is loaded samples itself (the analytic fiber too).
+    Bcsdf,
+}
+
+/// On or off.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Switch {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
+/// Arguments of `filum render`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in scene name (`filum scenes` lists them) or a scene file (TOML).
+    #[arg(long)]
+    pub scene: String,
+    /// A table, mixture model or analytic-fiber file shading every yarn (instead of the
+    /// scene's materials).
+    #[arg(long)]
+    pub bcsdf: Option<PathBuf>,
+    /// How each bounce picks its next direction.
+    #[arg(long, value_enum, default_value = "bcsdf")]
+    pub sampler: Sampler,
+    /// Light sampling combined with the direction sampling by MIS (off: direction sampling
+    /// alone).
+    #[arg(long, value_enum, default_value = "on")]
+    pub mis: Switch,
+    /// Samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Time budget in seconds (with --spp: whichever comes first).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Most scattering events on a path.
+    #[arg(long, default_value_t = 32)]
+    pub max_depth: u32,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Image size WIDTHxHEIGHT (default: the scene's).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Exposure multiplier for the PNG.
+    #[arg(long, default_value_t = 1.0)]
+    pub exposure: f64,
+    /// Output image: NAME.exr (linear; a tone-mapped NAME.png is written beside it) or
+    /// NAME.png.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The `--json` report.
+#[derive(Serialize)]
+struct Report {
+    #[serde(flatten)]
+    render: filum_render::RenderReport,
+    #[serde(flatten)]
+    scene: filum_render::scene::SceneStats,
+    scene_name: String,
+    width: usize,
+    height: usize,
+    bcsdf: Vec<Bcsdf>,
+    bcsdf_bytes: usize,
+    peak_memory_bytes: Option<u64>,
+    sampler: String,
+    outputs: Vec<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Bcsdf {
+    kind: &'static str,
+    origin: String,
+    bytes: usize,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Parses WIDTHxHEIGHT.
+pub fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let bad = || Error::input(format!("--size {s}: expected WIDTHxHEIGHT, e.g. 640x480"));
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (usize, usize) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(Error::input(format!(
+            "--size {s}: each side must be 1 to 16384 pixels"
+        )));
+    }
+    Ok((w, h))
+}
+
+/// Runs `filum render`.
+pub fn run(a: Args) -> Result<()> {
+    // Every argument before any work.
+    if a.spp.is_none() && a.seconds.is_none() {
+        return Err(Error::input("give --spp N or --seconds S (or both)"));
+    }
+    if a.spp == Some(0) {
+        return Err(Error::input(
+            "--spp 0: ask for at least one sample per pixel",
+        ));
+    }
+    if let Some(s) = a.seconds {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Error::input(format!(
+                "--seconds {s}: must be a positive time"
+            )));
+        }
+    }
+    if !(1..=10_000).contains(&a.max_depth) {
+        return Err(Error::input(format!(
+            "--max-depth {}: must be 1 to 10000",
+            a.max_depth
+        )));
+    }
+    if !(a.exposure.is_finite() && a.exposure > 0.0) {
+        return Err(Error::input(format!(
+            "--exposure {}: must be > 0",
+            a.exposure
+        )));
+    }
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let mut outputs = vec![a.output.clone()];
+    match ext.as_deref() {
+        Some("exr") => outputs.push(a.output.with_extension("png")),
+        Some("png") => {}
+        _ => {
+            return Err(Error::input(format!(
+                "-o {}: the image name must end in .exr (linear) or .png (tone-mapped)",
+                a.output.display()
+            )))
+        }
+    }
+    for o in &outputs {
+        check_output(o)?;
+        if let Some(b) = &a.bcsdf {
+            if same_file(b, o) {
+                return Err(Error::input(format!(
+                    "-o {}: is the --bcsdf input; choose another output name",
+                    o.display()
+                )));
+            }
+        }
+    }
+    let size = a.size.as_deref().map(parse_size).transpose()?;
+    let (file, src) = SceneFile::load(&a.scene)?;
+
+    let scene = Scene::build(
+        &file,
+        &src,
+        &BuildOptions {
+            bcsdf: a.bcsdf.clone(),
+            sampler: SamplerKind::Cdf,
+            size,
+        },
+    )?;
+    let strategy = match a.sampler {
+        Sampler::Uniform => Strategy::Uniform,
+        Sampler::Bcsdf => Strategy::Bcsdf,
+        Sampler::Table | Sampler::Gmm => {
+            let want = if a.sampler == Sampler::Table {
+                "table"
+            } else {
+                "gmm"
+            };
+            for m in &scene.materials {
+                if m.bcsdf.kind() != want {
+                    return Err(Error::input(format!(
+                        "--sampler {want}: {} is a {} BCSDF; give a {} with --bcsdf or use --sampler bcsdf",
+                        m.origin,
+                        m.bcsdf.kind(),
+                        if want == "table" { "table" } else { "mixture model" }
+                    )));
+                }
+            }
+            Strategy::Bcsdf
+        }
+    };
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nfilum: stopping after this pass; the image so far will be written (again to quit now)");
+    });
+    let quiet = a.quiet || a.json;
+    let pb = match a.spp {
+        Some(n) if a.seconds.is_none() => progress::bar(n as u64, "spp", quiet),
+        _ => progress::bar(a.seconds.unwrap_or(0.0).ceil() as u64, "seconds", quiet),
+    };
+    let t0 = std::time::Instant::now();
+    let timed = a.seconds.is_some() && a.spp.is_none();
+    let opts = RenderOptions {
+        settings: Settings {
+            strategy,
+            mis: a.mis == Switch::On,
+            max_depth: a.max_depth,
+        },
+        spp: a.spp,
+        seconds: a.seconds,
+        seed: a.seed,
+    };
+    let (film, report) = render(&scene, &opts, &STOP, &|done, _| {
+        if timed {
+            pb.set_position(t0.elapsed().as_secs());
+        } else {
+            pb.set_position(done as u64);
+        }
+    })?;
+    pb.finish_and_clear();
+    if film.spp == 0 {
+        return Err(Error::Interrupted(
+            "stopped before the first pass; nothing written".into(),
+        ));
+    }
+    film.write(&outputs[0], a.exposure)?;
+    if outputs.len() > 1 {
+        film.write(&outputs[1], a.exposure)?;
+    }
+    let bcsdf: Vec<Bcsdf> = scene
+        .materials
+        .iter()
+        .map(|m| Bcsdf {
+            kind: m.bcsdf.kind(),
+            origin: m.origin.clone(),
+            bytes: m.bcsdf.bytes(),
+        })
+        .collect();
+    let out = Report {
+        bcsdf_bytes: bcsdf.iter().map(|b| b.bytes).sum(),
+        bcsdf,
+        render: report,
+        scene: scene.stats.clone(),
+        scene_name: src.name.clone(),
+        width: film.width,
+        height: film.height,
+        peak_memory_bytes: filum_render::render::peak_memory_bytes(),
+        sampler: format!("{:?}", a.sampler).to_lowercase(),
+        outputs: outputs.clone(),
+    };
+    if a.json {
+        super::print_json(&serde_json::to_value(&out).expect("report serialises"));
+    } else {
+        println!(
+            "wrote {} ({}x{}, {} spp, {:.1} s, {:.2} Mrays/s, {} segments, BVH {:.2} s){}",
+            outputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" and "),
+            out.width,
+            out.height,
+            out.render.spp,
+            out.render.seconds,
+            out.render.mrays_per_s,
+            out.scene.segments,
+            out.scene.bvh_build_seconds,
+            if out.render.interrupted {
+                " - interrupted"
+            } else {
+                ""
+            }
+        );
+    }
+    if out.render.interrupted {
+        return Err(Error::Interrupted(format!(
+            "the image of the {} completed samples per pixel was written",
+            out.render.spp
+        )));
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same existing file.
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}

@@ -1,0 +1,241 @@
+//! End-to-end tests of `filum render` and `filum scenes`: the JSON report, the images, and
+//! bad scenes and BCSDF files refused with exit status 2 before any work.
+
+mod common;
+use common::{expect_input_error, filum, json};
+
+#[test]
+fn scenes_list_print_and_check() {
+    let out = filum(&["scenes", "--json"]);
+    let v = json(&out);
+    let names: Vec<&str> = v["scenes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert!(names.contains(&"cotton-patch") && names.contains(&"one-fiber"));
+    // The printed TOML is a valid scene file.
+    let dir = tempfile::tempdir().unwrap();
+    let toml = filum(&["scenes", "cotton-patch", "--toml"]);
+    assert!(toml.status.success());
+    let p = dir.path().join("mine.toml");
+    std::fs::write(&p, &toml.stdout).unwrap();
+    let v = json(&filum(&["scenes", p.to_str().unwrap(), "--json"]));
+    assert!(v["segments_estimate"].as_u64().unwrap() > 300_000, "{v}");
+}
+
+#[test]
+fn renders_one_fiber_with_a_table_and_reports_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path().join("t.filum");
+    let t = t.to_str().unwrap();
+    assert!(
+        filum(&["tabulate", "--res", "30", "--sigma-a", "0.2,0.5,1", "-o", t])
+            .status
+            .success()
+    );
+    let img = dir.path().join("img.exr");
+    let v = json(&filum(&[
+        "render",
+        "--scene",
+        "one-fiber",
+        "--bcsdf",
+        t,
+        "--sampler",
+        "table",
+        "--spp",
+        "2",
+        "--size",
+        "32x16",
+        "-o",
+        img.to_str().unwrap(),
+        "--json",
+    ]));
+    for key in [
+        "seconds",
+        "spp",
+        "rays",
+        "mrays_per_s",
+        "segments",
+        "bvh_build_seconds",
+        "peak_memory_bytes",
+        "bcsdf_bytes",
+        "mean_radiance",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}: {v}");
+    }
+    assert_eq!(v["spp"], 2);
+    assert_eq!(v["segments"], 64);
+    assert!(v["rays"].as_u64().unwrap() >= 2 * 32 * 16);
+    assert!(img.exists() && dir.path().join("img.png").exists());
+    // The PNG is a 32x16 image.
+    let png = std::fs::read(dir.path().join("img.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 32);
+}
+
+#[test]
+fn bad_scenes_and_bcsdf_files_exit_2_with_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("x.png");
+    let o = o.to_str().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let base = String::from_utf8(filum(&["scenes", "one-fiber", "--toml"]).stdout).unwrap();
+    let bad_fov = write(
+        "fov.toml",
+        &base.replace("fov_deg = 30.0", "fov_deg = -3.0"),
+    );
+    expect_input_error(
+        &filum(&["render", "--scene", &bad_fov, "--spp", "1", "-o", o]),
+        "camera.fov_deg",
+    );
+    let unknown = write("unk.toml", &base.replace("[fiber]", "[fiber]\ncolour = 3"));
+    expect_input_error(
+        &filum(&["render", "--scene", &unknown, "--spp", "1", "-o", o]),
+        "colour",
+    );
+    let neg = write("neg.toml", &base.replace("radius = 150.0", "radius = -1.0"));
+    expect_input_error(
+        &filum(&["render", "--scene", &neg, "--spp", "1", "-o", o]),
+        "light[1].radius",
+    );
+    let chiang = write("ch.toml", &base.replace("beta_m = 0.2", "beta_m = 7.0"));
+    expect_input_error(
+        &filum(&["render", "--scene", &chiang, "--spp", "1", "-o", o]),
+        "beta_m",
+    );
+    expect_input_error(
+        &filum(&["render", "--scene", "no-such-scene", "--spp", "1", "-o", o]),
+        "built-in",
+    );
+    let not_toml = write("bin.toml", "\u{0}\u{1}binary");
+    expect_input_error(
+        &filum(&["render", "--scene", &not_toml, "--spp", "1", "-o", o]),
+        "bin.toml",
+    );
+    // BCSDF files: missing, damaged, a shard.
+    let missing = dir.path().join("nope.filum");
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            missing.to_str().unwrap(),
+            "--spp",
+            "1",
+            "-o",
+            o,
+        ]),
+        "nope.filum",
+    );
+    let junk = write("junk.filum", "not a table at all");
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            &junk,
+            "--spp",
+            "1",
+            "-o",
+            o,
+        ]),
+        "junk.filum",
+    );
+    let shard = dir.path().join("part");
+    assert!(filum(&[
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--dos",
+        "0",
+        "--res",
+        "30",
+        "--samples",
+        "50",
+        "--shard",
+        "0/4",
+        "-o",
+        shard.to_str().unwrap(),
+    ])
+    .status
+    .success());
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            shard.to_str().unwrap(),
+            "--spp",
+            "1",
+            "-o",
+            o,
+        ]),
+        "shard",
+    );
+    // A table given to the gmm sampler, and bad arguments.
+    let t = dir.path().join("t.filum");
+    assert!(
+        filum(&["tabulate", "--res", "30", "-o", t.to_str().unwrap()])
+            .status
+            .success()
+    );
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            t.to_str().unwrap(),
+            "--sampler",
+            "gmm",
+            "--spp",
+            "1",
+            "-o",
+            o,
+        ]),
+        "--sampler gmm",
+    );
+    expect_input_error(
+        &filum(&["render", "--scene", "one-fiber", "-o", o]),
+        "--spp",
+    );
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--spp",
+            "1",
+            "-o",
+            "x.jpg",
+        ]),
+        ".exr",
+    );
+    expect_input_error(
+        &filum(&[
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            t.to_str().unwrap(),
+            "--spp",
+            "1",
+            "-o",
+            t.to_str().unwrap(),
+        ]),
+        ".exr",
+    );
+    assert!(
+        !std::path::Path::new(o).exists(),
+        "nothing written on refusal"
+    );
+}

@@ -1,0 +1,109 @@
+//! Opening any BCSDF file by its content, into the one interface a renderer holds: a table
+//! (`FILUMTAB` trailer), a Gaussian-mixture model (`FILUMGMM` header), or an analytic Chiang
+//! fiber described by a small TOML file with a `[chiang]` table (the fields of
+//! [`ChiangParams`]). Shards and plain arrays are refused with what to do instead.
+
+use filum_compress::GmmModel;
+use filum_core::file::{self, FileKind};
+use filum_core::{Bcsdf, Error, Interp, Result, SamplerKind, TabulatedBcsdf};
+use filum_simulate::{ChiangBcsdf, ChiangFiber, ChiangParams};
+use serde::Deserialize;
+use std::path::Path;
+
+/// A BCSDF read from a file.
+pub enum Loaded {
+    /// A table.
+    Table(TabulatedBcsdf),
+    /// A Gaussian-mixture model.
+    Model(GmmModel),
+    /// The analytic Chiang et al. 2016 fiber.
+    Analytic(ChiangBcsdf),
+}
+
+/// What kind of representation a [`Loaded`] holds, as named in reports.
+pub type Kind = &'static str;
+
+impl Loaded {
+    /// The common interface.
+    pub fn bcsdf(&self) -> &dyn Bcsdf {
+        match self {
+            Loaded::Table(t) => t,
+            Loaded::Model(m) => m,
+            Loaded::Analytic(c) => c,
+        }
+    }
+
+    /// `"table"`, `"gmm"` or `"analytic"`.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Loaded::Table(_) => "table",
+            Loaded::Model(_) => "gmm",
+            Loaded::Analytic(_) => "analytic",
+        }
+    }
+
+    /// Bytes the representation holds in memory (values, components, sampling structures
+    /// built so far).
+    pub fn bytes(&self) -> usize {
+        match self {
+            Loaded::Table(t) => t.table().value_bytes() + t.sampler_bytes_built(),
+            Loaded::Model(m) => std::mem::size_of_val(m.components()),
+            Loaded::Analytic(_) => std::mem::size_of::<ChiangBcsdf>(),
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AnalyticFile {
+    chiang: ChiangParams,
+}
+
+/// An analytic fiber from its parameters.
+pub fn analytic(params: ChiangParams) -> Result<Loaded> {
+    Ok(Loaded::Analytic(ChiangBcsdf::new(
+        ChiangFiber::new(params)?,
+        filum_simulate::chiang_bcsdf::DEFAULT_OFFSETS,
+    )))
+}
+
+/// Opens a table (values checked), a model, or an analytic fiber, whichever the file holds.
+pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
+    match file::detect(path)? {
+        FileKind::Table => Ok(Loaded::Table(TabulatedBcsdf::new(
+            file::open_table_checked(path)?,
+            sampler,
+            Interp::Nearest,
+        )?)),
+        FileKind::GmmModel => Ok(Loaded::Model(filum_compress::file::read_model(path)?)),
+        FileKind::Shard => Err(Error::bad_file(
+            path,
+            "a shard of a simulation (part of the incoming cells), not a whole table: join the \
+             shards with `filum merge`",
+        )),
+        FileKind::PlainNpy => Err(Error::bad_file(
+            path,
+            "a plain .npy array, not a filum table (no FILUMTAB trailer)",
+        )),
+        FileKind::Unknown => open_analytic(path),
+    }
+}
+
+fn open_analytic(path: &Path) -> Result<Loaded> {
+    const NOT: &str = "neither a filum table, a filum model, nor an analytic fiber (a TOML file with a [chiang] table)";
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.len() > 1 << 20 {
+        return Err(Error::bad_file(path, NOT));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let Ok(text) = std::str::from_utf8(&bytes) else {
+        return Err(Error::bad_file(path, NOT));
+    };
+    let value: toml::Table = toml::from_str(text).map_err(|_| Error::bad_file(path, NOT))?;
+    if !value.contains_key("chiang") {
+        return Err(Error::bad_file(path, NOT));
+    }
+    let f: AnalyticFile = toml::from_str(text)
+        .map_err(|e| Error::bad_file(path, format!("analytic fiber: {}", e.message())))?;
+    analytic(f.chiang).map_err(|e| Error::bad_file(path, e))
+}

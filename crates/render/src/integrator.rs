@@ -1,0 +1,260 @@
+//! The path tracer: unidirectional, with next-event estimation and multiple importance
+//! sampling, Russian roulette, and the far-field coupling of a fiber BCSDF to a ray.
+//!
+//! # Coupling a far-field BCSDF to a ray
+//!
+//! filum's `f(wi, wo)` [1/sr] is the power a fiber scatters into `wo` per steradian per unit
+//! power it *intercepts* from a beam from `wi` (docs/conventions.md). A fiber element of
+//! length `dl` seen from `w = (t, p)` in its frame has projected area `A(w) dl` with
+//! `A(w) = D_proj(p) sin t`. Under incident radiance `L_i`, the element intercepts
+//! `dl integral L_i(wi) A(wi) dwi` and sends into `wo` the intensity
+//! `dI(wo) = dl integral f(wi, wo) L_i(wi) A(wi) dwi`; seen from `wo` it covers `A(wo) dl`, so
+//! its radiance is
+//!
+//! `L_o(wo) = integral f(wi, wo) L_i(wi) A(wi) / A(wo) dwi`
+//!         ` = integral f(wo, wi) L_i(wi) dwi`   (reciprocity, `f(wi, wo) A(wi) = f(wo, wi) A(wo)`).
+//!
+//! The second form is what the renderer integrates: the BCSDF is called with the *viewer's*
+//! direction first, `eval(wo, wi)`, and its own sampler draws the light direction,
+//! `sample(wo, u)`, so every representation is importance-sampled the way it was built. The
+//! projected-width factors cancel; a lossless fiber (`integral f(wo, wi) dwi = 1`) in a white
+//! furnace shows radiance exactly 1 (the furnace tests).
+//!
+//! The geometry is a round proxy of diameter `D max_p w(p)`, `w(p) = D_proj(p) / D` the
+//! BCSDF's projected width, so it contains the real outline from every side. A ray that
+//! meets the proxy from azimuth `p_o` meets the real fiber with probability
+//! `w(p_o) / max w`, and otherwise passes (stochastic transparency, an unbiased estimate of
+//! the coverage); a shadow ray is attenuated by `1 - w(p) / max w` at each proxy it crosses.
+//! For a circular fiber the proxy is the fiber and both are exact.
+//!
+//! After scattering, the path leaves from the fiber's axis (the far-field model has no
+//! position across the width) and ignores its own fiber within two segments of that point;
+//! rays never see a capsule they start inside.
+//!
+//! # Estimators
+//!
+//! `Strategy::Uniform` samples `wi` uniformly on the sphere (the paper's baseline);
+//! `Strategy::Bcsdf` uses the representation's `sample`. With MIS on, each scattering event
+//! also samples one light (chosen uniformly) and both estimates are weighted by the power
+//! heuristic (Veach 1997); with MIS off, emitters are found only by the sampled directions.
+//! Both estimate the same integral. After three bounces paths continue with probability
+//! `min(0.95, max_c beta_c)` (Russian roulette, unbiased).
+
+use crate::light::{uniform_sphere, Light};
+use crate::scene::Scene;
+use filum_core::Dir;
+use glam::DVec3;
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// How the next direction of a path is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Strategy {
+    /// Uniform directions on the sphere, the BCSDF only evaluated.
+    Uniform,
+    /// The BCSDF's own importance sampling.
+    Bcsdf,
+}
+
+/// Settings of the estimator.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Direction sampling.
+    pub strategy: Strategy,
+    /// Next-event estimation combined by MIS (power heuristic).
+    pub mis: bool,
+    /// Most scattering events on a path.
+    pub max_depth: u32,
+}
+
+const RR_DEPTH: u32 = 3;
+/// Neighbouring segments of its own fiber that a ray leaving a fiber ignores.
+const OWN_FIBER_SKIP: u32 = 2;
+
+/// Counters of one worker.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Counters {
+    /// Rays traced (camera, bounce, shadow and pass-through).
+    pub rays: u64,
+}
+
+/// The key of the segment a ray leaves from ([`crate::geometry::Segment::key`]).
+type Origin = u32;
+
+fn skips(from: Option<Origin>) -> impl Fn(u32) -> bool {
+    move |k| from.is_some_and(|o| k.abs_diff(o) <= OWN_FIBER_SKIP)
+}
+
+fn rgb(c: filum_core::Rgb) -> DVec3 {
+    DVec3::new(c.0[0] as f64, c.0[1] as f64, c.0[2] as f64)
+}
+
+fn power(a: f64, b: f64) -> f64 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 {
+        a2 / (a2 + b2)
+    } else {
+        0.0
+    }
+}
+
+/// The closest area light along a ray, within `t_max`.
+fn hit_area_light(lights: &[Light], o: DVec3, d: DVec3, t_max: f64) -> Option<(usize, f64, DVec3)> {
+    let mut best: Option<(usize, f64, DVec3)> = None;
+    for (k, l) in lights.iter().enumerate() {
+        if let Some((t, le)) = l.intersect(o, d) {
+            if t < t_max && best.is_none_or(|b| t < b.1) {
+                best = Some((k, t, rgb(le)));
+            }
+        }
+    }
+    best
+}
+
+/// Fraction of light that reaches `o + dist d` from `o` through the fibers' proxies.
+fn transmittance(
+    scene: &Scene,
+    mut o: DVec3,
+    d: DVec3,
+    dist: f64,
+    from: Origin,
+    c: &mut Counters,
+) -> f64 {
+    let mut tr = 1.0;
+    let mut from = Some(from);
+    let mut left = dist;
+    let d32 = d.as_vec3();
+    // A shadow ray crosses at most a few partial proxies before it is all but blocked.
+    for _ in 0..64 {
+        c.rays += 1;
+        let t_max = if left.is_finite() {
+            (left * (1.0 - 1e-6)) as f32
+        } else {
+            f32::INFINITY
+        };
+        let Some(h) = scene
+            .bvh
+            .intersect(o.as_vec3(), d32, 0.0, t_max, skips(from))
+        else {
+            return tr;
+        };
+        let s = scene.segment(h.segment);
+        let b = scene.materials[s.material as usize].bcsdf.bcsdf();
+        let wl = Dir::from_vec(s.frame(h.v).to_local(-d));
+        tr *= 1.0 - (b.projected_width(wl.phi) / b.max_projected_width()).min(1.0);
+        if tr <= 0.0 {
+            return 0.0;
+        }
+        o += d * h.t as f64;
+        left -= h.t as f64;
+        from = Some(s.key);
+    }
+    tr
+}
+
+/// Radiance arriving at the camera along the unit ray `(o, d)`.
+pub fn radiance(
+    scene: &Scene,
+    mut o: DVec3,
+    mut d: DVec3,
+    set: &Settings,
+    rng: &mut impl Rng,
+    c: &mut Counters,
+) -> DVec3 {
+    let mut l = DVec3::ZERO;
+    let mut beta = DVec3::ONE;
+    let mut from: Option<Origin> = None;
+    // Density of the last sampled direction and where it was sampled (for MIS on emitters).
+    let mut last: Option<(f64, DVec3)> = None;
+    let mut bounces = 0u32;
+    let n_lights = scene.lights.len() as f64;
+    loop {
+        c.rays += 1;
+        let hit = scene
+            .bvh
+            .intersect(o.as_vec3(), d.as_vec3(), 0.0, f32::INFINITY, skips(from));
+        let t_hit = hit.map_or(f64::INFINITY, |h| h.t as f64);
+        // An emitter before any fiber.
+        let emitted = match hit_area_light(&scene.lights, o, d, t_hit) {
+            Some((k, _, le)) => Some((k, le)),
+            None if hit.is_none() => scene
+                .environment
+                .map(|k| (k, rgb(scene.lights[k].environment(d)))),
+            None => None,
+        };
+        if let Some((k, le)) = emitted {
+            let w = match last {
+                Some((pdf_b, p)) if set.mis => power(pdf_b, scene.lights[k].pdf(p, d) / n_lights),
+                _ => 1.0,
+            };
+            l += beta * le * w;
+            return l;
+        }
+        let Some(h) = hit else {
+            return l;
+        };
+        let s = *scene.segment(h.segment);
+        let b = scene.materials[s.material as usize].bcsdf.bcsdf();
+        let frame = s.frame(h.v);
+        let wo = Dir::from_vec(frame.to_local(-d));
+        let keep = b.projected_width(wo.phi) / b.max_projected_width();
+        if keep < 1.0 && rng.random::<f64>() >= keep {
+            // Through the proxy beside the real outline: the ray goes on unchanged.
+            o += d * h.t as f64;
+            from = Some(s.key);
+            continue;
+        }
+        bounces += 1;
+        if bounces > set.max_depth {
+            return l;
+        }
+        let p = s.axis_point(h.v);
+        let here: Origin = s.key;
+        if set.mis && !scene.lights.is_empty() {
+            let k = ((rng.random::<f64>() * n_lights) as usize).min(scene.lights.len() - 1);
+            if let Some(ls) = scene.lights[k].sample(p, [rng.random(), rng.random()]) {
+                let wl = Dir::from_vec(frame.to_local(ls.wi));
+                let (f, pdf_b) = match set.strategy {
+                    Strategy::Uniform => (b.eval(wo, wl), 1.0 / (4.0 * PI)),
+                    Strategy::Bcsdf => b.eval_pdf(wo, wl),
+                };
+                let f = rgb(f);
+                if f != DVec3::ZERO && ls.pdf > 0.0 {
+                    let tr = transmittance(scene, p, ls.wi, ls.dist, here, c);
+                    if tr > 0.0 {
+                        let pl = ls.pdf / n_lights;
+                        l += beta * f * rgb(ls.radiance) * (tr * power(pl, pdf_b) / pl);
+                    }
+                }
+            }
+        }
+        let (wi, weight, pdf) = match set.strategy {
+            Strategy::Uniform => {
+                let v = uniform_sphere([rng.random(), rng.random()]);
+                let w = Dir::from_vec(v);
+                (v, rgb(b.eval(wo, w)) * (4.0 * PI), 1.0 / (4.0 * PI))
+            }
+            Strategy::Bcsdf => match b.sample(wo, [rng.random(), rng.random(), rng.random()]) {
+                Ok(smp) => (smp.wo.to_vec(), rgb(smp.weight), smp.pdf),
+                Err(_) => return l,
+            },
+        };
+        beta *= weight;
+        if beta.max_element() <= 0.0 || !beta.is_finite() {
+            return l;
+        }
+        if bounces >= RR_DEPTH {
+            let q = beta.max_element().min(0.95);
+            if rng.random::<f64>() >= q {
+                return l;
+            }
+            beta /= q;
+        }
+        d = frame.to_world(wi).normalize();
+        o = p;
+        from = Some(here);
+        last = Some((pdf, p));
+    }
+}

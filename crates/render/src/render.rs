@@ -1,0 +1,189 @@
+//! Progressive rendering: passes of samples per pixel until the spp or the time budget is
+//! spent, or the caller asks to stop, and the report of what it cost.
+//!
+//! Every sample's random numbers come from its own generator, seeded by (seed, pixel,
+//! sample index), and each pixel sums its samples in index order, so an image depends on the
+//! seed and the spp only, never on the thread count. A pass that a stop request interrupts is
+//! dropped whole: the image written is that of the completed passes.
+
+use crate::film::Film;
+use crate::integrator::{self, Counters, Settings, Strategy};
+use crate::scene::Scene;
+use filum_core::{Error, Result};
+use glam::DVec3;
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+/// What to render.
+#[derive(Debug, Clone, Copy)]
+pub struct RenderOptions {
+    /// The estimator.
+    pub settings: Settings,
+    /// Samples per pixel to reach (`None`: until `seconds`).
+    pub spp: Option<u32>,
+    /// Time budget in seconds (`None`: until `spp`).
+    pub seconds: Option<f64>,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+/// Figures of a render (the `--json` report of `filum render`).
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderReport {
+    /// Seconds spent tracing (geometry and BVH build excluded).
+    pub seconds: f64,
+    /// Samples per pixel in the image.
+    pub spp: u32,
+    /// Rays traced: camera, bounce, shadow, pass-through.
+    pub rays: u64,
+    /// Millions of rays per second, all threads.
+    pub mrays_per_s: f64,
+    /// Wall-clock nanoseconds per ray (all threads together): the inverse of the throughput.
+    pub ns_per_ray: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// Whether a stop request ended the render early.
+    pub interrupted: bool,
+    /// Mean radiance over the image, per channel.
+    pub mean_radiance: [f64; 3],
+    /// Direction sampling: `uniform` or `bcsdf`.
+    pub strategy: Strategy,
+    /// Whether light sampling was combined by MIS.
+    pub mis: bool,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Renders `scene`, calling `progress(spp_done, spp_target)` after each pass (a target of 0
+/// means a time budget) and stopping at the next pass when `stop` becomes true.
+pub fn render(
+    scene: &Scene,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u32, u32) + Sync),
+) -> Result<(Film, RenderReport)> {
+    if opts.spp.is_none() && opts.seconds.is_none() {
+        return Err(Error::input(
+            "give a number of samples per pixel or a time budget",
+        ));
+    }
+    if opts.settings.strategy == Strategy::Bcsdf {
+        for m in &scene.materials {
+            if !m.bcsdf.bcsdf().flags().sampling {
+                return Err(Error::input(format!(
+                    "{}: this representation cannot be sampled; render it with uniform sampling",
+                    m.origin
+                )));
+            }
+        }
+    }
+    let cam = scene.camera;
+    let (w, h) = (cam.width, cam.height);
+    let mut film = Film::new(w, h);
+    let rays = AtomicU64::new(0);
+    let target = opts.spp.unwrap_or(u32::MAX);
+    let t0 = Instant::now();
+    let mut sum = vec![DVec3::ZERO; w * h];
+    let mut sum2 = vec![DVec3::ZERO; w * h];
+    let mut interrupted = false;
+    // Passes of one sample per pixel at first, doubling up to 16 so that progress and the
+    // time budget stay responsive while per-pass overhead stays small.
+    let mut per_pass = 1u32;
+    while film.spp < target {
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        if let Some(s) = opts.seconds {
+            if t0.elapsed().as_secs_f64() >= s {
+                break;
+            }
+        }
+        let n = per_pass.min(target - film.spp);
+        let first = film.spp;
+        let aborted = AtomicBool::new(false);
+        sum.par_chunks_mut(w)
+            .zip(sum2.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(y, (row, row2))| {
+                if stop.load(Ordering::Relaxed) {
+                    aborted.store(true, Ordering::Relaxed);
+                    return;
+                }
+                let mut c = Counters::default();
+                for x in 0..w {
+                    let pixel = (y * w + x) as u64;
+                    let (mut s, mut s2) = (DVec3::ZERO, DVec3::ZERO);
+                    for k in first..first + n {
+                        let mut rng =
+                            rand_pcg::Pcg32::seed_from_u64(sample_seed(opts.seed, pixel, k));
+                        let (jx, jy): (f64, f64) = (
+                            rand::RngExt::random(&mut rng),
+                            rand::RngExt::random(&mut rng),
+                        );
+                        let (o, d) = cam.ray(x as f64 + jx, y as f64 + jy);
+                        let v = integrator::radiance(scene, o, d, &opts.settings, &mut rng, &mut c);
+                        // A non-finite sample is a defect upstream; count it as black rather
+                        // than poison the pixel.
+                        let v = if v.is_finite() { v } else { DVec3::ZERO };
+                        s += v;
+                        s2 += v * v;
+                    }
+                    row[x] = s;
+                    row2[x] = s2;
+                }
+                rays.fetch_add(c.rays, Ordering::Relaxed);
+            });
+        if aborted.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        film.add_pass(&sum, &sum2, n);
+        progress(film.spp, opts.spp.unwrap_or(0));
+        per_pass = (per_pass * 2).min(16);
+    }
+    let seconds = t0.elapsed().as_secs_f64();
+    let rays = rays.load(Ordering::Relaxed);
+    let mean = film.mean();
+    let mut m = [0.0f64; 3];
+    for p in &mean {
+        for c in 0..3 {
+            m[c] += p[c] / mean.len() as f64;
+        }
+    }
+    let report = RenderReport {
+        seconds,
+        spp: film.spp,
+        rays,
+        mrays_per_s: rays as f64 / seconds.max(1e-9) / 1e6,
+        ns_per_ray: seconds * 1e9 / (rays.max(1) as f64),
+        threads: rayon::current_num_threads(),
+        interrupted,
+        mean_radiance: m,
+        strategy: opts.settings.strategy,
+        mis: opts.settings.mis,
+        seed: opts.seed,
+    };
+    Ok((film, report))
+}
+
+/// A well-mixed seed for one sample (SplitMix64 of the three indices).
+fn sample_seed(seed: u64, pixel: u64, k: u32) -> u64 {
+    let mut z = seed
+        .wrapping_add(pixel.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add((k as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The process's peak resident memory in bytes (Linux `VmHWM`), if the system says.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}

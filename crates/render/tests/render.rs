@@ -1,0 +1,320 @@
+//! The renderer's physics: the white furnace (one fiber and a patch with multiple scattering,
+//! every strategy), and the strategies converging to the same image pixel by pixel.
+
+use filum_compress::{fit_table, FitOptions};
+use filum_core::file::write_table;
+use filum_core::{Grid, Source, Table, TableMeta};
+use filum_render::scene::SceneSource;
+use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
+use glam::DVec3;
+use std::f64::consts::PI;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// A lossless, reciprocal fiber: `f(wi, wo) = sin t_o / pi^2` integrates to 1 over `wo` for
+/// every `wi` and satisfies `f(wi, wo) sin t_i = f(wo, wi) sin t_o`. Cell averages over the
+/// outgoing cell: `(mean of sin t over the row) / pi^2`.
+fn lossless_table(res: f64) -> Table {
+    let grid = Grid::from_res_deg(res).unwrap();
+    let meta = TableMeta::rgb(
+        grid,
+        Source {
+            kind: "test".into(),
+            model: "sin-kernel".into(),
+            params: serde_json::Value::Null,
+        },
+    );
+    Table::from_fn(
+        meta,
+        |_, _, out| {
+            for (k, v) in out.iter_mut().enumerate() {
+                let row = k / 3 / grid.n_phi;
+                // The mean of sin t over a row, weighted by solid angle as a cell average is.
+                let (a, b) = grid.theta_bounds(row);
+                let mean_sin = (0.5 * (b - a) - 0.25 * ((2.0 * b).sin() - (2.0 * a).sin()))
+                    / (a.cos() - b.cos());
+                *v = (mean_sin / (PI * PI)) as f32;
+            }
+        },
+        &|_| {},
+    )
+    .unwrap()
+}
+
+/// A peaked analytic fiber tabulated (absorbing, so that colours differ).
+fn chiang_table(res: f64) -> Table {
+    let fib = filum_simulate::ChiangFiber::new(filum_simulate::ChiangParams {
+        beta_m: 0.3,
+        beta_n: 0.4,
+        sigma_a: [0.1, 0.4, 0.9],
+        ..Default::default()
+    })
+    .unwrap();
+    filum_simulate::tabulate_chiang(
+        &fib,
+        Grid::from_res_deg(res).unwrap(),
+        filum_simulate::Quadrature::default(),
+        &|_| {},
+    )
+    .unwrap()
+}
+
+fn scene_text(geometry: &str, lights: &str, size: (usize, usize)) -> String {
+    format!(
+        r#"
+[camera]
+position = [0.0, -500.0, 400.0]
+look_at = [0.0, 0.0, 0.0]
+fov_deg = 30.0
+width = {}
+height = {}
+{lights}
+{geometry}
+"#,
+        size.0, size.1
+    )
+}
+
+const PATCH: &str = r#"
+[cloth]
+weave = "plain"
+warp_yarns = 2
+weft_yarns = 2
+spacing_um = 120.0
+crimp_um = 15.0
+seed = 3
+[warp]
+plies = 2
+ply_radius_um = 22.0
+ply_twist_pitch_um = 300.0
+fibers_per_ply = 14
+fiber_twist_pitch_um = 200.0
+fiber_diameter_um = 8.0
+segment_length_um = 12.0
+[material.warp]
+bcsdf = "unused"
+"#;
+
+const FIBER: &str = r#"
+[fiber]
+length_um = 300.0
+diameter_um = 60.0
+turns = 1.0
+[material.fiber]
+bcsdf = "unused"
+"#;
+
+const WHITE: &str = r#"
+[[light]]
+kind = "environment"
+radiance = [1.0, 1.0, 1.0]
+"#;
+
+const LIT: &str = r#"
+[[light]]
+kind = "environment"
+radiance = [0.2, 0.25, 0.3]
+[[light]]
+kind = "sphere"
+center = [300.0, -300.0, 600.0]
+radius = 120.0
+radiance = [20.0, 20.0, 20.0]
+"#;
+
+fn build(text: &str, bcsdf: &Path) -> Scene {
+    let src = SceneSource {
+        name: "test".into(),
+        dir: ".".into(),
+    };
+    let file = SceneFile::parse(text, &src).unwrap();
+    Scene::build(
+        &file,
+        &src,
+        &BuildOptions {
+            bcsdf: Some(bcsdf.to_path_buf()),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn run(scene: &Scene, strategy: Strategy, mis: bool, spp: u32) -> filum_render::film::Film {
+    let opts = RenderOptions {
+        settings: Settings {
+            strategy,
+            mis,
+            max_depth: 64,
+        },
+        spp: Some(spp),
+        seconds: None,
+        seed: 11,
+    };
+    render(scene, &opts, &AtomicBool::new(false), &|_, _| {})
+        .unwrap()
+        .0
+}
+
+/// Every pixel within `z` standard errors of `want`, and the mean over pixels within
+/// `z` standard errors of the mean.
+fn assert_furnace(film: &filum_render::film::Film, what: &str) {
+    let mean = film.mean();
+    let var = film.variance_of_mean();
+    let (mut worst, mut sum, mut sum_var) = (0.0f64, 0.0, 0.0);
+    for (m, v) in mean.iter().zip(&var) {
+        for c in 0..3 {
+            let se = v[c].sqrt().max(1e-6);
+            worst = worst.max((m[c] - 1.0).abs() / se);
+            sum += m[c];
+            sum_var += v[c];
+        }
+    }
+    let n = (3 * mean.len()) as f64;
+    let grand = sum / n;
+    let grand_se = (sum_var / (n * n)).sqrt().max(1e-9);
+    assert!(
+        (grand - 1.0).abs() < 5.0 * grand_se + 1e-4,
+        "{what}: mean radiance {grand} +- {grand_se}, want 1"
+    );
+    assert!(
+        worst < 6.0,
+        "{what}: a pixel is {worst:.1} standard errors from 1"
+    );
+}
+
+#[test]
+fn white_furnace_for_one_fiber_and_a_patch_with_every_sampler() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = lossless_table(10.0);
+    let tpath = dir.path().join("lossless.filum");
+    write_table(&tpath, &table).unwrap();
+    let (model, _) = fit_table(
+        &table,
+        &FitOptions {
+            components: 4,
+            incoming_res: Some(30.0),
+            ..Default::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    let mpath = dir.path().join("lossless.gmm");
+    filum_compress::file::write_model(&mpath, &model).unwrap();
+    for (geometry, name) in [(FIBER, "one fiber"), (PATCH, "patch")] {
+        let text = scene_text(geometry, WHITE, (24, 16));
+        for (path, kind) in [(&tpath, "table"), (&mpath, "gmm")] {
+            let scene = build(&text, path);
+            assert!(scene.stats.segments > 0);
+            for (strategy, mis) in [
+                (Strategy::Uniform, false),
+                (Strategy::Uniform, true),
+                (Strategy::Bcsdf, false),
+                (Strategy::Bcsdf, true),
+            ] {
+                let film = run(&scene, strategy, mis, 32);
+                assert_furnace(&film, &format!("{name}, {kind}, {strategy:?}, mis {mis}"));
+            }
+        }
+    }
+}
+
+/// Per-pixel agreement of two renders of one scene. `z` is each pixel's difference in units
+/// of the two renders' combined standard error. For unbiased renders the median of `z^2` is
+/// that of chi-square with one degree of freedom (0.455) and large `|z|` are rare; the median
+/// is used because per-pixel variance estimates from rare light hits are heavy-tailed. The
+/// image means must agree within their standard error too.
+fn assert_same_image(a: &filum_render::film::Film, b: &filum_render::film::Film, what: &str) {
+    let (ma, va) = (a.mean(), a.variance_of_mean());
+    let (mb, vb) = (b.mean(), b.variance_of_mean());
+    let mut z2 = Vec::new();
+    let (mut da, mut var_sum) = (0.0, 0.0);
+    for k in 0..ma.len() {
+        for c in 0..3 {
+            let var = va[k][c] + vb[k][c];
+            da += ma[k][c] - mb[k][c];
+            var_sum += var;
+            if var > 1e-12 {
+                z2.push((ma[k][c] - mb[k][c]).powi(2) / var);
+            } else {
+                assert!(
+                    (ma[k][c] - mb[k][c]).abs() < 1e-4,
+                    "{what}: pixel {k} differs noiselessly"
+                );
+            }
+        }
+    }
+    assert!(z2.len() > 100, "{what}: only {} noisy pixels", z2.len());
+    z2.sort_by(f64::total_cmp);
+    let median = z2[z2.len() / 2];
+    let extreme = z2.iter().filter(|&&v| v > 16.0).count() as f64 / z2.len() as f64;
+    assert!(
+        median > 0.25 && median < 0.8,
+        "{what}: median z^2 = {median:.3} (0.455 expected)"
+    );
+    assert!(
+        extreme < 0.03,
+        "{what}: {:.1}% of pixels beyond 4 standard errors",
+        100.0 * extreme
+    );
+    let n = z2.len() as f64;
+    let z_mean = (da / n) / (var_sum.sqrt() / n);
+    assert!(
+        z_mean.abs() < 5.0,
+        "{what}: image means differ by {z_mean:.1} standard errors"
+    );
+}
+
+#[test]
+fn strategies_converge_to_the_same_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = chiang_table(10.0);
+    let tpath = dir.path().join("chiang.filum");
+    write_table(&tpath, &table).unwrap();
+    let (model, _) = fit_table(
+        &table,
+        &FitOptions {
+            components: 4,
+            incoming_res: Some(20.0),
+            ..Default::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    let mpath = dir.path().join("chiang.gmm");
+    filum_compress::file::write_model(&mpath, &model).unwrap();
+    let text = scene_text(PATCH, LIT, (20, 14));
+    for path in [&tpath, &mpath] {
+        let scene = build(&text, path);
+        let reference = run(&scene, Strategy::Uniform, true, 256);
+        for (strategy, mis, spp) in [
+            (Strategy::Uniform, false, 256),
+            (Strategy::Bcsdf, false, 128),
+            (Strategy::Bcsdf, true, 128),
+        ] {
+            let film = run(&scene, strategy, mis, spp);
+            assert_same_image(
+                &reference,
+                &film,
+                &format!(
+                    "{}: {strategy:?} mis {mis} vs uniform with MIS",
+                    path.display()
+                ),
+            );
+        }
+    }
+}
+
+#[test]
+fn images_do_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let tpath = dir.path().join("t.filum");
+    write_table(&tpath, &chiang_table(30.0)).unwrap();
+    let scene = build(&scene_text(PATCH, LIT, (12, 8)), &tpath);
+    let a = run(&scene, Strategy::Bcsdf, true, 4);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let b = pool.install(|| run(&scene, Strategy::Bcsdf, true, 4));
+    let (ma, mb): (Vec<DVec3>, Vec<DVec3>) = (a.mean(), b.mean());
+    assert_eq!(ma, mb);
+}
