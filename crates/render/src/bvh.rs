@@ -2,8 +2,10 @@
 //! crate has a curve or capsule primitive and the one measured with a hand-written capsule
 //! test behind its generic interface (`obvhs` 0.4) traced about 0.65 Mrays/s on this scene
 //! size, short of the renderer's target. This one is specialised: the leaves' capsules are
-//! stored in leaf order (no indirection) as 32-byte records, each node holds the boxes of
-//! its two children (one 64-byte cache line tests both), and the build is binned SAH.
+//! stored in leaf order (no indirection) as 32-byte records, the build is binned SAH into a
+//! binary tree, and traversal runs on that tree collapsed to four children a node (each node
+//! holds its children's boxes as structure of arrays: one SSE test of four boxes, as Embree's
+//! BVH4 does).
 //!
 //! Build: top-down, 16 bins along the longest axis of the centroid bounds, surface-area
 //! heuristic with a leaf cost of one intersection per primitive; leaves hold at most
@@ -12,7 +14,7 @@
 //! primitives). Traversal: closest hit, a fixed stack, the nearer child first.
 
 use crate::geometry::{Capsule, Segment};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Most segments in a leaf.
 pub const MAX_LEAF: usize = 8;
@@ -20,16 +22,18 @@ const BINS: usize = 16;
 /// Below this many primitives a subtree builds on the current thread.
 const PARALLEL_MIN: usize = 4096;
 
-/// A node of the traversed tree: the boxes of its two children, structure of arrays.
+/// A node of the traversed tree: the boxes of up to four children, structure of arrays so
+/// that one SSE operation handles the four (empty slots have an inverted box that no ray
+/// enters).
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 struct Wide {
-    lo: [[f32; 2]; 3],
-    hi: [[f32; 2]; 3],
+    lo: [Vec4; 3],
+    hi: [Vec4; 3],
     /// Per child: a node index (count 0) or the first capsule of a leaf.
-    child: [u32; 2],
+    child: [u32; 4],
     /// Per child: 0 for an inner node, else the leaf's capsule count.
-    count: [u32; 2],
+    count: [u32; 4],
 }
 
 /// A node of the build (binary, boxes of its own).
@@ -61,6 +65,8 @@ pub struct Bvh {
     capsules: Vec<Capsule>,
     segments: Vec<Segment>,
     bounds: Option<(Vec3, Vec3)>,
+    /// Leaf-order index of the segment with each key (`u32::MAX` in the gaps).
+    by_key: Vec<u32>,
 }
 
 #[derive(Clone, Copy)]
@@ -114,11 +120,18 @@ impl Bvh {
                 capsules: Vec::new(),
                 segments: Vec::new(),
                 bounds: None,
+                by_key: Vec::new(),
             };
         }
         let tree = build_rec(&mut prims, 0);
         let segments: Vec<Segment> = prims.into_iter().map(|p| p.seg).collect();
+        let max_key = segments.iter().map(|s| s.key).max().unwrap_or(0) as usize;
+        let mut by_key = vec![u32::MAX; max_key + 1];
+        for (i, s) in segments.iter().enumerate() {
+            by_key[s.key as usize] = i as u32;
+        }
         Bvh {
+            by_key,
             nodes: widen(&tree),
             capsules: segments.iter().map(Segment::capsule).collect(),
             segments,
@@ -131,6 +144,14 @@ impl Bvh {
         &self.segments
     }
 
+    /// The segment with a given key, if any.
+    pub fn by_key(&self, key: u32) -> Option<&Segment> {
+        match self.by_key.get(key as usize) {
+            Some(&i) if i != u32::MAX => Some(&self.segments[i as usize]),
+            _ => None,
+        }
+    }
+
     /// Number of nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
@@ -141,6 +162,7 @@ impl Bvh {
         std::mem::size_of_val(self.nodes.as_slice())
             + std::mem::size_of_val(self.capsules.as_slice())
             + std::mem::size_of_val(self.segments.as_slice())
+            + std::mem::size_of_val(self.by_key.as_slice())
     }
 
     /// Bounds of the whole scene, or `None` when empty.
@@ -164,10 +186,14 @@ impl Bvh {
             return None;
         }
         let inv = Vec3::ONE / d;
-        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+        let ray = Ray4 {
+            o: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            neg: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0],
+        };
         // (child, count) pairs still to visit, with the distance at which the ray enters
         // their box: a subtree entered beyond the closest hit found since is dropped.
-        let mut stack = [(0u32, 0u32, 0.0f32); 64];
+        let mut stack = [(0u32, 0u32, 0.0f32); 96];
         let mut sp = 0usize;
         let mut cur = (0u32, 0u32);
         let mut best: Option<Hit> = None;
@@ -192,28 +218,35 @@ impl Bvh {
                 }
             } else {
                 let n = &self.nodes[cur.0 as usize];
-                let ([t0, t1], [h0, h1]) = slab2(n, o, inv, neg, t_min, t_max);
-                let a = (n.child[0], n.count[0]);
-                let b = (n.child[1], n.count[1]);
-                match (h0, h1) {
-                    (true, true) => {
-                        let (near, far, t_far) = if t0 <= t1 { (a, b, t1) } else { (b, a, t0) };
+                let (tn, mut mask) = slab4(n, &ray, t_min, t_max);
+                let tn = tn.to_array();
+                // Push the hit children farthest first, so the nearest is visited next.
+                let mut order = [(0usize, 0.0f32); 4];
+                let mut m = 0;
+                while mask != 0 {
+                    let c = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    // Insertion into `order`, descending distance.
+                    let mut j = m;
+                    while j > 0 && order[j - 1].1 < tn[c] {
+                        order[j] = order[j - 1];
+                        j -= 1;
+                    }
+                    order[j] = (c, tn[c]);
+                    m += 1;
+                }
+                if m == 0 {
+                    // Nothing here: fall through to the stack.
+                } else {
+                    for &(c, t) in &order[..m - 1] {
                         if sp < stack.len() {
-                            stack[sp] = (far.0, far.1, t_far);
+                            stack[sp] = (n.child[c], n.count[c], t);
                             sp += 1;
                         }
-                        cur = near;
-                        continue;
                     }
-                    (true, false) => {
-                        cur = a;
-                        continue;
-                    }
-                    (false, true) => {
-                        cur = b;
-                        continue;
-                    }
-                    (false, false) => {}
+                    let c = order[m - 1].0;
+                    cur = (n.child[c], n.count[c]);
+                    continue;
                 }
             }
             // Pop the next subtree whose box the (shortened) ray may still reach.
@@ -230,105 +263,138 @@ impl Bvh {
             }
         }
     }
-}
 
-/// `min` and `max` without NaN handling (one instruction each instead of four): a NaN can
-/// only come from a ray lying exactly in a box's plane and parallel to it, where either
-/// answer is acceptable.
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-/// Entry distances of the ray into the two child boxes of `n`, and whether each is reached
-/// within `(t_min, t_max)`. `near[a]` says which of lo/hi the ray meets first along axis a
-/// (precomputed per ray from the signs of its direction), so each axis costs one
-/// subtraction and one product per plane, no min/max between planes.
-#[inline(always)]
-fn slab2(
-    n: &Wide,
-    o: Vec3,
-    inv: Vec3,
-    neg: [bool; 3],
-    t_min: f32,
-    t_max: f32,
-) -> ([f32; 2], [bool; 2]) {
-    let mut out = [0.0f32; 2];
-    let mut hit = [false; 2];
-    let (ox, oy, oz) = (o.x, o.y, o.z);
-    let pick = |ax: usize, c: usize| {
-        if neg[ax] {
-            (n.hi[ax][c], n.lo[ax][c])
-        } else {
-            (n.lo[ax][c], n.hi[ax][c])
+    /// Every segment that the unit ray enters within `(t_min, t_max)`, in no particular
+    /// order, passed to `visit(hit)` until it returns false (a shadow ray stops at the first
+    /// opaque fiber). Cheaper than repeated closest-hit queries: nothing is sorted and the
+    /// traversal never restarts.
+    pub fn any_hits(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        t_min: f32,
+        t_max: f32,
+        mut visit: impl FnMut(Hit) -> bool,
+    ) {
+        if self.nodes.is_empty() {
+            return;
         }
-    };
-    for c in 0..2 {
-        let (nx, fx) = pick(0, c);
-        let (ny, fy) = pick(1, c);
-        let (nz, fz) = pick(2, c);
-        let tn = fmax(
-            fmax((nx - ox) * inv.x, (ny - oy) * inv.y),
-            fmax((nz - oz) * inv.z, t_min),
-        );
-        let tf = fmin(
-            fmin((fx - ox) * inv.x, (fy - oy) * inv.y),
-            fmin((fz - oz) * inv.z, t_max),
-        );
-        out[c] = tn;
-        hit[c] = tn <= tf;
-    }
-    (out, hit)
-}
-
-/// The traversal layout of a built tree: each inner node becomes one [`Wide`] node holding
-/// its children's boxes; a tree that is a single leaf gets a root with one empty child.
-fn widen(tree: &[Node]) -> Vec<Wide> {
-    let mut out: Vec<Wide> = Vec::with_capacity(tree.len() / 2 + 1);
-    let root = &tree[0];
-    if root.count > 0 {
-        // A single leaf: both children are that leaf (visiting it twice finds the same hit).
-        let mut w = Wide {
-            lo: [[0.0; 2]; 3],
-            hi: [[0.0; 2]; 3],
-            child: [root.offset; 2],
-            count: [root.count; 2],
+        let inv = Vec3::ONE / d;
+        let ray = Ray4 {
+            o: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            inv: [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)],
+            neg: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0],
         };
-        for ax in 0..3 {
-            w.lo[ax] = [root.lo[ax]; 2];
-            w.hi[ax] = [root.hi[ax]; 2];
+        let mut stack = [(0u32, 0u32); 96];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let (c, n) = stack[sp];
+            if n > 0 {
+                let first = c as usize;
+                for (k, cap) in self.capsules[first..first + n as usize].iter().enumerate() {
+                    if let Some((t, v)) = cap.intersect(o, d, t_min, t_max) {
+                        let go_on = visit(Hit {
+                            t,
+                            v,
+                            segment: (first + k) as u32,
+                        });
+                        if !go_on {
+                            return;
+                        }
+                    }
+                }
+                continue;
+            }
+            let node = &self.nodes[c as usize];
+            let (_, mut mask) = slab4(node, &ray, t_min, t_max);
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if sp < stack.len() {
+                    stack[sp] = (node.child[k], node.count[k]);
+                    sp += 1;
+                }
+            }
         }
-        out.push(w);
-        return out;
     }
-    // Depth-first, so that a node's first child usually follows it in memory.
+}
+
+/// A ray prepared for four-box tests.
+struct Ray4 {
+    o: [Vec4; 3],
+    inv: [Vec4; 3],
+    /// Per axis: whether the ray runs towards -axis (then it meets `hi` first).
+    neg: [bool; 3],
+}
+
+/// Entry distances of the ray into the four child boxes of `n`, and the bit mask of those it
+/// reaches within `(t_min, t_max)`. Per axis one subtraction and one product per plane, the
+/// near plane chosen by the direction's sign (no min/max between planes).
+#[inline(always)]
+fn slab4(n: &Wide, r: &Ray4, t_min: f32, t_max: f32) -> (Vec4, u32) {
+    let mut tn = Vec4::splat(t_min);
+    let mut tf = Vec4::splat(t_max);
+    for ax in 0..3 {
+        let (near, far) = if r.neg[ax] {
+            (n.hi[ax], n.lo[ax])
+        } else {
+            (n.lo[ax], n.hi[ax])
+        };
+        tn = tn.max((near - r.o[ax]) * r.inv[ax]);
+        tf = tf.min((far - r.o[ax]) * r.inv[ax]);
+    }
+    (tn, tn.cmple(tf).bitmask())
+}
+
+/// The traversal layout of a built binary tree: each node takes its children, then opens
+/// the inner child with the largest box (surface area) until it has four or only leaves,
+/// the collapse of Wald et al. 2008; a tree that is a single leaf becomes a root with that
+/// leaf as its one child.
+fn widen(tree: &[Node]) -> Vec<Wide> {
+    let mut out: Vec<Wide> = Vec::with_capacity(tree.len() / 3 + 1);
+    fn empty() -> Wide {
+        Wide {
+            lo: [Vec4::splat(f32::INFINITY); 3],
+            hi: [Vec4::splat(f32::NEG_INFINITY); 3],
+            child: [0; 4],
+            count: [0; 4],
+        }
+    }
+    fn area(n: &Node) -> f32 {
+        let e = [n.hi[0] - n.lo[0], n.hi[1] - n.lo[1], n.hi[2] - n.lo[2]];
+        e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+    }
     fn emit(tree: &[Node], i: usize, out: &mut Vec<Wide>) -> u32 {
+        // The node's children, opened up to four.
+        let mut kids: Vec<usize> = if tree[i].count > 0 {
+            vec![i]
+        } else {
+            vec![i + 1, tree[i].offset as usize]
+        };
+        while kids.len() < 4 {
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|(_, &k)| tree[k].count == 0)
+                .max_by(|a, b| area(&tree[*a.1]).total_cmp(&area(&tree[*b.1])))
+                .map(|(j, _)| j);
+            let Some(j) = open else { break };
+            let k = kids.remove(j);
+            kids.push(k + 1);
+            kids.push(tree[k].offset as usize);
+        }
         let me = out.len();
-        out.push(Wide {
-            lo: [[0.0; 2]; 3],
-            hi: [[0.0; 2]; 3],
-            child: [0; 2],
-            count: [0; 2],
-        });
-        let kids = [i + 1, tree[i].offset as usize];
+        out.push(empty());
         for (c, &k) in kids.iter().enumerate() {
             let n = &tree[k];
             for ax in 0..3 {
-                out[me].lo[ax][c] = n.lo[ax];
-                out[me].hi[ax][c] = n.hi[ax];
+                let mut lo = out[me].lo[ax].to_array();
+                let mut hi = out[me].hi[ax].to_array();
+                lo[c] = n.lo[ax];
+                hi[c] = n.hi[ax];
+                out[me].lo[ax] = Vec4::from_array(lo);
+                out[me].hi[ax] = Vec4::from_array(hi);
             }
             if n.count > 0 {
                 out[me].child[c] = n.offset;

@@ -89,6 +89,13 @@ impl Segment {
 }
 
 impl Capsule {
+    /// Whether `p` lies strictly inside the capsule (closer to its axis than its radius).
+    pub fn contains(&self, p: Vec3) -> bool {
+        let ba = self.b - self.a;
+        let h = ((p - self.a).dot(ba) / ba.length_squared().max(f32::MIN_POSITIVE)).clamp(0.0, 1.0);
+        (p - self.a - ba * h).length_squared() < self.radius * self.radius * (1.0 - 1e-4)
+    }
+
     /// Distance along the unit ray `o + t d` to where it enters the capsule, in `(t_min,
     /// t_max)`, with the position `v` in [0, 1] of the closest axis point. A ray that starts
     /// inside reports no hit: light leaves a fiber in the far-field model, it is not trapped.

@@ -113,45 +113,69 @@ fn hit_area_light(lights: &[Light], o: DVec3, d: DVec3, t_max: f64) -> Option<(u
     best
 }
 
-/// Fraction of light that reaches `o + dist d` from `o` through the fibers' proxies.
+/// Fraction of light that reaches `o + dist d` from `o` through the fibers' proxies: the
+/// product of `1 - w(p) / max w` over every fiber crossed (order does not matter, so one
+/// traversal visits them all and stops at the first opaque one). A fiber crossed where two
+/// of its pieces overlap (at a joint) counts once: hits within two pieces of one already
+/// counted are skipped, as are the pieces next to the ray's origin.
 fn transmittance(
     scene: &Scene,
-    mut o: DVec3,
+    o: DVec3,
     d: DVec3,
     dist: f64,
     from: Origin,
     c: &mut Counters,
 ) -> f64 {
+    c.rays += 1;
+    let t_max = if dist.is_finite() {
+        (dist * (1.0 - 1e-6)) as f32
+    } else {
+        f32::INFINITY
+    };
     let mut tr = 1.0;
-    let mut from = Some(from);
-    let mut left = dist;
-    let d32 = d.as_vec3();
-    // A shadow ray crosses at most a few partial proxies before it is all but blocked.
-    for _ in 0..64 {
-        c.rays += 1;
-        let t_max = if left.is_finite() {
-            (left * (1.0 - 1e-6)) as f32
-        } else {
-            f32::INFINITY
-        };
-        let Some(h) = scene
-            .bvh
-            .intersect(o.as_vec3(), d32, 0.0, t_max, skips(from))
-        else {
-            return tr;
-        };
-        let s = scene.segment(h.segment);
-        let b = scene.materials[s.material as usize].bcsdf.bcsdf();
-        let wl = Dir::from_vec(s.frame(h.v).to_local(-d));
-        tr *= 1.0 - (b.projected_width(wl.phi) / b.max_projected_width()).min(1.0);
-        if tr <= 0.0 {
-            return 0.0;
-        }
-        o += d * h.t as f64;
-        left -= h.t as f64;
-        from = Some(s.key);
-    }
+    let mut seen = [from; 16];
+    let mut n_seen = 1usize;
+    scene
+        .bvh
+        .any_hits(o.as_vec3(), d.as_vec3(), 0.0, t_max, |h| {
+            let s = scene.segment(h.segment);
+            if seen[..n_seen]
+                .iter()
+                .any(|&k| k.abs_diff(s.key) <= OWN_FIBER_SKIP)
+                || inside_own_tube(scene, s, o + d * h.t as f64)
+            {
+                return true;
+            }
+            let m = &scene.materials[s.material as usize];
+            let keep = if m.round {
+                // The proxy is the fiber: opaque, no frame needed.
+                1.0
+            } else {
+                let b = m.bcsdf.bcsdf();
+                let wl = Dir::from_vec(s.frame(h.v).to_local(-d));
+                (b.projected_width(wl.phi) / b.max_projected_width()).min(1.0)
+            };
+            tr *= 1.0 - keep;
+            if n_seen < seen.len() {
+                seen[n_seen] = s.key;
+                n_seen += 1;
+            }
+            tr > 0.0
+        });
     tr
+}
+
+/// Whether a point where a ray enters segment `s` lies inside one of the neighbouring pieces
+/// of the same fiber: then it is inside the fiber's tube, not on its surface, and only a ray
+/// that left this fiber along its axis can get there.
+fn inside_own_tube(scene: &Scene, s: &crate::geometry::Segment, p: DVec3) -> bool {
+    let p = p.as_vec3();
+    [s.key.wrapping_sub(1), s.key + 1].into_iter().any(|k| {
+        scene
+            .bvh
+            .by_key(k)
+            .is_some_and(|n| n.fiber == s.fiber && n.capsule().contains(p))
+    })
 }
 
 /// Radiance arriving at the camera along the unit ray `(o, d)`.
@@ -196,10 +220,21 @@ pub fn radiance(
             return l;
         };
         let s = *scene.segment(h.segment);
+        if from.is_some() && inside_own_tube(scene, &s, o + d * h.t as f64) {
+            // Still inside the fiber it left (a grazing ray along its axis): not a hit.
+            o += d * h.t as f64;
+            from = Some(s.key);
+            continue;
+        }
         let b = scene.materials[s.material as usize].bcsdf.bcsdf();
         let frame = s.frame(h.v);
         let wo = Dir::from_vec(frame.to_local(-d));
-        let keep = b.projected_width(wo.phi) / b.max_projected_width();
+        let round = scene.materials[s.material as usize].round;
+        let keep = if round {
+            1.0
+        } else {
+            b.projected_width(wo.phi) / b.max_projected_width()
+        };
         if keep < 1.0 && rng.random::<f64>() >= keep {
             // Through the proxy beside the real outline: the ray goes on unchanged.
             o += d * h.t as f64;

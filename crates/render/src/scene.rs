@@ -462,6 +462,22 @@ pub struct Material {
     pub bcsdf: Arc<Loaded>,
     /// Where it came from (a path or `chiang`).
     pub origin: String,
+    /// The fiber is as wide from every side (its round proxy is exact and opaque).
+    pub round: bool,
+}
+
+impl Material {
+    fn new(bcsdf: Arc<Loaded>, origin: String) -> Material {
+        let b = bcsdf.bcsdf();
+        let max = b.max_projected_width();
+        let round =
+            (0..360).all(|k| (b.projected_width((k as f64).to_radians()) - max).abs() < 1e-12);
+        Material {
+            bcsdf,
+            origin,
+            round,
+        }
+    }
 }
 
 /// Figures of a built scene.
@@ -511,10 +527,10 @@ impl Scene {
     pub fn build(file: &SceneFile, src: &SceneSource, opts: &BuildOptions) -> Result<Scene> {
         let open_material = |key: &str| -> Result<Material> {
             if let Some(p) = &opts.bcsdf {
-                return Ok(Material {
-                    bcsdf: Arc::new(bcsdf_file::open(p, opts.sampler)?),
-                    origin: p.display().to_string(),
-                });
+                return Ok(Material::new(
+                    Arc::new(bcsdf_file::open(p, opts.sampler)?),
+                    p.display().to_string(),
+                ));
             }
             let m = file
                 .material
@@ -523,18 +539,15 @@ impl Scene {
                 .ok_or_else(|| Error::input(format!("{}: material.{key} missing", src.name)))?;
             if m.bcsdf == "chiang" {
                 let p = m.chiang.unwrap_or_default();
-                return Ok(Material {
-                    bcsdf: Arc::new(bcsdf_file::analytic(p)?),
-                    origin: "chiang".into(),
-                });
+                return Ok(Material::new(
+                    Arc::new(bcsdf_file::analytic(p)?),
+                    "chiang".into(),
+                ));
             }
             let path = src.dir.join(&m.bcsdf);
             let loaded = bcsdf_file::open(&path, opts.sampler)
                 .map_err(|e| Error::input(format!("{}: material.{key}.bcsdf: {e}", src.name)))?;
-            Ok(Material {
-                bcsdf: Arc::new(loaded),
-                origin: path.display().to_string(),
-            })
+            Ok(Material::new(Arc::new(loaded), path.display().to_string()))
         };
         let mut lights = Vec::new();
         let mut environment = None;
@@ -619,10 +632,7 @@ impl Scene {
             let weft_m = if file.material.contains_key("weft") || opts.bcsdf.is_some() {
                 open_material("weft")?
             } else {
-                Material {
-                    bcsdf: warp_m.bcsdf.clone(),
-                    origin: warp_m.origin.clone(),
-                }
+                Material::new(warp_m.bcsdf.clone(), warp_m.origin.clone())
             };
             let paths = weave::centrelines(
                 cl.weave,

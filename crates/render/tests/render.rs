@@ -11,12 +11,29 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-/// A lossless, reciprocal fiber: `f(wi, wo) = sin t_o / pi^2` integrates to 1 over `wo` for
-/// every `wi` and satisfies `f(wi, wo) sin t_i = f(wo, wi) sin t_o`. Cell averages over the
-/// outgoing cell: `(mean of sin t over the row) / pi^2`.
+/// A lossless, reciprocal fiber of projected width `w(p)`: `f(wi, wo) = w(p_o) sin t_o / Z`
+/// with `Z = integral w(p) sin t dw = (pi / 2) integral w(p) dp` integrates to 1 over `wo` for
+/// every `wi` and satisfies `f(wi, wo) w(p_i) sin t_i = f(wo, wi) w(p_o) sin t_o`. Cell
+/// averages: `w_j (mean of sin t over the row) / Z`. `None`: circular (`w = 1`,
+/// `f = sin t_o / pi^2`).
 fn lossless_table(res: f64) -> Table {
+    lossless_table_with_width(res, None)
+}
+
+fn lossless_table_with_width(res: f64, width: Option<fn(f64) -> f64>) -> Table {
     let grid = Grid::from_res_deg(res).unwrap();
-    let meta = TableMeta::rgb(
+    let w: Vec<f64> = (0..grid.n_phi)
+        .map(|j| {
+            let (a, b) = grid.phi_bounds(j);
+            // The cell average by a fine midpoint rule.
+            (0..64)
+                .map(|k| width.map_or(1.0, |f| f(a + (b - a) * (k as f64 + 0.5) / 64.0)))
+                .sum::<f64>()
+                / 64.0
+        })
+        .collect();
+    let z = 0.5 * PI * w.iter().sum::<f64>() * grid.dphi();
+    let mut meta = TableMeta::rgb(
         grid,
         Source {
             kind: "test".into(),
@@ -24,16 +41,20 @@ fn lossless_table(res: f64) -> Table {
             params: serde_json::Value::Null,
         },
     );
+    if width.is_some() {
+        meta.projected_width = Some(w.clone());
+    }
     Table::from_fn(
         meta,
         |_, _, out| {
             for (k, v) in out.iter_mut().enumerate() {
                 let row = k / 3 / grid.n_phi;
+                let col = (k / 3) % grid.n_phi;
                 // The mean of sin t over a row, weighted by solid angle as a cell average is.
                 let (a, b) = grid.theta_bounds(row);
                 let mean_sin = (0.5 * (b - a) - 0.25 * ((2.0 * b).sin() - (2.0 * a).sin()))
                     / (a.cos() - b.cos());
-                *v = (mean_sin / (PI * PI)) as f32;
+                *v = (w[col] * mean_sin / z) as f32;
             }
         },
         &|_| {},
@@ -215,6 +236,95 @@ fn white_furnace_for_one_fiber_and_a_patch_with_every_sampler() {
             }
         }
     }
+}
+
+#[test]
+fn white_furnace_for_a_flat_fiber_seen_through_its_round_proxy() {
+    // A fiber 1.6 times wider from one side than from the other: rays that meet the round
+    // proxy beside the real outline pass, shadow rays are attenuated; the furnace holds.
+    let dir = tempfile::tempdir().unwrap();
+    let table = lossless_table_with_width(10.0, Some(|p: f64| 1.0 + 0.6 * (2.0 * p).cos().abs()));
+    let tpath = dir.path().join("flat.filum");
+    write_table(&tpath, &table).unwrap();
+    for (geometry, name) in [(FIBER, "one flat fiber"), (PATCH, "flat-fiber patch")] {
+        let scene = build(&scene_text(geometry, WHITE, (24, 16)), &tpath);
+        assert!(!scene.materials[0].round);
+        for (strategy, mis) in [
+            (Strategy::Uniform, true),
+            (Strategy::Bcsdf, false),
+            (Strategy::Bcsdf, true),
+        ] {
+            let film = run(&scene, strategy, mis, 32);
+            assert_furnace(&film, &format!("{name}, {strategy:?}, mis {mis}"));
+        }
+    }
+}
+
+/// A black fiber (f = 0) with a step projected width: 1.6 from azimuths in [0, 90) and
+/// [180, 270) degrees, 0.8 elsewhere.
+fn black_table(res: f64, flat: bool) -> Table {
+    let grid = Grid::from_res_deg(res).unwrap();
+    let mut meta = TableMeta::rgb(
+        grid,
+        Source {
+            kind: "test".into(),
+            model: "black".into(),
+            params: serde_json::Value::Null,
+        },
+    );
+    if flat {
+        meta.projected_width = Some(
+            (0..grid.n_phi)
+                .map(|j| {
+                    if (j * 4 / grid.n_phi).is_multiple_of(2) {
+                        1.6
+                    } else {
+                        0.8
+                    }
+                })
+                .collect(),
+        );
+    }
+    Table::from_fn(meta, |_, _, out| out.fill(0.0), &|_| {}).unwrap()
+}
+
+#[test]
+fn a_flat_fiber_covers_its_projected_width_of_the_proxy() {
+    // Seen from azimuth ~141 degrees (width 0.8 of the proxy's 1.6), a black fiber hides half
+    // of what its round proxy hides: pixel by pixel, 1 - L_flat = (1 - L_round) / 2.
+    let dir = tempfile::tempdir().unwrap();
+    let (flat, round) = (
+        dir.path().join("flat.filum"),
+        dir.path().join("round.filum"),
+    );
+    write_table(&flat, &black_table(10.0, true)).unwrap();
+    write_table(&round, &black_table(10.0, false)).unwrap();
+    let fiber = FIBER.replace("turns = 1.0", "turns = 0.0");
+    let text = scene_text(&fiber, WHITE, (32, 20));
+    let s_flat = build(&text, &flat);
+    let s_round = build(
+        &text.replace("diameter_um = 60.0", "diameter_um = 96.0"),
+        &round,
+    );
+    // Same proxy: the flat fiber's is 60 * 1.6 = 96 um wide.
+    assert_eq!(s_flat.segment(0).radius, s_round.segment(0).radius);
+    let (a, b) = (
+        run(&s_flat, Strategy::Bcsdf, true, 256),
+        run(&s_round, Strategy::Bcsdf, true, 256),
+    );
+    let (ma, va, mb) = (a.mean(), a.variance_of_mean(), b.mean());
+    let mut covered = 0;
+    for k in 0..ma.len() {
+        let want = 1.0 - 0.5 * (1.0 - mb[k].x);
+        let se = va[k].x.sqrt().max(1e-3);
+        assert!(
+            (ma[k].x - want).abs() < 6.0 * se,
+            "pixel {k}: {} vs {want} +- {se}",
+            ma[k].x
+        );
+        covered += (mb[k].x < 0.5) as usize;
+    }
+    assert!(covered > 20, "the fiber covers only {covered} pixels");
 }
 
 /// Per-pixel agreement of two renders of one scene. `z` is each pixel's difference in units
