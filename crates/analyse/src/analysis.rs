@@ -16,7 +16,7 @@ pub const THRESHOLDS: [(&str, f64); 3] = [("0.1", 0.1), ("0.05", 0.05), ("0.01",
 pub struct ShAnalysis {
     /// Level counts `1..=max_level`.
     pub levels: Vec<usize>,
-    /// CONVENTIONS.md `nrmse` over all cells and channels, per level count.
+    /// docs/conventions.md `nrmse` over all cells and channels, per level count.
     pub nrmse: Vec<f64>,
     /// `nrmse` per incoming cell, averaged over incoming cells, per level count.
     pub nrmse_slice_mean: Vec<f64>,

@@ -3,7 +3,7 @@
 //!
 //! **Quadrature: a least-squares fit to the cell averages.** A table holds cell averages, so
 //! the natural question is: which combination of the first L levels has cell averages closest
-//! to the table, in the `nrmse` norm of CONVENTIONS.md (cell solid-angle weights)? filum solves
+//! to the table, in the `nrmse` norm of docs/conventions.md (cell solid-angle weights)? filum solves
 //! exactly that least-squares problem, for every L, with a separable transform:
 //!
 //! 1. In phi, the cell averages of `cos(m p)` and `sin(m p)` over an equiangular ring are
@@ -21,7 +21,7 @@
 //! This is exact for any table whose cells are averages of a band-limited function (the test
 //! recovers known coefficients to 1e-6), it needs `L <= n_theta` (the largest level the grid
 //! supports), and it avoids the loss of orthogonality of sin(t)-weighted Riemann sums that
-//! BACKGROUND.md warns about: the plain cell-averaged basis is not orthonormal on the grid
+//! a known pitfall: the plain cell-averaged basis is not orthonormal on the grid
 //! (its residual is reported by [`ShProjector::cell_basis_residual`]); the factored one is to
 //! 1e-13.
 

@@ -3,7 +3,17 @@
 //! stderr, and with `--json` prints one JSON object with every figure it computed on stdout.
 //! Bad input exits with status 2 and a message naming the file, field or value at fault.
 
+/// `print!` and `println!` for the whole binary, through [`out::write`]: writing to a closed
+/// pipe or a full disk ends the process with one line on stderr instead of a panic.
+macro_rules! print {
+    ($($t:tt)*) => { $crate::out::write(format_args!($($t)*), false) };
+}
+macro_rules! println {
+    ($($t:tt)*) => { $crate::out::write(format_args!($($t)*), true) };
+}
+
 mod commands;
+mod out;
 mod plot;
 mod progress;
 
@@ -47,7 +57,8 @@ enum Command {
     /// Measure speed (paths per second, noise against time) side by side in one run.
     Bench(commands::bench::Args),
     /// Path-trace a cloth scene shaded by a table, a mixture model or the analytic fiber.
-    Render(commands::render::Args),
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Render(commands::render::Cmd),
     /// List the built-in scenes, print one as TOML, or check a scene file.
     Scenes(commands::scenes::Args),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
@@ -55,6 +66,19 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // File names are reported in JSON, which holds only Unicode: refuse a name that is not
+    // UTF-8 here, once, rather than fail (or write a lossy name) after the work.
+    if let Some((k, a)) = std::env::args_os()
+        .enumerate()
+        .skip(1)
+        .find(|(_, a)| a.to_str().is_none())
+    {
+        eprintln!(
+            "filum: error: argument {k} ({}) is not valid UTF-8: filum reports file names in its output; rename the file",
+            a.to_string_lossy()
+        );
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => commands::simulate::run(a),
@@ -70,7 +94,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => commands::compare::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Demo(a) => commands::demo::run(a),
-        Command::Render(a) => commands::render::run(a),
+        Command::Render(a) => commands::render::run_cmd(a),
         Command::Scenes(a) => commands::scenes::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };

@@ -329,3 +329,103 @@ pub fn log_curves(
         root.present().map_err(draw_err)
     })
 }
+
+/// One column of an image comparison: a tone-mapped image (RGB8, row-major), an optional
+/// per-pixel error map below it, and caption lines.
+pub struct ImagePanel {
+    /// Title above the image.
+    pub title: String,
+    /// Lines under the error map (time, samples, error, memory).
+    pub caption: Vec<String>,
+    /// Width and height in pixels.
+    pub size: (usize, usize),
+    /// RGB8 pixels.
+    pub rgb: Vec<[u8; 3]>,
+    /// Per-pixel relMSE (drawn on a log scale from 1e-4 to 1), if any.
+    pub error: Option<Vec<f64>>,
+}
+
+/// Images side by side with their error maps and captions (the paper's Figure 1), and a
+/// colour bar for the error maps.
+pub fn image_comparison(path: &Path, title: &str, panels: &[ImagePanel]) -> Result<()> {
+    let (w, h) = panels.first().map_or((1, 1), |p| p.size);
+    let (pw, ph) = (w as u32, h as u32);
+    // Wide enough for the captions even when the images are small.
+    let col = (pw + 20).max(190);
+    let width = (col * panels.len() as u32 + 120).max(9 * title.len() as u32 + 20);
+    let height = 40 + 24 + ph + 10 + ph + 16 * 5 + 20;
+    let scale = Scale {
+        lo: -4.0,
+        hi: 0.0,
+        log: true,
+        max: 1.0,
+    };
+    file::atomic_write_with(path, ".png", |_, tmp| {
+        let root = bitmap(tmp, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        root.draw_text(
+            title,
+            &("sans-serif", 20).into_font().color(&BLACK),
+            (10, 8),
+        )
+        .map_err(draw_err)?;
+        for (k, p) in panels.iter().enumerate() {
+            let x0 = 10 + k as i32 * col as i32;
+            let y0 = 40i32;
+            root.draw_text(
+                &p.title,
+                &("sans-serif", 16).into_font().color(&BLACK),
+                (x0, y0),
+            )
+            .map_err(draw_err)?;
+            let yi = y0 + 24;
+            for y in 0..h {
+                for x in 0..w {
+                    let c = p.rgb[y * w + x];
+                    root.draw_pixel((x0 + x as i32, yi + y as i32), &RGBColor(c[0], c[1], c[2]))
+                        .map_err(draw_err)?;
+                }
+            }
+            let ye = yi + ph as i32 + 10;
+            if let Some(e) = &p.error {
+                for y in 0..h {
+                    for x in 0..w {
+                        let c = scale.colour(e[y * w + x]);
+                        root.draw_pixel((x0 + x as i32, ye + y as i32), &c)
+                            .map_err(draw_err)?;
+                    }
+                }
+            }
+            for (j, line) in p.caption.iter().enumerate() {
+                root.draw_text(
+                    line,
+                    &("sans-serif", 13).into_font().color(&BLACK),
+                    (x0, ye + ph as i32 + 6 + 16 * j as i32),
+                )
+                .map_err(draw_err)?;
+            }
+        }
+        // Colour bar of the error maps.
+        let bx = 10 + panels.len() as i32 * col as i32 + 10;
+        let by = 64 + ph as i32 + 10;
+        for y in 0..ph as i32 {
+            let t = 1.0 - y as f64 / ph.max(1) as f64;
+            let c: RGBColor = ViridisRGB.get_color(t as f32);
+            root.draw(&Rectangle::new(
+                [(bx, by + y), (bx + 18, by + y + 1)],
+                c.filled(),
+            ))
+            .map_err(draw_err)?;
+        }
+        let font = ("sans-serif", 12).into_font().color(&BLACK);
+        root.draw_text("relMSE", &font, (bx, by - 16))
+            .map_err(draw_err)?;
+        root.draw_text("1", &font, (bx + 22, by))
+            .map_err(draw_err)?;
+        root.draw_text("1e-2", &font, (bx + 22, by + ph as i32 / 2 - 6))
+            .map_err(draw_err)?;
+        root.draw_text("1e-4", &font, (bx + 22, by + ph as i32 - 12))
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)
+    })
+}

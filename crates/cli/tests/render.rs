@@ -239,3 +239,100 @@ fn bad_scenes_and_bcsdf_files_exit_2_with_the_field() {
         "nothing written on refusal"
     );
 }
+
+#[test]
+fn render_compare_reports_consistent_ratios_and_writes_the_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path().join("t.filum");
+    let m = dir.path().join("t.gmm");
+    let (t, m) = (t.to_str().unwrap(), m.to_str().unwrap());
+    assert!(
+        filum(&["tabulate", "--res", "15", "--sigma-a", "0.2,0.5,1", "-o", t])
+            .status
+            .success()
+    );
+    assert!(filum(&["fit", t, "-k", "4", "-o", m]).status.success());
+    let out = dir.path().join("cmp");
+    let v = json(&filum(&[
+        "render",
+        "compare",
+        "--scene",
+        "one-fiber",
+        "--table",
+        t,
+        "--model",
+        m,
+        "--size",
+        "24x12",
+        "--target-rel-mse",
+        "0.05",
+        "--max-seconds",
+        "3",
+        "--reference-seconds",
+        "1.5",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    for key in [
+        "target_rel_mse",
+        "references",
+        "model_rel_mse",
+        "strategies",
+        "figure",
+        "peak_memory_bytes",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}: {v}");
+    }
+    let s = v["strategies"].as_array().unwrap();
+    let names: Vec<&str> = s.iter().map(|x| x["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["uniform", "table", "gmm"]);
+    for x in s {
+        for key in [
+            "seconds",
+            "spp",
+            "rel_mse",
+            "reached",
+            "bcsdf_bytes",
+            "ns_per_path",
+        ] {
+            assert!(!x[key].is_null(), "strategy missing {key}: {x}");
+        }
+        // A strategy stops at the target or at the cap.
+        let reached = x["reached"].as_bool().unwrap();
+        assert_eq!(reached, x["rel_mse"].as_f64().unwrap() <= 0.05, "{x}");
+    }
+    let secs = |k: usize| s[k]["seconds"].as_f64().unwrap();
+    for (key, k) in [("speedup_gmm_vs_uniform", 0), ("speedup_gmm_vs_table", 1)] {
+        if s[2]["reached"].as_bool().unwrap() {
+            let r = &v[key];
+            let want = secs(k) / secs(2);
+            assert!(
+                (r["value"].as_f64().unwrap() - want).abs() <= 1e-9 * want,
+                "{key}: {r} vs {want}"
+            );
+            assert_eq!(
+                r["lower_bound"].as_bool().unwrap(),
+                !s[k]["reached"].as_bool().unwrap()
+            );
+        } else {
+            assert!(v[key].is_null());
+        }
+    }
+    assert!(s[2]["bcsdf_bytes"].as_u64().unwrap() < s[1]["bcsdf_bytes"].as_u64().unwrap());
+    assert!(out.join("figure1.png").exists() && out.join("gmm.exr").exists());
+    // A table given as the model is refused before any work.
+    let err = filum(&[
+        "render",
+        "compare",
+        "--scene",
+        "one-fiber",
+        "--table",
+        t,
+        "--model",
+        t,
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    expect_input_error(&err, "--model");
+}

@@ -2,7 +2,7 @@
 //! spherical harmonics, analytic models), in the spirit of Mitsuba's BSDFs: a renderer or a test
 //! holds a `&dyn Bcsdf` and never needs to know which representation it has.
 //!
-//! Meaning of the values (CONVENTIONS.md): `eval` is `f(wi, wo)` in 1/sr, the fraction of the
+//! Meaning of the values (docs/conventions.md): `eval` is `f(wi, wo)` in 1/sr, the fraction of the
 //! power a fiber intercepts from a beam arriving from `wi` that it scatters into `wo`, per
 //! steradian. Hence `albedo(wi) = integral of f(wi, wo) dwo`, and a sample's
 //! `weight = f(wi, wo) / pdf(wo)` (both per steradian, no cosine: the projection onto the beam is

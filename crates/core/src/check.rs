@@ -12,7 +12,7 @@
 //!   `f(wi, wo) D_proj(p_i) sin t_i = f(wo, wi) D_proj(p_o) sin t_o`.
 //! - z-mirror: `f(t_i, p_i, t_o, p_o) = f(pi - t_i, p_i, pi - t_o, p_o)`.
 //!
-//! Error norms follow CONVENTIONS.md's `nrmse` with weights `Omega(I) Omega(O)`. Sums are done
+//! Error norms follow docs/conventions.md's `nrmse` with weights `Omega(I) Omega(O)`. Sums are done
 //! per incoming row and added in row order, so results do not depend on the thread count.
 
 use crate::Table;
@@ -157,7 +157,7 @@ fn pair_nrmse(t: &Table, pair: impl Fn(usize, usize, usize) -> (f64, f64) + Sync
     }
 }
 
-/// nrmse of the reciprocity relation (CONVENTIONS.md with the projected area, see module docs).
+/// nrmse of the reciprocity relation (docs/conventions.md with the projected area, see module docs).
 pub fn reciprocity_nrmse(t: &Table) -> f64 {
     let area = projected_area(t);
     let c = t.channels();

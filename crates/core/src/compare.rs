@@ -1,4 +1,4 @@
-//! Error of any BCSDF against a reference table, with CONVENTIONS.md's metrics.
+//! Error of any BCSDF against a reference table, with docs/conventions.md's metrics.
 //!
 //! The approximation is evaluated at the centre of every (incoming, outgoing) cell pair of the
 //! reference grid and compared with the reference's cell average:

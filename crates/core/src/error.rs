@@ -44,7 +44,7 @@ impl Error {
         }
     }
 
-    /// The process exit status CONVENTIONS.md asks for: 2 for bad input, 1 otherwise.
+    /// The process exit status docs/conventions.md asks for: 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) => 2,

@@ -1,4 +1,4 @@
-//! The fiber frame, directions and the angular grid of tables (CONVENTIONS.md, "Fiber frame").
+//! The fiber frame, directions and the angular grid of tables (docs/conventions.md, "Fiber frame").
 //!
 //! The fiber axis is +z. A direction is `w = (sin t cos p, sin t sin p, cos t)` with `t` in
 //! [0, pi] measured from the axis and `p` in [0, 2 pi) from +x. `wi` points towards the light,
@@ -135,7 +135,7 @@ impl Frame {
 const BOUNDARY_SLACK: f64 = 1e-9;
 
 /// The uniform angular grid of a table: `n_theta = 180/res` rows in theta and
-/// `n_phi = 2 n_theta` columns in phi (CONVENTIONS.md, "Tabulated BCSDF").
+/// `n_phi = 2 n_theta` columns in phi (docs/conventions.md, "Tabulated BCSDF").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Grid {
     /// Cells in theta.

@@ -4,7 +4,7 @@
 //! representation implements ([`Bcsdf`]), the tabulated BCSDF ([`Table`], [`TabulatedBcsdf`])
 //! with the paper's baseline sampler ([`sampling`]), the table file format ([`file`]) and the
 //! physical checks any table can be put through ([`check`]). Conventions are those of
-//! `shared/CONVENTIONS.md`, with the additions recorded in `docs/conventions.md`.
+//! `docs/conventions.md`.
 
 #![warn(missing_docs)]
 // Numerical code indexes several parallel arrays by the same loop variable.

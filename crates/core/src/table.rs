@@ -1,6 +1,6 @@
 //! The tabulated BCSDF's data: a dense 4D array of cell-averaged `f` over incoming and outgoing
 //! cells, shape `[n_t, n_p, n_t, n_p, C]` (t_i, p_i, t_o, p_o, channel), row-major f32
-//! (CONVENTIONS.md, "Tabulated BCSDF"), with the metadata that travels with it.
+//! (docs/conventions.md, "Tabulated BCSDF"), with the metadata that travels with it.
 //!
 //! The array lives either in memory or in a memory-mapped file ([`crate::file`]), so that a
 //! 3 GB table can be opened and one slice read without touching the rest.

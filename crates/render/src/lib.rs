@@ -7,6 +7,7 @@
 //! - [`camera`], [`light`]: a pinhole camera, environment and area lights;
 //! - [`integrator`]: the path tracer, with the far-field coupling derived in its doc;
 //! - [`film`], [`render`]: progressive rendering, OpenEXR and PNG output, the report;
+//! - [`compare`]: strategies at equal quality against converged references (Figure 1);
 //! - [`scene`]: scene files (TOML), the built-in scenes, the built scene.
 
 #![warn(missing_docs)]
@@ -16,6 +17,7 @@ pub mod bcsdf_file;
 pub mod bench;
 pub mod bvh;
 pub mod camera;
+pub mod compare;
 pub mod film;
 pub mod geometry;
 pub mod integrator;
@@ -26,5 +28,5 @@ pub mod weave;
 pub mod yarn;
 
 pub use integrator::{Settings, Strategy};
-pub use render::{render, RenderOptions, RenderReport};
+pub use render::{render, render_until, RenderOptions, RenderReport};
 pub use scene::{BuildOptions, Scene, SceneFile};

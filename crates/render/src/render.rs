@@ -65,6 +65,21 @@ pub fn render(
     stop: &AtomicBool,
     progress: &(dyn Fn(u32, u32) + Sync),
 ) -> Result<(Film, RenderReport)> {
+    render_until(scene, opts, stop, &mut |film| {
+        progress(film.spp, opts.spp.unwrap_or(0));
+        true
+    })
+}
+
+/// Like [`render`], with `after_pass(film)` called after every completed pass: returning
+/// false ends the render there (a target error reached, say). The time it takes is not
+/// counted in the report's `seconds`.
+pub fn render_until(
+    scene: &Scene,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    after_pass: &mut dyn FnMut(&Film) -> bool,
+) -> Result<(Film, RenderReport)> {
     if opts.spp.is_none() && opts.seconds.is_none() {
         return Err(Error::input(
             "give a number of samples per pixel or a time budget",
@@ -89,6 +104,8 @@ pub fn render(
     let mut sum = vec![DVec3::ZERO; w * h];
     let mut sum2 = vec![DVec3::ZERO; w * h];
     let mut interrupted = false;
+    // Time spent in `after_pass`, taken out of the render's time.
+    let mut outside = std::time::Duration::ZERO;
     // Passes of one sample per pixel at first, doubling up to 16 so that progress and the
     // time budget stay responsive while per-pass overhead stays small.
     let mut per_pass = 1u32;
@@ -98,7 +115,7 @@ pub fn render(
             break;
         }
         if let Some(s) = opts.seconds {
-            if t0.elapsed().as_secs_f64() >= s {
+            if (t0.elapsed() - outside).as_secs_f64() >= s {
                 break;
             }
         }
@@ -142,10 +159,15 @@ pub fn render(
             break;
         }
         film.add_pass(&sum, &sum2, n);
-        progress(film.spp, opts.spp.unwrap_or(0));
         per_pass = (per_pass * 2).min(16);
+        let t_cb = Instant::now();
+        let go_on = after_pass(&film);
+        outside += t_cb.elapsed();
+        if !go_on {
+            break;
+        }
     }
-    let seconds = t0.elapsed().as_secs_f64();
+    let seconds = (t0.elapsed() - outside).as_secs_f64();
     let rays = rays.load(Ordering::Relaxed);
     let mean = film.mean();
     let mut m = [0.0f64; 3];

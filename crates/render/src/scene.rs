@@ -629,7 +629,8 @@ impl Scene {
             let warp_p = file.warp.as_ref().expect("validated: warp");
             let weft_p = file.weft.as_ref().unwrap_or(warp_p);
             let warp_m = open_material("warp")?;
-            let weft_m = if file.material.contains_key("weft") || opts.bcsdf.is_some() {
+            // One BCSDF shared by both kinds of yarn unless the scene gives the weft its own.
+            let weft_m = if file.material.contains_key("weft") && opts.bcsdf.is_none() {
                 open_material("weft")?
             } else {
                 Material::new(warp_m.bcsdf.clone(), warp_m.origin.clone())

@@ -1,7 +1,7 @@
 //! The analytic reference fiber: the hair model of Chiang, Bitterli, Tappan and Burley 2016
 //! ("A Practical and Controllable Hair and Fur Model for Production Path Tracing"), with the
 //! parameterisation of pbrt-v4's `HairBxDF` (eta, beta_m, beta_n, alpha, sigma_a; pMax = 3),
-//! written in filum's frame and converted to the meaning of f in CONVENTIONS.md.
+//! written in filum's frame and converted to the meaning of f in docs/conventions.md.
 //!
 //! pbrt's frame has the fiber along +x with `sin(theta_pbrt) = w.x` (theta measured from the
 //! normal plane) and `phi_pbrt = atan2(w.z, w.y)`. Mapping pbrt's (x, y, z) to filum's (z, x, y)
@@ -10,7 +10,7 @@
 //! pbrt returns `f_pbrt = fsum / |cos theta_i|`, and its integrator forms
 //! `L_o = integral f_pbrt L_i |cos theta_i| dw_i = integral fsum L_i dw_i`: `fsum(h)` is a
 //! radiance-to-radiance kernel for the camera ray at offset h. Averaged over h across the
-//! width, it is the kernel `rho(wi, wo)` of the radiance the viewer sees. CONVENTIONS.md's f
+//! width, it is the kernel `rho(wi, wo)` of the radiance the viewer sees. docs/conventions.md's f
 //! counts power per intercepted power instead: power intercepted per unit length is
 //! `E D sin t_i`, the viewer sees width `D sin t_o`, so `L_o = integral f sin t_i / sin t_o L_i dw_i`
 //! and therefore

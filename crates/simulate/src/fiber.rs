@@ -7,7 +7,7 @@
 //! an optional dye (absorptivity per channel per % owf) and an optional internal scattering
 //! medium. [`Fiber::build`] checks everything, naming the field at fault, and turns it into
 //! the [`CrossSection`] and [`Optics`] the transport uses, with the depth of shade applied as
-//! CONVENTIONS.md says: `sigma_a = sigma_a_fiber + DoS * epsilon_dye`.
+//! docs/conventions.md says: `sigma_a = sigma_a_fiber + DoS * epsilon_dye`.
 //!
 //! Birefringence is optional (`optics.birefringence = [n_par, n_perp]`, a two-polarisation
 //! model, see [`crate::transport::Optics::material_index`]); the presets use the isotropic

@@ -4,7 +4,7 @@
 //! uniform across the width the cross-section shows along `wi`'s azimuth (so each path carries
 //! an equal share of the intercepted power), traced by [`crate::transport::trace`]; each exit
 //! adds `weight / (samples * Omega(O))` to its outgoing cell O, which estimates the cell
-//! average of f over both cells (CONVENTIONS.md). Each incoming cell's random stream depends
+//! average of f over both cells (docs/conventions.md). Each incoming cell's random stream depends
 //! only on (seed, cell), so the table is identical for any thread count, and a run split into
 //! ranges of incoming cells ([`simulate_cells`], `filum simulate --cells/--shard`) joins into
 //! exactly the table of the whole run. Even and odd paths also fill two half tables, whose
@@ -611,7 +611,7 @@ mod tests {
         assert!(matches!(e, Error::Interrupted(_)));
     }
 
-    /// CONVENTIONS.md's nrmse of `g` against `f`, weighted by both cells' solid angles.
+    /// docs/conventions.md's nrmse of `g` against `f`, weighted by both cells' solid angles.
     fn table_nrmse(f: &Table, g: &Table) -> f64 {
         let grid = f.grid();
         let (mut num, mut den) = (0.0, 0.0);

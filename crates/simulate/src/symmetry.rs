@@ -6,7 +6,7 @@
 //! on whole cells:
 //!
 //! - z-mirror (`t -> pi - t`, row `i -> n_t - 1 - i`): every extruded fiber without tilted
-//!   scales (CONVENTIONS.md);
+//!   scales (docs/conventions.md);
 //! - mirror of the outline in the x-axis (`y -> -y`, `p -> -p`, column `j -> n_p - 1 - j`);
 //! - mirror in the y-axis (`x -> -x`, `p -> pi - p`, `j -> n_p / 2 - 1 - j`);
 //! - rotations (`j -> j + m`): an exact circle without lumens.

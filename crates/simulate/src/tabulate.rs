@@ -1,5 +1,5 @@
 //! Tabulating an analytic fiber into a filum table: cell averages of `f` over both the incoming
-//! and the outgoing cell (CONVENTIONS.md), computed by quadrature.
+//! and the outgoing cell (docs/conventions.md), computed by quadrature.
 //!
 //! The Chiang model is circular, so `f` depends on the azimuths only through
 //! `dphi = p_o - p_i`. Averaging over `p_i` and `p_o` uniform in their cells makes `dphi`

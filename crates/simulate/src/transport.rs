@@ -97,7 +97,7 @@ pub struct Optics {
     /// Tilt of the outer surface's normal towards +z, radians (wool's cuticle scales; 0 for
     /// a plain extruded fiber). Lumen walls are not tilted.
     pub tilt: f64,
-    /// Bulk absorption per channel, 1/um (CONVENTIONS.md units).
+    /// Bulk absorption per channel, 1/um (docs/conventions.md units).
     pub sigma_a: [f64; 3],
     /// Internal scattering medium, if any.
     pub medium: Option<Medium>,

@@ -19,6 +19,7 @@ pub struct Args {
 
 /// Runs `filum export`.
 pub fn run(a: Args) -> Result<()> {
+    super::refuse_clobber(&[&a.model], &[("-o", &a.output)])?;
     let m = filum_compress::file::read_model(&a.model)?;
     filum_compress::file::export_json(&a.output, &m)?;
     let v = serde_json::json!({ "output": a.output, "components": m.components().len(), "bytes": super::file_bytes(&a.output)? });

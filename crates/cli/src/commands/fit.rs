@@ -158,6 +158,17 @@ fn fit_one(
 
 /// Runs `filum fit`.
 pub fn run(a: Args) -> Result<()> {
+    let mut outs: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(o) = &a.output {
+        outs.push(("-o", o));
+    }
+    if let Some(j) = &a.export_json {
+        outs.push(("--export-json", j));
+    }
+    if let Some(p) = &a.plot {
+        outs.push(("--plot", p));
+    }
+    super::refuse_clobber(&[&a.table], &outs)?;
     let table = file::open_table_checked(&a.table)?;
     let quiet = a.quiet || a.json;
     if !a.sweep {

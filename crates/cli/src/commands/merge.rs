@@ -21,6 +21,8 @@ pub struct Args {
 
 /// Runs `filum merge`.
 pub fn run(a: Args) -> Result<()> {
+    let inputs: Vec<&std::path::Path> = a.shards.iter().map(|f| f.as_path()).collect();
+    super::refuse_clobber(&inputs, &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
     let (table, r) = shard::merge(&a.shards)?;
     file::write_table(&a.output, &table)?;

@@ -10,6 +10,7 @@ pub mod fit;
 pub mod info;
 pub mod merge;
 pub mod render;
+pub mod render_compare;
 pub mod sample;
 pub mod scenes;
 pub mod sh;
@@ -108,4 +109,34 @@ pub fn flag_error(e: filum_core::Error, flags: &[(&str, &str)]) -> filum_core::E
         }
     }
     e
+}
+
+/// Refuses, before any work, an output that names one of the command's inputs (directly,
+/// through a link or another spelling) or another of its outputs: writing it would destroy the
+/// input or the other output.
+pub fn refuse_clobber(
+    inputs: &[&std::path::Path],
+    outputs: &[(&str, &std::path::Path)],
+) -> Result<()> {
+    let key = |p: &std::path::Path| std::fs::canonicalize(p).ok();
+    for (k, (flag, out)) in outputs.iter().enumerate() {
+        let Some(o) = key(out) else { continue };
+        if let Some(i) = inputs.iter().find(|i| key(i).as_ref() == Some(&o)) {
+            return Err(Error::input(format!(
+                "{flag} {}: is the input {}; writing it would destroy the input, choose another name",
+                out.display(),
+                i.display()
+            )));
+        }
+        if let Some((f2, _)) = outputs[..k]
+            .iter()
+            .find(|(_, p)| key(p).as_ref() == Some(&o))
+        {
+            return Err(Error::input(format!(
+                "{flag} {}: is also the {f2} output; choose two names",
+                out.display()
+            )));
+        }
+    }
+    Ok(())
 }

@@ -31,6 +31,38 @@ pub enum Switch {
     Off,
 }
 
+/// `filum render`, or one of its subcommands.
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct Cmd {
+    /// A subcommand instead of a render.
+    #[command(subcommand)]
+    pub sub: Option<Sub>,
+    /// The render's arguments.
+    #[command(flatten)]
+    pub args: Option<Args>,
+}
+
+/// Subcommands of `filum render`.
+#[derive(clap::Subcommand, Debug)]
+pub enum Sub {
+    /// Equal-quality comparison of uniform, table and mixture sampling (the paper's Figure 1).
+    Compare(super::render_compare::Args),
+}
+
+/// Runs `filum render` or its subcommand.
+pub fn run_cmd(c: Cmd) -> Result<()> {
+    match c.sub {
+        Some(Sub::Compare(a)) => super::render_compare::run(a),
+        None => match c.args {
+            Some(a) => run(a),
+            None => Err(Error::input(
+                "filum render: give --scene and -o (see --help)",
+            )),
+        },
+    }
+}
+
 /// Arguments of `filum render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -166,16 +198,14 @@ pub fn run(a: Args) -> Result<()> {
             )))
         }
     }
+    let mut inputs: Vec<&std::path::Path> = vec![std::path::Path::new(&a.scene)];
+    if let Some(b) = &a.bcsdf {
+        inputs.push(b);
+    }
+    let outs: Vec<(&str, &std::path::Path)> = outputs.iter().map(|o| ("-o", o.as_path())).collect();
+    super::refuse_clobber(&inputs, &outs)?;
     for o in &outputs {
         check_output(o)?;
-        if let Some(b) = &a.bcsdf {
-            if same_file(b, o) {
-                return Err(Error::input(format!(
-                    "-o {}: is the --bcsdf input; choose another output name",
-                    o.display()
-                )));
-            }
-        }
     }
     let size = a.size.as_deref().map(parse_size).transpose()?;
     let (file, src) = SceneFile::load(&a.scene)?;
@@ -251,9 +281,8 @@ pub fn run(a: Args) -> Result<()> {
     if outputs.len() > 1 {
         film.write(&outputs[1], a.exposure)?;
     }
-    let bcsdf: Vec<Bcsdf> = scene
-        .materials
-        .iter()
+    let bcsdf: Vec<Bcsdf> = distinct_materials(&scene)
+        .into_iter()
         .map(|m| Bcsdf {
             kind: m.bcsdf.kind(),
             origin: m.origin.clone(),
@@ -305,10 +334,16 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// Whether two paths name the same existing file.
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
+/// The scene's materials, each shared BCSDF once.
+pub fn distinct_materials(scene: &Scene) -> Vec<&filum_render::scene::Material> {
+    let mut out: Vec<&filum_render::scene::Material> = Vec::new();
+    for m in &scene.materials {
+        if !out
+            .iter()
+            .any(|o| std::sync::Arc::ptr_eq(&o.bcsdf, &m.bcsdf))
+        {
+            out.push(m);
+        }
     }
+    out
 }

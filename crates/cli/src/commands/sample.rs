@@ -45,6 +45,7 @@ pub struct Args {
 
 /// Runs `filum sample`.
 pub fn run(a: Args) -> Result<()> {
+    super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
     let wi = incoming_dir(a.theta_i, a.phi_i)?;
     if a.n == 0 {
         return Err(Error::input("-n 0: ask for at least one sample"));

@@ -91,6 +91,10 @@ fn plot_curves(
 
 /// Runs `filum sh`.
 pub fn run(a: Args) -> Result<()> {
+    if let Some(p) = &a.plot {
+        let inputs: Vec<&std::path::Path> = a.files.iter().map(|f| f.as_path()).collect();
+        super::refuse_clobber(&inputs, &[("--plot", p)])?;
+    }
     let mut results = Vec::new();
     for f in &a.files {
         results.push(analyse(f, a.max_level, a.quiet || a.json)?);

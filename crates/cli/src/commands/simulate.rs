@@ -130,6 +130,7 @@ fn part_albedo(grid: Grid, part: &Part) -> check::Stats {
 
 /// Simulates and writes; returns the figures as JSON.
 pub fn simulate(a: &Args) -> Result<serde_json::Value> {
+    super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
     let fib = fiber::load(&a.fiber)?;
     let (cs, optics) = fib.build(a.dos)?;

@@ -105,6 +105,7 @@ pub fn slice(a: &Args) -> Result<serde_json::Value> {
 
 /// Runs `filum slice`.
 pub fn run(a: Args) -> Result<()> {
+    super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
     let v = slice(&a)?;
     if a.json {
         print_json(&v);

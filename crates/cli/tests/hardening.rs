@@ -1,0 +1,140 @@
+//! Regression tests of the hardening classes: no input is overwritten by an output, file
+//! names that are not UTF-8 and unusable standard output give exit 2 with one line, never a
+//! panic.
+
+mod common;
+use common::{expect_input_error, filum};
+use std::process::{Command, Stdio};
+
+fn table(dir: &std::path::Path) -> String {
+    let t = dir.join("t.filum");
+    assert!(
+        filum(&["tabulate", "--res", "30", "-o", t.to_str().unwrap()])
+            .status
+            .success()
+    );
+    t.to_str().unwrap().to_string()
+}
+
+#[test]
+fn an_output_never_overwrites_an_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let before = std::fs::read(&t).unwrap();
+    let m = dir.path().join("m.gmm");
+    let m = m.to_str().unwrap();
+    assert!(filum(&["fit", &t, "-k", "2", "-o", m]).status.success());
+    let model_before = std::fs::read(m).unwrap();
+    // A model named like an image (files are told apart by content, not name).
+    let png = dir.path().join("model.png");
+    std::fs::copy(m, &png).unwrap();
+    let png = png.to_str().unwrap();
+    // The same path, and the same file by another spelling.
+    let other_spelling = format!("{}/./t.filum", dir.path().display());
+    for args in [
+        vec!["fit", &t, "-k", "2", "-o", &t],
+        vec!["fit", &t, "-k", "2", "-o", &other_spelling],
+        vec!["fit", &t, "-k", "2", "-o", m, "--export-json", m],
+        vec!["sample", &t, "--theta-i", "45", "-n", "10", "-o", &t],
+        vec!["slice", &t, "--theta-i", "45", "-o", &t],
+        vec!["sh", &t, "--plot", &t],
+        vec!["export", m, "-o", m],
+        vec!["merge", &t, "-o", &t],
+        vec![
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            png,
+            "--spp",
+            "1",
+            "-o",
+            png,
+        ],
+    ] {
+        let out = filum(&args);
+        expect_input_error(&out, "choose");
+        assert_eq!(
+            std::fs::read(&t).unwrap(),
+            before,
+            "{args:?} changed the table"
+        );
+        assert_eq!(
+            std::fs::read(m).unwrap(),
+            model_before,
+            "{args:?} changed the model"
+        );
+        assert_eq!(
+            std::fs::read(png).unwrap(),
+            model_before,
+            "{args:?} changed the model"
+        );
+    }
+}
+
+#[test]
+fn a_file_name_that_is_not_utf8_is_refused_before_any_work() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let bad = dir.path().join(std::ffi::OsStr::from_bytes(b"a\xff.filum"));
+    std::fs::copy(&t, &bad).unwrap();
+    for cmd in [vec!["info"], vec!["check"], vec!["sh"]] {
+        let out = Command::new(env!("CARGO_BIN_EXE_filum"))
+            .args(&cmd)
+            .arg(&bad)
+            .output()
+            .unwrap();
+        expect_input_error(&out, "not valid UTF-8");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args(["fit", &t, "-k", "2", "-o"])
+        .arg(dir.path().join(std::ffi::OsStr::from_bytes(b"m\xfe.gmm")))
+        .output()
+        .unwrap();
+    expect_input_error(&out, "not valid UTF-8");
+    assert!(!std::fs::read_dir(dir.path()).unwrap().any(|e| e
+        .unwrap()
+        .file_name()
+        .as_bytes()
+        .starts_with(b"m")));
+}
+
+#[test]
+fn unusable_standard_output_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    // A full device.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args(["info", &t])
+        .stdout(Stdio::from(full))
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("standard output") && !err.contains("panicked"),
+        "{err}"
+    );
+    // A pipe closed by the reader before filum writes.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args(["fibers", "cotton", "--toml"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        out.status.code() == Some(2) || out.status.success(),
+        "{:?} {err}",
+        out.status
+    );
+}

@@ -1,0 +1,248 @@
+//! Equal-quality comparison of sampling strategies (the paper's Figure 1): a converged
+//! reference, then each strategy rendered until its relMSE against the reference reaches a
+//! target (or a time cap), and the ratios of the times at equal quality.
+//!
+//! Each representation is compared with its *own* reference: the table's strategies
+//! (uniform, the table's importance sampling) with a long render of the table, the mixture's
+//! with a long render of the mixture. The time to a target then measures sampling efficiency
+//! alone, which is what the speed-ups mean; how far the mixture's image is from the table's
+//! (its approximation error, which no number of samples removes) is reported on its own as
+//! `model_rel_mse`. A reference's own noise is estimated from its per-pixel variance
+//! (`reference_rel_mse`); a target far below it cannot be measured, and is refused.
+
+use crate::film::{rel_mse, Film};
+use crate::integrator::{Settings, Strategy};
+use crate::render::{render_until, RenderOptions};
+use crate::scene::Scene;
+use filum_core::{Error, Result};
+use glam::DVec3;
+use serde::Serialize;
+use std::sync::atomic::AtomicBool;
+
+/// Settings of a comparison.
+#[derive(Debug, Clone, Copy)]
+pub struct CompareOptions {
+    /// relMSE each strategy must reach.
+    pub target_rel_mse: f64,
+    /// Time cap per strategy, seconds.
+    pub max_seconds: f64,
+    /// Time for each reference, seconds.
+    pub reference_seconds: f64,
+    /// Light sampling with MIS for every strategy.
+    pub mis: bool,
+    /// Seed (references use other seeds than the strategies, so their noise is independent).
+    pub seed: u64,
+}
+
+/// One strategy's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct StrategyResult {
+    /// `uniform`, `table` or `gmm`.
+    pub name: String,
+    /// Seconds until the target (or the cap).
+    pub seconds: f64,
+    /// Samples per pixel then.
+    pub spp: u32,
+    /// relMSE against its reference then.
+    pub rel_mse: f64,
+    /// Whether the target was reached within the cap (if not, `seconds` is a lower bound).
+    pub reached: bool,
+    /// Bytes of the BCSDF it renders with.
+    pub bcsdf_bytes: usize,
+    /// Wall-clock nanoseconds per scattering path (all threads together).
+    pub ns_per_path: f64,
+}
+
+/// A reference image's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceResult {
+    /// What it renders (`table` or `gmm`).
+    pub name: String,
+    /// Seconds.
+    pub seconds: f64,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Its own relMSE, estimated from its per-pixel variance.
+    pub reference_rel_mse: f64,
+}
+
+/// A time ratio at equal relMSE.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Speedup {
+    /// `seconds(other) / seconds(gmm)`.
+    pub value: f64,
+    /// True when the other strategy did not reach the target: the ratio is a lower bound.
+    pub lower_bound: bool,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// The target relMSE.
+    pub target_rel_mse: f64,
+    /// Time cap per strategy.
+    pub max_seconds: f64,
+    /// The references (table, then model).
+    pub references: Vec<ReferenceResult>,
+    /// relMSE of the mixture's reference against the table's: the model's own error.
+    pub model_rel_mse: f64,
+    /// The strategies in the order rendered.
+    pub strategies: Vec<StrategyResult>,
+    /// Uniform sampling's time over the mixture's (null if the mixture missed the target).
+    pub speedup_gmm_vs_uniform: Option<Speedup>,
+    /// The table's importance sampling's time over the mixture's.
+    pub speedup_gmm_vs_table: Option<Speedup>,
+}
+
+/// The images of a comparison, for its figure.
+pub struct CompareImages {
+    /// The table's reference.
+    pub reference: Film,
+    /// Each strategy's final image, in [`Comparison::strategies`] order.
+    pub strategies: Vec<Film>,
+    /// Each strategy's reference (index into `[table, model]` references).
+    pub reference_of: Vec<usize>,
+    /// The model's reference.
+    pub model_reference: Film,
+}
+
+/// relMSE that a reference's own noise contributes: mean of `Var[mean] / (r^2 + 1e-2)`.
+pub fn own_rel_mse(f: &Film) -> f64 {
+    let (m, v) = (f.mean(), f.variance_of_mean());
+    let mut s = 0.0;
+    for (a, b) in m.iter().zip(&v) {
+        for c in 0..3 {
+            s += b[c] / (a[c] * a[c] + 1e-2);
+        }
+    }
+    s / (3 * m.len().max(1)) as f64
+}
+
+fn settings(strategy: Strategy, mis: bool) -> Settings {
+    Settings {
+        strategy,
+        mis,
+        max_depth: 32,
+    }
+}
+
+/// Runs the comparison: `table` and `model` are the same scene built with the table and with
+/// its mixture; `progress(what)` is told each stage as it starts.
+pub fn compare(
+    table: &Scene,
+    model: &Scene,
+    table_bytes: usize,
+    model_bytes: usize,
+    opts: &CompareOptions,
+    stop: &AtomicBool,
+    progress: &dyn Fn(&str),
+) -> Result<(Comparison, CompareImages)> {
+    if !(opts.target_rel_mse.is_finite() && opts.target_rel_mse > 0.0) {
+        return Err(Error::input(format!(
+            "target_rel_mse = {}: must be > 0",
+            opts.target_rel_mse
+        )));
+    }
+    for (name, v) in [
+        ("max_seconds", opts.max_seconds),
+        ("reference_seconds", opts.reference_seconds),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::input(format!(
+                "{name} = {v}: must be a positive time"
+            )));
+        }
+    }
+    let reference = |scene: &Scene, name: &str, seed: u64| -> Result<(Film, ReferenceResult)> {
+        progress(&format!("reference ({name})"));
+        let o = RenderOptions {
+            settings: settings(Strategy::Bcsdf, true),
+            spp: None,
+            seconds: Some(opts.reference_seconds),
+            seed,
+        };
+        let (film, r) = render_until(scene, &o, stop, &mut |_| true)?;
+        let own = own_rel_mse(&film);
+        Ok((
+            film,
+            ReferenceResult {
+                name: name.into(),
+                seconds: r.seconds,
+                spp: r.spp,
+                reference_rel_mse: own,
+            },
+        ))
+    };
+    let seed_ref = opts.seed.wrapping_add(0x5eed_0000_0000);
+    let (ref_t, rr_t) = reference(table, "table", seed_ref)?;
+    let (ref_m, rr_m) = reference(model, "gmm", seed_ref.wrapping_add(1))?;
+    let floor = rr_t.reference_rel_mse.max(rr_m.reference_rel_mse);
+    if opts.target_rel_mse < 2.0 * floor {
+        return Err(Error::input(format!(
+            "target_rel_mse = {}: the references' own noise is {floor:.2e}; ask for at least {:.2e} or render the references longer",
+            opts.target_rel_mse,
+            2.0 * floor
+        )));
+    }
+    let model_rel_mse = rel_mse(&ref_m.mean(), &ref_t.mean());
+    let runs: [(&str, &Scene, Strategy, usize, usize); 3] = [
+        ("uniform", table, Strategy::Uniform, 0, table_bytes),
+        ("table", table, Strategy::Bcsdf, 0, table_bytes),
+        ("gmm", model, Strategy::Bcsdf, 1, model_bytes),
+    ];
+    let refs: [Vec<DVec3>; 2] = [ref_t.mean(), ref_m.mean()];
+    let mut results = Vec::new();
+    let mut films = Vec::new();
+    let mut reference_of = Vec::new();
+    for (name, scene, strategy, r, bytes) in runs {
+        progress(name);
+        let o = RenderOptions {
+            settings: settings(strategy, opts.mis),
+            spp: None,
+            seconds: Some(opts.max_seconds),
+            seed: opts.seed,
+        };
+        let mut last = f64::INFINITY;
+        let (film, rep) = render_until(scene, &o, stop, &mut |f| {
+            last = rel_mse(&f.mean(), &refs[r]);
+            last > opts.target_rel_mse
+        })?;
+        let paths = (scene.camera.width * scene.camera.height) as f64 * rep.spp as f64;
+        results.push(StrategyResult {
+            name: name.into(),
+            seconds: rep.seconds,
+            spp: rep.spp,
+            rel_mse: last,
+            reached: last <= opts.target_rel_mse,
+            bcsdf_bytes: bytes,
+            ns_per_path: rep.seconds * 1e9 / paths.max(1.0),
+        });
+        films.push(film);
+        reference_of.push(r);
+    }
+    let gmm = &results[2];
+    let ratio = |k: usize| {
+        gmm.reached.then(|| Speedup {
+            value: results[k].seconds / gmm.seconds.max(1e-9),
+            lower_bound: !results[k].reached,
+        })
+    };
+    let cmp = Comparison {
+        target_rel_mse: opts.target_rel_mse,
+        max_seconds: opts.max_seconds,
+        references: vec![rr_t, rr_m],
+        model_rel_mse,
+        speedup_gmm_vs_uniform: ratio(0),
+        speedup_gmm_vs_table: ratio(1),
+        strategies: results,
+    };
+    Ok((
+        cmp,
+        CompareImages {
+            reference: ref_t,
+            strategies: films,
+            reference_of,
+            model_reference: ref_m,
+        },
+    ))
+}
