@@ -138,3 +138,43 @@ fn unusable_standard_output_is_an_error_not_a_panic() {
         out.status
     );
 }
+
+#[test]
+fn work_that_cannot_fit_in_memory_is_refused_before_it_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let o = dir.path().join("x");
+    let o = o.to_str().unwrap();
+    let start = std::time::Instant::now();
+    expect_input_error(
+        &filum(&[
+            "sample",
+            &t,
+            "--theta-i",
+            "45",
+            "-n",
+            "18446744073709551615",
+            "-o",
+            o,
+        ]),
+        "-n",
+    );
+    expect_input_error(
+        &filum(&[
+            "simulate",
+            "--fiber",
+            "polyester",
+            "--res",
+            "1",
+            "--samples",
+            "2",
+            "-o",
+            o,
+        ]),
+        "--shard",
+    );
+    expect_input_error(&filum(&["tabulate", "--res", "0.5", "-o", o]), "--res");
+    // Refused at once, not after allocating.
+    assert!(start.elapsed().as_secs() < 20);
+    assert!(!std::path::Path::new(o).exists());
+}

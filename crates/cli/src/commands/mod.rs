@@ -140,3 +140,25 @@ pub fn refuse_clobber(
     }
     Ok(())
 }
+
+/// Memory the system can still give (Linux `MemAvailable`), if it says.
+pub fn memory_available() -> Option<u128> {
+    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Refuses, before the work, a command whose estimated memory exceeds what the machine has:
+/// the message names the figure, the machine's, and the flag that lowers it (`hint`).
+pub fn check_memory(bytes: u128, what: &str, hint: &str) -> Result<()> {
+    let avail = memory_available().unwrap_or(u128::MAX);
+    if bytes > avail {
+        return Err(Error::input(format!(
+            "{what} needs about {:.1} GB of memory, and this machine has {:.1} GB available: {hint}",
+            bytes as f64 / 1e9,
+            avail as f64 / 1e9
+        )));
+    }
+    Ok(())
+}

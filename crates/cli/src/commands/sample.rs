@@ -57,6 +57,11 @@ pub fn run(a: Args) -> Result<()> {
     let loaded = filum_render::bcsdf_file::open(&a.file, kind)?;
     let b = loaded.bcsdf();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
+    super::check_memory(
+        (a.n as u128) * 16,
+        &format!("-n {}", a.n),
+        "ask for fewer samples with -n",
+    )?;
     let mut data = Vec::with_capacity(4 * a.n);
     let mut sum_w = 0.0f64;
     for _ in 0..a.n {

@@ -165,6 +165,18 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         }
         (None, None) => 0..grid.cells(),
     };
+    // The run's part of the table in f32, and its accumulators (two halves for the noise
+    // estimate, in f64) while tracing.
+    let bytes = cells.len() as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8);
+    super::check_memory(
+        bytes,
+        &format!(
+            "a {} degree simulation of {} incoming cells",
+            a.res,
+            cells.len()
+        ),
+        "use a coarser --res, or split the work with --shard I/N",
+    )?;
     let partial = cells.len() != grid.cells();
     let symmetry = match a.symmetry {
         SymmetryArg::None => FiberSymmetry::none(),

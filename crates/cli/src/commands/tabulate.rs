@@ -68,6 +68,11 @@ pub struct Args {
 /// Tabulates and writes the table; returns the figures as JSON.
 pub fn tabulate(a: &Args) -> Result<serde_json::Value> {
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    super::check_memory(
+        (grid.cells() as u128).pow(2) * 3 * 4,
+        &format!("a {} degree table", a.res),
+        "use a coarser --res",
+    )?;
     let params = ChiangParams {
         eta: a.eta,
         beta_m: a.beta_m,
