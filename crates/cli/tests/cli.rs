@@ -241,8 +241,23 @@ fn demo_runs_and_writes_its_folder() {
         out.to_str().unwrap(),
         "--res",
         "10",
+        "--render-spp",
+        "1",
+        "--render-size",
+        "40x30",
         "--json",
     ]));
+    // The cloth render: an image of the asked size, shaded by the simulated cotton's mixture.
+    let png = std::fs::read(out.join("cotton_patch.png")).unwrap();
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 40);
+    assert_eq!(v["render"]["render"]["spp"], 1);
+    assert!(v["render"]["segments"].as_u64().unwrap() > 300_000);
+    let m = v["render"]["render"]["mean_radiance"].as_array().unwrap();
+    assert!(
+        m.iter()
+            .all(|x| x.as_f64().unwrap() > 0.0 && x.as_f64().unwrap() < 10.0),
+        "{m:?}"
+    );
     for f in ["clear", "dyed"] {
         assert!(out.join(format!("{f}.filum")).exists());
         assert!(v[f]["check"]["albedo"]["mean"].is_f64());

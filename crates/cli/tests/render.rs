@@ -86,38 +86,42 @@ fn bad_scenes_and_bcsdf_files_exit_2_with_the_field() {
         p.to_str().unwrap().to_string()
     };
     let base = String::from_utf8(filum(&["scenes", "one-fiber", "--toml"]).stdout).unwrap();
-    let bad_fov = write(
-        "fov.toml",
-        &base.replace("fov_deg = 30.0", "fov_deg = -3.0"),
-    );
-    expect_input_error(
-        &filum(&["render", "--scene", &bad_fov, "--spp", "1", "-o", o]),
-        "camera.fov_deg",
-    );
-    let unknown = write("unk.toml", &base.replace("[fiber]", "[fiber]\ncolour = 3"));
-    expect_input_error(
-        &filum(&["render", "--scene", &unknown, "--spp", "1", "-o", o]),
-        "colour",
-    );
-    let neg = write("neg.toml", &base.replace("radius = 150.0", "radius = -1.0"));
-    expect_input_error(
-        &filum(&["render", "--scene", &neg, "--spp", "1", "-o", o]),
-        "light[1].radius",
-    );
-    let chiang = write("ch.toml", &base.replace("beta_m = 0.2", "beta_m = 7.0"));
-    expect_input_error(
-        &filum(&["render", "--scene", &chiang, "--spp", "1", "-o", o]),
-        "beta_m",
-    );
-    expect_input_error(
-        &filum(&["render", "--scene", "no-such-scene", "--spp", "1", "-o", o]),
-        "built-in",
-    );
-    let not_toml = write("bin.toml", "\u{0}\u{1}binary");
-    expect_input_error(
-        &filum(&["render", "--scene", &not_toml, "--spp", "1", "-o", o]),
-        "bin.toml",
-    );
+    // Scene files, each with one field wrong, and the message naming it.
+    let cases: [(&str, String, &str); 6] = [
+        (
+            "fov.toml",
+            base.replace("fov_deg = 30.0", "fov_deg = -3.0"),
+            "camera.fov_deg",
+        ),
+        (
+            "unk.toml",
+            base.replace("[fiber]", "[fiber]\ncolour = 3"),
+            "colour",
+        ),
+        (
+            "neg.toml",
+            base.replace("radius = 150.0", "radius = -1.0"),
+            "light[1].radius",
+        ),
+        (
+            "ch.toml",
+            base.replace("beta_m = 0.2", "beta_m = 7.0"),
+            "beta_m",
+        ),
+        ("bin.toml", "\u{0}\u{1}binary".into(), "bin.toml"),
+        ("none", String::new(), "built-in"),
+    ];
+    for (name, text, needle) in cases {
+        let scene = if name == "none" {
+            "no-such-scene".to_string()
+        } else {
+            write(name, &text)
+        };
+        expect_input_error(
+            &filum(&["render", "--scene", &scene, "--spp", "1", "-o", o]),
+            needle,
+        );
+    }
     // BCSDF files: missing, damaged, a shard.
     let missing = dir.path().join("nope.filum");
     expect_input_error(

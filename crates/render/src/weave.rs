@@ -66,44 +66,50 @@ pub fn centrelines(
         let b = 0.5 - 0.5 * (std::f64::consts::PI * w).cos();
         levels(k) * (1.0 - b) + levels(k + 1) * b
     };
-    let mut out = Vec::with_capacity(n_warp + n_weft);
     let steps = |n: usize| (n + 1) * per_spacing.max(2);
-    for j in 0..n_warp {
-        let levels = |i: usize| if pattern.warp_over(i, j) { h } else { -h };
-        let m = steps(n_weft);
+    // A warp runs along x across the weft's crossings; a weft along y across the warp's, on
+    // the other side of each crossing.
+    let path = |warp: bool, j: usize| {
+        let (n_cross, n_rows) = if warp {
+            (n_weft, n_warp)
+        } else {
+            (n_warp, n_weft)
+        };
+        let levels = |i: usize| {
+            let warp_on_top = if warp {
+                pattern.warp_over(i, j)
+            } else {
+                pattern.warp_over(j, i)
+            };
+            if warp_on_top == warp {
+                h
+            } else {
+                -h
+            }
+        };
+        let m = steps(n_cross);
         let points = (0..=m)
             .map(|k| {
-                let x = pos(0, n_weft) - 0.5 * spacing
-                    + (n_weft as f64) * spacing * k as f64 / m as f64;
-                let s = (x - pos(0, n_weft)) / spacing;
-                DVec3::new(x, pos(j, n_warp), height(&levels, n_weft, s))
+                let along = pos(0, n_cross) - 0.5 * spacing
+                    + (n_cross as f64) * spacing * k as f64 / m as f64;
+                let s = (along - pos(0, n_cross)) / spacing;
+                let (x, y) = if warp {
+                    (along, pos(j, n_rows))
+                } else {
+                    (pos(j, n_rows), along)
+                };
+                DVec3::new(x, y, height(&levels, n_cross, s))
             })
             .collect();
-        out.push(YarnPath {
+        YarnPath {
             points,
             normal: DVec3::Z,
-            warp: true,
+            warp,
             index: j,
-        });
-    }
-    for i in 0..n_weft {
-        let levels = |j: usize| if pattern.warp_over(i, j) { -h } else { h };
-        let m = steps(n_warp);
-        let points = (0..=m)
-            .map(|k| {
-                let y = pos(0, n_warp) - 0.5 * spacing
-                    + (n_warp as f64) * spacing * k as f64 / m as f64;
-                let s = (y - pos(0, n_warp)) / spacing;
-                DVec3::new(pos(i, n_weft), y, height(&levels, n_warp, s))
-            })
-            .collect();
-        out.push(YarnPath {
-            points,
-            normal: DVec3::Z,
-            warp: false,
-            index: i,
-        });
-    }
+        }
+    };
+    let mut out: Vec<YarnPath> = (0..n_warp).map(|j| path(true, j)).collect();
+    out.extend((0..n_weft).map(|i| path(false, i)));
     out
 }
 

@@ -80,6 +80,22 @@ fn chiang_table(res: f64) -> Table {
     .unwrap()
 }
 
+/// A 4-component mixture of `table` with nodes every `incoming_res` degrees, written to `path`.
+fn fit_into(table: &Table, incoming_res: f64, path: &Path) -> std::path::PathBuf {
+    let (model, _) = fit_table(
+        table,
+        &FitOptions {
+            components: 4,
+            incoming_res: Some(incoming_res),
+            ..Default::default()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    filum_compress::file::write_model(path, &model).unwrap();
+    path.to_path_buf()
+}
+
 fn scene_text(geometry: &str, lights: &str, size: (usize, usize)) -> String {
     format!(
         r#"
@@ -208,18 +224,7 @@ fn white_furnace_for_one_fiber_and_a_patch_with_every_sampler() {
     let table = lossless_table(10.0);
     let tpath = dir.path().join("lossless.filum");
     write_table(&tpath, &table).unwrap();
-    let (model, _) = fit_table(
-        &table,
-        &FitOptions {
-            components: 4,
-            incoming_res: Some(30.0),
-            ..Default::default()
-        },
-        &|_| {},
-    )
-    .unwrap();
-    let mpath = dir.path().join("lossless.gmm");
-    filum_compress::file::write_model(&mpath, &model).unwrap();
+    let mpath = fit_into(&table, 30.0, &dir.path().join("lossless.gmm"));
     for (geometry, name) in [(FIBER, "one fiber"), (PATCH, "patch")] {
         let text = scene_text(geometry, WHITE, (24, 16));
         for (path, kind) in [(&tpath, "table"), (&mpath, "gmm")] {
@@ -379,18 +384,7 @@ fn strategies_converge_to_the_same_image() {
     let table = chiang_table(10.0);
     let tpath = dir.path().join("chiang.filum");
     write_table(&tpath, &table).unwrap();
-    let (model, _) = fit_table(
-        &table,
-        &FitOptions {
-            components: 4,
-            incoming_res: Some(20.0),
-            ..Default::default()
-        },
-        &|_| {},
-    )
-    .unwrap();
-    let mpath = dir.path().join("chiang.gmm");
-    filum_compress::file::write_model(&mpath, &model).unwrap();
+    let mpath = fit_into(&table, 20.0, &dir.path().join("chiang.gmm"));
     let text = scene_text(PATCH, LIT, (20, 14));
     for path in [&tpath, &mpath] {
         let scene = build(&text, path);

@@ -5,7 +5,8 @@
 //! fibers (a clear, untilted one and a dyed one with
 //! tilted scales), prints their info and checks, writes slice pictures, plots how many SH
 //! levels each needs, and compresses each into Gaussian mixtures with their error and a
-//! comparison picture. Each later stage of filum adds its step here.
+//! comparison picture; finally it fits the simulated cotton into a mixture and renders the
+//! built-in cotton patch with it. Each later stage of filum adds its step here.
 
 use super::print_json;
 use super::tabulate::{self, Model};
@@ -27,6 +28,12 @@ pub struct Args {
     /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Samples per pixel of the cloth render.
+    #[arg(long, default_value_t = 16)]
+    pub render_spp: u32,
+    /// Size of the cloth render, WIDTHxHEIGHT.
+    #[arg(long, default_value = "240x180")]
+    pub render_size: String,
 }
 
 struct Fiber {
@@ -59,6 +66,19 @@ const FIBERS: [Fiber; 2] = [
 
 /// Runs `filum demo`.
 pub fn run(a: Args) -> Result<()> {
+    // Every argument before any work.
+    let render_size = super::render::parse_size(&a.render_size)?;
+    if a.render_spp == 0 {
+        return Err(Error::input(
+            "--render-spp 0: ask for at least one sample per pixel",
+        ));
+    }
+    if a.out.exists() && !a.out.is_dir() {
+        return Err(Error::input(format!(
+            "--out {}: exists and is not a folder",
+            a.out.display()
+        )));
+    }
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
     let start = std::time::Instant::now();
     let mut report = serde_json::Map::new();
@@ -214,16 +234,7 @@ pub fn run(a: Args) -> Result<()> {
     for f in &FIBERS {
         let table_path = a.out.join(format!("{}.filum", f.name));
         let model_path = a.out.join(format!("{}.gmm", f.name));
-        let table = filum_core::file::open_table_checked(&table_path)?;
-        let (model, fit_report) = filum_compress::fit_table(
-            &table,
-            &filum_compress::FitOptions {
-                components: 8,
-                ..Default::default()
-            },
-            &|_| {},
-        )?;
-        let bytes = filum_compress::file::write_model(&model_path, &model)?;
+        let (table, model, fit_report, bytes) = fit8(&table_path, &model_path)?;
         let errors = filum_core::compare::compare(&table, &model, 10.0);
         let picture = a.out.join(format!("{}_gmm_theta60.png", f.name));
         super::compare::picture(
@@ -253,6 +264,7 @@ pub fn run(a: Args) -> Result<()> {
             });
         }
     }
+    report.insert("render".into(), render_cloth(&a, render_size)?);
     let seconds = start.elapsed().as_secs_f64();
     if a.json {
         report.insert("seconds".into(), serde_json::json!(seconds));
@@ -265,4 +277,83 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Fits 8-component mixtures to a table file and writes the model: the table, the model, the
+/// fit's report and the model's bytes.
+fn fit8(
+    table_path: &std::path::Path,
+    model_path: &std::path::Path,
+) -> Result<(
+    filum_core::Table,
+    filum_compress::GmmModel,
+    filum_compress::FitReport,
+    u64,
+)> {
+    let table = filum_core::file::open_table_checked(table_path)?;
+    let (model, report) = filum_compress::fit_table(
+        &table,
+        &filum_compress::FitOptions {
+            components: 8,
+            ..Default::default()
+        },
+        &|_| {},
+    )?;
+    let bytes = filum_compress::file::write_model(model_path, &model)?;
+    Ok((table, model, report, bytes))
+}
+
+/// Render: the simulated cotton's mixture on the built-in cotton patch.
+fn render_cloth(a: &Args, size: (usize, usize)) -> Result<serde_json::Value> {
+    use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
+    let model_path = a.out.join("cotton_sim10.gmm");
+    let (_, _, fit, model_bytes) = fit8(&a.out.join("cotton_sim10.filum"), &model_path)?;
+    let (file, src) = SceneFile::load("cotton-patch")?;
+    let scene = Scene::build(
+        &file,
+        &src,
+        &BuildOptions {
+            bcsdf: Some(model_path.clone()),
+            size: Some(size),
+            ..Default::default()
+        },
+    )?;
+    let opts = RenderOptions {
+        settings: Settings {
+            strategy: Strategy::Bcsdf,
+            mis: true,
+            max_depth: 32,
+        },
+        spp: Some(a.render_spp),
+        seconds: None,
+        seed: 1,
+    };
+    let pb = crate::progress::bar(a.render_spp as u64, "spp", a.quiet || a.json);
+    let (film, rep) = render(
+        &scene,
+        &opts,
+        &std::sync::atomic::AtomicBool::new(false),
+        &|d, _| pb.set_position(d as u64),
+    )?;
+    pb.finish_and_clear();
+    let image = a.out.join("cotton_patch.png");
+    film.write(&image, 1.0)?;
+    film.write(&a.out.join("cotton_patch.exr"), 1.0)?;
+    if !a.json {
+        println!(
+            "== render: cotton-patch ({} segments) with the simulated cotton's {} byte mixture (fit {:.1} s), {} spp in {:.1} s, {:.2} Mrays/s: {}",
+            scene.stats.segments,
+            model_bytes,
+            fit.seconds,
+            rep.spp,
+            rep.seconds,
+            rep.mrays_per_s,
+            image.display()
+        );
+    }
+    Ok(serde_json::json!({
+        "image": image, "model": model_path, "model_bytes": model_bytes,
+        "segments": scene.stats.segments, "bvh_build_seconds": scene.stats.bvh_build_seconds,
+        "render": rep,
+    }))
 }
