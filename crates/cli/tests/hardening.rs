@@ -178,3 +178,42 @@ fn work_that_cannot_fit_in_memory_is_refused_before_it_starts() {
     assert!(start.elapsed().as_secs() < 20);
     assert!(!std::path::Path::new(o).exists());
 }
+
+#[test]
+fn every_argument_is_checked_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let start = std::time::Instant::now();
+    let d = dir.path().join("demo");
+    expect_input_error(
+        &filum(&["demo", "--res", "7", "--out", d.to_str().unwrap()]),
+        "--res",
+    );
+    assert!(
+        !d.exists(),
+        "the demo folder was made before --res was checked"
+    );
+    expect_input_error(
+        &filum(&["bench", "simulate", "--fiber", "kevlar"]),
+        "kevlar",
+    );
+    let pics = dir.path().join("pics");
+    expect_input_error(
+        &filum(&[
+            "compare",
+            &t,
+            &t,
+            "--plot",
+            pics.to_str().unwrap(),
+            "--theta-i",
+            "200",
+        ]),
+        "--theta-i",
+    );
+    assert!(
+        !pics.exists(),
+        "the picture folder was made before --theta-i was checked"
+    );
+    // None of them did the work first (the benchmark alone takes minutes).
+    assert!(start.elapsed().as_secs() < 20);
+}

@@ -197,6 +197,14 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
     let threads = rayon::current_num_threads();
     let speed_grid =
         Grid::from_res_deg(a.speed_res).map_err(|e| Error::input(format!("--speed-res: {e}")))?;
+    // Every argument of the noise curve too, before the speed runs.
+    let f = fiber::load(&a.fiber)?;
+    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    super::check_memory(
+        grid.cells() as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8),
+        &format!("a {} degree noise curve", a.res),
+        "use a coarser --res",
+    )?;
     let quiet = a.json;
     let mut presets = Vec::new();
     for f in fiber::presets() {
@@ -253,8 +261,6 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
         }
         interfaces.push(row);
     }
-    let f = fiber::load(&a.fiber)?;
-    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     let (cs, optics) = f.build(0.0)?;
     let symmetry = match a.symmetry {
         super::simulate::SymmetryArg::None => FiberSymmetry::none(),

@@ -29,6 +29,12 @@ pub struct Args {
 
 /// Runs `filum compare`.
 pub fn run(a: Args) -> Result<()> {
+    // Every argument before any work (the picture folder is created only then).
+    let dirs: Vec<filum_core::Dir> = a
+        .theta_i
+        .iter()
+        .map(|&t| incoming_dir(t, 0.0))
+        .collect::<Result<_>>()?;
     let reference = file::open_table_checked(&a.reference)?;
     let other = filum_render::bcsdf_file::open(&a.other, SamplerKind::Cdf)?;
     let b = other.bcsdf();
@@ -37,14 +43,14 @@ pub fn run(a: Args) -> Result<()> {
     let mut pictures = Vec::new();
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
-        for &t in &a.theta_i {
+        for (k, &t) in a.theta_i.iter().enumerate() {
             let p = dir.join(format!("compare_theta{t:.0}.png"));
             let title = format!(
                 "theta_i {t:.0} deg, phi_i 0: {} vs {}",
                 name(&a.reference),
                 name(&a.other)
             );
-            picture(&reference, b, incoming_dir(t, 0.0)?, &p, &title)?;
+            picture(&reference, b, dirs[k], &p, &title)?;
             pictures.push(p);
         }
     }

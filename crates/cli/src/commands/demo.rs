@@ -67,6 +67,7 @@ const FIBERS: [Fiber; 2] = [
 /// Runs `filum demo`.
 pub fn run(a: Args) -> Result<()> {
     // Every argument before any work.
+    filum_core::Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     let render_size = super::render::parse_size(&a.render_size)?;
     if a.render_spp == 0 {
         return Err(Error::input(
