@@ -217,3 +217,15 @@ fn every_argument_is_checked_before_any_work() {
     // None of them did the work first (the benchmark alone takes minutes).
     assert!(start.elapsed().as_secs() < 20);
 }
+
+#[test]
+fn an_absurd_fiber_size_is_refused_not_simulated_into_zeros() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = String::from_utf8(filum(&["fibers", "polyester", "--toml"]).stdout).unwrap();
+    let p = dir.path().join("huge.toml");
+    std::fs::write(&p, toml.replace("diameter = 15.0", "diameter = 1e200")).unwrap();
+    expect_input_error(
+        &filum(&["fibers", p.to_str().unwrap()]),
+        "cross_section.diameter = 1e200",
+    );
+}

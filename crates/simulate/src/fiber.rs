@@ -249,13 +249,26 @@ pub fn load(name_or_path: &str) -> Result<Fiber> {
     Fiber::from_toml(&text, &path.display().to_string())
 }
 
+/// Largest length a fiber description may give, micrometres: textile fibers are 5-50 um
+/// across, and a thousand-fold margin still keeps every path length far from overflow (a
+/// diameter of 1e200 made every path miss and reported success).
+const MAX_LENGTH_UM: f64 = 1e4;
+
 fn positive(v: Option<f64>, field: &str) -> Result<f64> {
     match v {
         None => Err(Error::input(format!("{field}: missing"))),
-        Some(x) if x.is_finite() && x > 0.0 => Ok(x),
-        Some(x) => Err(Error::input(format!(
-            "{field} = {x}: must be a positive number of micrometres"
-        ))),
+        Some(x) if x.is_finite() && x > 0.0 && x <= MAX_LENGTH_UM => Ok(x),
+        Some(x) => {
+            // Huge values in scientific notation, not two hundred digits.
+            let shown = if x.abs() >= 1e6 {
+                format!("{x:e}")
+            } else {
+                format!("{x}")
+            };
+            Err(Error::input(format!(
+                "{field} = {shown}: must be a positive number of micrometres, at most {MAX_LENGTH_UM}"
+            )))
+        }
     }
 }
 
