@@ -65,6 +65,27 @@ enum Command {
     Demo(commands::demo::Args),
 }
 
+/// One handler for every command: the first SIGINT or SIGTERM asks the work to stop (long
+/// loops poll `filum_core::interrupt`, atomic writes refuse to commit, so nothing is left
+/// behind); a second one ends the process at once with 128 + the signal.
+fn install_signal_handlers() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    for sig in [SIGINT, SIGTERM] {
+        // SAFETY: the action is async-signal-safe: atomic loads and stores, and `_exit`.
+        let r = unsafe {
+            signal_hook::low_level::register(sig, move || {
+                if filum_core::interrupt::requested() {
+                    signal_hook::low_level::exit(128 + sig);
+                }
+                filum_core::interrupt::request(sig);
+            })
+        };
+        if let Err(e) = r {
+            eprintln!("filum: warning: no handler for signal {sig}: {e}");
+        }
+    }
+}
+
 fn main() -> ExitCode {
     // File names are reported in JSON, which holds only Unicode: refuse a name that is not
     // UTF-8 here, once, rather than fail (or write a lossy name) after the work.
@@ -79,6 +100,7 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    install_signal_handlers();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => commands::simulate::run(a),

@@ -50,8 +50,8 @@ impl Error {
             Error::Input(_) => 2,
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } => 1,
-            // 128 + SIGINT, as shells report a process ended by Ctrl-C.
-            Error::Interrupted(_) => 130,
+            // 128 + the signal, as shells report a process ended by it (130 Ctrl-C, 143 SIGTERM).
+            Error::Interrupted(_) => crate::interrupt::exit_code(),
         }
     }
 }

@@ -103,6 +103,8 @@ pub fn atomic_write_with(
             .as_file()
             .set_permissions(std::fs::Permissions::from_mode(0o644));
     }
+    // Interrupted while writing: drop the temporary (deleting it) instead of committing.
+    crate::interrupt::check_before_commit(path)?;
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
 }

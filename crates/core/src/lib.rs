@@ -17,6 +17,7 @@ pub mod compare;
 pub mod error;
 pub mod file;
 pub mod frame;
+pub mod interrupt;
 pub mod npy;
 pub mod sampling;
 pub mod table;

@@ -7,7 +7,6 @@ use filum_core::{Error, Result, SamplerKind};
 use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
 use serde::Serialize;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Direction sampling at each scattering event.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -134,8 +133,6 @@ struct Bcsdf {
     bytes: usize,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
 /// Parses WIDTHxHEIGHT.
 pub fn parse_size(s: &str) -> Result<(usize, usize)> {
     let bad = || Error::input(format!("--size {s}: expected WIDTHxHEIGHT, e.g. 640x480"));
@@ -241,12 +238,8 @@ pub fn run(a: Args) -> Result<()> {
             Strategy::Bcsdf
         }
     };
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\nfilum: stopping after this pass; the image so far will be written (again to quit now)");
-    });
+    // Ctrl-C or SIGTERM ends the render after the pass in progress; its image is kept.
+    filum_core::interrupt::keep_writes_after_interrupt();
     let quiet = a.quiet || a.json;
     let pb = match a.spp {
         Some(n) if a.seconds.is_none() => progress::bar(n as u64, "spp", quiet),
@@ -264,7 +257,7 @@ pub fn run(a: Args) -> Result<()> {
         seconds: a.seconds,
         seed: a.seed,
     };
-    let (film, report) = render(&scene, &opts, &STOP, &|done, _| {
+    let (film, report) = render(&scene, &opts, filum_core::interrupt::flag(), &|done, _| {
         if timed {
             pb.set_position(t0.elapsed().as_secs());
         } else {

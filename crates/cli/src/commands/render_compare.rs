@@ -8,7 +8,6 @@ use filum_render::compare::{compare, CompareOptions, Comparison};
 use filum_render::film::{srgb, Film};
 use filum_render::{BuildOptions, Scene, SceneFile};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Arguments of `filum render compare`.
 #[derive(clap::Args, Debug)]
@@ -51,8 +50,6 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
 }
-
-static STOP: AtomicBool = AtomicBool::new(false);
 
 fn tone(f: &Film) -> Vec<[u8; 3]> {
     f.mean()
@@ -141,23 +138,25 @@ pub fn run(a: Args) -> Result<()> {
     std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
     let figure = a.output.join("figure1.png");
     check_output(&figure)?;
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\nfilum: stopping (again to quit now)");
-    });
     let (tb, mb) = (
         super::file_bytes(&a.table)? as usize,
         super::file_bytes(&a.model)? as usize,
     );
     let quiet = a.quiet || a.json;
-    let (cmp, images) = compare(&table, &model, tb, mb, &opts, &STOP, &|what| {
-        if !quiet {
-            eprintln!("filum: rendering {what}");
-        }
-    })?;
-    if STOP.load(Ordering::SeqCst) {
+    let (cmp, images) = compare(
+        &table,
+        &model,
+        tb,
+        mb,
+        &opts,
+        filum_core::interrupt::flag(),
+        &|what| {
+            if !quiet {
+                eprintln!("filum: rendering {what}");
+            }
+        },
+    )?;
+    if filum_core::interrupt::requested() {
         return Err(Error::Interrupted(
             "comparison stopped; nothing written".into(),
         ));

@@ -8,7 +8,6 @@ use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::{fiber, shard};
 use std::ops::Range;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Arguments of `filum simulate`.
 #[derive(clap::Args, Debug)]
@@ -100,19 +99,6 @@ pub fn shard_range(i: usize, n: usize, cells: usize) -> Range<usize> {
     (i * cells / n)..((i + 1) * cells / n)
 }
 
-/// Stops the simulation at the next incoming cell on Ctrl-C; a second Ctrl-C exits at once
-/// (atomic writes still leave no partial file under the output name).
-static STOP: AtomicBool = AtomicBool::new(false);
-
-fn install_ctrl_c() {
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\nfilum: stopping after the cells in progress (Ctrl-C again to quit now)");
-    });
-}
-
 /// Albedo statistics (mean of channels) of the slices of a part.
 fn part_albedo(grid: Grid, part: &Part) -> check::Stats {
     let n = grid.cells() * 3;
@@ -197,7 +183,6 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     };
     let mut meta = setup.table_meta(source);
     meta.depth_of_shade = Some(a.dos);
-    install_ctrl_c();
     let traced = setup.traced_cells(cells.clone());
     let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
     let samples = a.samples;
@@ -205,7 +190,7 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         &setup,
         cells.clone(),
         &|n| pb.inc(n as u64 * samples),
-        Some(&STOP),
+        Some(filum_core::interrupt::flag()),
     )?;
     pb.finish_and_clear();
     let albedo = part_albedo(grid, &part);
