@@ -29,6 +29,7 @@ pub struct Args {
 
 /// Runs `filum compare`.
 pub fn run(a: Args) -> Result<()> {
+    super::check_edge_deg(a.edge_deg)?;
     // Every argument before any work (the picture folder is created only then).
     let dirs: Vec<filum_core::Dir> = a
         .theta_i

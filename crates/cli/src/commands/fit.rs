@@ -158,6 +158,7 @@ fn fit_one(
 
 /// Runs `filum fit`.
 pub fn run(a: Args) -> Result<()> {
+    super::check_edge_deg(a.edge_deg)?;
     let mut outs: Vec<(&str, &std::path::Path)> = Vec::new();
     if let Some(o) = &a.output {
         outs.push(("-o", o));

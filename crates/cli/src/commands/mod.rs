@@ -162,3 +162,15 @@ pub fn check_memory(bytes: u128, what: &str, hint: &str) -> Result<()> {
     }
     Ok(())
 }
+
+/// Checks `--edge-deg`: the width of the band of outgoing cells near the fiber axis where
+/// `edge_nrmse` is measured, in (0, 90] degrees.
+pub fn check_edge_deg(v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 && v <= 90.0 {
+        Ok(())
+    } else {
+        Err(Error::input(format!(
+            "--edge-deg {v}: the edge band must be in (0, 90] degrees"
+        )))
+    }
+}
