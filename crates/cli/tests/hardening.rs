@@ -3,7 +3,7 @@
 //! panic.
 
 mod common;
-use common::{expect_input_error, filum};
+use common::{expect_input_error, filum, interrupt};
 use std::process::{Command, Stdio};
 
 fn table(dir: &std::path::Path) -> String {
@@ -228,37 +228,6 @@ fn an_absurd_fiber_size_is_refused_not_simulated_into_zeros() {
         &filum(&["fibers", p.to_str().unwrap()]),
         "cross_section.diameter = 1e200",
     );
-}
-
-/// Starts `filum ARGS -o DIR/out`, sends `signal` after `ms`, and returns its exit status,
-/// stderr and what is left in DIR.
-#[cfg(unix)]
-fn interrupt(args: &[&str], signal: &str, ms: u64) -> (Option<i32>, String, Vec<String>) {
-    let dir = tempfile::tempdir().unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_filum"))
-        .args(args)
-        .arg("-o")
-        .arg(dir.path().join("out"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(ms));
-    assert!(Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success());
-    let out = child.wait_with_output().unwrap();
-    let left = std::fs::read_dir(dir.path())
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-        left,
-    )
 }
 
 #[cfg(unix)]

@@ -253,35 +253,18 @@ fn simulate_refuses_bad_arguments() {
 #[cfg(unix)]
 #[test]
 fn ctrl_c_stops_without_writing() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = dir.path().join("big.table");
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_filum"))
-        .args([
-            "simulate",
-            "--fiber",
-            "cotton",
-            "--res",
-            "10",
-            "--samples",
-            "2000000",
-        ])
-        .arg("-o")
-        .arg(&o)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(700));
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{err}");
+    let args = [
+        "simulate",
+        "--fiber",
+        "cotton",
+        "--res",
+        "10",
+        "--samples",
+        "2000000",
+    ];
+    let (code, err, left) = common::interrupt(&args, "-INT", 700);
+    assert_eq!(code, Some(130), "{err}");
     assert!(err.contains("interrupted"), "{err}");
     // Nothing under the output name, and no temporary left beside it.
-    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert!(left.is_empty(), "{left:?}");
 }

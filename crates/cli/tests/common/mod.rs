@@ -34,3 +34,34 @@ pub fn expect_input_error(out: &Output, needle: &str) {
     assert!(!err.contains("panicked"), "a panic: {err}");
     assert!(out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains('{'));
 }
+
+/// Starts `filum ARGS -o DIR/out`, sends `signal` after `ms`, and returns its exit status,
+/// stderr and what is left in DIR.
+#[cfg(unix)]
+pub fn interrupt(args: &[&str], signal: &str, ms: u64) -> (Option<i32>, String, Vec<String>) {
+    let dir = tempfile::tempdir().unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_filum"))
+        .args(args)
+        .arg("-o")
+        .arg(dir.path().join("out"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(ms));
+    assert!(std::process::Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let out = child.wait_with_output().unwrap();
+    let left = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        left,
+    )
+}
