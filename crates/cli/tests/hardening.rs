@@ -232,27 +232,31 @@ fn an_absurd_fiber_size_is_refused_not_simulated_into_zeros() {
 
 #[cfg(unix)]
 #[test]
-fn sigterm_stops_long_commands_with_143_and_leaves_nothing() {
-    for args in [
-        vec![
-            "simulate",
-            "--fiber",
-            "cotton",
-            "--res",
-            "10",
-            "--samples",
-            "2000000",
-        ],
-        // A 3-degree analytic table takes seconds: interrupted while tabulating, it finishes
-        // the quadrature, then refuses to commit the write.
-        vec!["tabulate", "--res", "3"],
+fn interrupts_stop_long_commands_and_leave_nothing() {
+    let simulate = [
+        "simulate",
+        "--fiber",
+        "cotton",
+        "--res",
+        "10",
+        "--samples",
+        "2000000",
+    ];
+    // A 3-degree analytic table takes seconds: interrupted while tabulating, it finishes the
+    // quadrature, then refuses to commit the write.
+    let tabulate = ["tabulate", "--res", "3"];
+    for (args, signal, code) in [
+        (&simulate[..], "-INT", 130),
+        (&simulate[..], "-TERM", 143),
+        (&tabulate[..], "-TERM", 143),
     ] {
-        let (code, err, left) = interrupt(&args, "-TERM", 700);
-        assert_eq!(code, Some(143), "{args:?}: {err}");
+        let (got, err, left) = interrupt(args, signal, 700);
+        assert_eq!(got, Some(code), "{args:?} {signal}: {err}");
         assert!(
             err.contains("interrupted") && !err.contains("panicked"),
             "{args:?}: {err}"
         );
+        // Nothing under the output name, and no temporary left beside it.
         assert!(left.is_empty(), "{args:?} left {left:?}");
     }
 }

@@ -249,22 +249,3 @@ fn simulate_refuses_bad_arguments() {
         "is a folder",
     );
 }
-
-#[cfg(unix)]
-#[test]
-fn ctrl_c_stops_without_writing() {
-    let args = [
-        "simulate",
-        "--fiber",
-        "cotton",
-        "--res",
-        "10",
-        "--samples",
-        "2000000",
-    ];
-    let (code, err, left) = common::interrupt(&args, "-INT", 700);
-    assert_eq!(code, Some(130), "{err}");
-    assert!(err.contains("interrupted"), "{err}");
-    // Nothing under the output name, and no temporary left beside it.
-    assert!(left.is_empty(), "{left:?}");
-}

@@ -10,7 +10,7 @@
 //! `model_rel_mse`. A reference's own noise is estimated from its per-pixel variance
 //! (`reference_rel_mse`); a target far below it cannot be measured, and is refused.
 
-use crate::film::{rel_mse, Film};
+use crate::film::{rel_mse, rel_weight, Film};
 use crate::integrator::{Settings, Strategy};
 use crate::render::{render_until, RenderOptions};
 use crate::scene::Scene;
@@ -112,7 +112,7 @@ pub fn own_rel_mse(f: &Film) -> f64 {
     let mut s = 0.0;
     for (a, b) in m.iter().zip(&v) {
         for c in 0..3 {
-            s += b[c] / (a[c] * a[c] + 1e-2);
+            s += b[c] * rel_weight(a[c]);
         }
     }
     s / (3 * m.len().max(1)) as f64

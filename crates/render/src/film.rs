@@ -128,15 +128,30 @@ pub fn srgb(v: f64) -> f64 {
     }
 }
 
+/// The conventions' image metric's weight of a squared error at reference value `r`:
+/// `1 / (r^2 + 1e-2)` (relative where the image is bright, absolute where it is dark).
+#[inline]
+pub fn rel_weight(r: f64) -> f64 {
+    1.0 / (r * r + 1e-2)
+}
+
+/// relMSE of each pixel against a reference: the mean over channels of
+/// `(x - r)^2 / (r^2 + 1e-2)`.
+pub fn rel_mse_per_pixel(x: &[DVec3], r: &[DVec3]) -> Vec<f64> {
+    x.iter()
+        .zip(r)
+        .map(|(a, b)| {
+            (0..3)
+                .map(|c| (a[c] - b[c]).powi(2) * rel_weight(b[c]))
+                .sum::<f64>()
+                / 3.0
+        })
+        .collect()
+}
+
 /// relMSE of an image against a reference: mean over pixels and channels of
 /// `(x - r)^2 / (r^2 + 1e-2)` (the conventions' image metric).
 pub fn rel_mse(x: &[DVec3], r: &[DVec3]) -> f64 {
-    let mut s = 0.0;
-    for (a, b) in x.iter().zip(r) {
-        for c in 0..3 {
-            let d = a[c] - b[c];
-            s += d * d / (b[c] * b[c] + 1e-2);
-        }
-    }
-    s / (3 * x.len().max(1)) as f64
+    let per = rel_mse_per_pixel(x, r);
+    per.iter().sum::<f64>() / per.len().max(1) as f64
 }

@@ -201,7 +201,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
     let f = fiber::load(&a.fiber)?;
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     super::check_memory(
-        grid.cells() as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8),
+        super::simulate::simulation_bytes(grid.cells(), grid),
         &format!("a {} degree noise curve", a.res),
         "use a coarser --res",
     )?;

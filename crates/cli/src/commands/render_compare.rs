@@ -59,16 +59,7 @@ fn tone(f: &Film) -> Vec<[u8; 3]> {
 }
 
 fn error_map(f: &Film, r: &Film) -> Vec<f64> {
-    f.mean()
-        .iter()
-        .zip(r.mean())
-        .map(|(a, b)| {
-            (0..3)
-                .map(|c| (a[c] - b[c]).powi(2) / (b[c] * b[c] + 1e-2))
-                .sum::<f64>()
-                / 3.0
-        })
-        .collect()
+    filum_render::film::rel_mse_per_pixel(&f.mean(), &r.mean())
 }
 
 fn kb(b: usize) -> String {

@@ -114,6 +114,12 @@ fn part_albedo(grid: Grid, part: &Part) -> check::Stats {
     }))
 }
 
+/// Memory a simulation of `run_cells` incoming cells on `grid` holds: its part of the table in
+/// f32 and the accumulators of the two halves of the noise estimate in f64, per channel.
+pub fn simulation_bytes(run_cells: usize, grid: Grid) -> u128 {
+    run_cells as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8)
+}
+
 /// Simulates and writes; returns the figures as JSON.
 pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
@@ -151,11 +157,8 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         }
         (None, None) => 0..grid.cells(),
     };
-    // The run's part of the table in f32, and its accumulators (two halves for the noise
-    // estimate, in f64) while tracing.
-    let bytes = cells.len() as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8);
     super::check_memory(
-        bytes,
+        simulation_bytes(cells.len(), grid),
         &format!(
             "a {} degree simulation of {} incoming cells",
             a.res,
