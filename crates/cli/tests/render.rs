@@ -60,7 +60,7 @@ fn renders_one_fiber_with_a_table_and_reports_its_figures() {
         "segments",
         "bvh_build_seconds",
         "peak_memory_bytes",
-        "bcsdf_bytes",
+        "bcsdf_memory_bytes",
         "mean_radiance",
     ] {
         assert!(!v[key].is_null(), "missing {key}: {v}");

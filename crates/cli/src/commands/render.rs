@@ -120,7 +120,7 @@ struct Report {
     width: usize,
     height: usize,
     bcsdf: Vec<Bcsdf>,
-    bcsdf_bytes: usize,
+    bcsdf_memory_bytes: usize,
     peak_memory_bytes: Option<u64>,
     sampler: String,
     outputs: Vec<PathBuf>,
@@ -130,7 +130,7 @@ struct Report {
 struct Bcsdf {
     kind: &'static str,
     origin: String,
-    bytes: usize,
+    memory_bytes: usize,
 }
 
 /// Parses WIDTHxHEIGHT.
@@ -279,11 +279,11 @@ pub fn run(a: Args) -> Result<()> {
         .map(|m| Bcsdf {
             kind: m.bcsdf.kind(),
             origin: m.origin.clone(),
-            bytes: m.bcsdf.bytes(),
+            memory_bytes: m.bcsdf.bytes(),
         })
         .collect();
     let out = Report {
-        bcsdf_bytes: bcsdf.iter().map(|b| b.bytes).sum(),
+        bcsdf_memory_bytes: bcsdf.iter().map(|b| b.memory_bytes).sum(),
         bcsdf,
         render: report,
         scene: scene.stats.clone(),
