@@ -61,6 +61,8 @@ enum Command {
     Render(commands::render::Cmd),
     /// List the built-in scenes, print one as TOML, or check a scene file.
     Scenes(commands::scenes::Args),
+    /// New depths of shade: sweeps, interpolation, the error study, recolouring a record.
+    Dos(commands::dos::Cmd),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
 }
@@ -118,6 +120,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Render(a) => commands::render::run_cmd(a),
         Command::Scenes(a) => commands::scenes::run(a),
+        Command::Dos(a) => commands::dos::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -317,7 +317,7 @@ pub fn log_curves(
             body!(
                 b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
                     .map_err(draw_err)?,
-                |v: &f64| format!("{v:.0e}")
+                log_label
             );
         } else {
             body!(
@@ -328,6 +328,21 @@ pub fn log_curves(
         }
         root.present().map_err(draw_err)
     })
+}
+
+/// A log axis label: 1, 2 and 5 times a power of ten, compactly (`0.2`, `5`, `1e4`); the
+/// mesh lines between them stay unlabelled, so that the labels do not run into each other.
+fn log_label(v: &f64) -> String {
+    let e = v.log10().floor();
+    let m = v / 10f64.powf(e);
+    if ![1.0, 2.0, 5.0].iter().any(|k| (m - k).abs() < 1e-6) {
+        return String::new();
+    }
+    if (-3.0..=3.0).contains(&e) {
+        format!("{}", (v * 1e6).round() / 1e6)
+    } else {
+        format!("{m:.0}e{e:.0}")
+    }
 }
 
 /// One column of an image comparison: a tone-mapped image (RGB8, row-major), an optional

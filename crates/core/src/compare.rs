@@ -96,3 +96,38 @@ pub fn compare(reference: &Table, approx: &dyn Bcsdf, edge_deg: f64) -> ErrorRep
         edge_deg,
     }
 }
+
+/// docs/conventions.md's `nrmse` of table `approx` against table `reference` (same grid and
+/// channels), cell by cell: `sqrt(sum (g - f)^2 w / sum f^2 w)`, `w = Omega_I Omega_O`. The
+/// sums run per incoming cell and are added in order (any thread count, the same figure).
+/// 0 when the reference is all zero.
+pub fn table_nrmse(reference: &Table, approx: &Table) -> crate::Result<f64> {
+    if reference.meta().shape() != approx.meta().shape() {
+        return Err(crate::Error::input(format!(
+            "tables of shapes {:?} and {:?} cannot be compared",
+            reference.meta().shape(),
+            approx.meta().shape()
+        )));
+    }
+    let g = reference.grid();
+    let c = reference.channels();
+    let per: Vec<[f64; 2]> = (0..g.cells())
+        .into_par_iter()
+        .map(|ki| {
+            let oi = g.cell_solid_angle(ki / g.n_phi);
+            let (f, a) = (reference.slice_flat(ki), approx.slice_flat(ki));
+            let mut acc = [0.0f64; 2];
+            for (i, (f, a)) in f.iter().zip(a).enumerate() {
+                let w = oi * g.cell_solid_angle(i / c / g.n_phi);
+                let (f, a) = (*f as f64, *a as f64);
+                acc[0] += (a - f) * (a - f) * w;
+                acc[1] += f * f * w;
+            }
+            acc
+        })
+        .collect();
+    let (num, den) = per
+        .iter()
+        .fold((0.0, 0.0), |(n, d), a| (n + a[0], d + a[1]));
+    Ok(if den > 0.0 { (num / den).sqrt() } else { 0.0 })
+}

@@ -27,6 +27,11 @@ const FOOTER_LEN: usize = 24;
 /// only some incoming cells, joined into a table by `filum merge`.
 pub const SHARD_MAGIC: &[u8; 8] = b"FILUMPRT";
 
+/// The footer magic of a recolourable record (`filum-recolour`): a table file's layout whose
+/// channels are a clear fiber's path weights binned by their length inside the material, from
+/// which `filum dos recolour` writes the table of any depth of shade and dye.
+pub const RECOLOURABLE_MAGIC: &[u8; 8] = b"FILUMRCL";
+
 /// The magic number at the start of a Gaussian-mixture model file (`filum-compress`).
 pub const GMM_MAGIC: &[u8; 8] = b"FILUMGMM";
 
@@ -39,6 +44,8 @@ pub enum FileKind {
     GmmModel,
     /// A shard of a simulation (some incoming cells of a table).
     Shard,
+    /// A recolourable record (`filum simulate --recolourable`).
+    Recolourable,
     /// A plain `.npy` array without filum's trailer.
     PlainNpy,
     /// Something else.
@@ -242,6 +249,8 @@ pub fn detect(path: &Path) -> Result<FileKind> {
         FileKind::Table
     } else if &foot == SHARD_MAGIC {
         FileKind::Shard
+    } else if &foot == RECOLOURABLE_MAGIC {
+        FileKind::Recolourable
     } else {
         FileKind::PlainNpy
     })
@@ -250,12 +259,22 @@ pub fn detect(path: &Path) -> Result<FileKind> {
 /// Opens a table file by memory-mapping it, checking its structure (magic, version, metadata,
 /// shape, length) but not its values; see [`open_table_checked`].
 pub fn open_table(path: &Path) -> Result<Table> {
-    if detect(path)? == FileKind::Shard {
-        return Err(Error::bad_file(
-            path,
-            "a shard of a simulation (part of the incoming cells), not a whole table: join the \
-             shards with `filum merge`",
-        ));
+    match detect(path)? {
+        FileKind::Shard => {
+            return Err(Error::bad_file(
+                path,
+                "a shard of a simulation (part of the incoming cells), not a whole table: join \
+                 the shards with `filum merge`",
+            ))
+        }
+        FileKind::Recolourable => {
+            return Err(Error::bad_file(
+                path,
+                "a recolourable record, not a table: write the table of a depth of shade with \
+                 `filum dos recolour FILE --dos X -o TABLE`",
+            ))
+        }
+        _ => {}
     }
     let t = open_trailed(path, TABLE_MAGIC, "filum table")?;
     let bad = |m: String| Error::bad_file(path, m);

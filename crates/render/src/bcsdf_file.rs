@@ -81,6 +81,11 @@ pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
             "a shard of a simulation (part of the incoming cells), not a whole table: join the \
              shards with `filum merge`",
         )),
+        FileKind::Recolourable => Err(Error::bad_file(
+            path,
+            "a recolourable record, not a BCSDF: write the table of a depth of shade with \
+             `filum dos recolour FILE --dos X -o TABLE`",
+        )),
         FileKind::PlainNpy => Err(Error::bad_file(
             path,
             "a plain .npy array, not a filum table (no FILUMTAB trailer)",

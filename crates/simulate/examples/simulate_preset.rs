@@ -21,6 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             samples: 4000,
             seed: 1,
             symmetry: FiberSymmetry::none(),
+            record: filum_simulate::goniometer::Record::Rgb,
         };
         let source = Source {
             kind: "simulated".into(),

@@ -21,7 +21,7 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Figures of one simulation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SimulationReport {
     /// Paths traced.
     pub paths: u64,
@@ -125,6 +125,66 @@ pub struct Setup<'a> {
     /// Symmetries to exploit: one incoming cell of each orbit is traced, the others are its
     /// moved copies ([`crate::symmetry`]); `FiberSymmetry::none()` traces every cell.
     pub symmetry: FiberSymmetry,
+    /// What an exit adds to its outgoing cell: the RGB weight, or the recolourable record.
+    pub record: Record<'a>,
+}
+
+/// What each path that leaves the fiber adds to its outgoing cell's channels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Record<'a> {
+    /// Its weight per channel: an RGB table.
+    Rgb,
+    /// The recolourable record of a clear fiber (`sigma_a = 0`): its weight `w` binned by the
+    /// length `L` it travelled inside the material, with the first moment, so that the table
+    /// of any absorption follows afterwards, `f(sigma) = E[w exp(-sigma L)]` per channel
+    /// (`filum-recolour`). The slice holds the channels `[W_0, W_1, M_1, ..., W_K, M_K]`:
+    /// `W_0` the weight with `L = 0` (reflection off the outer surface, exactly), `W_k` and
+    /// `M_k = sum w L` those with `L` in bin k, whose interior edges (um, ascending) are
+    /// given; the last bin is open. Each channel is a sum over paths, so halves, symmetric
+    /// copies and shards add exactly as a table's do.
+    LengthBins(&'a [f64]),
+}
+
+impl Record<'_> {
+    /// Channels of one outgoing cell.
+    pub fn channels(&self) -> usize {
+        match self {
+            Record::Rgb => 3,
+            Record::LengthBins(edges) => 1 + 2 * (edges.len() + 1),
+        }
+    }
+
+    /// Whether channel `c` holds a weight (the noise estimate is taken on the sum of those:
+    /// the RGB values, or the clear fiber's table `W_0 + sum W_k`).
+    fn is_weight(&self, c: usize) -> bool {
+        match self {
+            Record::Rgb => true,
+            Record::LengthBins(_) => c == 0 || c % 2 == 1,
+        }
+    }
+
+    /// Adds an exit with `weight` and in-material `length` to the channels `buf`.
+    #[inline]
+    fn deposit(&self, buf: &mut [f64], weight: &[f64; 3], length: f64) {
+        match self {
+            Record::Rgb => {
+                for c in 0..3 {
+                    buf[c] += weight[c];
+                }
+            }
+            Record::LengthBins(edges) => {
+                // A clear fiber's channels carry the same weight.
+                let w = weight[0];
+                if length <= 0.0 {
+                    buf[0] += w;
+                } else {
+                    let k = edges.partition_point(|e| *e < length);
+                    buf[1 + 2 * k] += w;
+                    buf[2 + 2 * k] += w * length;
+                }
+            }
+        }
+    }
 }
 
 impl Setup<'_> {
@@ -156,12 +216,35 @@ impl Setup<'_> {
         {
             return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
         }
+        if let Record::LengthBins(edges) = self.record {
+            if o.sigma_a != [0.0; 3] {
+                return Err(Error::input(format!(
+                    "sigma_a = {:?}: a recolourable record traces the clear fiber (sigma_a 0); \
+                     the absorption is applied when it is recoloured",
+                    o.sigma_a
+                )));
+            }
+            if edges.iter().any(|e| !(e.is_finite() && *e > 0.0))
+                || edges.windows(2).any(|w| w[0] >= w[1])
+            {
+                return Err(Error::input(format!(
+                    "length bin edges {edges:?}: need finite, positive, strictly ascending \
+                     lengths in um"
+                )));
+            }
+        }
         Ok(())
     }
 
     /// The metadata of the table this setup produces (the same for every shard).
     pub fn table_meta(&self, source: Source) -> TableMeta {
         let mut meta = TableMeta::rgb(self.grid, source);
+        if let Record::LengthBins(edges) = self.record {
+            meta.channels = self.record.channels();
+            meta.channel_names = std::iter::once("W0".to_string())
+                .chain((1..=edges.len() + 1).flat_map(|k| [format!("W{k}"), format!("M{k}")]))
+                .collect();
+        }
         meta.samples_per_cell = Some(self.samples);
         meta.seed = Some(self.seed);
         meta.projected_width = Some(self.cs.projected_width_cells(self.grid.n_phi));
@@ -194,7 +277,8 @@ pub fn simulate_cells(
         )));
     }
     let start = std::time::Instant::now();
-    let n = grid.cells() * 3;
+    let nc = setup.record.channels();
+    let n = grid.cells() * nc;
     let samples = setup.samples;
     let mut values = vec![0.0f32; cells.len() * n];
     let omega: Vec<f64> = (0..grid.n_theta)
@@ -243,8 +327,8 @@ pub fn simulate_cells(
                     for g in &stab {
                         for o in 0..grid.cells() {
                             let src = g.apply(grid, o);
-                            for c in 0..3 {
-                                avg[3 * o + c] += slice[3 * src + c] as f64;
+                            for c in 0..nc {
+                                avg[nc * o + c] += slice[nc * src + c] as f64;
                             }
                         }
                     }
@@ -264,7 +348,7 @@ pub fn simulate_cells(
                 let inv = h.inverse();
                 for o in 0..grid.cells() {
                     let src = inv.apply(grid, o);
-                    out[3 * o..3 * o + 3].copy_from_slice(&slice[3 * src..3 * src + 3]);
+                    out[nc * o..nc * o + nc].copy_from_slice(&slice[nc * src..nc * src + nc]);
                 }
                 *s
             })
@@ -314,17 +398,31 @@ fn finish_cell(
     let s = trace_cell(setup, k, acc, cancel);
     let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
     let (mut diff2, mut full2) = (0.0, 0.0);
+    let nc = setup.record.channels();
+    // The RGB table's noise is taken per channel; the recolourable record's on the clear
+    // table, the sum of its weight channels.
+    let per_channel = setup.record == Record::Rgb;
     for &oc in &acc.touched {
         let oc = oc as usize;
         let om = omega[oc / grid.n_phi];
-        for o in 3 * oc..3 * oc + 3 {
+        let (mut e_sum, mut h_sum) = (0.0, 0.0);
+        for (c, o) in (nc * oc..nc * oc + nc).enumerate() {
             let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
             let (e, h) = (acc.even[o] / (ne * om), acc.odd[o] / (no * om));
             slice[o] = full as f32;
-            diff2 += (e - h) * (e - h) * om;
-            full2 += 0.5 * (e * e + h * h) * om;
+            if per_channel {
+                diff2 += (e - h) * (e - h) * om;
+                full2 += 0.5 * (e * e + h * h) * om;
+            } else if setup.record.is_weight(c) {
+                e_sum += e;
+                h_sum += h;
+            }
             acc.even[o] = 0.0;
             acc.odd[o] = 0.0;
+        }
+        if !per_channel {
+            diff2 += (e_sum - h_sum) * (e_sum - h_sum) * om;
+            full2 += 0.5 * (e_sum * e_sum + h_sum * h_sum) * om;
         }
         acc.seen[oc] = false;
     }
@@ -363,22 +461,24 @@ fn trace_cell(setup: &Setup, k: usize, acc: &mut Acc, cancel: Option<&AtomicBool
         let (end, loss) = trace(setup.cs, setup.optics, v, h, || rng.random());
         mf += (loss[0] + loss[1] + loss[2]) / 3.0;
         match end {
-            PathEnd::Exit { wo, weight, .. } => {
+            PathEnd::Exit {
+                wo, weight, length, ..
+            } => {
                 let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
                 let oc = to * grid.n_phi + po;
                 if !acc.seen[oc] {
                     acc.seen[oc] = true;
                     acc.touched.push(oc as u32);
                 }
-                let o = oc * 3;
                 let buf = if s % 2 == 0 {
                     &mut acc.even
                 } else {
                     &mut acc.odd
                 };
-                for c in 0..3 {
-                    buf[o + c] += weight[c];
-                }
+                let nc = setup.record.channels();
+                setup
+                    .record
+                    .deposit(&mut buf[oc * nc..oc * nc + nc], &weight, length);
             }
             PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
             PathEnd::Missed => missed += 1,
@@ -422,7 +522,7 @@ pub fn assemble(meta: TableMeta, mut parts: Vec<Part>) -> Result<(Table, Simulat
     let values = if parts.len() == 1 {
         parts.pop().expect("one part").values
     } else {
-        let mut v = Vec::with_capacity(grid.cells() * grid.cells() * 3);
+        let mut v = Vec::with_capacity(grid.cells() * grid.cells() * meta.channels);
         for p in parts {
             v.extend_from_slice(&p.values);
         }
@@ -448,6 +548,7 @@ pub fn simulate(
         samples,
         seed,
         symmetry: FiberSymmetry::none(),
+        record: Record::Rgb,
     };
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
@@ -584,6 +685,7 @@ mod tests {
             samples: 500,
             seed: 4,
             symmetry: FiberSymmetry::none(),
+            record: Record::Rgb,
         };
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
@@ -647,6 +749,7 @@ mod tests {
                 samples: 3000,
                 seed: 5,
                 symmetry: FiberSymmetry::none(),
+                record: Record::Rgb,
             };
             let sym = Setup {
                 symmetry: FiberSymmetry::detect(&cs, &o),

@@ -170,6 +170,7 @@ mod tests {
             samples: 300,
             seed: 7,
             symmetry: crate::symmetry::FiberSymmetry::none(),
+            record: crate::goniometer::Record::Rgb,
         };
         let source = Source {
             kind: "simulated".into(),

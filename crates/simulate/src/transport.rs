@@ -32,6 +32,10 @@ pub enum PathEnd {
         weight: [f64; 3],
         /// Segments travelled inside the material.
         internal: u32,
+        /// 3D length travelled inside the absorbing material, um (lumens are air, so they do
+        /// not count): the weight carries `exp(-sigma_a L)` per channel, which is what makes
+        /// a table recolourable afterwards (`crate::goniometer::Record::LengthBins`).
+        length: f64,
     },
     /// The beam missed the fiber (an offset outside the outline).
     Missed,
@@ -244,6 +248,7 @@ fn trace_inner(
     let mut started = false;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
+    let mut length = 0.0f64;
     let extraordinary = optics.birefringence.is_some() && u() < 0.5;
     for _ in 0..optics.max_events {
         let s = (d.x * d.x + d.y * d.y).sqrt();
@@ -265,6 +270,7 @@ fn trace_inner(
                 let l_s = -(1.0 - u()).ln() / m.sigma_s;
                 if l_s < l_b {
                     attenuate(&mut weight, &optics.sigma_a, l_s);
+                    length += l_s;
                     o = [o[0] + l_s * s * dir2[0], o[1] + l_s * s * dir2[1]];
                     d = sample_hg(d, m.g, u(), u());
                     if !roulette(optics, &mut weight, u) {
@@ -285,12 +291,14 @@ fn trace_inner(
                     wo: d,
                     weight,
                     internal,
+                    length,
                 }
             };
         };
         started = true;
         if inside {
             attenuate(&mut weight, &optics.sigma_a, l_b);
+            length += l_b;
         }
         let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
         // The geometric normal out of the material, turned to face the incoming path.
@@ -339,6 +347,7 @@ fn trace_inner(
                 wo: d,
                 weight,
                 internal,
+                length,
             };
         }
     }
@@ -658,9 +667,17 @@ mod tests {
                         wo,
                         weight,
                         internal,
+                        length,
                     } => {
                         // All light leaves on the specular cone t_o = pi - t_i.
                         assert!((wo.z + wi.z).abs() < 1e-9, "off the cone: {wo:?}");
+                        // Beer-Lambert is the path's only dependence on sigma_a (roulette
+                        // off): the clear channel's weight times exp(-sigma L), exactly.
+                        for c in 1..3 {
+                            let w = weight[0] * (-optics.sigma_a[c] * length).exp();
+                            assert!((weight[c] - w).abs() <= 1e-12 * w.max(1e-300));
+                        }
+                        assert_eq!(internal == 0, length == 0.0);
                         total += weight[0];
                         if internal == 0 {
                             r += weight[0] / n as f64;
@@ -725,6 +742,7 @@ mod tests {
                 wo,
                 weight,
                 internal,
+                ..
             } = end
             {
                 total += weight[0];

@@ -183,6 +183,7 @@ fn run_optics(
         samples,
         seed: 1,
         symmetry: FiberSymmetry::none(),
+        record: filum_simulate::goniometer::Record::Rgb,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -275,6 +276,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
             samples: n,
             seed: 1,
             symmetry,
+            record: filum_simulate::goniometer::Record::Rgb,
         };
         let traced = setup.traced_cells(0..grid.cells());
         let pb = progress::paths_bar(n * traced as u64, &f.name, quiet);

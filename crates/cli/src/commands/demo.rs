@@ -99,6 +99,8 @@ pub fn run(a: Args) -> Result<()> {
             cells: None,
             shard: None,
             symmetry: super::simulate::SymmetryArg::None,
+            recolourable: false,
+            length_bins: filum_recolour::recolourable::DEFAULT_BINS,
             output: out.clone(),
             json: true,
             quiet: a.quiet || a.json,

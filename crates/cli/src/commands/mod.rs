@@ -4,6 +4,7 @@ pub mod bench;
 pub mod check;
 pub mod compare;
 pub mod demo;
+pub mod dos;
 pub mod export;
 pub mod fibers;
 pub mod fit;

@@ -38,7 +38,16 @@ pub struct Args {
     /// Faster by the orbit size; the table is then exactly symmetric.
     #[arg(long, value_enum, default_value = "none")]
     pub symmetry: SymmetryArg,
-    /// Output file (a table, or a shard with --cells/--shard).
+    /// Write a recolourable record of the clear fiber instead of a table: per cell, the
+    /// paths' weights binned by their length inside the material, from which `filum dos
+    /// recolour` makes the table of any DoS and dye (docs/recolour.md).
+    #[arg(long, conflicts_with_all = ["cells", "shard"])]
+    pub recolourable: bool,
+    /// Length bins of a recolourable record (9 floats per cell with 4, the storage of three
+    /// RGB tables).
+    #[arg(long, default_value_t = filum_recolour::recolourable::DEFAULT_BINS, requires = "recolourable")]
+    pub length_bins: usize,
+    /// Output file (a table, a shard with --cells/--shard, or a recolourable record).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Print one JSON object with every figure on stdout.
@@ -125,6 +134,9 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
     let fib = fiber::load(&a.fiber)?;
+    if a.recolourable {
+        return simulate_recolourable(a, &fib);
+    }
     let (cs, optics) = fib.build(a.dos)?;
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     if a.samples < 2 {
@@ -178,6 +190,7 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         samples: a.samples,
         seed: a.seed,
         symmetry,
+        record: filum_simulate::goniometer::Record::Rgb,
     };
     let source = Source {
         kind: "simulated".into(),
@@ -229,11 +242,111 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     }))
 }
 
+/// `filum simulate --recolourable`: the clear fiber's record.
+fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Value> {
+    use filum_recolour::recolourable::{self, Settings};
+    if a.dos != 0.0 {
+        return Err(Error::input(format!(
+            "--dos {}: a recolourable record is of the clear fiber; give the DoS to `filum dos \
+             recolour RECORD --dos {}`",
+            a.dos, a.dos
+        )));
+    }
+    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
+    if a.samples < 2 {
+        return Err(Error::input(format!(
+            "--samples {}: need at least 2 paths per incoming cell",
+            a.samples
+        )));
+    }
+    if a.length_bins == 0 || a.length_bins > 64 {
+        return Err(Error::input(format!(
+            "--length-bins {}: need 1 to 64 bins",
+            a.length_bins
+        )));
+    }
+    super::check_memory(
+        recolourable::record_bytes(grid, a.length_bins),
+        &format!(
+            "a {} degree recolourable record with {} length bins",
+            a.res, a.length_bins
+        ),
+        "use a coarser --res or fewer --length-bins",
+    )?;
+    let s = Settings {
+        grid,
+        samples: a.samples,
+        seed: a.seed,
+        symmetry: a.symmetry == SymmetryArg::Auto,
+        bins: a.length_bins,
+    };
+    let (cs, optics) = fib.build(0.0)?;
+    let sym = if s.symmetry {
+        FiberSymmetry::detect(&cs, &optics)
+    } else {
+        FiberSymmetry::none()
+    };
+    let probe = Setup {
+        cs: &cs,
+        optics: &optics,
+        grid,
+        samples: a.samples,
+        seed: a.seed,
+        symmetry: sym,
+        record: filum_simulate::goniometer::Record::Rgb,
+    };
+    let traced = probe.traced_cells(0..grid.cells());
+    let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
+    let samples = a.samples;
+    let (rec, report) = recolourable::simulate(
+        fib,
+        &s,
+        &|n| pb.inc(n as u64 * samples),
+        Some(filum_core::interrupt::flag()),
+    )?;
+    pb.finish_and_clear();
+    rec.write(&a.output)?;
+    Ok(serde_json::json!({
+        "output": a.output,
+        "kind": "recolourable",
+        "fiber": fib.name,
+        "res_deg": grid.res_deg(),
+        "samples": a.samples,
+        "seed": a.seed,
+        "symmetry": sym,
+        "traced_cells": traced,
+        "length_bins": a.length_bins,
+        "length_edges_um": rec.meta().length_edges_um,
+        "floats_per_cell": rec.floats_per_cell(),
+        "threads": rayon::current_num_threads(),
+        "paths": report.paths,
+        "seconds": report.seconds,
+        "paths_per_s": report.paths_per_s,
+        "energy_lost": report.energy_lost,
+        "missed": report.missed,
+        "microfacet_loss": report.microfacet_loss,
+        "split_half_nrmse": report.split_half_nrmse,
+        "bytes": file_bytes(&a.output)?,
+    }))
+}
+
 /// Runs `filum simulate`.
 pub fn run(a: Args) -> Result<()> {
     let v = simulate(&a)?;
     if a.json {
         print_json(&v);
+    } else if a.recolourable {
+        println!(
+            "wrote recolourable record {} ({} bytes, {} floats per cell): {} paths in {:.1} s \
+             ({:.2} M/s), clear split_half_nrmse {:.4}",
+            a.output.display(),
+            v["bytes"],
+            v["floats_per_cell"],
+            v["paths"],
+            v["seconds"].as_f64().unwrap_or(0.0),
+            v["paths_per_s"].as_f64().unwrap_or(0.0) / 1e6,
+            v["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
+        );
     } else {
         println!(
             "wrote {} {} ({} bytes): {} paths in {:.1} s ({:.2} M/s), albedo mean {:.4} \

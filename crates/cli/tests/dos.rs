@@ -1,0 +1,245 @@
+//! `filum dos` end to end: a sweep, its study, interpolation of tables and models, a
+//! recolourable record and its recolouring, and the refusals a user meets first.
+
+mod common;
+use common::{expect_input_error, filum, json};
+
+#[test]
+fn sweep_study_interpolate_and_recolour_work_together() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let sweep = json(&filum(&[
+        "dos",
+        "sweep",
+        "--fiber",
+        "polyester",
+        "--dos-range",
+        "0.2..4",
+        "--count",
+        "4",
+        "--res",
+        "30",
+        "--samples",
+        "300",
+        "-o",
+        &d("sweep"),
+        "--json",
+    ]));
+    assert_eq!(sweep["dos"].as_array().unwrap().len(), 4);
+    // A second sweep into the same folder would overwrite it: refused.
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "sweep",
+            "--fiber",
+            "polyester",
+            "--res",
+            "30",
+            "--samples",
+            "10",
+            "-o",
+            &d("sweep"),
+        ]),
+        "already holds a sweep",
+    );
+    let rec = json(&filum(&[
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "600",
+        "--seed",
+        "9",
+        "--recolourable",
+        "-o",
+        &d("r.rcl"),
+        "--json",
+    ]));
+    assert_eq!(rec["floats_per_cell"], 9);
+    std::fs::create_dir(d("plots")).unwrap();
+    let st = json(&filum(&[
+        "dos",
+        "study",
+        &d("sweep"),
+        "--recolourable",
+        &d("r.rcl"),
+        "--plot",
+        &d("plots"),
+        "--json",
+    ]));
+    for key in [
+        "dos",
+        "nrmse",
+        "mean_nrmse_by_middle_anchor",
+        "best_middle_anchor",
+        "spaces",
+    ] {
+        assert!(!st[key].is_null(), "no {key} in {st}");
+    }
+    assert_eq!(st["nrmse"].as_object().unwrap().len(), 2);
+    assert!(st["recolourable"]["mean_nrmse"].as_f64().unwrap() > 0.0);
+    assert!(std::path::Path::new(&d("plots/dos_study_mean.png")).is_file());
+
+    // Interpolation at an anchor's DoS gives that anchor's values; out of range is refused.
+    let a: Vec<String> = (0..4)
+        .map(|i| d(&format!("sweep/dos_{i:02}.filum")))
+        .collect();
+    let dos1 = sweep["dos"][1].as_f64().unwrap().to_string();
+    json(&filum(&[
+        "dos",
+        "interpolate",
+        &a[0],
+        &a[1],
+        &a[3],
+        "--dos",
+        &dos1,
+        "-o",
+        &d("i.filum"),
+        "--json",
+    ]));
+    let (x, y) = (
+        filum_core::file::open_table(std::path::Path::new(&d("i.filum"))).unwrap(),
+        filum_core::file::open_table(std::path::Path::new(&a[1])).unwrap(),
+    );
+    assert_eq!(x.values(), y.values());
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "interpolate",
+            &a[0],
+            &a[1],
+            "--dos",
+            "4",
+            "-o",
+            &d("j.filum"),
+        ]),
+        "outside the anchors' range",
+    );
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "interpolate",
+            &a[0],
+            &a[0],
+            "--dos",
+            "0.3",
+            "-o",
+            &d("j.filum"),
+        ]),
+        "distinct depths of shade",
+    );
+    // The output may not be an anchor.
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "interpolate",
+            &a[0],
+            &a[1],
+            "--dos",
+            "0.3",
+            "-o",
+            &a[1],
+        ]),
+        "would destroy the input",
+    );
+
+    // Models: fit two anchors, blend them (the union keeps both sets of lobes).
+    for i in [0, 1] {
+        json(&filum(&[
+            "fit",
+            &a[i],
+            "-k",
+            "2",
+            "--max-iter",
+            "10",
+            "-o",
+            &d(&format!("m{i}.gmm")),
+            "--json",
+        ]));
+    }
+    let mid = (sweep["dos"][0].as_f64().unwrap() + sweep["dos"][1].as_f64().unwrap()) / 2.0;
+    let m = json(&filum(&[
+        "dos",
+        "interpolate",
+        &d("m0.gmm"),
+        &d("m1.gmm"),
+        "--dos",
+        &mid.to_string(),
+        "--space",
+        "transmittance",
+        "-o",
+        &d("mid.gmm"),
+        "--json",
+    ]));
+    assert_eq!(
+        (m["kind"].as_str(), m["components"].as_u64()),
+        (Some("model"), Some(4))
+    );
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "interpolate",
+            &d("m0.gmm"),
+            &d("m1.gmm"),
+            "--dos",
+            "0.3",
+            "--space",
+            "log",
+            "-o",
+            &d("x.gmm"),
+        ]),
+        "not a mixture",
+    );
+
+    // Recolouring: any DoS and another dye; a table is not a record.
+    let r = json(&filum(&[
+        "dos",
+        "recolour",
+        &d("r.rcl"),
+        "--dos",
+        "2.5",
+        "--epsilon",
+        "0.01,0.02,0.05",
+        "-o",
+        &d("rc.filum"),
+        "--json",
+    ]));
+    assert!(r["albedo"]["mean"].as_f64().unwrap() < 1.0);
+    json(&filum(&["check", &d("rc.filum"), "--json"]));
+    expect_input_error(
+        &filum(&["dos", "recolour", &a[0], "--dos", "1", "-o", &d("t.filum")]),
+        "not a recolourable record",
+    );
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "recolour",
+            &d("r.rcl"),
+            "--dos",
+            "-1",
+            "-o",
+            &d("t.filum"),
+        ]),
+        "--dos -1",
+    );
+    expect_input_error(&filum(&["info", &d("r.rcl")]), "filum dos recolour");
+    expect_input_error(
+        &filum(&[
+            "simulate",
+            "--fiber",
+            "polyester",
+            "--res",
+            "30",
+            "--samples",
+            "10",
+            "--dos",
+            "1",
+            "--recolourable",
+            "-o",
+            &d("q.rcl"),
+        ]),
+        "clear fiber",
+    );
+}

@@ -1,0 +1,227 @@
+//! Brute-force tables over a range of depths of shade, with a manifest (`filum dos sweep`).
+//!
+//! Every DoS is simulated with the **same seed** (common random numbers): the paths of one
+//! incoming cell start from the same uniforms at every DoS, and differ only where Russian
+//! roulette (which looks at the weight, hence at the absorption) consumes a uniform. The
+//! sweep's tables are then correlated, so the difference between an interpolated table and
+//! the brute-force one at the same DoS is mostly the interpolation's bias, not the noise of
+//! two independent simulations; the study (`crate::study`) still quotes each table's own noise
+//! (`split_half_nrmse`) as the floor below which its figures mean nothing. Independent seeds
+//! would add that noise to every figure of the study.
+
+use crate::dos::Spacing;
+use filum_core::{file, Error, Grid, Result, Source, Table};
+use filum_simulate::fiber::Fiber;
+use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup, SimulationReport};
+use filum_simulate::symmetry::FiberSymmetry;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// The file that describes a sweep's folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// What a sweep's folder holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Always `"filum dos sweep"`.
+    pub kind: String,
+    /// The fiber.
+    pub fiber: Fiber,
+    /// DoS values, ascending, % owf.
+    pub dos: Vec<f64>,
+    /// Their spacing.
+    pub spacing: Spacing,
+    /// Table file names, relative to the folder, one per DoS.
+    pub tables: Vec<String>,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// The one seed of every table.
+    pub seed: u64,
+    /// Whether the fiber's symmetries were exploited.
+    pub symmetry: bool,
+    /// Each table's simulation figures.
+    pub reports: Vec<SimulationReport>,
+}
+
+/// How to simulate each table of a sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// The grid.
+    pub grid: Grid,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// Seed (the same for every DoS).
+    pub seed: u64,
+    /// Exploit the fiber's exact symmetries.
+    pub symmetry: bool,
+}
+
+/// The table file name of sweep entry `i`.
+pub fn table_name(i: usize) -> String {
+    format!("dos_{i:02}.filum")
+}
+
+/// Paths the sweep traces (for a progress bar).
+pub fn paths(fiber: &Fiber, count: usize, s: &Settings) -> Result<u64> {
+    let (cs, optics) = fiber.build(0.0)?;
+    let setup = Setup {
+        cs: &cs,
+        optics: &optics,
+        grid: s.grid,
+        samples: s.samples,
+        seed: s.seed,
+        symmetry: symmetry(s, &cs, &optics),
+        record: Record::Rgb,
+    };
+    Ok(setup.traced_cells(0..s.grid.cells()) as u64 * s.samples * count as u64)
+}
+
+fn symmetry(
+    s: &Settings,
+    cs: &filum_simulate::cross_section::CrossSection,
+    o: &filum_simulate::transport::Optics,
+) -> FiberSymmetry {
+    if s.symmetry {
+        FiberSymmetry::detect(cs, o)
+    } else {
+        FiberSymmetry::none()
+    }
+}
+
+/// Simulates the table of `fiber` at depth of shade `dos` (what `filum simulate` does).
+pub fn simulate_at(
+    fiber: &Fiber,
+    dos: f64,
+    s: &Settings,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<(Table, SimulationReport)> {
+    let (cs, optics) = fiber.build(dos)?;
+    let symmetry = symmetry(s, &cs, &optics);
+    let setup = Setup {
+        cs: &cs,
+        optics: &optics,
+        grid: s.grid,
+        samples: s.samples,
+        seed: s.seed,
+        symmetry,
+        record: Record::Rgb,
+    };
+    let source = Source {
+        kind: "simulated".into(),
+        model: fiber.name.clone(),
+        params: serde_json::json!({ "fiber": fiber, "dos": dos, "symmetry": symmetry }),
+    };
+    let mut meta = setup.table_meta(source);
+    meta.depth_of_shade = Some(dos);
+    let part = simulate_cells(&setup, 0..s.grid.cells(), progress, cancel)?;
+    assemble(meta, vec![part])
+}
+
+/// Runs a sweep into `dir` (created if missing): one table per DoS, then the manifest. Each
+/// file is written atomically, the manifest last, so a folder with a manifest is complete.
+/// `progress(paths)` is called as cells finish.
+pub fn run(
+    fiber: &Fiber,
+    dos: &[f64],
+    spacing: Spacing,
+    s: &Settings,
+    dir: &Path,
+    progress: &(dyn Fn(u64) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<Manifest> {
+    if dos.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(Error::input(format!(
+            "DoS values {dos:?}: must ascend strictly"
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut reports = Vec::with_capacity(dos.len());
+    let mut tables = Vec::with_capacity(dos.len());
+    for (i, &d) in dos.iter().enumerate() {
+        let samples = s.samples;
+        let (t, r) = simulate_at(fiber, d, s, &|n| progress(n as u64 * samples), cancel)?;
+        let name = table_name(i);
+        file::write_table(&dir.join(&name), &t)?;
+        tables.push(name);
+        reports.push(r);
+    }
+    let m = Manifest {
+        kind: "filum dos sweep".into(),
+        fiber: fiber.clone(),
+        dos: dos.to_vec(),
+        spacing,
+        tables,
+        res_deg: s.grid.res_deg(),
+        samples: s.samples,
+        seed: s.seed,
+        symmetry: s.symmetry,
+        reports,
+    };
+    let json = serde_json::to_vec_pretty(&m).expect("a manifest serialises");
+    file::atomic_write(&dir.join(MANIFEST), |w| {
+        use std::io::Write;
+        w.write_all(&json)
+    })?;
+    Ok(m)
+}
+
+/// Reads a sweep's manifest and opens its tables (structure and values checked; each must
+/// be the fiber's table at the manifest's DoS).
+pub fn open(dir: &Path) -> Result<(Manifest, Vec<Table>)> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+    let m: Manifest =
+        serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e.to_string()))?;
+    if m.kind != "filum dos sweep" {
+        return Err(Error::bad_file(
+            &path,
+            format!("kind {:?}: not a sweep manifest", m.kind),
+        ));
+    }
+    if m.tables.len() != m.dos.len() || m.dos.len() < 3 {
+        return Err(Error::bad_file(
+            &path,
+            format!(
+                "{} tables for {} DoS values: a study needs at least 3 of each, as many tables \
+                 as values",
+                m.tables.len(),
+                m.dos.len()
+            ),
+        ));
+    }
+    if m.dos
+        .windows(2)
+        .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
+        return Err(Error::bad_file(
+            &path,
+            format!("dos {:?}: must ascend", m.dos),
+        ));
+    }
+    let mut tables = Vec::with_capacity(m.tables.len());
+    for (name, d) in m.tables.iter().zip(&m.dos) {
+        if Path::new(name).components().count() != 1 {
+            return Err(Error::bad_file(
+                &path,
+                format!("table {name:?}: must be a file name inside the sweep's folder"),
+            ));
+        }
+        let p = dir.join(name);
+        let t = file::open_table_checked(&p)?;
+        if t.meta().depth_of_shade != Some(*d) {
+            return Err(Error::bad_file(
+                &p,
+                format!(
+                    "depth_of_shade {:?}, but the manifest says {d}",
+                    t.meta().depth_of_shade
+                ),
+            ));
+        }
+        tables.push(t);
+    }
+    Ok((m, tables))
+}
