@@ -212,6 +212,9 @@ pub struct Series {
 }
 
 /// A line plot of several curves, log y (and optionally log x), with dashed horizontal lines.
+///
+/// Log axes are drawn as linear axes over `log10` of the values, labelled with the values
+/// themselves: plotters' own log axes leave whole decades without a tick on small ranges.
 pub fn log_curves(
     path: &Path,
     title: &str,
@@ -221,127 +224,125 @@ pub fn log_curves(
     hlines: &[f64],
     log_x: bool,
 ) -> Result<()> {
-    let xs = series
+    let fx = |x: f64| if log_x { x.log10() } else { x };
+    let keep = |p: &(f64, f64)| p.1 > 0.0 && (!log_x || p.0 > 0.0) && p.0.is_finite();
+    let pts: Vec<Vec<(f64, f64)>> = series
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0))
-        .filter(|x| !log_x || *x > 0.0);
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    let (x0, x1) = if x0.is_finite() {
-        (x0, x1.max(x0 * 1.01 + 1e-9))
-    } else {
-        (1.0, 10.0)
+        .map(|s| {
+            s.points
+                .iter()
+                .filter(|p| keep(p))
+                .map(|p| (fx(p.0), p.1.log10()))
+                .collect()
+        })
+        .collect();
+    let range = |v: &mut dyn Iterator<Item = f64>| {
+        v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
     };
-    let (x0, x1) = if log_x {
-        (x0 / 1.3, x1 * 1.3)
+    let (x0, x1) = range(&mut pts.iter().flatten().map(|p| p.0));
+    let (x0, x1) = if !x0.is_finite() {
+        (0.0, 1.0)
     } else {
-        (x0, x1)
+        let pad = ((x1 - x0) * 0.05).max(if log_x { 0.05 } else { 1e-9 + x0.abs() * 0.01 });
+        (x0 - pad, x1 + pad)
     };
-    let ys = series
+    let hl: Vec<f64> = hlines
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .filter(|y| *y > 0.0);
-    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-        (a.min(y), b.max(y))
-    });
-    let hmin = hlines.iter().cloned().fold(1.0, f64::min);
+        .filter(|h| **h > 0.0)
+        .map(|h| h.log10())
+        .collect();
+    let (y0, y1) = range(&mut pts.iter().flatten().map(|p| p.1).chain(hl.iter().copied()));
+    // Room above the curves for the legend.
     let (y0, y1) = if y0.is_finite() {
-        ((y0 * 0.5).min(hmin * 0.5), (y1 * 2.0).max(hmin * 2.0))
+        (y0 - 0.3, y1 + 0.3 + 0.45 * (y1 - y0).max(0.5))
     } else {
-        (1e-3, 1.0)
+        (-3.0, 0.0)
+    };
+    let label = |log: bool| {
+        move |v: &f64| {
+            if log {
+                value_label(10f64.powf(*v))
+            } else {
+                format!("{v}")
+            }
+        }
     };
     file::atomic_write_with(path, ".png", |_, tmp| {
         let root = bitmap(tmp, (900, 600)).into_drawing_area();
         root.fill(&WHITE).map_err(draw_err)?;
-        let mut b = ChartBuilder::on(&root);
-        b.caption(title, ("sans-serif", 20))
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(45)
-            .y_label_area_size(70);
-        macro_rules! body {
-            ($chart:expr, $xfmt:expr) => {{
-                let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(x_desc)
-                    .y_desc(y_desc)
-                    .label_style(("sans-serif", 15))
-                    .x_label_formatter(&$xfmt)
-                    .y_label_formatter(&|v: &f64| format!("{v:.0e}"))
-                    .draw()
-                    .map_err(draw_err)?;
-                for &h in hlines {
-                    chart
-                        .draw_series(DashedLineSeries::new(
-                            vec![(x0, h), (x1, h)],
-                            6,
-                            4,
-                            BLACK.mix(0.5).stroke_width(1),
-                        ))
-                        .map_err(draw_err)?
-                        .label(format!("nrmse {h}"))
-                        .legend(|(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5))
-                        });
-                }
-                for (k, s) in series.iter().enumerate() {
-                    let color = Palette99::pick(k).to_rgba();
-                    let pts: Vec<(f64, f64)> = s
-                        .points
-                        .iter()
-                        .copied()
-                        .filter(|p| p.1 > 0.0 && (!log_x || p.0 > 0.0))
-                        .collect();
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                        .map_err(draw_err)?
-                        .label(s.name.clone())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                        });
-                    chart
-                        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                        .map_err(draw_err)?;
-                }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .label_font(("sans-serif", 15))
-                    .draw()
-                    .map_err(draw_err)?;
-            }};
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_err)?;
+        let (xl, yl) = (label(log_x), label(true));
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 15))
+            .x_labels(10)
+            .y_labels(10)
+            .x_label_formatter(&xl)
+            .y_label_formatter(&yl)
+            .draw()
+            .map_err(draw_err)?;
+        for (&h, &orig) in hl.iter().zip(hlines.iter().filter(|h| **h > 0.0)) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(x0, h), (x1, h)],
+                    6,
+                    4,
+                    BLACK.mix(0.5).stroke_width(1),
+                ))
+                .map_err(draw_err)?
+                .label(format!("nrmse {orig}"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
         }
-        if log_x {
-            body!(
-                b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-                    .map_err(draw_err)?,
-                log_label
-            );
-        } else {
-            body!(
-                b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-                    .map_err(draw_err)?,
-                |v: &f64| format!("{v:.0}")
-            );
+        for (k, (s, p)) in series.iter().zip(&pts).enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
+                .map_err(draw_err)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(p.iter().map(|&q| Circle::new(q, 3, color.filled())))
+                .map_err(draw_err)?;
         }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(draw_err)?;
         root.present().map_err(draw_err)
     })
 }
 
-/// A log axis label: 1, 2 and 5 times a power of ten, compactly (`0.2`, `5`, `1e4`); the
-/// mesh lines between them stay unlabelled, so that the labels do not run into each other.
-fn log_label(v: &f64) -> String {
-    let e = v.log10().floor();
-    let m = v / 10f64.powf(e);
-    if ![1.0, 2.0, 5.0].iter().any(|k| (m - k).abs() < 1e-6) {
-        return String::new();
+/// A value for an axis label with two significant digits (`0.016`, `2.5`, `1.2e5`).
+fn value_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
     }
-    if (-3.0..=3.0).contains(&e) {
-        format!("{}", (v * 1e6).round() / 1e6)
+    let e = v.abs().log10().floor();
+    if !(-4.0..5.0).contains(&e) {
+        return format!("{v:.1e}");
+    }
+    let digits = (1.0 - e).max(0.0) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        format!("{m:.0}e{e:.0}")
+        s
     }
 }
 

@@ -193,6 +193,47 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "not a mixture",
     );
 
+    // A family of mixtures from the record, measured on the sweep.
+    let fam = json(&filum(&[
+        "dos",
+        "family",
+        &d("r.rcl"),
+        "--anchors",
+        "0.2,1,4",
+        "-k",
+        "2",
+        "-o",
+        &d("fam"),
+        "--json",
+    ]));
+    assert_eq!(fam["models"].as_array().unwrap().len(), 3);
+    let st = json(&filum(&[
+        "dos",
+        "study",
+        &d("sweep"),
+        "--family",
+        &d("fam"),
+        "--fresh-fits",
+        "--json",
+    ]));
+    let (fe, ff) = (&st["family"]["nrmse"], &st["family"]["fresh_fit_nrmse"]);
+    assert_eq!(
+        (fe.as_array().unwrap().len(), ff.as_array().unwrap().len()),
+        (4, 4)
+    );
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "family",
+            &d("r.rcl"),
+            "--anchors",
+            "1",
+            "-o",
+            &d("fam2"),
+        ]),
+        "at least two",
+    );
+
     // Recolouring: any DoS and another dye; a table is not a record.
     let r = json(&filum(&[
         "dos",

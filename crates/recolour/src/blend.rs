@@ -1,61 +1,12 @@
-//! A BCSDF for any depth of shade from a few anchor models, evaluated lazily: what a renderer
-//! needs to give every fiber its own DoS (a dye texture over a cloth) without one table or one
-//! mixture per colour.
-//!
-//! [`DosFamily`] holds the anchors (mixtures fitted at a few DoS, for example to tables
-//! recoloured from one recolourable record) and [`DosFamily::at`] returns a [`DosBlend`]:
-//! `f_c = (1 - t_c) f_lo + t_c f_hi` with the weights of [`crate::interpolate`], the same
-//! function as the union model of `filum dos interpolate` but with nothing allocated, so a
-//! renderer can make one per shading point. Its sampling picks the lower anchor with
+//! A BCSDF between two anchors, evaluated lazily: `f_c = (1 - t_c) f_lo + t_c f_hi` with the
+//! weights of [`crate::interpolate`], the same function as the union model of `filum dos
+//! interpolate` but with nothing allocated, so that a renderer can make one per shading point
+//! ([`crate::family::DosFamily::at`]). Its sampling picks the lower anchor with
 //! probability `1 - mean(t)`, samples it, and reports the pdf of the two-part mixture
 //! `beta_lo pdf_lo + beta_hi pdf_hi`, exact for any `t`.
 
-use crate::interpolate::{model_source_meta, AnchorSet, Space, Weights};
-use filum_compress::model::GmmModel;
-use filum_core::{Bcsdf, BcsdfFlags, BcsdfSample, Dir, Error, Result, Rgb, SampleError, TableMeta};
-
-/// Anchor models of one fiber and dye at several DoS.
-pub struct DosFamily {
-    set: AnchorSet,
-    models: Vec<GmmModel>,
-    space: Space,
-}
-
-impl DosFamily {
-    /// A family from models fitted by filum (their source metadata records the DoS), named by
-    /// `names` in messages; `space` is `dos` or `transmittance`.
-    pub fn new(names: &[String], models: Vec<GmmModel>, space: Space) -> Result<DosFamily> {
-        if space == Space::Log {
-            return Err(Error::input(
-                "space log: a geometric blend of two mixtures is not a mixture; use dos or \
-                 transmittance",
-            ));
-        }
-        let metas = models
-            .iter()
-            .map(|m| model_source_meta(m.meta()))
-            .collect::<Result<Vec<TableMeta>>>()?;
-        let refs: Vec<&TableMeta> = metas.iter().collect();
-        let set = AnchorSet::new(names, &refs)?;
-        Ok(DosFamily { set, models, space })
-    }
-
-    /// The anchors' DoS range.
-    pub fn range(&self) -> (f64, f64) {
-        self.set.range()
-    }
-
-    /// Bytes the anchors hold in memory.
-    pub fn memory_bytes(&self) -> usize {
-        self.models.iter().map(|m| m.memory_bytes()).sum()
-    }
-
-    /// The BCSDF at DoS `x` (inside the anchors' range).
-    pub fn at(&self, x: f64) -> Result<DosBlend<'_>> {
-        let w = self.set.weights(x, self.space, false)?;
-        Ok(DosBlend::new(&self.models[w.lo], &self.models[w.hi], w))
-    }
-}
+use crate::interpolate::Weights;
+use filum_core::{Bcsdf, BcsdfFlags, BcsdfSample, Dir, Rgb, SampleError};
 
 /// `(1 - t_c) lo + t_c hi` per channel, without building the union.
 pub struct DosBlend<'a> {

@@ -12,13 +12,15 @@
 //! - [`recolourable`]: one simulation of the clear fiber that records, per cell, its paths'
 //!   weights by length inside the material, from which the table of any DoS and any dye
 //!   spectrum follows (`filum simulate --recolourable`, `filum dos recolour`);
-//! - [`blend`]: a BCSDF between two anchors' models, evaluated lazily, so that a renderer can
-//!   give every fiber its own DoS from a handful of mixtures.
+//! - [`family`]: mixtures fitted at a few DoS of one recolourable record, and the BCSDF of any
+//!   DoS between them ([`blend`], evaluated lazily), so that a renderer can give every fiber its
+//!   own DoS from a handful of mixtures.
 //!
 //! Design and measured figures: docs/recolour.md.
 
 pub mod blend;
 pub mod dos;
+pub mod family;
 pub mod interpolate;
 pub mod recolourable;
 pub mod study;

@@ -211,3 +211,64 @@ pub fn study(
         independent_reference: independent,
     })
 }
+
+/// How a family of anchor mixtures ([`crate::family::DosFamily`]) does at every DoS of a
+/// sweep, against fresh fits of the brute-force tables.
+#[derive(Debug, Clone, Serialize)]
+pub struct FamilyStudy {
+    /// The family's anchor DoS.
+    pub anchors: Vec<f64>,
+    /// Components per node of each anchor model.
+    pub components: usize,
+    /// nrmse of the family's BCSDF at each DoS against the brute-force table.
+    pub nrmse: Vec<f64>,
+    /// nrmse of a fresh fit (same options) of each brute-force table against that table, if
+    /// asked for.
+    pub fresh_fit_nrmse: Option<Vec<f64>>,
+    /// Seconds of the fresh fits, summed.
+    pub fresh_fit_seconds: Option<f64>,
+    /// Bytes the family's models hold in memory.
+    pub memory_bytes: usize,
+}
+
+/// The family's error at each DoS of `tables` (ascending `dos`), and with `fresh` the error of
+/// a fresh fit of each table with those options (nrmse of a model is measured at cell centres,
+/// `filum_core::compare`).
+pub fn family_study(
+    dos: &[f64],
+    tables: &[Table],
+    family: &crate::family::DosFamily,
+    fresh: Option<&filum_compress::fit::FitOptions>,
+) -> Result<FamilyStudy> {
+    let (lo, hi) = family.range();
+    let mut nrmse = Vec::with_capacity(dos.len());
+    for (t, &x) in tables.iter().zip(dos) {
+        if x < lo || x > hi {
+            return Err(Error::input(format!(
+                "DoS {x} of the sweep is outside the family's anchors {lo}..{hi}"
+            )));
+        }
+        nrmse.push(filum_core::compare::compare(t, &family.at(x)?, 10.0).nrmse);
+    }
+    let (fresh_fit_nrmse, fresh_fit_seconds) = match fresh {
+        None => (None, None),
+        Some(opts) => {
+            let mut e = Vec::with_capacity(tables.len());
+            let mut secs = 0.0;
+            for t in tables {
+                let (m, r) = filum_compress::fit::fit_table(t, opts, &|_| {})?;
+                secs += r.seconds;
+                e.push(filum_core::compare::compare(t, &m, 10.0).nrmse);
+            }
+            (Some(e), Some(secs))
+        }
+    };
+    Ok(FamilyStudy {
+        anchors: family.anchors().to_vec(),
+        components: family.models()[0].meta().components,
+        nrmse,
+        fresh_fit_nrmse,
+        fresh_fit_seconds,
+        memory_bytes: family.memory_bytes(),
+    })
+}

@@ -173,7 +173,7 @@ pub fn run(
 /// be the fiber's table at the manifest's DoS).
 pub fn open(dir: &Path) -> Result<(Manifest, Vec<Table>)> {
     let path = dir.join(MANIFEST);
-    let text = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+    let text = file::read_input(&path, 64 << 20, "sweep manifest")?;
     let m: Manifest =
         serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e.to_string()))?;
     if m.kind != "filum dos sweep" {

@@ -1,11 +1,14 @@
 //! Opening any BCSDF file by its content, into the one interface a renderer holds: a table
 //! (`FILUMTAB` trailer), a Gaussian-mixture model (`FILUMGMM` header), or an analytic Chiang
 //! fiber described by a small TOML file with a `[chiang]` table (the fields of
-//! [`ChiangParams`]). Shards and plain arrays are refused with what to do instead.
+//! [`ChiangParams`]), or a folder holding a family of mixtures for any depth of shade
+//! (`family.json`, `filum dos family`). Shards, recolourable records and plain arrays are
+//! refused with what to do instead.
 
 use filum_compress::GmmModel;
 use filum_core::file::{self, FileKind};
 use filum_core::{Bcsdf, Error, Interp, Result, SamplerKind, TabulatedBcsdf};
+use filum_recolour::family::DosFamily;
 use filum_simulate::{ChiangBcsdf, ChiangFiber, ChiangParams};
 use serde::Deserialize;
 use std::path::Path;
@@ -18,18 +21,31 @@ pub enum Loaded {
     Model(GmmModel),
     /// The analytic Chiang et al. 2016 fiber.
     Analytic(ChiangBcsdf),
+    /// Mixtures at a few depths of shade, blended for any DoS between them; a scene gives
+    /// each material's DoS ([`crate::scene::DosSource`]).
+    Family(DosFamily),
 }
 
 /// What kind of representation a [`Loaded`] holds, as named in reports.
 pub type Kind = &'static str;
 
 impl Loaded {
-    /// The common interface.
+    /// The common interface (a family's lightest anchor: what its projected width is read
+    /// from; shading points ask the family for their own DoS).
     pub fn bcsdf(&self) -> &dyn Bcsdf {
         match self {
             Loaded::Table(t) => t,
             Loaded::Model(m) => m,
             Loaded::Analytic(c) => c,
+            Loaded::Family(f) => &f.models()[0],
+        }
+    }
+
+    /// The family of mixtures, if this is one.
+    pub fn family(&self) -> Option<&DosFamily> {
+        match self {
+            Loaded::Family(f) => Some(f),
+            _ => None,
         }
     }
 
@@ -39,6 +55,7 @@ impl Loaded {
             Loaded::Table(_) => "table",
             Loaded::Model(_) => "gmm",
             Loaded::Analytic(_) => "analytic",
+            Loaded::Family(_) => "gmm family",
         }
     }
 
@@ -49,6 +66,11 @@ impl Loaded {
             Loaded::Table(t) => t.table().value_bytes() + t.sampler_bytes_built(),
             Loaded::Model(m) => std::mem::size_of_val(m.components()),
             Loaded::Analytic(_) => std::mem::size_of::<ChiangBcsdf>(),
+            Loaded::Family(f) => f
+                .models()
+                .iter()
+                .map(|m| std::mem::size_of_val(m.components()))
+                .sum(),
         }
     }
 }
@@ -69,6 +91,16 @@ pub fn analytic(params: ChiangParams) -> Result<Loaded> {
 
 /// Opens a table (values checked), a model, or an analytic fiber, whichever the file holds.
 pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
+    if path.is_dir() {
+        if path.join(filum_recolour::family::MANIFEST).is_file() {
+            return Ok(Loaded::Family(DosFamily::open(path)?));
+        }
+        return Err(Error::input(format!(
+            "{}: a folder without family.json; a BCSDF is a table, a model, an analytic fiber \
+             TOML, or a family folder written by `filum dos family`",
+            path.display()
+        )));
+    }
     match file::detect(path)? {
         FileKind::Table => Ok(Loaded::Table(TabulatedBcsdf::new(
             file::open_table_checked(path)?,
@@ -100,7 +132,7 @@ fn open_analytic(path: &Path) -> Result<Loaded> {
     if meta.len() > 1 << 20 {
         return Err(Error::bad_file(path, NOT));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = file::read_input(path, 1 << 20, "analytic fiber TOML")?;
     let Ok(text) = std::str::from_utf8(&bytes) else {
         return Err(Error::bad_file(path, NOT));
     };

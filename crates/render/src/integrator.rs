@@ -42,7 +42,7 @@
 
 use crate::light::{uniform_sphere, Light};
 use crate::scene::Scene;
-use filum_core::Dir;
+use filum_core::{Bcsdf, Dir};
 use glam::DVec3;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -226,13 +226,13 @@ pub fn radiance(
             from = Some(s.key);
             continue;
         }
-        let b = scene.materials[s.material as usize].bcsdf.bcsdf();
+        let material = &scene.materials[s.material as usize];
         let frame = s.frame(h.v);
         let wo = Dir::from_vec(frame.to_local(-d));
-        let round = scene.materials[s.material as usize].round;
-        let keep = if round {
+        let keep = if material.round {
             1.0
         } else {
+            let b = material.bcsdf.bcsdf();
             b.projected_width(wo.phi) / b.max_projected_width()
         };
         if keep < 1.0 && rng.random::<f64>() >= keep {
@@ -247,6 +247,12 @@ pub fn radiance(
         }
         let p = s.axis_point(h.v);
         let here: Origin = s.key;
+        // A dyed material shades with its family's BCSDF at this point's DoS.
+        let dyed = material.dyed_at(p);
+        let b: &dyn Bcsdf = match &dyed {
+            Some(d) => d,
+            None => material.bcsdf.bcsdf(),
+        };
         if set.mis && !scene.lights.is_empty() {
             let k = ((rng.random::<f64>() * n_lights) as usize).min(scene.lights.len() - 1);
             if let Some(ls) = scene.lights[k].sample(p, [rng.random(), rng.random()]) {

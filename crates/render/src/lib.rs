@@ -18,6 +18,7 @@ pub mod bench;
 pub mod bvh;
 pub mod camera;
 pub mod compare;
+pub mod dye;
 pub mod film;
 pub mod geometry;
 pub mod integrator;

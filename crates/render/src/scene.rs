@@ -30,6 +30,11 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         include_str!("../scenes/cotton-patch.toml"),
     ),
     (
+        "cotton-stripes",
+        "the cotton patch yarn-dyed in stripes: one family of mixtures (`filum dos family`) shades every DoS",
+        include_str!("../scenes/cotton-stripes.toml"),
+    ),
+    (
         "twill-patch",
         "a 2/2 twill of single-ply yarns with flyaways, lit by an area light",
         include_str!("../scenes/twill-patch.toml"),
@@ -179,6 +184,25 @@ pub struct MaterialSpec {
     /// The analytic fiber's parameters (with `bcsdf = "chiang"`).
     #[serde(default)]
     pub chiang: Option<ChiangParams>,
+    /// One depth of shade for the yarn (with a family of mixtures, `filum dos family`).
+    #[serde(default)]
+    pub dos: Option<f64>,
+    /// Stripes of DoS across the patch (with a family).
+    #[serde(default)]
+    pub dos_stripes: Option<crate::dye::Stripes>,
+    /// A grey-level image of the DoS over the patch, relative to the scene (with a family).
+    #[serde(default)]
+    pub dos_texture: Option<String>,
+    /// `[lightest, darkest]`: the DoS of black and of white in `dos_texture`.
+    #[serde(default)]
+    pub dos_range: Option<[f64; 2]>,
+}
+
+impl MaterialSpec {
+    /// Whether the scene gives this material a DoS.
+    pub fn has_dye(&self) -> bool {
+        self.dos.is_some() || self.dos_stripes.is_some() || self.dos_texture.is_some()
+    }
 }
 
 /// Where a scene came from (for messages and relative paths).
@@ -233,7 +257,7 @@ impl SceneFile {
         if path.is_dir() {
             return Err(Error::bad_file(path, "is a folder, not a scene file"));
         }
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = filum_core::file::read_input(path, 16 << 20, "scene")?;
         let text = String::from_utf8(bytes)
             .map_err(|_| Error::bad_file(path, "not UTF-8 text: a scene file is TOML"))?;
         let src = SceneSource {
@@ -413,6 +437,19 @@ impl SceneFile {
                     m.bcsdf
                 ));
             }
+            crate::dye::validate(
+                name,
+                m.dos,
+                m.dos_stripes.as_ref(),
+                m.dos_texture.as_deref(),
+                m.dos_range,
+            )?;
+            if m.bcsdf == "chiang" && m.has_dye() {
+                return Err(format!(
+                    "material.{name}: a DoS needs a family of mixtures as bcsdf (`filum dos \
+                     family`), not the analytic fiber"
+                ));
+            }
         }
         Ok(())
     }
@@ -464,6 +501,8 @@ pub struct Material {
     pub origin: String,
     /// The fiber is as wide from every side (its round proxy is exact and opaque).
     pub round: bool,
+    /// Where the DoS of a shading point comes from, when the BCSDF is a family.
+    pub dos: Option<crate::dye::DosSource>,
 }
 
 impl Material {
@@ -476,6 +515,100 @@ impl Material {
             bcsdf,
             origin,
             round,
+            dos: None,
+        }
+    }
+
+    /// The BCSDF at shading point `p` of a dyed material: the family's blend at the DoS the
+    /// scene gives there (None: the material's own BCSDF shades). No allocation.
+    #[inline]
+    pub fn dyed_at(&self, p: DVec3) -> Option<filum_recolour::blend::DosBlend<'_>> {
+        let (family, src) = (self.bcsdf.family()?, self.dos.as_ref()?);
+        let (lo, hi) = family.range();
+        family.at(src.at(p).clamp(lo, hi)).ok()
+    }
+}
+
+/// The xy bounding rectangle of the segments' axes, `[x0, y0, x1, y1]` (what a DoS texture
+/// spans).
+fn xy_extent(segs: &[Segment]) -> [f64; 4] {
+    let mut e = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for s in segs {
+        for p in [s.a, s.b] {
+            e[0] = e[0].min(p.x as f64);
+            e[1] = e[1].min(p.y as f64);
+            e[2] = e[2].max(p.x as f64);
+            e[3] = e[3].max(p.y as f64);
+        }
+    }
+    if e[2] - e[0] < 1e-6 {
+        e[2] = e[0] + 1.0;
+    }
+    if e[3] - e[1] < 1e-6 {
+        e[3] = e[1] + 1.0;
+    }
+    e
+}
+
+/// Gives a material its DoS source from the scene's `spec`, and checks that a family has one
+/// and that its DoS lie within the family's anchors.
+fn attach_dye(
+    m: &mut Material,
+    key: &str,
+    spec: Option<&MaterialSpec>,
+    extent: [f64; 4],
+    src: &SceneSource,
+) -> Result<()> {
+    use crate::dye::{DosSource, DosTexture};
+    let bad = |msg: String| Error::input(format!("{}: material.{key}{msg}", src.name));
+    let source = match spec {
+        Some(s) if s.has_dye() => Some(if let Some(d) = s.dos {
+            DosSource::Constant(d)
+        } else if let Some(st) = &s.dos_stripes {
+            DosSource::Stripes {
+                width: st.width_um,
+                dos: st.dos.clone(),
+                along_y: st.axis == "y",
+            }
+        } else {
+            let path = src.dir.join(s.dos_texture.as_deref().expect("has_dye"));
+            let range = s.dos_range.expect("validated: a texture has a range");
+            DosSource::Texture(Arc::new(
+                DosTexture::open(&path, range, extent)
+                    .map_err(|e| bad(format!(".dos_texture: {e}")))?,
+            ))
+        }),
+        _ => None,
+    };
+    match (m.bcsdf.family(), source) {
+        (None, None) => Ok(()),
+        (Some(_), None) => Err(bad(format!(
+            ": {} is a family of mixtures for any DoS; give the yarn's dos, dos_stripes or \
+             dos_texture",
+            m.origin
+        ))),
+        (None, Some(_)) => Err(bad(format!(
+            ": the scene gives a DoS, but {} is a {}, not a family of mixtures (make one with \
+             `filum dos family RECORD --anchors ...`)",
+            m.origin,
+            m.bcsdf.kind()
+        ))),
+        (Some(f), Some(d)) => {
+            let (lo, hi) = f.range();
+            let (a, b) = d.range();
+            if a < lo || b > hi {
+                return Err(bad(format!(
+                    ": DoS {a}..{b} outside the family's anchors {lo}..{hi} ({})",
+                    m.origin
+                )));
+            }
+            m.dos = Some(d);
+            Ok(())
         }
     }
 }
@@ -630,7 +763,12 @@ impl Scene {
             let weft_p = file.weft.as_ref().unwrap_or(warp_p);
             let warp_m = open_material("warp")?;
             // One BCSDF shared by both kinds of yarn unless the scene gives the weft its own.
-            let weft_m = if file.material.contains_key("weft") && opts.bcsdf.is_none() {
+            let same_file = match (file.material.get("warp"), file.material.get("weft")) {
+                (Some(a), Some(b)) => a.bcsdf == b.bcsdf && a.bcsdf != "chiang",
+                _ => false,
+            };
+            let weft_m = if file.material.contains_key("weft") && opts.bcsdf.is_none() && !same_file
+            {
                 open_material("weft")?
             } else {
                 Material::new(warp_m.bcsdf.clone(), warp_m.origin.clone())
@@ -672,6 +810,20 @@ impl Scene {
             (vec![warp_m, weft_m], segs, fiber_id as usize)
         };
         let geometry_seconds = t0.elapsed().as_secs_f64();
+        let mut materials = materials;
+        let keys: &[&str] = if file.fiber.is_some() {
+            &["fiber"]
+        } else {
+            &["warp", "weft"]
+        };
+        let extent = xy_extent(&segments);
+        for (m, key) in materials.iter_mut().zip(keys) {
+            let spec = file
+                .material
+                .get(*key)
+                .or_else(|| file.material.get("warp"));
+            attach_dye(m, key, spec, extent, src)?;
+        }
         let t1 = Instant::now();
         let n_seg = segments.len();
         let bvh = Bvh::build(segments);

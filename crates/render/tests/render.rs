@@ -422,3 +422,129 @@ fn images_do_not_depend_on_the_thread_count() {
     let (ma, mb): (Vec<DVec3>, Vec<DVec3>) = (a.mean(), b.mean());
     assert_eq!(ma, mb);
 }
+
+/// A family of two polyester mixtures (DoS 0.5 and 3) fitted to tables recoloured from one
+/// small recolourable record, written into `dir/family`.
+fn small_family(dir: &Path) -> std::path::PathBuf {
+    use filum_recolour::family::DosFamily;
+    use filum_recolour::recolourable::{self, Settings};
+    let fiber = filum_simulate::fiber::preset("polyester").unwrap();
+    let s = Settings {
+        grid: Grid::from_res_deg(20.0).unwrap(),
+        samples: 400,
+        seed: 2,
+        symmetry: true,
+        bins: 4,
+    };
+    let (rec, _) = recolourable::simulate(&fiber, &s, &|_| {}, None).unwrap();
+    let opts = FitOptions {
+        components: 3,
+        max_iter: 30,
+        ..Default::default()
+    };
+    let (fam, secs) = DosFamily::fit(&rec, &[0.5, 3.0], None, &opts, &|_| {}).unwrap();
+    let out = dir.join("family");
+    fam.write(&out, "polyester", &secs).unwrap();
+    out
+}
+
+fn build_in(text: &str, dir: &Path) -> filum_core::Result<Scene> {
+    let src = SceneSource {
+        name: "test".into(),
+        dir: dir.to_path_buf(),
+    };
+    let file = SceneFile::parse(text, &src)?;
+    Scene::build(&file, &src, &BuildOptions::default())
+}
+
+#[test]
+fn a_dyed_fiber_at_an_anchor_dos_renders_as_that_anchor_and_stripes_mix_both() {
+    let dir = tempfile::tempdir().unwrap();
+    small_family(dir.path());
+    let fiber = |material: &str| {
+        format!("[fiber]\nlength_um = 300.0\ndiameter_um = 60.0\n[material.fiber]\n{material}\n")
+    };
+    let scene = |material: &str| {
+        build_in(&scene_text(&fiber(material), LIT, (48, 32)), dir.path()).unwrap()
+    };
+    let at_anchor = run(
+        &scene("bcsdf = \"family\"\ndos = 3.0"),
+        Strategy::Bcsdf,
+        true,
+        64,
+    );
+    let anchor = run(
+        &scene("bcsdf = \"family/anchor_01.gmm\""),
+        Strategy::Bcsdf,
+        true,
+        64,
+    );
+    let light = run(
+        &scene("bcsdf = \"family/anchor_00.gmm\""),
+        Strategy::Bcsdf,
+        true,
+        64,
+    );
+    // Same seed, same paths: the blend at t = 0 is the anchor itself up to rounding.
+    let (a, b) = (at_anchor.mean(), anchor.mean());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs() / (q[c].abs() + 1e-3)))
+        .fold(0.0f64, f64::max);
+    assert!(worst < 1e-3, "dyed at DoS 3 vs the DoS 3 anchor: {worst}");
+    // Stripes of the two anchor DoS across x, 400 um wide: x in [-400, 0) is the second
+    // stripe (DoS 0.5, light), x in [0, 400) the first (DoS 3, dark); the camera looks along
+    // +y, so x < 0 is the left half of the image.
+    let striped = run(
+        &scene("bcsdf = \"family\"\ndos_stripes = { width_um = 400.0, dos = [3.0, 0.5] }"),
+        Strategy::Bcsdf,
+        true,
+        64,
+    );
+    let (s, l, d) = (striped.mean(), light.mean(), anchor.mean());
+    let half = |img: &[DVec3], right: bool| -> f64 {
+        img.iter()
+            .enumerate()
+            .filter(|(k, _)| ((k % 48) >= 24) == right)
+            .map(|(_, p)| p.y)
+            .sum()
+    };
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-9);
+    assert!(
+        rel(half(&s, false), half(&l, false)) < 0.01 && rel(half(&s, true), half(&d, true)) < 0.01,
+        "stripes: left {} vs light {}, right {} vs dark {}",
+        half(&s, false),
+        half(&l, false),
+        half(&s, true),
+        half(&d, true)
+    );
+    assert!(
+        half(&l, true) > 1.05 * half(&d, true),
+        "the dark anchor is not darker"
+    );
+}
+
+#[test]
+fn dyed_materials_are_checked_against_their_family() {
+    let dir = tempfile::tempdir().unwrap();
+    small_family(dir.path());
+    let err = |material: &str| {
+        let text = scene_text(
+            &format!(
+                "[fiber]\nlength_um = 300.0\ndiameter_um = 60.0\n[material.fiber]\n{material}\n"
+            ),
+            LIT,
+            (8, 8),
+        );
+        build_in(&text, dir.path())
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    };
+    assert!(err("bcsdf = \"family\"").contains("give the yarn's dos"));
+    assert!(err("bcsdf = \"family\"\ndos = 9.0").contains("outside the family's anchors 0.5..3"));
+    assert!(err("bcsdf = \"family/anchor_00.gmm\"\ndos = 1.0").contains("not a family"));
+    assert!(err("bcsdf = \"chiang\"\ndos = 1.0").contains("needs a family"));
+    assert!(err("bcsdf = \"family\"\ndos_texture = \"x.png\"").contains("dos_range"));
+}

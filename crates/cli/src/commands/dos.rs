@@ -30,6 +30,8 @@ pub enum Sub {
     Study(StudyArgs),
     /// The table of any DoS and dye from a recolourable record (`filum simulate --recolourable`).
     Recolour(RecolourArgs),
+    /// Mixtures fitted at a few DoS of a recolourable record: the compact model of any DoS.
+    Family(FamilyArgs),
 }
 
 /// Runs `filum dos ...`.
@@ -39,6 +41,7 @@ pub fn run(c: Cmd) -> Result<()> {
         Sub::Interpolate(a) => output(interpolate(&a)?, a.json, summary_interpolate),
         Sub::Study(a) => output(study_cmd(&a)?, a.json, summary_study),
         Sub::Recolour(a) => output(recolour(&a)?, a.json, summary_recolour),
+        Sub::Family(a) => output(family(&a)?, a.json, summary_family),
     }
 }
 
@@ -339,6 +342,13 @@ pub struct StudyArgs {
     /// --seed) instead of the sweep itself, whose tables share the anchors' random numbers.
     #[arg(long)]
     pub reference: Option<PathBuf>,
+    /// Also measure a family of mixtures (`filum dos family -o DIR`) at every DoS of the sweep.
+    #[arg(long)]
+    pub family: Option<PathBuf>,
+    /// With --family: also fit each brute-force table afresh with the family's options and
+    /// report those fits' errors (the cost a family avoids).
+    #[arg(long, requires = "family")]
+    pub fresh_fits: bool,
     /// Write the figure's two plots (per-DoS error, mean by middle anchor) into this folder.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -426,6 +436,16 @@ fn study_cmd(a: &StudyArgs) -> Result<serde_json::Value> {
         v["recolourable_bytes"] = serde_json::json!(file_bytes(p)?);
         v["recolourable_floats_per_cell"] = serde_json::json!(r.floats_per_cell());
     }
+    if let Some(fdir) = &a.family {
+        let fam = filum_recolour::family::DosFamily::open(fdir)?;
+        let opts = filum_compress::fit::FitOptions {
+            components: fam.models()[0].meta().components,
+            ..Default::default()
+        };
+        let against = reference.as_ref().map_or(&tables, |(_, t)| t);
+        let fs = study::family_study(&m.dos, against, &fam, a.fresh_fits.then_some(&opts))?;
+        v["family"] = serde_json::json!(fs);
+    }
     if let Some(dir) = &a.plot {
         let files = plot_study(dir, &m.fiber.name, &s)?;
         v["plots"] = serde_json::json!(files);
@@ -444,21 +464,24 @@ fn plot_study(dir: &Path, fiber: &str, s: &study::Study) -> Result<Vec<PathBuf>>
         })
         .collect();
     curves.sort_by(|a, b| a.name.cmp(&b.name));
-    curves.push(plot::Series {
-        name: "noise of each table".into(),
+    // The yardsticks first, so that they take the palette's two strongest colours.
+    let mut lead = vec![plot::Series {
+        name: "noise of the reference tables".into(),
         points: s
             .dos
             .iter()
             .copied()
             .zip(s.noise_nrmse.iter().copied())
             .collect(),
-    });
+    }];
     if let Some(r) = &s.recolourable {
-        curves.push(plot::Series {
+        lead.push(plot::Series {
             name: "recoloured (one simulation)".into(),
             points: s.dos.iter().copied().zip(r.nrmse.iter().copied()).collect(),
         });
     }
+    lead.append(&mut curves);
+    let curves = lead;
     let left = dir.join("dos_study_nrmse.png");
     plot::log_curves(
         &left,
@@ -544,6 +567,22 @@ fn summary_study(v: &serde_json::Value) {
             v["anchor_floats_per_cell"]
         );
     }
+    if v["family"].is_object() {
+        let f = &v["family"];
+        println!(
+            "  family of {} mixtures (anchors {}), nrmse per DoS: {}",
+            f["anchors"].as_array().map_or(0, |a| a.len()),
+            fmt_list(&f["anchors"], 3),
+            fmt_list(&f["nrmse"], 4)
+        );
+        if f["fresh_fit_nrmse"].is_array() {
+            println!(
+                "  fresh fits of each table ({:.1} s): {}",
+                f["fresh_fit_seconds"].as_f64().unwrap_or(f64::NAN),
+                fmt_list(&f["fresh_fit_nrmse"], 4)
+            );
+        }
+    }
     if let Some(p) = v["plots"].as_array() {
         println!(
             "plots: {}",
@@ -626,5 +665,96 @@ fn summary_recolour(v: &serde_json::Value) {
         v["sigma_a"],
         v["seconds"].as_f64().unwrap_or(f64::NAN),
         v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
+    );
+}
+
+/// Arguments of `filum dos family`.
+#[derive(clap::Args, Debug)]
+pub struct FamilyArgs {
+    /// A recolourable record (`filum simulate --recolourable`).
+    pub record: PathBuf,
+    /// Anchor DoS values, % owf, comma-separated (at least two; the range a renderer may use).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub anchors: Vec<f64>,
+    /// Another dye's absorptivity per channel (1/um per % owf), instead of the fiber's own.
+    #[arg(long, value_parser = super::parse_rgb, allow_hyphen_values = true)]
+    pub epsilon: Option<[f64; 3]>,
+    /// Gaussian components per incoming node of each anchor's mixture.
+    #[arg(long, short = 'k', default_value_t = 8)]
+    pub components: usize,
+    /// Output folder: one model per anchor and family.json.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn family(a: &FamilyArgs) -> Result<serde_json::Value> {
+    if file::detect(&a.record)? != file::FileKind::Recolourable {
+        return Err(Error::bad_file(
+            &a.record,
+            "not a recolourable record (`filum simulate --recolourable` writes one)",
+        ));
+    }
+    if a.output.is_file() {
+        return Err(Error::input(format!(
+            "-o {}: is a file; a family is a folder",
+            a.output.display()
+        )));
+    }
+    if a.output.join(filum_recolour::family::MANIFEST).exists() {
+        return Err(Error::input(format!(
+            "-o {}: already holds a family (family.json); choose another folder or remove it",
+            a.output.display()
+        )));
+    }
+    if a.components == 0 || a.components > 64 {
+        return Err(Error::input(format!(
+            "--components {}: need 1 to 64",
+            a.components
+        )));
+    }
+    let r = Recolourable::open(&a.record)?;
+    let opts = filum_compress::fit::FitOptions {
+        components: a.components,
+        ..Default::default()
+    };
+    let pb = progress::bar(a.anchors.len() as u64, "anchors", a.quiet || a.json);
+    let (fam, secs) =
+        filum_recolour::family::DosFamily::fit(&r, &a.anchors, a.epsilon, &opts, &|_| pb.inc(1))
+            .map_err(|e| super::flag_error(e, &[("anchors", "--anchors"), ("dos", "--anchors")]))?;
+    pb.finish_and_clear();
+    let m = fam.write(&a.output, &r.meta().fiber.name, &secs)?;
+    let bytes: u64 = m
+        .models
+        .iter()
+        .map(|n| file_bytes(&a.output.join(n)))
+        .sum::<Result<u64>>()?;
+    Ok(serde_json::json!({
+        "output": a.output,
+        "record": a.record,
+        "fiber": m.fiber,
+        "anchors": m.dos,
+        "models": m.models,
+        "components": m.components,
+        "fit_seconds": m.fit_seconds,
+        "bytes": bytes,
+        "memory_bytes": fam.memory_bytes(),
+    }))
+}
+
+fn summary_family(v: &serde_json::Value) {
+    println!(
+        "wrote a family of {} mixtures ({} components, {} bytes) of {} into {}: anchors {}",
+        v["models"].as_array().map_or(0, |m| m.len()),
+        v["components"],
+        v["bytes"],
+        v["fiber"].as_str().unwrap_or(""),
+        v["output"].as_str().unwrap_or(""),
+        fmt_list(&v["anchors"], 3),
     );
 }

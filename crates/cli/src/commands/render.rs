@@ -121,9 +121,56 @@ struct Report {
     height: usize,
     bcsdf: Vec<Bcsdf>,
     bcsdf_memory_bytes: usize,
+    /// Dyed materials (a family of mixtures shading every DoS): the distinct DoS the scene
+    /// asks for, and what one table per DoS would hold instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dye: Option<DyeReport>,
     peak_memory_bytes: Option<u64>,
     sampler: String,
     outputs: Vec<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct DyeReport {
+    /// Distinct DoS values over the dyed materials.
+    distinct_dos: usize,
+    /// Their lowest and highest.
+    dos_range: [f64; 2],
+    /// Bytes the families hold in memory.
+    family_memory_bytes: usize,
+    /// Bytes of one table (f32, RGB, the family's grid) per distinct DoS.
+    one_table_per_dos_bytes: u128,
+}
+
+/// The dye figures of a scene, if any material is dyed.
+fn dye_report(scene: &Scene) -> Option<DyeReport> {
+    let mut dos: Vec<f64> = Vec::new();
+    let mut table_bytes = 0u128;
+    for m in &scene.materials {
+        let (Some(f), Some(src)) = (m.bcsdf.family(), &m.dos) else {
+            continue;
+        };
+        dos.extend(src.distinct());
+        let src_meta = filum_recolour::interpolate::model_source_meta(f.models()[0].meta()).ok()?;
+        let cells = (src_meta.n_theta * src_meta.n_phi) as u128;
+        table_bytes = table_bytes.max(cells * cells * 3 * 4);
+    }
+    if dos.is_empty() {
+        return None;
+    }
+    dos.sort_by(f64::total_cmp);
+    dos.dedup();
+    let family_memory_bytes = distinct_materials(scene)
+        .iter()
+        .filter(|m| m.bcsdf.family().is_some())
+        .map(|m| m.bcsdf.bytes())
+        .sum();
+    Some(DyeReport {
+        distinct_dos: dos.len(),
+        dos_range: [dos[0], *dos.last().expect("non-empty")],
+        family_memory_bytes,
+        one_table_per_dos_bytes: dos.len() as u128 * table_bytes,
+    })
 }
 
 #[derive(Serialize)]
@@ -226,7 +273,9 @@ pub fn run(a: Args) -> Result<()> {
                 "gmm"
             };
             for m in &scene.materials {
-                if m.bcsdf.kind() != want {
+                // A family of mixtures samples as a mixture does.
+                let is_gmm_family = want == "gmm" && m.bcsdf.family().is_some();
+                if m.bcsdf.kind() != want && !is_gmm_family {
                     return Err(Error::input(format!(
                         "--sampler {want}: {} is a {} BCSDF; give a {} with --bcsdf or use --sampler bcsdf",
                         m.origin,
@@ -284,6 +333,7 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     let out = Report {
         bcsdf_memory_bytes: bcsdf.iter().map(|b| b.memory_bytes).sum(),
+        dye: dye_report(&scene),
         bcsdf,
         render: report,
         scene: scene.stats.clone(),
