@@ -3,7 +3,7 @@
 //! panic.
 
 mod common;
-use common::{expect_input_error, filum, interrupt};
+use common::{expect_input_error, filum, interrupt, json};
 use std::process::{Command, Stdio};
 
 fn table(dir: &std::path::Path) -> String {
@@ -259,4 +259,64 @@ fn interrupts_stop_long_commands_and_leave_nothing() {
         // Nothing under the output name, and no temporary left beside it.
         assert!(left.is_empty(), "{args:?} left {left:?}");
     }
+}
+
+#[test]
+fn fiber_descriptions_that_would_be_silently_wrong_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = String::from_utf8(filum(&["fibers", "polyester", "--toml"]).stdout).unwrap();
+    assert!(toml.contains("eta = 1.6"), "{toml}");
+    let try_fiber = |name: &str, text: String, needle: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        expect_input_error(&filum(&["fibers", p.to_str().unwrap()]), needle);
+    };
+    try_fiber(
+        "four.toml",
+        toml.replace(
+            "sigma_a = [0.0, 0.0, 0.0]",
+            "sigma_a = [0.0, 0.0, 0.0, 0.5]",
+        ),
+        "expected 3 numbers, got 4",
+    );
+    try_fiber(
+        "both.toml",
+        toml.replace("\neta = ", "\nbirefringence = [1.725, 1.537]\neta = "),
+        "optics.eta and optics.birefringence: give one",
+    );
+    let polygon = |pts: &str| {
+        format!(
+            "name = \"p\"\n[cross_section]\nshape = \"polygon\"\npoints = {pts}\n[optics]\neta = 1.5\n"
+        )
+    };
+    try_fiber(
+        "3d.toml",
+        polygon("[[0,0,0],[10,0,0],[0,10,0]]"),
+        "point 0: expected 2 numbers, got 3",
+    );
+    try_fiber(
+        "touch.toml",
+        polygon("[[0,0],[10,0],[10,10],[5,0],[0,10]]"),
+        "crosses or touches itself",
+    );
+    try_fiber(
+        "far.toml",
+        polygon("[[0,0],[1e300,0],[0,1e300]]"),
+        "cross_section.points[1]",
+    );
+}
+
+#[test]
+fn an_edge_band_without_cells_reports_null_not_a_perfect_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let m = dir.path().join("m.gmm");
+    let m = m.to_str().unwrap();
+    assert!(filum(&["fit", &t, "-k", "2", "-o", m]).status.success());
+    // 30-degree cells: the nearest centre is 15 degrees from the axis.
+    let v = json(&filum(&["compare", &t, m, "--edge-deg", "2", "--json"]));
+    assert!(v["edge_nrmse"].is_null(), "{v}");
+    assert!(v["nrmse"].as_f64().unwrap() > 0.0);
+    let out = filum(&["compare", &t, m, "--edge-deg", "2"]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("n/a"));
 }

@@ -30,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     let errors = compare::compare(&table, &model, 10.0);
     println!(
-        "{} nodes (mirror {}, circular {}) in {:.2} s: {} bytes vs {} MB, nrmse {:.4}, edge {:.4}",
+        "{} nodes (mirror {}, circular {}) in {:.2} s: {} bytes vs {} MB, nrmse {:.4}, edge {:?}",
         report.nodes,
         report.mirror,
         report.circular,

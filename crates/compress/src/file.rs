@@ -39,7 +39,8 @@ pub fn write_model(path: &Path, model: &GmmModel) -> Result<u64> {
 
 /// Reads a model file, checking magic, version, lengths and every value.
 pub fn read_model(path: &Path) -> Result<GmmModel> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    // A model is a few MB at most; 1 GB leaves room for any fit.
+    let bytes = filum_core::file::read_input(path, 1 << 30, "filum model")?;
     from_bytes(&bytes).map_err(|e| Error::bad_file(path, e))
 }
 

@@ -21,10 +21,11 @@ pub struct ErrorReport {
     pub nrmse: f64,
     /// Per incoming cell, averaged.
     pub nrmse_slice_mean: f64,
-    /// Over outgoing cells near the axis.
-    pub edge_nrmse: f64,
-    /// Over outgoing cells near phi = 0.
-    pub seam_nrmse: f64,
+    /// Over outgoing cells near the axis; `None` (JSON null) when the band holds no cell of
+    /// the grid or no energy of the reference, so that an empty band never reads as perfect.
+    pub edge_nrmse: Option<f64>,
+    /// Over outgoing cells near phi = 0 (`None` as for `edge_nrmse`).
+    pub seam_nrmse: Option<f64>,
     /// The edge width used, degrees.
     pub edge_deg: f64,
 }
@@ -91,8 +92,8 @@ pub fn compare(reference: &Table, approx: &dyn Bcsdf, edge_deg: f64) -> ErrorRep
         } else {
             0.0
         },
-        edge_nrmse: ratio(tot[2], tot[3]),
-        seam_nrmse: ratio(tot[4], tot[5]),
+        edge_nrmse: (tot[3] > 0.0).then(|| ratio(tot[2], tot[3])),
+        seam_nrmse: (tot[5] > 0.0).then(|| ratio(tot[4], tot[5])),
         edge_deg,
     }
 }

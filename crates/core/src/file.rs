@@ -52,6 +52,51 @@ pub enum FileKind {
     Unknown,
 }
 
+/// Reads a whole input file of at most `max_bytes`, refusing what cannot be one: a folder, a
+/// device (`/dev/zero` would grow without end), a socket, or a file over the limit; `what`
+/// names the expected content in messages ("fiber description"). Pipes are read (up to the
+/// limit), so `<(...)` works.
+pub fn read_input(path: &Path, max_bytes: u64, what: &str) -> Result<Vec<u8>> {
+    use std::io::Read;
+    use std::os::unix::fs::FileTypeExt;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let ft = meta.file_type();
+    if !(ft.is_file() || ft.is_fifo()) {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "is a {}, not a {what} file",
+                if ft.is_dir() {
+                    "folder"
+                } else {
+                    "device or socket"
+                }
+            ),
+        ));
+    }
+    if meta.len() > max_bytes {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "{} bytes: larger than any {what} ({max_bytes} bytes at most)",
+                meta.len()
+            ),
+        ));
+    }
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut bytes = Vec::new();
+    f.take(max_bytes + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(Error::bad_file(
+            path,
+            format!("more than {max_bytes} bytes: larger than any {what}"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// Writes `path` atomically: `write` fills a temporary file in the same folder, which is then
 /// flushed, synced and renamed over `path`. On any error the temporary file is removed.
 pub fn atomic_write(
@@ -175,7 +220,16 @@ impl Trailed {
 /// lengths and alignment; `what` names the kind of file in messages ("filum table").
 pub fn open_trailed(path: &Path, magic: &[u8; 8], what: &str) -> Result<Trailed> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let len = file.metadata().map_err(|e| Error::io(path, e))?.len() as usize;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        // A table is memory-mapped: a pipe or a device cannot be (and /dev/zero would read as
+        // "empty").
+        return Err(Error::bad_file(
+            path,
+            format!("is not a regular file (a pipe, device or folder), so not a {what}"),
+        ));
+    }
+    let len = meta.len() as usize;
     if len == 0 {
         return Err(Error::bad_file(path, format!("empty file: not a {what}")));
     }

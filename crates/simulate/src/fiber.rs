@@ -91,17 +91,63 @@ pub struct ShapeSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub teeth: Option<u32>,
     /// Vertices of a polygon outline.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "exact::points"
+    )]
     pub points: Option<Vec<P2>>,
     /// Vertices generated for a smooth shape (default 256; a circle outer boundary is exact).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertices: Option<usize>,
     /// Where the shape's centre goes, um.
-    #[serde(default, skip_serializing_if = "is_origin")]
+    #[serde(
+        default,
+        skip_serializing_if = "is_origin",
+        deserialize_with = "exact::array"
+    )]
     pub center: P2,
     /// Rotation about the centre, degrees counter-clockwise.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub rotation_deg: f64,
+}
+
+/// Fixed-length arrays read strictly: serde's own array impls let TOML give more numbers than
+/// the array holds and drop the rest silently (`sigma_a = [0, 0, 0, 9]`, a 3D point).
+mod exact {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer};
+
+    fn of<E: Error, const N: usize>(v: Vec<f64>) -> Result<[f64; N], E> {
+        let n = v.len();
+        v.try_into()
+            .map_err(|_| E::custom(format!("expected {N} numbers, got {n}")))
+    }
+
+    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+        of(Vec::<f64>::deserialize(d)?)
+    }
+
+    pub fn option<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<[f64; N]>, D::Error> {
+        Option::<Vec<f64>>::deserialize(d)?.map(of).transpose()
+    }
+
+    pub fn points<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<[f64; 2]>>, D::Error> {
+        match Option::<Vec<Vec<f64>>>::deserialize(d)? {
+            None => Ok(None),
+            Some(v) => v
+                .into_iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    of::<D::Error, 2>(p)
+                        .map_err(|e| D::Error::custom(format!("point {i}: {e} (x, y in um)")))
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some),
+        }
+    }
 }
 
 fn is_origin(p: &P2) -> bool {
@@ -116,8 +162,9 @@ fn is_zero(v: &f64) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OpticsSpec {
-    /// Mean index of refraction (> 1).
-    pub eta: f64,
+    /// Mean index of refraction (> 1); give it or `birefringence`, not both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
     /// GGX alpha of every interface, [0, 1].
     #[serde(default)]
     pub roughness: f64,
@@ -125,12 +172,16 @@ pub struct OpticsSpec {
     #[serde(default)]
     pub cuticle_tilt_deg: f64,
     /// The undyed fiber's absorption per channel, 1/um.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::array")]
     pub sigma_a: [f64; 3],
     /// Optional uniaxial birefringence `[n_parallel, n_perpendicular]` (optic axis along the
     /// fiber), replacing `eta` in the transport: each path is ordinary or extraordinary
     /// ([`crate::transport::Optics::material_index`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "exact::option"
+    )]
     pub birefringence: Option<[f64; 2]>,
 }
 
@@ -142,6 +193,7 @@ pub struct Dye {
     #[serde(default)]
     pub name: String,
     /// `epsilon` per channel, 1/um per % owf.
+    #[serde(deserialize_with = "exact::array")]
     pub epsilon: [f64; 3],
 }
 
@@ -245,7 +297,9 @@ pub fn load(name_or_path: &str) -> Result<Fiber> {
         // Neither: say both.
         preset_source(name_or_path)?;
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bytes = filum_core::file::read_input(path, 16 << 20, "fiber description")?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Error::bad_file(path, "not UTF-8 text: a fiber description is TOML"))?;
     Fiber::from_toml(&text, &path.display().to_string())
 }
 
@@ -253,6 +307,9 @@ pub fn load(name_or_path: &str) -> Result<Fiber> {
 /// across, and a thousand-fold margin still keeps every path length far from overflow (a
 /// diameter of 1e200 made every path miss and reported success).
 const MAX_LENGTH_UM: f64 = 1e4;
+
+/// Most vertices of a polygon outline (the generated shapes' `vertices` limit).
+const MAX_POINTS: usize = 65536;
 
 fn positive(v: Option<f64>, field: &str) -> Result<f64> {
     match v {
@@ -369,14 +426,31 @@ impl ShapeSpec {
                 )
             }
             Polygon => match &self.points {
-                Some(p) => Outline::new(p.clone()),
+                Some(p) => {
+                    if p.len() > MAX_POINTS {
+                        return Err(Error::input(format!(
+                            "{}: {} points, at most {MAX_POINTS}",
+                            f("points"),
+                            p.len()
+                        )));
+                    }
+                    if let Some((i, q)) = p.iter().enumerate().find(|(_, q)| {
+                        !(q[0].abs() <= MAX_LENGTH_UM && q[1].abs() <= MAX_LENGTH_UM)
+                    }) {
+                        return Err(Error::input(format!(
+                            "{}[{i}] = {q:?}: coordinates must be finite and within +-{MAX_LENGTH_UM} um",
+                            f("points")
+                        )));
+                    }
+                    Outline::new(p.clone())
+                }
                 None => return Err(Error::input(format!("{}: missing", f("points")))),
             },
         };
         let (c, r) = (self.center, self.rotation_deg);
-        if !(c[0].is_finite() && c[1].is_finite() && r.is_finite()) {
+        if !(c[0].abs() <= MAX_LENGTH_UM && c[1].abs() <= MAX_LENGTH_UM && r.is_finite()) {
             return Err(Error::input(format!(
-                "{}/{}: must be finite",
+                "{}/{}: must be finite (the centre within +-{MAX_LENGTH_UM} um)",
                 f("center"),
                 f("rotation_deg")
             )));
@@ -436,10 +510,25 @@ impl Fiber {
             })?
         };
         let o = &self.optics;
-        if !(o.eta.is_finite() && o.eta > 1.0 && o.eta < 4.0) {
+        let eta =
+            match (o.eta, o.birefringence) {
+                (Some(_), Some(_)) => return Err(Error::input(
+                    "optics.eta and optics.birefringence: give one (birefringence replaces the \
+                     mean index eta)",
+                )),
+                (None, None) => {
+                    return Err(Error::input(
+                        "optics.eta: missing (the index of refraction, or birefringence = [n_par, \
+                     n_perp])",
+                    ))
+                }
+                (Some(e), None) => e,
+                // The isotropic mean of the two indices (what reports and checks show).
+                (None, Some(b)) => (b[0] + 2.0 * b[1]) / 3.0,
+            };
+        if !(eta.is_finite() && eta > 1.0 && eta < 4.0) {
             return Err(Error::input(format!(
-                "optics.eta = {}: must be in (1, 4) (a dielectric denser than air)",
-                o.eta
+                "optics.eta = {eta}: must be in (1, 4) (a dielectric denser than air)"
             )));
         }
         if !(o.roughness.is_finite() && (0.0..=1.0).contains(&o.roughness)) {
@@ -512,7 +601,7 @@ impl Fiber {
         Ok((
             cs,
             Optics {
-                eta: o.eta,
+                eta,
                 alpha: o.roughness,
                 tilt: o.cuticle_tilt_deg.to_radians(),
                 sigma_a,
@@ -584,10 +673,67 @@ mod tests {
             "{BASE}[optics]\neta = 1.5\nsigma_a = [0, -1, 0]\n"
         ));
         assert!(e.contains("optics.sigma_a[1] = -1"), "{e}");
-        let e = err(&format!(
-            "{BASE}[optics]\neta = 1.5\nbirefringence = [1.7, 0.9]\n"
-        ));
+        let e = err(&format!("{BASE}[optics]\nbirefringence = [1.7, 0.9]\n"));
         assert!(e.contains("optics.birefringence[1] = 0.9"), "{e}");
+        // eta and birefringence together: which one did the user mean?
+        let e = err(&format!(
+            "{BASE}[optics]\neta = 1.5\nbirefringence = [1.7, 1.5]\n"
+        ));
+        assert!(
+            e.contains("optics.eta and optics.birefringence: give one"),
+            "{e}"
+        );
+        let e = err(&format!("{BASE}[optics]\nroughness = 0.1\n"));
+        assert!(e.contains("optics.eta: missing"), "{e}");
+        let b = Fiber::from_toml(
+            &format!("{BASE}[optics]\nbirefringence = [1.7, 1.5]\n"),
+            "f",
+        )
+        .unwrap();
+        assert!((b.build(0.0).unwrap().1.eta - 4.7 / 3.0).abs() < 1e-12);
+        // Arrays of the wrong length are refused, not truncated.
+        let e = err(&format!(
+            "{BASE}[optics]\neta = 1.5\nsigma_a = [0, 0, 0, 9]\n"
+        ));
+        assert!(e.contains("expected 3 numbers, got 4"), "{e}");
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0,1],[10,0,1],[0,10,1]]\n[optics]\neta = 1.5\n");
+        assert!(e.contains("point 0: expected 2 numbers, got 3"), "{e}");
+        // A polygon that touches itself (a vertex on a non-adjacent edge), huge coordinates,
+        // a repeated point, too many points.
+        let poly = |pts: &str| {
+            err(&format!("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = {pts}\n[optics]\neta = 1.5\n"))
+        };
+        let e = poly("[[0,0],[10,0],[10,10],[5,0],[0,10]]");
+        assert!(e.contains("crosses or touches itself"), "{e}");
+        let e = poly("[[0,0],[1e300,0],[0,10]]");
+        assert!(
+            e.contains("cross_section.points[1]") && e.contains("within"),
+            "{e}"
+        );
+        let e = poly("[[0,0],[10,0],[10,0],[0,10]]");
+        assert!(e.contains("repeats the next one"), "{e}");
+        let many: Vec<String> = (0..70_000)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 70_000.0;
+                format!("[{},{}]", 10.0 * a.cos(), 10.0 * a.sin())
+            })
+            .collect();
+        let e = poly(&format!("[{}]", many.join(",")));
+        assert!(e.contains("70000 points, at most 65536"), "{e}");
+        // The largest allowed polygon is checked quickly (the sweep, not every pair).
+        let t = std::time::Instant::now();
+        let ok: Vec<String> = (0..65_536)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 65_536.0;
+                format!("[{},{}]", 10.0 * a.cos(), 10.0 * a.sin())
+            })
+            .collect();
+        Fiber::from_toml(
+            &format!("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [{}]\n[optics]\neta = 1.5\n", ok.join(",")),
+            "f",
+        )
+        .unwrap();
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
         let e = err(&format!("{BASE}[optics]\neta = 1.5\ncolour = 3\n"));
         assert!(e.contains("unknown field") && e.contains("colour"), "{e}");
         let e = err(&format!(
@@ -611,7 +757,7 @@ mod tests {
         // A bow-tie polygon intersects itself.
         let e = err("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0],[10,10],[10,0],[0,10]]\n[optics]\neta = 1.5\n");
         assert!(
-            e.contains("cross_section: the outline intersects itself"),
+            e.contains("cross_section: the outline crosses or touches itself"),
             "{e}"
         );
         // An open outline (fewer than three points).

@@ -71,13 +71,13 @@ pub fn run(a: Args) -> Result<()> {
         print_json(&v);
     } else {
         println!(
-            "{} vs {}: nrmse {:.4}, slice mean {:.4}, edge ({} deg) {:.4}",
+            "{} vs {}: nrmse {:.4}, slice mean {:.4}, edge ({} deg) {}",
             a.other.display(),
             a.reference.display(),
             e.nrmse,
             e.nrmse_slice_mean,
             e.edge_deg,
-            e.edge_nrmse
+            super::show_band(e.edge_nrmse)
         );
         for p in &pictures {
             println!("  picture {}", p.display());

@@ -250,12 +250,12 @@ pub fn run(a: Args) -> Result<()> {
         let table_bytes = super::file_bytes(&table_path)?;
         if !a.json {
             println!(
-                "== GMM of {}: {} bytes ({:.0}x smaller), nrmse {:.4}, edge {:.4}; fit {:.2} s; picture {}",
+                "== GMM of {}: {} bytes ({:.0}x smaller), nrmse {:.4}, edge {}; fit {:.2} s; picture {}",
                 f.name,
                 bytes,
                 table_bytes as f64 / bytes as f64,
                 errors.nrmse,
-                errors.edge_nrmse,
+                super::show_band(errors.edge_nrmse),
                 fit_report.seconds,
                 picture.display()
             );

@@ -59,7 +59,10 @@ pub fn run(a: Args) -> Result<()> {
                     f.cross_section.shape,
                     s["reference_diameter_um"].as_f64().unwrap_or(0.0),
                     f.lumen.len(),
-                    f.optics.eta,
+                    f.optics.eta.map_or_else(
+                        || format!("{:?} (birefringent)", f.optics.birefringence.unwrap_or_default()),
+                        |e| e.to_string()
+                    ),
                     f.optics.roughness,
                     f.optics.cuticle_tilt_deg
                 );

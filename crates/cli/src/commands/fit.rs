@@ -193,14 +193,14 @@ pub fn run(a: Args) -> Result<()> {
             print_json(&v);
         } else {
             println!(
-                "wrote {} ({} bytes, {:.0}x smaller than the table) in {:.1} s: nrmse {:.4}, slice mean {:.4}, edge {:.4}",
+                "wrote {} ({} bytes, {:.0}x smaller than the table) in {:.1} s: nrmse {:.4}, slice mean {:.4}, edge {}",
                 out.display(),
                 v["bytes"],
                 v["compression_ratio"].as_f64().unwrap_or(0.0),
                 v["seconds"].as_f64().unwrap_or(0.0),
                 v["nrmse"].as_f64().unwrap_or(f64::NAN),
                 v["nrmse_slice_mean"].as_f64().unwrap_or(f64::NAN),
-                v["edge_nrmse"].as_f64().unwrap_or(f64::NAN)
+                super::show_band(v["edge_nrmse"].as_f64())
             );
         }
         return Ok(());
@@ -216,12 +216,12 @@ pub fn run(a: Args) -> Result<()> {
             let v = fit_one(&table, &a.table, options(&a, k, *r), None, &a, quiet)?;
             if !a.json {
                 println!(
-                    "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {:.4}, fit {:.1} s",
+                    "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
                     k,
                     v["incoming_res_deg"],
                     v["bytes"],
                     v["nrmse"].as_f64().unwrap_or(f64::NAN),
-                    v["edge_nrmse"].as_f64().unwrap_or(f64::NAN),
+                    super::show_band(v["edge_nrmse"].as_f64()),
                     v["seconds"].as_f64().unwrap_or(0.0)
                 );
             }
@@ -245,11 +245,11 @@ pub fn run(a: Args) -> Result<()> {
         });
         if !a.json {
             println!(
-                "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {:.4}, fit {:.1} s",
+                "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
                 k,
                 j.bytes(),
                 e.nrmse,
-                e.edge_nrmse,
+                super::show_band(e.edge_nrmse),
                 seconds
             );
         }

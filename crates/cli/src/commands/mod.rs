@@ -175,3 +175,12 @@ pub fn check_edge_deg(v: f64) -> Result<()> {
         )))
     }
 }
+
+/// An optional error figure for text output: the value, or why there is none (an edge band
+/// with no cell of the grid, or no energy of the reference, has no `edge_nrmse`).
+pub fn show_band(v: Option<f64>) -> String {
+    v.map_or_else(
+        || "n/a (no reference energy in the band)".into(),
+        |x| format!("{x:.4}"),
+    )
+}
