@@ -145,7 +145,14 @@ pub fn atomic_write_with(
         .suffix(suffix)
         .tempfile_in(dir)
         .map_err(|e| Error::io(path, e))?;
-    write(tmp.as_file(), tmp.path()).map_err(|e| Error::io(path, e))?;
+    write(tmp.as_file(), tmp.path()).map_err(|e| {
+        // A writer that stopped on a stop request (see `write_trailed`) is an interruption.
+        if e.kind() == std::io::ErrorKind::Interrupted && crate::interrupt::requested() {
+            Error::Interrupted(format!("{} not written", path.display()))
+        } else {
+            Error::io(path, e)
+        }
+    })?;
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     // Temporary files are created 0600; a result is an ordinary file.
     #[cfg(unix)]
@@ -184,7 +191,17 @@ pub fn write_trailed(
 ) -> Result<()> {
     atomic_write(path, |w| {
         w.write_all(&npy::header_f32(shape))?;
-        npy::write_f32_data(w, values)?;
+        // In 64 MB pieces, so that a stop request ends a multi-GB write within a piece (the
+        // temporary is then deleted) rather than after it.
+        for piece in values.chunks(16 << 20) {
+            if crate::interrupt::requested() && !crate::interrupt::writes_kept() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::Interrupted,
+                    "stopped on request",
+                ));
+            }
+            npy::write_f32_data(w, piece)?;
+        }
         w.write_all(json)?;
         w.write_all(magic)?;
         w.write_all(&FORMAT_VERSION.to_le_bytes())?;

@@ -39,6 +39,11 @@ pub fn keep_writes_after_interrupt() {
     WRITE_AFTER.store(true, Ordering::SeqCst);
 }
 
+/// Whether writes commit after a stop request ([`keep_writes_after_interrupt`]).
+pub fn writes_kept() -> bool {
+    WRITE_AFTER.load(Ordering::SeqCst)
+}
+
 /// An error if a stop was asked for and writes are not to be kept: called by atomic writes
 /// just before the rename, so nothing appears under the output name.
 pub fn check_before_commit(path: &std::path::Path) -> crate::Result<()> {

@@ -355,9 +355,18 @@ impl Table {
         let n = grid.cells() * meta.channels;
         let mut values = vec![0.0f32; grid.cells() * n];
         values.par_chunks_mut(n).enumerate().for_each(|(k, s)| {
+            // After a stop request the remaining slices are skipped (the table is not used).
+            if crate::interrupt::requested() {
+                return;
+            }
             cell(k / grid.n_phi, k % grid.n_phi, s);
             progress(1);
         });
+        if crate::interrupt::requested() {
+            return Err(Error::Interrupted(
+                "stopped before the table was filled".into(),
+            ));
+        }
         Table::new(meta, values)
     }
 }

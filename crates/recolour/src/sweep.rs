@@ -67,27 +67,28 @@ pub fn table_name(i: usize) -> String {
 /// Paths the sweep traces (for a progress bar).
 pub fn paths(fiber: &Fiber, count: usize, s: &Settings) -> Result<u64> {
     let (cs, optics) = fiber.build(0.0)?;
-    let setup = Setup {
-        cs: &cs,
-        optics: &optics,
-        grid: s.grid,
-        samples: s.samples,
-        seed: s.seed,
-        symmetry: symmetry(s, &cs, &optics),
-        record: Record::Rgb,
-    };
+    let setup = setup(s, &cs, &optics);
     Ok(setup.traced_cells(0..s.grid.cells()) as u64 * s.samples * count as u64)
 }
 
-fn symmetry(
+/// The goniometer's setup of one sweep table (RGB record, the sweep's symmetry choice).
+fn setup<'a>(
     s: &Settings,
-    cs: &filum_simulate::cross_section::CrossSection,
-    o: &filum_simulate::transport::Optics,
-) -> FiberSymmetry {
-    if s.symmetry {
-        FiberSymmetry::detect(cs, o)
-    } else {
-        FiberSymmetry::none()
+    cs: &'a filum_simulate::cross_section::CrossSection,
+    optics: &'a filum_simulate::transport::Optics,
+) -> Setup<'a> {
+    Setup {
+        cs,
+        optics,
+        grid: s.grid,
+        samples: s.samples,
+        seed: s.seed,
+        symmetry: if s.symmetry {
+            FiberSymmetry::detect(cs, optics)
+        } else {
+            FiberSymmetry::none()
+        },
+        record: Record::Rgb,
     }
 }
 
@@ -100,16 +101,8 @@ pub fn simulate_at(
     cancel: Option<&AtomicBool>,
 ) -> Result<(Table, SimulationReport)> {
     let (cs, optics) = fiber.build(dos)?;
-    let symmetry = symmetry(s, &cs, &optics);
-    let setup = Setup {
-        cs: &cs,
-        optics: &optics,
-        grid: s.grid,
-        samples: s.samples,
-        seed: s.seed,
-        symmetry,
-        record: Record::Rgb,
-    };
+    let setup = setup(s, &cs, &optics);
+    let symmetry = setup.symmetry;
     let source = Source {
         kind: "simulated".into(),
         model: fiber.name.clone(),

@@ -99,6 +99,11 @@ pub fn tabulate_chiang(
             // isotropic remainder A_p / 2 pi.
             let mut b = vec![0.0f64; (P_MAX + 1) * np * 3];
             for &t_o in &cos_midpoints(grid, to, q.theta_points) {
+                // A stop asked for (SIGINT, SIGTERM) ends the quadrature early; the partial
+                // rows are thrown away below.
+                if filum_core::interrupt::requested() {
+                    break;
+                }
                 b.iter_mut().for_each(|v| *v = 0.0);
                 for kh in 0..n_h {
                     let h = -1.0 + (2.0 * kh as f64 + 1.0) / n_h as f64;
@@ -139,6 +144,11 @@ pub fn tabulate_chiang(
             acc
         })
         .collect();
+    if filum_core::interrupt::requested() {
+        return Err(Error::Interrupted(
+            "the tabulation was stopped before it finished".into(),
+        ));
+    }
 
     let params = serde_json::json!({
         "eta": fiber.params.eta,
