@@ -5,8 +5,10 @@
 //! fibers (a clear, untilted one and a dyed one with
 //! tilted scales), prints their info and checks, writes slice pictures, plots how many SH
 //! levels each needs, and compresses each into Gaussian mixtures with their error and a
-//! comparison picture; finally it fits the simulated cotton into a mixture and renders the
-//! built-in cotton patch with it. Each later stage of filum adds its step here.
+//! comparison picture; then it studies depths of shade on polyester (a correlated sweep, an
+//! independent reference sweep and one recolourable simulation: the paper's Figure 3 with
+//! filum's exact recolouring on it); finally it fits the simulated cotton into a mixture and
+//! renders the built-in cotton patch with it. Each later stage of filum adds its step here.
 
 use super::print_json;
 use super::tabulate::{self, Model};
@@ -267,6 +269,7 @@ pub fn run(a: Args) -> Result<()> {
             });
         }
     }
+    report.insert("recolour".into(), recolour_study(&a)?);
     report.insert("render".into(), render_cloth(&a, render_size)?);
     let seconds = start.elapsed().as_secs_f64();
     if a.json {
@@ -280,6 +283,80 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Depths of shade on polyester at 10 degrees: six brute-force tables from 0.1 to 5 % owf, an
+/// independent reference sweep, one recolourable simulation with three times the paths of a
+/// table, and the study of three-anchor interpolation against recolouring, with its plots.
+fn recolour_study(a: &Args) -> Result<serde_json::Value> {
+    use filum_recolour::{dos, interpolate::Space, recolourable, study, sweep};
+    let fiber = filum_simulate::fiber::preset("polyester")?;
+    let grid = filum_core::Grid::from_res_deg(10.0)?;
+    let values = dos::dos_values(0.1, 5.0, 6, dos::Spacing::Geometric)?;
+    let dir = a.out.join("recolour");
+    let settings = |seed| sweep::Settings {
+        grid,
+        samples: 4000,
+        seed,
+        symmetry: true,
+    };
+    if !a.json {
+        println!("== depths of shade: polyester, 6 DoS from 0.1 to 5 % owf, 10 degrees ==");
+    }
+    let cancel = Some(filum_core::interrupt::flag());
+    let spacing = dos::Spacing::Geometric;
+    let (sw, rf) = (dir.join("sweep"), dir.join("reference"));
+    let m = sweep::run(&fiber, &values, spacing, &settings(1), &sw, &|_| {}, cancel)?;
+    let r = sweep::run(&fiber, &values, spacing, &settings(2), &rf, &|_| {}, cancel)?;
+    let rs = recolourable::Settings {
+        grid,
+        samples: 12_000,
+        seed: 7,
+        symmetry: true,
+        bins: recolourable::DEFAULT_BINS,
+    };
+    let (rec, _) = recolourable::simulate(&fiber, &rs, &|_| {}, cancel)?;
+    let rec_path = dir.join("polyester.rcl");
+    rec.write(&rec_path)?;
+    let (_, tables) = sweep::open(&sw)?;
+    let (_, refs) = sweep::open(&rf)?;
+    let split: Vec<f64> = r.reports.iter().map(|x| x.split_half_nrmse).collect();
+    let st = study::study(
+        &m.dos,
+        &tables,
+        Some(&refs),
+        &split,
+        &Space::ALL,
+        Some(&rec),
+    )?;
+    let plots = super::dos::plot_study(&dir, &fiber.name, &st)?;
+    if !a.json {
+        for sp in &st.spaces {
+            println!(
+                "  three anchors, interpolation in {:>13}: best middle anchor {:.2} % owf, mean nrmse {:.4}",
+                sp.space.name(),
+                sp.best_middle_anchor,
+                sp.best_mean_nrmse
+            );
+        }
+        if let Some(rc) = &st.recolourable {
+            println!(
+                "  one recolourable simulation ({} floats per cell, as three tables): mean nrmse {:.4}; reference noise {:.4}",
+                rc.floats_per_cell,
+                rc.mean_nrmse_non_anchor,
+                st.noise_nrmse.iter().sum::<f64>() / st.noise_nrmse.len() as f64
+            );
+        }
+        println!(
+            "  plots {}",
+            plots
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(serde_json::json!({ "study": st, "record": rec_path, "plots": plots }))
 }
 
 /// Fits 8-component mixtures to a table file and writes the model: the table, the model, the

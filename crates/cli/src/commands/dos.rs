@@ -453,7 +453,8 @@ fn study_cmd(a: &StudyArgs) -> Result<serde_json::Value> {
     Ok(v)
 }
 
-fn plot_study(dir: &Path, fiber: &str, s: &study::Study) -> Result<Vec<PathBuf>> {
+/// Writes the study's two plots into `dir` (also used by `filum demo`).
+pub fn plot_study(dir: &Path, fiber: &str, s: &study::Study) -> Result<Vec<PathBuf>> {
     let first = &s.spaces[0];
     let mut curves: Vec<plot::Series> = first
         .nrmse
