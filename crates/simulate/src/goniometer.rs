@@ -296,7 +296,7 @@ pub fn simulate_cells(
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return [0.0; 5];
         }
-        let s = finish_cell(setup, k, acc, slice, &omega, cancel);
+        let s = finish_cell(setup, k, acc, slice, &omega, cancel, None);
         progress(1);
         s
     };
@@ -317,11 +317,53 @@ pub fn simulate_cells(
             .par_iter()
             .map_init(new_acc, |acc, &r| {
                 let mut slice = vec![0.0f32; n];
-                let s = one(acc, r, &mut slice);
                 // A map that fixes r (the z-mirror on the middle row, a mirror through r's
                 // azimuth) makes r's own slice symmetric: average it over those maps, exactly
-                // symmetric and less noisy.
+                // symmetric and less noisy. The noise estimate is then taken on the averaged
+                // halves, so that it describes the stored slice.
                 let stab: Vec<_> = group.iter().filter(|g| g.apply(grid, r) == r).collect();
+                let s = if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    let (mut he, mut ho) = (vec![0.0f64; n], vec![0.0f64; n]);
+                    let mut s = finish_cell(
+                        setup,
+                        r,
+                        acc,
+                        &mut slice,
+                        &omega,
+                        cancel,
+                        Some((&mut he, &mut ho)),
+                    );
+                    progress(1);
+                    let (mut ae, mut ao) = (vec![0.0f64; n], vec![0.0f64; n]);
+                    for g in &stab {
+                        for o in 0..grid.cells() {
+                            let src = g.apply(grid, o);
+                            for c in 0..nc {
+                                ae[nc * o + c] += he[nc * src + c];
+                                ao[nc * o + c] += ho[nc * src + c];
+                            }
+                        }
+                    }
+                    let (mut d2, mut f2) = (0.0, 0.0);
+                    for o in 0..grid.cells() {
+                        let m = stab.len() as f64;
+                        let r = nc * o..nc * o + nc;
+                        let (d, f) = cell_noise(
+                            &setup.record,
+                            omega[o / grid.n_phi],
+                            r.clone().map(|i| ae[i] / m),
+                            r.map(|i| ao[i] / m),
+                        );
+                        d2 += d;
+                        f2 += f;
+                    }
+                    let w = omega[r / grid.n_phi];
+                    s[0] = d2 * w;
+                    s[1] = f2 * w;
+                    s
+                } else {
+                    one(acc, r, &mut slice)
+                };
                 if stab.len() > 1 {
                     let mut avg = vec![0.0f64; n];
                     for g in &stab {
@@ -393,42 +435,66 @@ fn finish_cell(
     slice: &mut [f32],
     omega: &[f64],
     cancel: Option<&AtomicBool>,
+    mut halves: Option<(&mut [f64], &mut [f64])>,
 ) -> [f64; 5] {
     let (grid, samples) = (setup.grid, setup.samples);
     let s = trace_cell(setup, k, acc, cancel);
     let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
     let (mut diff2, mut full2) = (0.0, 0.0);
     let nc = setup.record.channels();
-    // The RGB table's noise is taken per channel; the recolourable record's on the clear
-    // table, the sum of its weight channels.
-    let per_channel = setup.record == Record::Rgb;
     for &oc in &acc.touched {
         let oc = oc as usize;
         let om = omega[oc / grid.n_phi];
-        let (mut e_sum, mut h_sum) = (0.0, 0.0);
-        for (c, o) in (nc * oc..nc * oc + nc).enumerate() {
-            let full = (acc.even[o] + acc.odd[o]) / (samples as f64 * om);
-            let (e, h) = (acc.even[o] / (ne * om), acc.odd[o] / (no * om));
-            slice[o] = full as f32;
-            if per_channel {
-                diff2 += (e - h) * (e - h) * om;
-                full2 += 0.5 * (e * e + h * h) * om;
-            } else if setup.record.is_weight(c) {
-                e_sum += e;
-                h_sum += h;
+        let r = nc * oc..nc * oc + nc;
+        let (even, odd) = (&acc.even, &acc.odd);
+        let (d, f) = cell_noise(
+            &setup.record,
+            om,
+            r.clone().map(|o| even[o] / (ne * om)),
+            r.clone().map(|o| odd[o] / (no * om)),
+        );
+        diff2 += d;
+        full2 += f;
+        for o in r {
+            slice[o] = ((acc.even[o] + acc.odd[o]) / (samples as f64 * om)) as f32;
+            if let Some((he, ho)) = halves.as_mut() {
+                he[o] = acc.even[o] / (ne * om);
+                ho[o] = acc.odd[o] / (no * om);
             }
             acc.even[o] = 0.0;
             acc.odd[o] = 0.0;
-        }
-        if !per_channel {
-            diff2 += (e_sum - h_sum) * (e_sum - h_sum) * om;
-            full2 += 0.5 * (e_sum * e_sum + h_sum * h_sum) * om;
         }
         acc.seen[oc] = false;
     }
     acc.touched.clear();
     let w = omega[k / grid.n_phi];
     [diff2 * w, full2 * w, s[0], s[1], s[2]]
+}
+
+/// The split-half sums of one outgoing cell (solid angle `om`) from its channels' even and odd
+/// half-table values: the RGB table's noise is taken per channel, the recolourable record's on
+/// the clear table (the sum of its weight channels).
+fn cell_noise(
+    record: &Record,
+    om: f64,
+    e: impl Iterator<Item = f64>,
+    h: impl Iterator<Item = f64>,
+) -> (f64, f64) {
+    let (mut diff2, mut full2, mut e_sum, mut h_sum) = (0.0, 0.0, 0.0, 0.0);
+    for (c, (e, h)) in e.zip(h).enumerate() {
+        if *record == Record::Rgb {
+            diff2 += (e - h) * (e - h) * om;
+            full2 += 0.5 * (e * e + h * h) * om;
+        } else if record.is_weight(c) {
+            e_sum += e;
+            h_sum += h;
+        }
+    }
+    if *record != Record::Rgb {
+        diff2 += (e_sum - h_sum) * (e_sum - h_sum) * om;
+        full2 += 0.5 * (e_sum * e_sum + h_sum * h_sum) * om;
+    }
+    (diff2, full2)
 }
 
 /// Per-thread accumulators of one incoming cell's paths (weights per outgoing cell and
@@ -724,6 +790,43 @@ mod tests {
             den += (*a as f64).powi(2) * w;
         }
         (num / den).sqrt()
+    }
+
+    #[test]
+    fn split_half_noise_describes_the_stored_table_under_symmetry() {
+        // The noise of two independent runs, nrmse(a, b) / sqrt 2, is what split_half_nrmse /
+        // sqrt 2 claims for each: also when slices are averaged over the maps that fix them
+        // (the z-mirror row, mirrors through a cell's azimuth), after which the halves'
+        // estimate must be taken on the averaged halves.
+        // A circle: every traced cell is fixed by the mirror through its own azimuth.
+        let grid = Grid::from_res_deg(20.0).unwrap();
+        let cs = CrossSection::circle(20.0).unwrap();
+        let o = Optics {
+            alpha: 0.1,
+            ..optics(0.01)
+        };
+        let run = |seed| {
+            let setup = Setup {
+                cs: &cs,
+                optics: &o,
+                grid,
+                samples: 2000,
+                seed,
+                symmetry: FiberSymmetry::detect(&cs, &o),
+                record: Record::Rgb,
+            };
+            let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
+            assemble(setup.table_meta(source()), vec![part]).unwrap()
+        };
+        let ((a, ra), (b, rb)) = (run(1), run(2));
+        let measured = table_nrmse(&a, &b) / std::f64::consts::SQRT_2;
+        let claimed = 0.5 * (ra.split_half_nrmse + rb.split_half_nrmse) / std::f64::consts::SQRT_2;
+        // Measured: 0.073 claimed against 0.063 (+17 %, not yet explained); taking the
+        // estimate before the averaging claimed 0.098 (+57 %).
+        assert!(
+            (claimed / measured - 1.0).abs() < 0.25,
+            "claimed noise {claimed:.4}, measured {measured:.4}"
+        );
     }
 
     #[test]
