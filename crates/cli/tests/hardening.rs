@@ -320,3 +320,23 @@ fn an_edge_band_without_cells_reports_null_not_a_perfect_zero() {
     let out = filum(&["compare", &t, m, "--edge-deg", "2"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("n/a"));
 }
+
+#[cfg(unix)]
+#[test]
+fn bad_paths_exit_2_and_devices_take_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    // A loop of symbolic links is a bad path (exit 2), not a machine failure (1).
+    let (a, b) = (dir.path().join("loop_a"), dir.path().join("loop_b"));
+    std::os::unix::fs::symlink(&b, &a).unwrap();
+    std::os::unix::fs::symlink(&a, &b).unwrap();
+    expect_input_error(&filum(&["info", a.to_str().unwrap()]), "symbolic links");
+    // A picture written to a device: the encoder gets a file of the right suffix, then the
+    // bytes are copied.
+    let out = filum(&["slice", &t, "--theta-i", "60", "-o", "/dev/null"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

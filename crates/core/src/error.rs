@@ -48,12 +48,30 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) => 2,
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
+            // A path the user gave that cannot be one (missing, a folder, a loop of links,
+            // unreadable, read-only, not UTF-8 text) is bad input; a failing disk or device
+            // (full, broken) is not.
+            Error::Io { source, .. } if is_path_error(source) => 2,
             Error::Io { .. } => 1,
             // 128 + the signal, as shells report a process ended by it (130 Ctrl-C, 143 SIGTERM).
             Error::Interrupted(_) => crate::interrupt::exit_code(),
         }
     }
+}
+
+fn is_path_error(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind::*;
+    const ELOOP: i32 = 40;
+    matches!(
+        e.kind(),
+        NotFound
+            | PermissionDenied
+            | IsADirectory
+            | NotADirectory
+            | ReadOnlyFilesystem
+            | InvalidFilename
+            | InvalidData
+    ) || (cfg!(target_os = "linux") && e.raw_os_error() == Some(ELOOP))
 }
 
 /// Result with filum's [`Error`].

@@ -133,7 +133,21 @@ pub fn atomic_write_with(
                 .write(true)
                 .open(path)
                 .map_err(|e| Error::io(path, e))?;
-            return write(&f, path).map_err(|e| Error::io(path, e));
+            if suffix == ".tmp" {
+                return write(&f, path).map_err(|e| Error::io(path, e));
+            }
+            // A writer that picks its format from the name (`.png`) cannot take the device's
+            // name: it writes a temporary of the right suffix, which is then copied over.
+            let tmp = tempfile::Builder::new()
+                .prefix(".filum-")
+                .suffix(suffix)
+                .tempfile()
+                .map_err(|e| Error::io(path, e))?;
+            write(tmp.as_file(), tmp.path()).map_err(|e| Error::io(path, e))?;
+            let mut src = std::fs::File::open(tmp.path()).map_err(|e| Error::io(path, e))?;
+            let mut dst = f;
+            std::io::copy(&mut src, &mut dst).map_err(|e| Error::io(path, e))?;
+            return Ok(());
         }
     }
     let dir = match path.parent() {
