@@ -217,20 +217,8 @@ pub struct SceneSource {
 impl SceneFile {
     /// Parses a scene's TOML; the message leads with the source, the field and the reason.
     pub fn parse(text: &str, source: &SceneSource) -> Result<SceneFile> {
-        let scene: SceneFile = toml::from_str(text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start.min(text.len())].lines().count().max(1);
-                    format!(" (line {line})")
-                })
-                .unwrap_or_default();
-            Error::input(format!(
-                "{}: {}{at}",
-                source.name,
-                e.message().lines().next().unwrap_or("invalid TOML")
-            ))
-        })?;
+        let scene: SceneFile = toml::from_str(text)
+            .map_err(|e| filum_simulate::fiber::toml_error(&source.name, text, &e))?;
         scene
             .validate()
             .map_err(|e| Error::input(format!("{}: {e}", source.name)))?;

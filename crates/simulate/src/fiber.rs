@@ -303,6 +303,20 @@ pub fn load(name_or_path: &str) -> Result<Fiber> {
     Fiber::from_toml(&text, &path.display().to_string())
 }
 
+/// A TOML error on one line: the file, the line and its text (which shows the field), then the
+/// reason; the toml crate's own rendering takes four or five lines with the reason last.
+pub fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> Error {
+    let reason = e.message().lines().next().unwrap_or("invalid TOML").trim();
+    let Some(span) = e.span() else {
+        return Error::input(format!("{origin}: {reason}"));
+    };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    let shown = text.lines().nth(line - 1).unwrap_or("").trim();
+    let shown: String = shown.chars().take(80).collect();
+    Error::input(format!("{origin}: line {line} `{shown}`: {reason}"))
+}
+
 /// Largest length a fiber description may give, micrometres: textile fibers are 5-50 um
 /// across, and a thousand-fold margin still keeps every path length far from overflow (a
 /// diameter of 1e200 made every path miss and reported success).
@@ -468,8 +482,7 @@ impl ShapeSpec {
 impl Fiber {
     /// Parses a TOML description; `origin` (a file name) prefixes messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Fiber> {
-        let f: Fiber = toml::from_str(text)
-            .map_err(|e| Error::input(format!("{origin}: {}", e.to_string().trim_end())))?;
+        let f: Fiber = toml::from_str(text).map_err(|e| toml_error(origin, text, &e))?;
         f.build(0.0)
             .map_err(|e| Error::input(format!("{origin}: {e}")))?;
         Ok(f)
@@ -734,6 +747,12 @@ mod tests {
         )
         .unwrap();
         assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+        // TOML errors on one line: file, line and its text, reason.
+        let e = err("name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = \"ten\"\n[optics]\neta = 1.5\n");
+        assert!(
+            e.starts_with("f.toml: line 4 `diameter = \"ten\"`: invalid type") && !e.contains('\n'),
+            "{e}"
+        );
         let e = err(&format!("{BASE}[optics]\neta = 1.5\ncolour = 3\n"));
         assert!(e.contains("unknown field") && e.contains("colour"), "{e}");
         let e = err(&format!(
