@@ -76,9 +76,8 @@ impl DosFamily {
         let dos = set.dos.clone();
         let (lo, hi) = set.range();
         // Every pair must blend: the same nodes (checked once here, not per shading point).
-        let first = &models[0];
         for (n, m) in names.iter().zip(&models).skip(1) {
-            crate::interpolate::blend_models(first, m, [0.5; 3])
+            crate::interpolate::check_same_nodes(&models[0], m)
                 .map_err(|e| Error::input(format!("{n}: {e}")))?;
         }
         debug_assert!(lo < hi);

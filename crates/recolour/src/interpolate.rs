@@ -324,10 +324,9 @@ pub fn model_source_meta(m: &ModelMeta) -> Result<TableMeta> {
     })
 }
 
-/// The exact blend `(1 - t_c) lo + t_c hi` of two models with the same node layout, as the
-/// model of the union of their components (per-channel weights scaled).
-pub fn blend_models(lo: &GmmModel, hi: &GmmModel, t: [f64; 3]) -> Result<GmmModel> {
-    let (ma, mb) = (lo.meta(), hi.meta());
+/// Refuses two models whose incoming nodes differ: their lobes cannot be blended node by node.
+pub fn check_same_nodes(a: &GmmModel, b: &GmmModel) -> Result<()> {
+    let (ma, mb) = (a.meta(), b.meta());
     if ma.param != mb.param
         || ma.node_theta != mb.node_theta
         || ma.node_phi != mb.node_phi
@@ -339,6 +338,14 @@ pub fn blend_models(lo: &GmmModel, hi: &GmmModel, t: [f64; 3]) -> Result<GmmMode
              a blend needs the same nodes",
         ));
     }
+    Ok(())
+}
+
+/// The exact blend `(1 - t_c) lo + t_c hi` of two models with the same node layout, as the
+/// model of the union of their components (per-channel weights scaled).
+pub fn blend_models(lo: &GmmModel, hi: &GmmModel, t: [f64; 3]) -> Result<GmmModel> {
+    check_same_nodes(lo, hi)?;
+    let (ma, mb) = (lo.meta(), hi.meta());
     let (ka, kb) = (ma.components, mb.components);
     let nodes = ma.stored_nodes();
     let mut comps = Vec::with_capacity(nodes * (ka + kb));
