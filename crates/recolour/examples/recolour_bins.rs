@@ -38,6 +38,7 @@ fn main() -> filum_core::Result<()> {
             seed: 3,
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
+            estimator: filum_simulate::goniometer::Estimator::Bin,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None)?;
         let source = filum_core::Source {

@@ -156,6 +156,7 @@ pub fn simulate_with(
         seed: s.seed,
         symmetry,
         record: Record::LengthBins(edges),
+        estimator: filum_simulate::goniometer::Estimator::Bin,
     };
     let source = Source {
         kind: "recolourable".into(),

@@ -89,6 +89,7 @@ fn setup<'a>(
             FiberSymmetry::none()
         },
         record: Record::Rgb,
+        estimator: filum_simulate::goniometer::Estimator::Bin,
     }
 }
 

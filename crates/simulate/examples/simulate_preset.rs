@@ -22,6 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             seed: 1,
             symmetry: FiberSymmetry::none(),
             record: filum_simulate::goniometer::Record::Rgb,
+            estimator: filum_simulate::goniometer::Estimator::Bin,
         };
         let source = Source {
             kind: "simulated".into(),

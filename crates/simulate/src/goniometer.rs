@@ -8,11 +8,14 @@
 //! only on (seed, cell), so the table is identical for any thread count, and a run split into
 //! ranges of incoming cells ([`simulate_cells`], `filum simulate --cells/--shard`) joins into
 //! exactly the table of the whole run. Even and odd paths also fill two half tables, whose
-//! difference gives `split_half_nrmse`, the table's own noise.
+//! difference gives `split_half_nrmse`, the table's own noise. With [`Estimator::Splat`] the
+//! exits of rough outer interfaces are integrated over the cells their lobes cover
+//! ([`crate::splat`]) instead of binned: the same expectation, less noise per path.
 
 use crate::cross_section::CrossSection;
+use crate::splat::{self, Region, SplatGrid};
 use crate::symmetry::FiberSymmetry;
-use crate::transport::{trace, Optics, PathEnd};
+use crate::transport::{trace_with, ExitSink, Lobe, NoSplat, Optics, PathEnd};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -127,6 +130,29 @@ pub struct Setup<'a> {
     pub symmetry: FiberSymmetry,
     /// What an exit adds to its outgoing cell: the RGB weight, or the recolourable record.
     pub record: Record<'a>,
+    /// How exits reach the table.
+    pub estimator: Estimator,
+}
+
+/// How the paths' exits reach the table (the same expectation; different noise and cost).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    /// Each exit adds its weight to the one outgoing cell of its direction.
+    Bin,
+    /// Rough exits through the convex hull add their lobe's expectation to every cell it
+    /// covers (next-event splatting, [`crate::splat`]); other exits are binned.
+    Splat,
+}
+
+impl Estimator {
+    /// The name used on the command line and in metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Bin => "bin",
+            Estimator::Splat => "splat",
+        }
+    }
 }
 
 /// What each path that leaves the fiber adds to its outgoing cell's channels.
@@ -207,7 +233,7 @@ impl Setup<'_> {
     fn check(&self) -> Result<()> {
         if self.samples < 2 {
             return Err(Error::input(format!(
-                "--samples {}: need at least 2 paths per incoming cell",
+                "{} paths per incoming cell: need at least 2",
                 self.samples
             )));
         }
@@ -281,9 +307,6 @@ pub fn simulate_cells(
     let n = grid.cells() * nc;
     let samples = setup.samples;
     let mut values = vec![0.0f32; cells.len() * n];
-    let omega: Vec<f64> = (0..grid.n_theta)
-        .map(|t| grid.cell_solid_angle(t))
-        .collect();
     // Per-thread accumulators, reused cell after cell; only the outgoing cells a path reached
     // are visited and reset, so a cell costs O(samples), not O(cells).
     let new_acc = || Acc {
@@ -291,12 +314,15 @@ pub fn simulate_cells(
         odd: vec![0.0; n],
         seen: vec![false; grid.cells()],
         touched: Vec::new(),
+        region: Region::default(),
     };
+    let sg = SplatGrid::new(grid);
+    let omega = &sg.omega;
     let one = |acc: &mut Acc, k: usize, slice: &mut [f32]| -> [f64; 5] {
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return [0.0; 5];
         }
-        let s = finish_cell(setup, k, acc, slice, &omega, cancel, None);
+        let s = finish_cell(setup, k, acc, slice, &sg, cancel, None);
         progress(1);
         s
     };
@@ -329,7 +355,7 @@ pub fn simulate_cells(
                         r,
                         acc,
                         &mut slice,
-                        &omega,
+                        &sg,
                         cancel,
                         Some((&mut he, &mut ho)),
                     );
@@ -433,12 +459,13 @@ fn finish_cell(
     k: usize,
     acc: &mut Acc,
     slice: &mut [f32],
-    omega: &[f64],
+    sg: &SplatGrid,
     cancel: Option<&AtomicBool>,
     mut halves: Option<(&mut [f64], &mut [f64])>,
 ) -> [f64; 5] {
     let (grid, samples) = (setup.grid, setup.samples);
-    let s = trace_cell(setup, k, acc, cancel);
+    let s = trace_cell(setup, k, acc, sg, cancel);
+    let omega = &sg.omega;
     let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
     let (mut diff2, mut full2) = (0.0, 0.0);
     let nc = setup.record.channels();
@@ -504,11 +531,58 @@ struct Acc {
     odd: Vec<f64>,
     seen: Vec<bool>,
     touched: Vec<u32>,
+    region: Region,
+}
+
+/// The goniometer's [`ExitSink`]: one path's splats into its half's accumulator.
+struct CellSink<'a> {
+    sg: &'a SplatGrid,
+    record: &'a Record<'a>,
+    buf: &'a mut [f64],
+    seen: &'a mut [bool],
+    touched: &'a mut Vec<u32>,
+    region: &'a mut Region,
+}
+
+impl ExitSink for CellSink<'_> {
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    fn takes(&self, first: &crate::microsurface::Vertex) -> bool {
+        splat::worth_splatting(self.sg.grid(), splat::lobe_width(first))
+    }
+
+    fn splat(&mut self, lobe: &Lobe) {
+        let nc = self.record.channels();
+        let (buf, seen, touched, record) = (
+            &mut *self.buf,
+            &mut *self.seen,
+            &mut *self.touched,
+            self.record,
+        );
+        splat::splat(self.sg, lobe, self.region, |oc, x| {
+            if !seen[oc] {
+                seen[oc] = true;
+                touched.push(oc as u32);
+            }
+            // The accumulator holds weights (divided by samples * Omega later): the cell's
+            // integral of the density is the expected weight fraction landing there.
+            let w = lobe.weight.map(|v| v * x);
+            record.deposit(&mut buf[oc * nc..oc * nc + nc], &w, lobe.length);
+        })
+    }
 }
 
 /// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
 /// cell and channel); returns the fractions lost, missed and lost to microfacets.
-fn trace_cell(setup: &Setup, k: usize, acc: &mut Acc, cancel: Option<&AtomicBool>) -> [f64; 3] {
+fn trace_cell(
+    setup: &Setup,
+    k: usize,
+    acc: &mut Acc,
+    sg: &SplatGrid,
+    cancel: Option<&AtomicBool>,
+) -> [f64; 3] {
     let grid = setup.grid;
     let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
     let mut rng = cell_rng(setup.seed, k);
@@ -524,7 +598,26 @@ fn trace_cell(setup: &Setup, k: usize, acc: &mut Acc, cancel: Option<&AtomicBool
         let s2 = (v.x * v.x + v.y * v.y).sqrt().max(1e-300);
         let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
         let h = lo + (hi - lo) * rng.random::<f64>();
-        let (end, loss) = trace(setup.cs, setup.optics, v, h, || rng.random());
+        let (end, loss) = match setup.estimator {
+            Estimator::Bin => {
+                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut NoSplat)
+            }
+            Estimator::Splat => {
+                let mut sink = CellSink {
+                    sg,
+                    record: &setup.record,
+                    buf: if s % 2 == 0 {
+                        &mut acc.even
+                    } else {
+                        &mut acc.odd
+                    },
+                    seen: &mut acc.seen,
+                    touched: &mut acc.touched,
+                    region: &mut acc.region,
+                };
+                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
+            }
+        };
         mf += (loss[0] + loss[1] + loss[2]) / 3.0;
         match end {
             PathEnd::Exit {
@@ -548,7 +641,7 @@ fn trace_cell(setup: &Setup, k: usize, acc: &mut Acc, cancel: Option<&AtomicBool
             }
             PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
             PathEnd::Missed => missed += 1,
-            PathEnd::MicrofacetLost { .. } | PathEnd::Absorbed => {}
+            PathEnd::MicrofacetLost { .. } | PathEnd::Absorbed | PathEnd::Splatted => {}
         }
     }
     let n = setup.samples as f64;
@@ -615,6 +708,7 @@ pub fn simulate(
         seed,
         symmetry: FiberSymmetry::none(),
         record: Record::Rgb,
+        estimator: Estimator::Bin,
     };
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
@@ -752,6 +846,7 @@ mod tests {
             seed: 4,
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
+            estimator: Estimator::Bin,
         };
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
@@ -814,6 +909,7 @@ mod tests {
                 seed,
                 symmetry: FiberSymmetry::detect(&cs, &o),
                 record: Record::Rgb,
+                estimator: Estimator::Bin,
             };
             let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
             assemble(setup.table_meta(source()), vec![part]).unwrap()
@@ -853,6 +949,7 @@ mod tests {
                 seed: 5,
                 symmetry: FiberSymmetry::none(),
                 record: Record::Rgb,
+                estimator: Estimator::Bin,
             };
             let sym = Setup {
                 symmetry: FiberSymmetry::detect(&cs, &o),

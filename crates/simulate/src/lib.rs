@@ -5,6 +5,8 @@
 //! - [`transport`]: one Monte Carlo path through an extruded fiber;
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
+//! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
+//! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
 //! - [`chiang_bcsdf`]: the analytic fiber behind the `Bcsdf` interface, for renderers;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
@@ -20,7 +22,9 @@ pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
 pub mod microsurface;
+pub mod rounds;
 pub mod shard;
+pub mod splat;
 pub mod symmetry;
 pub mod tabulate;
 pub mod transport;

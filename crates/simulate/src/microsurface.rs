@@ -116,7 +116,34 @@ fn scatter_on_facet(
 /// The outcome of a walk: the direction it leaves along (local frame), and whether it left
 /// on the upper side (a reflection) or the lower one (a transmission); None after
 /// [`MAX_ORDER`] steps.
-pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Option<(DVec3, bool)> {
+pub fn walk(wi: DVec3, alpha: f64, eta: f64, u: impl FnMut() -> f64) -> Option<(DVec3, bool)> {
+    walk_inner(wi, alpha, eta, u, None::<(bool, fn(&Vertex, [f64; 2]))>)
+}
+
+/// [`walk`] with next-event estimation towards one side (`upper`: the side the light came
+/// from): at every intersection, before the facet is sampled, `nee` receives the density of
+/// leaving right after that facet onto that side ([`Vertex`]) and two fresh uniforms for
+/// evaluating it. The walk itself is sampled as in [`walk`] (two more uniforms per facet), so
+/// its exits onto that side are exactly those the sum of the vertices' densities describes:
+/// a caller that adds the densities must drop those exits (tested).
+pub fn walk_nee(
+    wi: DVec3,
+    alpha: f64,
+    eta: f64,
+    upper: bool,
+    u: impl FnMut() -> f64,
+    nee: impl FnMut(&Vertex, [f64; 2]),
+) -> Option<(DVec3, bool)> {
+    walk_inner(wi, alpha, eta, u, Some((upper, nee)))
+}
+
+fn walk_inner(
+    wi: DVec3,
+    alpha: f64,
+    eta: f64,
+    mut u: impl FnMut() -> f64,
+    mut nee: Option<(bool, impl FnMut(&Vertex, [f64; 2]))>,
+) -> Option<(DVec3, bool)> {
     // `eta`: index below the surface over index above.
     let mut w = -wi;
     // ln C1 of the height, in the frame of the current side; 0: above every microfacet.
@@ -129,6 +156,18 @@ pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Opti
             None => return Some((w, upper)),
             Some(x) => lc = x,
         }
+        if let Some((side, f)) = nee.as_mut() {
+            let v = Vertex::new(
+                -ws,
+                alpha,
+                if upper { eta } else { 1.0 / eta },
+                lc,
+                upper == *side,
+                !upper,
+            );
+            let jitter = [u(), u()];
+            f(&v, jitter);
+        }
         let crossed;
         (w, crossed) = scatter_on_facet(w, upper, alpha, eta, &mut u);
         if crossed {
@@ -137,6 +176,156 @@ pub fn walk(wi: DVec3, alpha: f64, eta: f64, mut u: impl FnMut() -> f64) -> Opti
         }
     }
     None
+}
+
+/// The probability that a ray at the height whose `ln C1` is `lc`, travelling along `w` on
+/// the upper side, leaves the microsurface: Smith's `G1(w, h) = C1(h)^Lambda(w)`, with the
+/// same thresholds as `next_log_c1` so that the two agree exactly.
+fn escape_probability(w: DVec3, lc: f64, alpha: f64) -> f64 {
+    if w.z > 0.9999 {
+        1.0
+    } else if w.z < 1e-4 {
+        0.0
+    } else {
+        (lambda(w, alpha) * lc).exp()
+    }
+}
+
+/// One intersection of the walk, as next-event estimation sees it: the density, per unit
+/// solid angle of `wo`, that the walk leaves right after this facet onto a given side. This
+/// is what next-event splatting adds to the table instead of binning the one direction the
+/// walk samples (`crate::splat`).
+///
+/// In the frame of the side the walk is on (the lower side is seen point-mirrored, as the
+/// walk sees it), with `o` pointing back along the ray (it may lie below the horizon after a
+/// first step) and the visible normal density the walk samples,
+/// `D_o(m) = max(0, o.m) D(m) / ((1 + Lambda(o)) o_z)` (Heitz et al. 2016, eq. 2; GGX `D`):
+/// - leaving on the same side, a reflection `wo = 2 (o.m) m - o`:
+///   `p(wo) = D_o(m) F(o.m) / (4 o.m) * G1(wo, h)` with `m = normalize(o + wo)` (Walter et
+///   al. 2007, eq. 14);
+/// - leaving on the other side, a refraction (relative index `eta`, far over near):
+///   `p(wo) = D_o(m) (1 - F(o.m)) eta^2 |wo.m| / |o + eta wo|^2 * G1(-wo, -h)` with
+///   `m = ±normalize(o + eta wo)` facing up (Walter et al. 2007, eq. 16-17), and the escape
+///   seen from the other side, `C1(-h) = 1 - C1(h)`.
+///
+/// `G1(w, h) = C1(h)^Lambda(w)` is the walk's own escape probability from the facet's height,
+/// so the density is exactly that of the walk's exits after this facet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vertex {
+    o: DVec3,
+    alpha: f64,
+    eta: f64,
+    /// `ln C1` of the height, seen from the side of the exit.
+    lc: f64,
+    same_side: bool,
+    /// The vertex's frame is the point mirror of the walk's (the walk is on the lower side).
+    mirrored: bool,
+    /// `1 / ((1 + Lambda(o)) o_z)`: the visible normals' normalisation (positive also for
+    /// `o` below the horizon).
+    norm: f64,
+}
+
+impl Vertex {
+    /// A vertex in its side's frame: `o` away from the surface, `eta` far over near, `lc` the
+    /// height's `ln C1`, exits on the `same_side` (reflections) or the other (refractions);
+    /// `mirrored`: directions given to [`Vertex::density`] are in the walk's frame, the point
+    /// mirror of this one.
+    pub fn new(o: DVec3, alpha: f64, eta: f64, lc: f64, same_side: bool, mirrored: bool) -> Self {
+        let z = if o.z.abs() < 1e-12 { 1e-12 } else { o.z };
+        Vertex {
+            o,
+            alpha,
+            eta,
+            lc: if same_side { lc } else { flip_log_c1(lc) },
+            same_side,
+            mirrored,
+            norm: 1.0 / ((1.0 + lambda(o, alpha)) * z),
+        }
+    }
+
+    /// The GGX alpha of the interface.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// GGX `D(m) = alpha^2 / (pi (1 + m_z^2 (alpha^2 - 1))^2)` for a unit `m` with `m_z > 0`.
+    #[inline]
+    fn ggx(&self, mz: f64) -> f64 {
+        let a2 = self.alpha * self.alpha;
+        let t = 1.0 + mz * mz * (a2 - 1.0);
+        a2 / (std::f64::consts::PI * t * t)
+    }
+
+    /// The density per unit solid angle of leaving along `wo` (unit, the walk's frame).
+    #[inline]
+    pub fn density(&self, wo: DVec3) -> f64 {
+        let wo = if self.mirrored { -wo } else { wo };
+        let o = self.o;
+        if self.same_side {
+            if wo.z <= 0.0 {
+                return 0.0;
+            }
+            let h = o + wo;
+            let len = h.length();
+            if h.z <= 0.0 || len < 1e-12 {
+                return 0.0;
+            }
+            let om = o.dot(h) / len;
+            if om <= 0.0 {
+                return 0.0;
+            }
+            let f = fresnel_dielectric(om.min(1.0), self.eta);
+            // D_o(m) F / (4 o.m) = D(m) F / (4 (1 + Lambda(o)) o_z).
+            0.25 * self.norm * self.ggx(h.z / len) * f * escape_probability(wo, self.lc, self.alpha)
+        } else {
+            if wo.z >= 0.0 {
+                return 0.0;
+            }
+            let mut h = o + self.eta * wo;
+            let len2 = h.length_squared();
+            if len2 < 1e-24 {
+                return 0.0;
+            }
+            if h.z < 0.0 {
+                h = -h;
+            }
+            let m = h / len2.sqrt();
+            let (om, wm) = (o.dot(m), wo.dot(m));
+            if om <= 0.0 || wm >= 0.0 {
+                return 0.0;
+            }
+            let f = fresnel_dielectric(om.min(1.0), self.eta);
+            let jac = self.eta * self.eta * (-wm) / len2;
+            om * self.norm
+                * self.ggx(m.z)
+                * (1.0 - f)
+                * jac
+                * escape_probability(-wo, self.lc, self.alpha)
+        }
+    }
+
+    /// The exit direction (the walk's frame) that the facet `m` (`m_z > 0`, the vertex's
+    /// frame) gives on the chosen side, if it gives one there: for the region a splat covers.
+    pub fn direction(&self, m: DVec3) -> Option<DVec3> {
+        let o = self.o;
+        let cos = o.dot(m);
+        if cos <= 0.0 {
+            return None;
+        }
+        let d = if self.same_side {
+            let r = 2.0 * cos * m - o;
+            (r.z > 0.0).then_some(r)?
+        } else {
+            let e = 1.0 / self.eta;
+            let sin2 = e * e * (1.0 - cos * cos);
+            if sin2 >= 1.0 {
+                return None;
+            }
+            let t = ((e * cos - (1.0 - sin2).sqrt()) * m - e * o).normalize();
+            (t.z < 0.0).then_some(t)?
+        };
+        Some(if self.mirrored { -d } else { d })
+    }
 }
 
 #[cfg(test)]
@@ -310,5 +499,90 @@ mod tests {
             / n as f64;
         let f = fresnel_dielectric(0.8, 1.5);
         assert!((refl - f).abs() < 3e-3, "{refl} vs Fresnel {f}");
+    }
+
+    #[test]
+    fn next_event_densities_sum_to_the_walks_exits() {
+        // Per bin of one side's hemisphere: the fraction of walks leaving there (any order),
+        // against the mean over the same walks of their vertices' densities integrated over
+        // the bin (two random points per bin), for reflections and transmissions, entering
+        // the denser and the lighter side, near-normal and grazing.
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        let (nt, np) = (6usize, 12usize);
+        let omega = std::f64::consts::TAU / (nt * np) as f64;
+        for (alpha, eta, cz) in [
+            (0.1, 1.55, 0.8f64),
+            (0.5, 1.55, 0.25),
+            (0.1, 1.0 / 1.55, 0.9),
+            (0.5, 1.0 / 1.55, 0.5),
+        ] {
+            let wi = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
+            for upper in [true, false] {
+                let n = 30_000usize;
+                let mut hist = vec![0.0f64; nt * np];
+                let (mut m1, mut m2) = (vec![0.0f64; nt * np], vec![0.0f64; nt * np]);
+                let mut est = vec![0.0f64; nt * np];
+                let mut pts = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+                for _ in 0..n {
+                    est.iter_mut().for_each(|e| *e = 0.0);
+                    let exit = walk_nee(
+                        wi,
+                        alpha,
+                        eta,
+                        upper,
+                        || rng.random(),
+                        |v, _| {
+                            for b in 0..nt * np {
+                                for _ in 0..2 {
+                                    let z = ((b / np) as f64 + pts.random::<f64>()) / nt as f64;
+                                    let p = ((b % np) as f64 + pts.random::<f64>()) / np as f64
+                                        * std::f64::consts::TAU;
+                                    let s = (1.0 - z * z).max(0.0).sqrt();
+                                    let z = if upper { z } else { -z };
+                                    let w = DVec3::new(s * p.cos(), s * p.sin(), z);
+                                    est[b] += 0.5 * v.density(w) * omega;
+                                }
+                            }
+                        },
+                    );
+                    if let Some((w, up)) = exit {
+                        if up == upper {
+                            let t = ((w.z.abs() * nt as f64) as usize).min(nt - 1);
+                            let p = w.y.atan2(w.x).rem_euclid(std::f64::consts::TAU);
+                            let p = ((p / std::f64::consts::TAU * np as f64) as usize).min(np - 1);
+                            hist[t * np + p] += 1.0;
+                        }
+                    }
+                    for b in 0..nt * np {
+                        m1[b] += est[b];
+                        m2[b] += est[b] * est[b];
+                    }
+                }
+                let nf = n as f64;
+                let (mut chi2, mut dof, mut th, mut te) = (0.0, 0, 0.0, 0.0);
+                for b in 0..nt * np {
+                    let (h, e) = (hist[b] / nf, m1[b] / nf);
+                    let var = h / nf + (m2[b] / nf - e * e).max(0.0) / nf;
+                    th += h;
+                    te += e;
+                    if var > 0.0 && hist[b] >= 20.0 {
+                        chi2 += (h - e) * (h - e) / var;
+                        dof += 1;
+                    }
+                }
+                assert!(dof >= 4, "{alpha} {eta} {cz} {upper}: {dof} bins");
+                // chi-square with dof degrees of freedom: mean dof, sd sqrt(2 dof).
+                let bound = dof as f64 + 5.0 * (2.0 * dof as f64).sqrt();
+                assert!(
+                    chi2 < bound,
+                    "alpha {alpha} eta {eta} cos {cz} upper {upper}: chi2 {chi2:.1} over {dof} bins"
+                );
+                // The histogram's total is binomial; the densities' total varies far less.
+                assert!(
+                    (th - te).abs() < 5.0 * (th / nf).sqrt() + 1e-3 * th,
+                    "alpha {alpha} eta {eta} cos {cz} upper {upper}: mass {th} vs {te}"
+                );
+            }
+        }
     }
 }

@@ -171,6 +171,7 @@ mod tests {
             seed: 7,
             symmetry: crate::symmetry::FiberSymmetry::none(),
             record: crate::goniometer::Record::Rgb,
+            estimator: crate::goniometer::Estimator::Bin,
         };
         let source = Source {
             kind: "simulated".into(),

@@ -41,6 +41,10 @@ pub enum PathEnd {
     Missed,
     /// Ended by Russian roulette (its expected energy is carried by the survivors).
     Absorbed,
+    /// It left into the air through a rough outer interface whose walk's expected exits the
+    /// [`ExitSink`] had already received (next-event splatting, [`crate::splat`]): counted
+    /// there, not again.
+    Splatted,
     /// Still inside after the event limit; its weight is the lost energy.
     Lost {
         /// Weight per channel at the limit.
@@ -52,6 +56,69 @@ pub enum PathEnd {
         /// Weight per channel at that moment.
         weight: [f64; 3],
     },
+}
+
+/// The expected exits into the open air after one facet of a rough outer interface's
+/// microsurface walk, handed to an [`ExitSink`] (next-event splatting, [`crate::splat`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Lobe {
+    /// The density of the exits in the local frame `(t1, t2, n)`.
+    pub vertex: microsurface::Vertex,
+    /// The local frame: two tangents and the macro normal facing the incoming path.
+    pub frame: [DVec3; 3],
+    /// The path's weight per channel when it met the interface.
+    pub weight: [f64; 3],
+    /// Its length inside the absorbing material so far, um.
+    pub length: f64,
+    /// Two uniforms for the points at which the splat evaluates its cells.
+    pub jitter: [f64; 2],
+}
+
+impl Lobe {
+    /// A world direction in the lobe's local frame.
+    #[inline]
+    pub fn to_local(&self, w: DVec3) -> DVec3 {
+        DVec3::new(
+            w.dot(self.frame[0]),
+            w.dot(self.frame[1]),
+            w.dot(self.frame[2]),
+        )
+    }
+
+    /// A local direction in the world frame.
+    #[inline]
+    pub fn to_world(&self, l: DVec3) -> DVec3 {
+        l.x * self.frame[0] + l.y * self.frame[1] + l.z * self.frame[2]
+    }
+}
+
+/// Where [`trace_with`] sends the expected exits of rough outer interfaces into the air. A
+/// sink that is enabled receives every facet of such an interface's walk and must account
+/// for its whole density (every outgoing direction, in expectation): the path's own exit into
+/// the air from that walk is then dropped ([`PathEnd::Splatted`]), which is what keeps the
+/// estimator unbiased.
+pub trait ExitSink {
+    /// Whether lobes are wanted at all (false: every exit is sampled and binned).
+    fn enabled(&self) -> bool;
+    /// Whether the walk that starts at `first` (its first facet; the height there is not
+    /// known yet) should be splatted; false: it is sampled and binned. Asked before the walk,
+    /// so the choice cannot depend on its outcome.
+    fn takes(&self, first: &microsurface::Vertex) -> bool;
+    /// Adds the lobe's expected contribution to the outgoing cells.
+    fn splat(&mut self, lobe: &Lobe);
+}
+
+/// The sink of plain binning: takes no lobe.
+pub struct NoSplat;
+
+impl ExitSink for NoSplat {
+    fn enabled(&self) -> bool {
+        false
+    }
+    fn takes(&self, _: &microsurface::Vertex) -> bool {
+        false
+    }
+    fn splat(&mut self, _: &Lobe) {}
 }
 
 /// GGX visible-normal sampling: a microfacet normal for the view direction `v` (pointing away
@@ -217,10 +284,25 @@ pub fn trace(
     optics: &Optics,
     wi: DVec3,
     h: f64,
+    u: impl FnMut() -> f64,
+) -> (PathEnd, [f64; 3]) {
+    trace_with(cs, optics, wi, h, u, &mut NoSplat)
+}
+
+/// [`trace`] with next-event splatting: where the path meets a rough outer interface through
+/// which an exit is final (an edge of the outline's convex hull; no scales; the microsurface
+/// walk), the interface's expected first-order exits into the air go to `sink` first
+/// ([`crate::splat`] derives why this stays unbiased).
+pub fn trace_with(
+    cs: &CrossSection,
+    optics: &Optics,
+    wi: DVec3,
+    h: f64,
     mut u: impl FnMut() -> f64,
+    sink: &mut impl ExitSink,
 ) -> (PathEnd, [f64; 3]) {
     let mut mf_loss = [0.0f64; 3];
-    let end = trace_inner(cs, optics, wi, h, &mut u, &mut mf_loss);
+    let end = trace_inner(cs, optics, wi, h, &mut u, &mut mf_loss, sink);
     (end, mf_loss)
 }
 
@@ -231,7 +313,10 @@ fn trace_inner(
     h: f64,
     u: &mut impl FnMut() -> f64,
     mf_loss: &mut [f64; 3],
+    sink: &mut impl ExitSink,
 ) -> PathEnd {
+    let splat_here =
+        sink.enabled() && optics.alpha > 0.0 && optics.multiple_scattering && optics.tilt == 0.0;
     let mut d = -wi;
     let s = (d.x * d.x + d.y * d.y).sqrt();
     if s < 1e-12 {
@@ -322,6 +407,11 @@ fn trace_inner(
                 &mut weight,
                 mf_loss,
             )
+        } else if splat_here && hit.boundary == 0 && hit.final_exit {
+            match splat_walk(d, n_geo, eta_rel, inside, optics, u, &weight, length, sink) {
+                Walked::Splatted => return PathEnd::Splatted,
+                Walked::On(x) => x,
+            }
         } else {
             scatter(d, n_geo, eta_rel, optics, u, &mut weight, mf_loss)
         };
@@ -408,6 +498,58 @@ fn scatter(
         }
     }
     Some((new_d, crosses))
+}
+
+/// What [`splat_walk`] did with the path.
+enum Walked {
+    /// Its sampled exit was already counted by the sink.
+    Splatted,
+    /// It goes on (or leaves to be binned) as [`scatter`] would say.
+    On(Option<(DVec3, bool)>),
+}
+
+/// The microsurface walk at a rough outer interface on the convex hull, every facet of which
+/// hands its expected exits into the air to `sink` (next-event estimation); the walk's own
+/// exit into the air is then already counted. `inside`: whether the path arrives from the
+/// material (then the air is below the local frame's surface, and its exits are
+/// transmissions).
+#[allow(clippy::too_many_arguments)]
+fn splat_walk(
+    d: DVec3,
+    n: DVec3,
+    eta_rel: f64,
+    inside: bool,
+    optics: &Optics,
+    u: &mut impl FnMut() -> f64,
+    weight: &[f64; 3],
+    length: f64,
+    sink: &mut impl ExitSink,
+) -> Walked {
+    let (t1, t2) = frame(n);
+    let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
+    let air_upper = !inside;
+    let eta = 1.0 / eta_rel;
+    let probe = microsurface::Vertex::new(wi_l, optics.alpha, eta, -1.0, air_upper, false);
+    if !sink.takes(&probe) {
+        let mut mf_loss = [0.0; 3];
+        let mut w = *weight;
+        return Walked::On(scatter(d, n, eta_rel, optics, u, &mut w, &mut mf_loss));
+    }
+    let frame = [t1, t2, n];
+    let exit = microsurface::walk_nee(wi_l, optics.alpha, eta, air_upper, &mut *u, |v, jitter| {
+        sink.splat(&Lobe {
+            vertex: *v,
+            frame,
+            weight: *weight,
+            length,
+            jitter,
+        })
+    });
+    match exit {
+        None => Walked::On(None),
+        Some((_, upper)) if upper == air_upper => Walked::Splatted,
+        Some((w, upper)) => Walked::On(Some((w.x * t1 + w.y * t2 + w.z * n, !upper))),
+    }
 }
 
 /// Periods a ray may cross on the scale profile before the walk gives up (grazing rays).
@@ -697,6 +839,7 @@ mod tests {
                         panic!("a smooth fiber has no microfacet loss")
                     }
                     PathEnd::Absorbed => panic!("roulette is off"),
+                    PathEnd::Splatted => panic!("plain tracing splats nothing"),
                 }
             }
             // White furnace in the unabsorbed channel: everything leaves or is counted lost.

@@ -156,6 +156,10 @@ pub struct SimArgs {
     /// Target noise for the extrapolation.
     #[arg(long, default_value_t = 0.05)]
     pub target: f64,
+    /// Paths per incoming cell of the time-to-noise runs (every preset at `--res`, six
+    /// incoming cells from the pole to the equator, `splat` and `bin` side by side).
+    #[arg(long, default_value_t = 4000)]
+    pub noise_samples: u64,
     /// Write the curve as a PNG here.
     #[arg(long)]
     pub plot: Option<std::path::PathBuf>,
@@ -184,6 +188,7 @@ fn run_optics(
         seed: 1,
         symmetry: FiberSymmetry::none(),
         record: filum_simulate::goniometer::Record::Rgb,
+        estimator: filum_simulate::goniometer::Estimator::Bin,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -194,8 +199,108 @@ fn run_optics(
     Ok((r.paths_per_s, r.split_half_nrmse))
 }
 
+/// Seconds and split-half noise of `samples` paths in each incoming cell of `cells`, by
+/// `estimator` (one cell at a time, all threads).
+fn cells_noise(
+    cs: &filum_simulate::cross_section::CrossSection,
+    optics: &filum_simulate::transport::Optics,
+    grid: Grid,
+    samples: u64,
+    cells: &[usize],
+    estimator: filum_simulate::goniometer::Estimator,
+) -> Result<(f64, f64)> {
+    let setup = Setup {
+        cs,
+        optics,
+        grid,
+        samples,
+        seed: 1,
+        symmetry: FiberSymmetry::none(),
+        record: filum_simulate::goniometer::Record::Rgb,
+        estimator,
+    };
+    let mut sums: Option<filum_simulate::goniometer::PartSums> = None;
+    for &k in cells {
+        let p = simulate_cells(
+            &setup,
+            k..k + 1,
+            &|_| {},
+            Some(filum_core::interrupt::flag()),
+        )?;
+        sums = Some(match sums {
+            None => p.sums,
+            Some(s) => s.add(&p.sums),
+        });
+    }
+    let r = sums.expect("cells to trace").report(cells.len());
+    Ok((r.seconds, r.split_half_nrmse))
+}
+
+/// Time to a table noise of `target` for every preset at `grid`, by splatting and by
+/// binning, extrapolated from six incoming cells (noise^2 x paths is constant): the whole
+/// table without symmetry takes `cells / 6` times their seconds, times `(noise / target)^2`.
+fn time_to_noise(
+    grid: Grid,
+    samples: u64,
+    target: f64,
+    quiet: bool,
+) -> Result<Vec<serde_json::Value>> {
+    use filum_simulate::goniometer::Estimator;
+    let cells: Vec<usize> = (0..6)
+        .map(|k| {
+            let row = ((k as f64 + 0.5) / 12.0 * grid.n_theta as f64) as usize;
+            row * grid.n_phi + (7 * k) % grid.n_phi
+        })
+        .collect();
+    let scale = grid.cells() as f64 / cells.len() as f64;
+    let mut out = Vec::new();
+    for f in fiber::presets() {
+        let (cs, optics) = f.build(if f.name == "cotton" { 1.0 } else { 0.0 })?;
+        let mut row = serde_json::json!({ "fiber": f.name, "cells": cells, "samples": samples });
+        let mut t = [0.0; 2];
+        for (i, e) in [Estimator::Splat, Estimator::Bin].into_iter().enumerate() {
+            let (sec, noise) = cells_noise(&cs, &optics, grid, samples, &cells, e)?;
+            t[i] = sec * scale * (noise / target).powi(2);
+            row[e.name()] = serde_json::json!({
+                "seconds": sec, "split_half_nrmse": noise,
+                format!("time_to_noise_{target}_s"): t[i],
+            });
+        }
+        row["splat_over_bin_time"] = serde_json::json!(t[0] / t[1]);
+        if !quiet {
+            eprintln!(
+                "{:22} to noise {target} at {} deg: splat {:8.0} s, bin {:8.0} s (ratio {:.2})",
+                f.name,
+                grid.res_deg(),
+                t[0],
+                t[1],
+                t[0] / t[1]
+            );
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
 fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
     let threads = rayon::current_num_threads();
+    // Every count before any work, each under its own flag.
+    for (flag, n) in std::iter::once(("--speed-samples", a.speed_samples))
+        .chain(std::iter::once(("--noise-samples", a.noise_samples)))
+        .chain(a.samples.iter().map(|&n| ("--samples", n)))
+    {
+        if n < 2 {
+            return Err(Error::input(format!(
+                "{flag} {n}: need at least 2 paths per incoming cell"
+            )));
+        }
+    }
+    if !(a.target.is_finite() && a.target > 0.0) {
+        return Err(Error::input(format!(
+            "--target {}: need a positive split_half_nrmse",
+            a.target
+        )));
+    }
     let speed_grid =
         Grid::from_res_deg(a.speed_res).map_err(|e| Error::input(format!("--speed-res: {e}")))?;
     // Every argument of the noise curve too, before the speed runs.
@@ -262,6 +367,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
         }
         interfaces.push(row);
     }
+    let ttn = time_to_noise(grid, a.noise_samples, a.target, quiet)?;
     let (cs, optics) = f.build(0.0)?;
     let symmetry = match a.symmetry {
         super::simulate::SymmetryArg::None => FiberSymmetry::none(),
@@ -277,6 +383,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
             seed: 1,
             symmetry,
             record: filum_simulate::goniometer::Record::Rgb,
+            estimator: filum_simulate::goniometer::Estimator::Bin,
         };
         let traced = setup.traced_cells(0..grid.cells());
         let pb = progress::paths_bar(n * traced as u64, &f.name, quiet);
@@ -335,6 +442,7 @@ fn simulate(a: &SimArgs) -> Result<serde_json::Value> {
         "speed_samples": a.speed_samples,
         "presets": presets,
         "interfaces": interfaces,
+        "time_to_noise": ttn,
         "noise_curve": {
             "fiber": f.name, "res_deg": a.res, "points": curve, "symmetry": symmetry,
             "target_nrmse": a.target,

@@ -3,7 +3,7 @@
 use super::{file_bytes, print_json};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result, Source};
-use filum_simulate::goniometer::{assemble, simulate_cells, Part, Setup};
+use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Part, Setup};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::{fiber, shard};
 use std::ops::Range;
@@ -38,6 +38,19 @@ pub struct Args {
     /// Faster by the orbit size; the table is then exactly symmetric.
     #[arg(long, value_enum, default_value = "none")]
     pub symmetry: SymmetryArg,
+    /// How exits reach the table: `bin` adds each exit to its one cell; `splat` integrates
+    /// each rough exit's lobe over the cells it covers (next-event splatting: the same
+    /// expectation, less noise per path, but 2-12x slower to a given noise for every preset,
+    /// measured by `filum bench simulate`; docs/simulate.md).
+    #[arg(long, value_enum, default_value = "bin")]
+    pub estimator: EstimatorArg,
+    /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
+    /// is then the first round's paths per cell); the rounds are in `--json`.
+    #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
+    pub target_noise: Option<f64>,
+    /// With --target-noise: stop before a round that would end after this many seconds.
+    #[arg(long, requires = "target_noise")]
+    pub max_seconds: Option<f64>,
     /// Write a recolourable record of the clear fiber instead of a table: per cell, the
     /// paths' weights binned by their length inside the material, from which `filum dos
     /// recolour` makes the table of any DoS and dye (docs/recolour.md).
@@ -65,6 +78,25 @@ pub enum SymmetryArg {
     None,
     /// Every symmetry the fiber has.
     Auto,
+}
+
+/// `--estimator`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    /// One exit, one cell.
+    Bin,
+    /// Next-event splatting of rough exits.
+    Splat,
+}
+
+impl EstimatorArg {
+    /// The library's estimator.
+    pub fn estimator(self) -> Estimator {
+        match self {
+            EstimatorArg::Bin => Estimator::Bin,
+            EstimatorArg::Splat => Estimator::Splat,
+        }
+    }
 }
 
 fn parse_range(s: &str) -> std::result::Result<Range<usize>, String> {
@@ -179,6 +211,10 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         "use a coarser --res, or split the work with --shard I/N",
     )?;
     let partial = cells.len() != grid.cells();
+    let estimator = a.estimator.estimator();
+    if let Some(t) = a.target_noise {
+        filum_simulate::rounds::check_target(t)?;
+    }
     let symmetry = match a.symmetry {
         SymmetryArg::None => FiberSymmetry::none(),
         SymmetryArg::Auto => FiberSymmetry::detect(&cs, &optics),
@@ -191,24 +227,53 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         seed: a.seed,
         symmetry,
         record: filum_simulate::goniometer::Record::Rgb,
+        estimator,
     };
     let source = Source {
         kind: "simulated".into(),
         model: fib.name.clone(),
-        params: serde_json::json!({ "fiber": fib, "dos": a.dos, "symmetry": symmetry }),
+        params: serde_json::json!({
+            "fiber": fib, "dos": a.dos, "symmetry": symmetry, "estimator": estimator,
+        }),
     };
     let mut meta = setup.table_meta(source);
     meta.depth_of_shade = Some(a.dos);
     let traced = setup.traced_cells(cells.clone());
-    let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
-    let samples = a.samples;
-    let part = simulate_cells(
-        &setup,
-        cells.clone(),
-        &|n| pb.inc(n as u64 * samples),
-        Some(filum_core::interrupt::flag()),
-    )?;
-    pb.finish_and_clear();
+    let mut rounds = None;
+    let part = if let Some(target) = a.target_noise {
+        // One bar, restarted for every round (its length is known only then).
+        let bar = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
+        let step = std::sync::atomic::AtomicU64::new(a.samples);
+        let (part, outcome) = filum_simulate::rounds::simulate_to_noise(
+            &setup,
+            target,
+            a.max_seconds,
+            &mut |r, n| {
+                step.store(n, std::sync::atomic::Ordering::Relaxed);
+                bar.set_length(traced as u64 * n);
+                bar.set_position(0);
+                bar.set_message(format!("{} round {}", fib.name, r + 1));
+            },
+            &|k| bar.inc(k as u64 * step.load(std::sync::atomic::Ordering::Relaxed)),
+            Some(filum_core::interrupt::flag()),
+        )?;
+        bar.finish_and_clear();
+        meta.samples_per_cell = outcome.rounds.last().map(|r| r.total_samples);
+        rounds = Some(outcome);
+        part
+    } else {
+        let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
+        let samples = a.samples;
+        let part = simulate_cells(
+            &setup,
+            cells.clone(),
+            &|n| pb.inc(n as u64 * samples),
+            Some(filum_core::interrupt::flag()),
+        )?;
+        pb.finish_and_clear();
+        part
+    };
+    let total_samples = meta.samples_per_cell;
     let albedo = part_albedo(grid, &part);
     let report = part.sums.report(cells.len());
     if partial {
@@ -223,10 +288,11 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         "fiber": fib.name,
         "dos": a.dos,
         "res_deg": grid.res_deg(),
-        "samples": a.samples,
+        "samples": total_samples,
         "seed": a.seed,
         "cells": [cells.start, cells.end],
         "symmetry": symmetry,
+        "estimator": estimator,
         "traced_cells": traced,
         "threads": rayon::current_num_threads(),
         "paths": report.paths,
@@ -238,6 +304,9 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         "microfacet_loss": report.microfacet_loss,
         "albedo": albedo,
         "split_half_nrmse": report.split_half_nrmse,
+        "target_noise": a.target_noise,
+        "reached": rounds.as_ref().map(|r| r.reached),
+        "rounds": rounds.map(|r| r.rounds),
         "bytes": file_bytes(&a.output)?,
     }))
 }
@@ -294,6 +363,7 @@ fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Val
         seed: a.seed,
         symmetry: sym,
         record: filum_simulate::goniometer::Record::Rgb,
+        estimator: filum_simulate::goniometer::Estimator::Bin,
     };
     let traced = probe.traced_cells(0..grid.cells());
     let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);

@@ -1,0 +1,181 @@
+//! Tracing in rounds until a table reaches a target noise (`filum simulate --target-noise`).
+//!
+//! Round `r` traces every incoming cell with its own seed (round 0 with the run's seed, so a
+//! run that stops after one round is exactly `filum simulate --samples N`) and `n_r` paths per
+//! cell; the table is the path-weighted mean of the rounds, `T = sum n_r T_r / N` with
+//! `N = sum n_r`. The rounds are independent and unbiased, so the variance of the mean is
+//! `sum (n_r / N)^2 var_r`, and with each round's split-half figure `e_r` (its noise relative
+//! to the table's norm, the same norm for every round in expectation) the mean's split-half
+//! figure is `e = sqrt(sum (n_r / N)^2 e_r^2)`, the quantity the target is checked against
+//! after every round. The next round asks for the paths the Monte Carlo rate predicts
+//! (`N (e / target)^2` in all, `noise^2 x paths` being constant), at most as many as traced so
+//! far (so a poor early estimate costs at most a doubling) and at least the first round's.
+
+use crate::goniometer::{simulate_cells, Part, PartSums, Setup};
+use filum_core::{Error, Result};
+use serde::Serialize;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// The smallest target accepted: below it the paths needed are beyond any machine (each
+/// factor of 10 in noise costs 100 in paths) and f32 values carry the rounding of the sum.
+pub const MIN_TARGET: f64 = 1e-4;
+
+/// One round's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct Round {
+    /// Paths per incoming cell in this round.
+    pub samples: u64,
+    /// Paths traced in this round.
+    pub paths: u64,
+    /// Seconds of this round.
+    pub seconds: f64,
+    /// This round's own split-half noise.
+    pub round_split_half_nrmse: f64,
+    /// Paths per incoming cell so far.
+    pub total_samples: u64,
+    /// The split-half noise of the mean of the rounds so far.
+    pub split_half_nrmse: f64,
+}
+
+/// How [`simulate_to_noise`] ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    /// The rounds, in order.
+    pub rounds: Vec<Round>,
+    /// Whether the target was reached (false: the time limit came first).
+    pub reached: bool,
+}
+
+/// The seed of round `r`.
+pub fn round_seed(seed: u64, r: u64) -> u64 {
+    if r == 0 {
+        seed
+    } else {
+        seed ^ r.wrapping_mul(0xD1B5_4A32_D192_ED03)
+    }
+}
+
+/// Checks a target noise.
+pub fn check_target(target: f64) -> Result<()> {
+    if !(target.is_finite() && target > 0.0 && target < 1.0) {
+        return Err(Error::input(format!(
+            "--target-noise {target}: need a split_half_nrmse in (0, 1) (0.05 is a converged \
+             2-degree table)"
+        )));
+    }
+    if target < MIN_TARGET {
+        return Err(Error::input(format!(
+            "--target-noise {target}: below {MIN_TARGET}, which no run can reach (each factor \
+             of 10 in noise costs 100 in paths) and f32 table values do not resolve"
+        )));
+    }
+    Ok(())
+}
+
+/// Traces `setup` (its `samples` are the first round's paths per cell, `seed` round 0's) over
+/// every incoming cell in rounds until the mean's split-half noise is at or below `target`,
+/// or until the next round would end after `max_seconds`. `progress(round, samples)` is called
+/// before each round with its paths per cell; `cell` after each traced cell.
+pub fn simulate_to_noise(
+    setup: &Setup,
+    target: f64,
+    max_seconds: Option<f64>,
+    progress: &mut dyn FnMut(usize, u64),
+    cell: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<(Part, Outcome)> {
+    check_target(target)?;
+    if let Some(m) = max_seconds {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(Error::input(format!(
+                "--max-seconds {m}: need a positive number of seconds"
+            )));
+        }
+    }
+    let start = Instant::now();
+    let cells = 0..setup.grid.cells();
+    let mut acc: Option<Part> = None;
+    let mut rounds: Vec<Round> = Vec::new();
+    let mut total = 0u64;
+    let mut e2 = 0.0f64;
+    let mut next = setup.samples;
+    loop {
+        let r = rounds.len();
+        progress(r, next);
+        let round = Setup {
+            samples: next,
+            seed: round_seed(setup.seed, r as u64),
+            ..*setup
+        };
+        let t0 = Instant::now();
+        let part = simulate_cells(&round, cells.clone(), cell, cancel)?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let rep = part.sums.report(setup.grid.cells());
+        let round_paths = part.sums.paths;
+        let n_new = total + next;
+        // The mean's noise: earlier rounds' share shrinks by total / n_new.
+        let (a, b) = (total as f64 / n_new as f64, next as f64 / n_new as f64);
+        e2 = a * a * e2 + b * b * rep.split_half_nrmse.powi(2);
+        acc = Some(match acc {
+            None => part,
+            Some(mut m) => {
+                for (x, y) in m.values.iter_mut().zip(&part.values) {
+                    *x = (a * *x as f64 + b * *y as f64) as f32;
+                }
+                // Loss fractions are those of the mean too; paths and seconds add.
+                let (o, q) = (&m.sums, &part.sums);
+                m.sums = PartSums {
+                    paths: o.paths + q.paths,
+                    seconds: o.seconds + q.seconds,
+                    diff2: o.diff2 + q.diff2,
+                    full2: a * o.full2 + b * q.full2,
+                    lost: a * o.lost + b * q.lost,
+                    missed: a * o.missed + b * q.missed,
+                    microfacet_loss: a * o.microfacet_loss + b * q.microfacet_loss,
+                };
+                m
+            }
+        });
+        total = n_new;
+        rounds.push(Round {
+            samples: next,
+            paths: round_paths,
+            seconds,
+            round_split_half_nrmse: rep.split_half_nrmse,
+            total_samples: total,
+            split_half_nrmse: e2.sqrt(),
+        });
+        let e = e2.sqrt();
+        if e <= target {
+            return finish(acc, rounds, true, e, start);
+        }
+        // Paths the Monte Carlo rate predicts, at most a doubling, at least the first round.
+        let want = (total as f64 * (e / target).powi(2)).ceil() as u64;
+        next = want.saturating_sub(total).clamp(setup.samples, total);
+        if let Some(m) = max_seconds {
+            let per_sample = start.elapsed().as_secs_f64() / total as f64;
+            if start.elapsed().as_secs_f64() + per_sample * next as f64 > m {
+                return finish(acc, rounds, false, e, start);
+            }
+        }
+    }
+}
+
+fn finish(
+    acc: Option<Part>,
+    rounds: Vec<Round>,
+    reached: bool,
+    e: f64,
+    start: Instant,
+) -> Result<(Part, Outcome)> {
+    let mut part = acc.expect("at least one round");
+    // The report's figures are those of the mean: its noise and the whole time.
+    let full2 = part.sums.full2;
+    part.sums = PartSums {
+        seconds: start.elapsed().as_secs_f64(),
+        diff2: 2.0 * e * e * full2,
+        ..part.sums
+    };
+    Ok((part, Outcome { rounds, reached }))
+}
