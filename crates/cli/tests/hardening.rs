@@ -340,3 +340,65 @@ fn bad_paths_exit_2_and_devices_take_pictures() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn messages_name_the_real_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    // A misspelled metadata key (same length, so the file is otherwise intact) is refused by
+    // name, not read as an absent value.
+    let bytes = std::fs::read(&t).unwrap();
+    let key = b"\"depth_of_shade\"";
+    let at = bytes
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("the key in the trailer");
+    let mut bad = bytes.clone();
+    bad[at..at + key.len()].copy_from_slice(b"\"depth_of_shadx\"");
+    let p = dir.path().join("misspelled.filum");
+    std::fs::write(&p, &bad).unwrap();
+    expect_input_error(
+        &filum(&["info", p.to_str().unwrap()]),
+        "unknown field `depth_of_shadx`",
+    );
+    // A file that is only the start of a .npy header is truncated, not "not an array".
+    let p = dir.path().join("seven.filum");
+    std::fs::write(&p, b"\x93NUMPY\x01").unwrap();
+    expect_input_error(&filum(&["info", p.to_str().unwrap()]), "truncated: 7 bytes");
+    // Each count is blamed under its own flag, before any work.
+    for (flag, needle) in [
+        ("--speed-samples", "--speed-samples 0"),
+        ("--noise-samples", "--noise-samples 0"),
+    ] {
+        expect_input_error(&filum(&["bench", "simulate", flag, "0"]), needle);
+    }
+    // slice says which value it shows, and gives the stored maxima per channel.
+    let png = dir.path().join("s.png");
+    for (channel, shown) in [("mean", "mean of the channels"), ("g", "G")] {
+        let v = json(&filum(&[
+            "slice",
+            &t,
+            "--theta-i",
+            "45",
+            "--channel",
+            channel,
+            "-o",
+            png.to_str().unwrap(),
+            "--json",
+        ]));
+        assert_eq!(v["channel"], shown, "{v}");
+        let per: Vec<f64> = v["max_per_channel"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(per.len(), 3);
+        let max = v["max"].as_f64().unwrap();
+        if channel == "g" {
+            assert_eq!(max, per[1]);
+        } else {
+            assert!(max <= per.iter().cloned().fold(0.0, f64::max) + 1e-12);
+        }
+    }
+}

@@ -44,6 +44,12 @@ pub struct Header {
 
 /// Parses the header at the start of `bytes`; only `<f4`, C order, is accepted.
 pub fn parse_header(bytes: &[u8]) -> Result<Header, String> {
+    if bytes.len() >= 6 && &bytes[..6] == MAGIC && bytes.len() < 10 {
+        return Err(format!(
+            "truncated: {} bytes, shorter than a .npy header (10 bytes at least)",
+            bytes.len()
+        ));
+    }
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
         return Err("bad magic: not a NumPy .npy array (nor a filum table)".into());
     }
@@ -151,5 +157,8 @@ mod tests {
         assert!(parse_header(b"hello world")
             .unwrap_err()
             .contains("bad magic"));
+        assert!(parse_header(b"\x93NUMPY\x01")
+            .unwrap_err()
+            .contains("truncated: 7 bytes"));
     }
 }

@@ -10,7 +10,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Where a table's values came from: an analytic model, a simulation, or anything else.
+/// Unknown keys are refused, so that a misspelled key is an error, not a silent null.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Source {
     /// `"analytic"`, `"simulated"`, or another producer's name.
     pub kind: String,
@@ -20,8 +22,10 @@ pub struct Source {
     pub params: serde_json::Value,
 }
 
-/// Metadata stored in every table file.
+/// Metadata stored in every table file. Unknown keys are refused (a misspelled
+/// `depth_of_shade` would otherwise read as absent).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TableMeta {
     /// Version of filum's table format.
     pub format_version: u32,

@@ -98,8 +98,27 @@ pub fn slice(a: &Args) -> Result<serde_json::Value> {
     );
     let range = plot::heatmap(&a.output, &values, g.n_theta, g.n_phi, &title, a.log)?;
     let max = values.iter().cloned().fold(0.0, f64::max);
+    // The stored values, channel by channel, beside what the picture shows.
+    let max_per_channel: Vec<f64> = (0..c)
+        .map(|k| {
+            (0..g.cells())
+                .map(|ko| s[ko * c + k] as f64)
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let shown = match pick {
+        Some(k) => t
+            .meta()
+            .channel_names
+            .get(k)
+            .cloned()
+            .unwrap_or_else(|| k.to_string()),
+        None => "mean of the channels".to_string(),
+    };
     Ok(serde_json::json!({
-        "output": a.output, "cell": [ti, pi], "max": max, "colour_range": range,
+        "output": a.output, "cell": [ti, pi], "channel": shown, "max": max,
+        "channel_names": t.meta().channel_names, "max_per_channel": max_per_channel,
+        "colour_range": range,
     }))
 }
 
@@ -111,10 +130,12 @@ pub fn run(a: Args) -> Result<()> {
         print_json(&v);
     } else {
         println!(
-            "wrote {} (slice of cell {}; max f {:.4} 1/sr)",
+            "wrote {} (slice of cell {}, {}: max f {:.4} 1/sr; stored maxima per channel {})",
             a.output.display(),
             v["cell"],
-            v["max"].as_f64().unwrap_or(f64::NAN)
+            v["channel"].as_str().unwrap_or(""),
+            v["max"].as_f64().unwrap_or(f64::NAN),
+            v["max_per_channel"]
         );
     }
     Ok(())
