@@ -402,3 +402,23 @@ fn messages_name_the_real_problem() {
         }
     }
 }
+
+#[test]
+fn a_damaged_length_near_2_64_is_refused_not_wrapped() {
+    // Found by the model fuzz target: a metadata length close to 2^64 wrapped the bounds check
+    // around and panicked on the slice.
+    let dir = tempfile::tempdir().unwrap();
+    let t = table(dir.path());
+    let m = dir.path().join("m.gmm");
+    assert!(filum(&["fit", &t, "-k", "2", "-o", m.to_str().unwrap()])
+        .status
+        .success());
+    let mut b = std::fs::read(&m).unwrap();
+    b[16..24].copy_from_slice(&(u64::MAX - 7).to_le_bytes());
+    let bad = dir.path().join("wrapped.gmm");
+    std::fs::write(&bad, &b).unwrap();
+    expect_input_error(
+        &filum(&["info", bad.to_str().unwrap()]),
+        "truncated: metadata",
+    );
+}

@@ -59,14 +59,18 @@ pub fn from_bytes(bytes: &[u8]) -> std::result::Result<GmmModel, String> {
     if version != MODEL_FORMAT_VERSION {
         return Err(format!("unknown model format version {version} (this filum reads version {MODEL_FORMAT_VERSION})"));
     }
-    let json_len = u64::from_le_bytes(bytes[16..24].try_into().unwrap()) as usize;
-    if bytes.len() < HEADER + json_len {
-        return Err(format!(
-            "truncated: metadata needs {} bytes, the file has {}",
-            HEADER + json_len,
-            bytes.len()
-        ));
-    }
+    let json_len = u64::from_le_bytes(bytes[16..24].try_into().unwrap());
+    // Checked: a damaged length near 2^64 must not wrap around into a small one.
+    let json_end = (json_len as usize)
+        .checked_add(HEADER)
+        .filter(|e| *e <= bytes.len() && json_len <= usize::MAX as u64)
+        .ok_or_else(|| {
+            format!(
+                "truncated: metadata of {json_len} bytes after the {HEADER}-byte header, the                  file has {}",
+                bytes.len()
+            )
+        })?;
+    let json_len = json_end - HEADER;
     let meta: ModelMeta = serde_json::from_slice(&bytes[HEADER..HEADER + json_len])
         .map_err(|e| format!("metadata: {e}"))?;
     if meta.format_version != MODEL_FORMAT_VERSION {
@@ -77,7 +81,17 @@ pub fn from_bytes(bytes: &[u8]) -> std::result::Result<GmmModel, String> {
     }
     let payload = &bytes[HEADER + json_len..];
     let each = std::mem::size_of::<StoredComponent>();
-    let want = meta.stored_nodes() * meta.components * each;
+    let want = meta
+        .stored_nodes()
+        .checked_mul(meta.components)
+        .and_then(|n| n.checked_mul(each))
+        .ok_or_else(|| {
+            format!(
+                "metadata: {} nodes x {} components is larger than any file",
+                meta.stored_nodes(),
+                meta.components
+            )
+        })?;
     if payload.len() != want {
         return Err(format!(
             "{}: the metadata describes {} nodes x {} components = {want} bytes of components, the file holds {}",

@@ -269,6 +269,12 @@ impl Prepared {
         }
     }
 
+    /// The Gaussian's mass in the domain's range of u (or t) before truncation (1 where
+    /// nothing is truncated).
+    pub fn domain_mass(&self) -> f64 {
+        self.cdf_hi - self.cdf_lo
+    }
+
     /// Density in domain coordinates at `x` (normalised over the domain for `CosTheta`).
     #[inline]
     pub fn density(&self, x: [f64; 2]) -> f64 {

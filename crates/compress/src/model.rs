@@ -365,7 +365,17 @@ impl GmmModel {
                 if !g.is_valid() || c.a.iter().any(|a| !(a.is_finite() && *a >= 0.0)) {
                     return Err(format!("node {n}, component {i}: invalid values {c:?}"));
                 }
-                prepared.push(Prepared::new(&g, meta.param));
+                let p = Prepared::new(&g, meta.param);
+                // A lobe with no mass in the domain cannot come from a fit, and its truncation
+                // normaliser would make every value infinite.
+                if p.domain_mass() < 1e-12 {
+                    return Err(format!(
+                        "node {n}, component {i}: its mean {:?} lies outside the domain (mass                          {:.1e} inside it)",
+                        c.mean,
+                        p.domain_mass()
+                    ));
+                }
+                prepared.push(p);
                 for ch in 0..3 {
                     alb[ch] += c.a[ch] as f64;
                 }

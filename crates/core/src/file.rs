@@ -269,8 +269,21 @@ pub fn open_trailed(path: &Path, magic: &[u8; 8], what: &str) -> Result<Trailed>
     let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
     let bytes = &map[..];
     let header = npy::parse_header(bytes).map_err(|e| Error::bad_file(path, e))?;
-    let data_len = 4 * header.shape.iter().product::<usize>();
-    let data_end = header.data_offset + data_len;
+    let bad_shape = || {
+        Error::bad_file(
+            path,
+            format!("array shape {:?}: larger than any file", header.shape),
+        )
+    };
+    let data_len = header
+        .shape
+        .iter()
+        .try_fold(4usize, |a, &d| a.checked_mul(d))
+        .ok_or_else(bad_shape)?;
+    let data_end = header
+        .data_offset
+        .checked_add(data_len)
+        .ok_or_else(bad_shape)?;
     let bad = |m: String| Error::bad_file(path, m);
     if len < data_end {
         return Err(bad(format!(
@@ -292,14 +305,20 @@ pub fn open_trailed(path: &Path, magic: &[u8; 8], what: &str) -> Result<Trailed>
              {FORMAT_VERSION}; a newer filum may read it)"
         )));
     }
-    let json_len = u64::from_le_bytes(foot[8..16].try_into().unwrap()) as usize;
-    if data_end + json_len + FOOTER_LEN != len {
+    let json_len = u64::from_le_bytes(foot[8..16].try_into().unwrap());
+    // Checked: a damaged length near 2^64 must not wrap around to the file's size.
+    let total = usize::try_from(json_len)
+        .ok()
+        .and_then(|j| data_end.checked_add(j))
+        .and_then(|x| x.checked_add(FOOTER_LEN));
+    if total != Some(len) {
         return Err(bad(format!(
-            "size mismatch: header, data ({data_len} bytes), metadata ({json_len} bytes) and footer \
-             add up to {} bytes, the file has {len}",
-            data_end + json_len + FOOTER_LEN
+            "size mismatch: header, data ({data_len} bytes), metadata ({json_len} bytes) and \
+             footer add up to {} bytes, the file has {len}",
+            total.map_or_else(|| "more than 2^64".to_string(), |t| t.to_string())
         )));
     }
+    let json_len = json_len as usize;
     if !header.data_offset.is_multiple_of(4) {
         return Err(bad("array data is not 4-byte aligned".into()));
     }
