@@ -73,7 +73,7 @@ impl ShProjector {
         let (nt, np) = (grid.n_theta, grid.n_phi);
         if levels == 0 || levels > nt {
             return Err(Error::input(format!(
-                "--max-level {levels}: a {} degree grid supports 1 to {nt} levels",
+                "max_level = {levels}: a {} degree grid supports 1 to {nt} levels",
                 grid.res_deg()
             )));
         }

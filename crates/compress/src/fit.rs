@@ -8,6 +8,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 
+/// The most components a node may have.
+pub const MAX_COMPONENTS: usize = 64;
+
 /// Which symmetries of the table to exploit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -112,20 +115,20 @@ pub fn fit_table(
             table.channels()
         )));
     }
-    if opts.components == 0 || opts.components > 64 {
+    if opts.components == 0 || opts.components > MAX_COMPONENTS {
         return Err(Error::input(format!(
-            "--components {}: must be in 1..=64",
+            "components = {}: must be in 1..={MAX_COMPONENTS}",
             opts.components
         )));
     }
     let g = table.grid();
     let res_in = opts.incoming_res.unwrap_or(g.res_deg());
     let n_theta_nodes = filum_core::Grid::from_res_deg(res_in)
-        .map_err(|e| Error::input(format!("--incoming-res: {e}")))?
+        .map_err(|e| Error::input(format!("incoming_res = {res_in}: {e}")))?
         .n_theta;
     if n_theta_nodes > g.n_theta {
         return Err(Error::input(format!(
-            "--incoming-res {res_in}: finer than the table's {} degrees",
+            "incoming_res = {res_in}: finer than the table's {} degrees",
             g.res_deg()
         )));
     }

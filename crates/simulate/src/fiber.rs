@@ -568,7 +568,7 @@ impl Fiber {
         }
         if !(dos.is_finite() && dos >= 0.0) {
             return Err(Error::input(format!(
-                "--dos {dos}: the depth of shade is a concentration in % owf, >= 0"
+                "dos = {dos}: a depth of shade is a dye concentration in % owf, >= 0"
             )));
         }
         let mut sigma_a = o.sigma_a;
@@ -581,7 +581,7 @@ impl Fiber {
             }
             None if dos > 0.0 => {
                 return Err(Error::input(format!(
-                    "--dos {dos}: fiber {:?} has no [dye] section to dose",
+                    "dos = {dos}: fiber {:?} has no [dye] section to dose",
                     self.name
                 )))
             }
@@ -795,7 +795,7 @@ mod tests {
             .build(-1.0)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("--dos -1"), "{e}");
+        assert!(e.contains("dos = -1"), "{e}");
         let e = load("satin").unwrap_err().to_string();
         assert!(
             e.contains("unknown fiber \"satin\"") && e.contains("cotton"),

@@ -296,7 +296,7 @@ pub fn simulate_cells(
     let grid = setup.grid;
     if cells.start > cells.end || cells.end > grid.cells() {
         return Err(Error::input(format!(
-            "--cells {}..{}: the grid has incoming cells 0..{}",
+            "incoming cells {}..{}: the grid has incoming cells 0..{}",
             cells.start,
             cells.end,
             grid.cells()

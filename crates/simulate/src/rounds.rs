@@ -60,13 +60,13 @@ pub fn round_seed(seed: u64, r: u64) -> u64 {
 pub fn check_target(target: f64) -> Result<()> {
     if !(target.is_finite() && target > 0.0 && target < 1.0) {
         return Err(Error::input(format!(
-            "--target-noise {target}: need a split_half_nrmse in (0, 1) (0.05 is a converged \
+            "target_noise = {target}: need a split_half_nrmse in (0, 1) (0.05 is a converged \
              2-degree table)"
         )));
     }
     if target < MIN_TARGET {
         return Err(Error::input(format!(
-            "--target-noise {target}: below {MIN_TARGET}, which no run can reach (each factor \
+            "target_noise = {target}: below {MIN_TARGET}, which no run can reach (each factor \
              of 10 in noise costs 100 in paths) and f32 table values do not resolve"
         )));
     }
@@ -89,7 +89,7 @@ pub fn simulate_to_noise(
     if let Some(m) = max_seconds {
         if !(m.is_finite() && m > 0.0) {
             return Err(Error::input(format!(
-                "--max-seconds {m}: need a positive number of seconds"
+                "max_seconds = {m}: need a positive number of seconds"
             )));
         }
     }

@@ -75,7 +75,7 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
 fn bad_targets_are_refused_with_the_reason() {
     for t in [0.0, -0.1, f64::NAN, 1.5] {
         let e = check_target(t).unwrap_err().to_string();
-        assert!(e.contains("--target-noise") && e.contains("(0, 1)"), "{e}");
+        assert!(e.contains("target_noise = ") && e.contains("(0, 1)"), "{e}");
     }
     let e = check_target(1e-6).unwrap_err().to_string();
     assert!(e.contains("below"), "{e}");

@@ -119,9 +119,17 @@ fn fit_one(
         .incoming_res
         .map_or(g.n_theta, |r| (180.0 / r).round() as usize);
     let pb = progress::bar(nodes as u64, "fit", quiet);
-    let (model, report) = fit_table(table, &opts, &|n| pb.inc(n as u64)).map_err(|e| match e {
-        Error::Input(m) => Error::bad_file(path, m),
-        e => e,
+    let (model, report) = fit_table(table, &opts, &|n| pb.inc(n as u64)).map_err(|e| {
+        match super::flag_error(
+            e,
+            &[
+                ("incoming_res", "--incoming-res"),
+                ("components", "--components"),
+            ],
+        ) {
+            Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
+            e => e,
+        }
     })?;
     pb.finish_and_clear();
     let bytes = match out {
@@ -170,6 +178,14 @@ pub fn run(a: Args) -> Result<()> {
         outs.push(("--plot", p));
     }
     super::refuse_clobber(&[&a.table], &outs)?;
+    for &k in &a.components {
+        if k == 0 || k > filum_compress::fit::MAX_COMPONENTS {
+            return Err(Error::input(format!(
+                "--components {k}: must be in 1..={}",
+                filum_compress::fit::MAX_COMPONENTS
+            )));
+        }
+    }
     let table = file::open_table_checked(&a.table)?;
     let quiet = a.quiet || a.json;
     if !a.sweep {

@@ -30,10 +30,12 @@ pub struct Args {
 pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<serde_json::Value> {
     let t = file::open_table_checked(path)?;
     let pb = progress::bar(t.grid().n_theta as u64, "sh", quiet);
-    let a = analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(|e| match e {
-        Error::Input(m) => Error::bad_file(path, m),
-        e => e,
-    })?;
+    let a = analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(
+        |e| match super::flag_error(e, &[("max_level", "--max-level")]) {
+            Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
+            e => e,
+        },
+    )?;
     pb.finish_and_clear();
     let mut v = serde_json::to_value(&a).expect("analysis serialises");
     v["file"] = serde_json::json!(path);

@@ -169,7 +169,9 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     if a.recolourable {
         return simulate_recolourable(a, &fib);
     }
-    let (cs, optics) = fib.build(a.dos)?;
+    let (cs, optics) = fib
+        .build(a.dos)
+        .map_err(|e| super::flag_error(e, &[("dos", "--dos")]))?;
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     if a.samples < 2 {
         return Err(Error::input(format!(
@@ -213,7 +215,15 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     let partial = cells.len() != grid.cells();
     let estimator = a.estimator.estimator();
     if let Some(t) = a.target_noise {
-        filum_simulate::rounds::check_target(t)?;
+        filum_simulate::rounds::check_target(t)
+            .map_err(|e| super::flag_error(e, &[("target_noise", "--target-noise")]))?;
+        if let Some(m) = a.max_seconds {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(Error::input(format!(
+                    "--max-seconds {m}: need a positive number of seconds"
+                )));
+            }
+        }
     }
     let symmetry = match a.symmetry {
         SymmetryArg::None => FiberSymmetry::none(),
