@@ -65,6 +65,8 @@ enum Command {
     Dos(commands::dos::Cmd),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
+    /// One static HTML page (no server, no network) from what `filum demo` wrote.
+    Report(commands::report::Args),
 }
 
 /// One handler for every command: the first SIGINT or SIGTERM asks the work to stop (long
@@ -118,6 +120,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => commands::compare::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Report(a) => commands::report::run(a),
         Command::Render(a) => commands::render::run_cmd(a),
         Command::Scenes(a) => commands::scenes::run(a),
         Command::Dos(a) => commands::dos::run(a),

@@ -263,6 +263,116 @@ fn demo_runs_and_writes_its_folder() {
         assert!(v[f]["check"]["albedo"]["mean"].is_f64());
         assert_eq!(v[f]["slices"].as_array().unwrap().len(), 3);
     }
+    // The report: every picture and link it names is beside it, nothing points outside.
+    let r = &v["report"];
+    assert_eq!(r["demo_found"], true);
+    assert_eq!(r["missing_images"].as_array().unwrap().len(), 0, "{r}");
+    let report = out.join("report");
+    let html = std::fs::read_to_string(report.join("index.html")).unwrap();
+    let refs = page_references(&html);
+    assert!(refs.len() >= 12, "{refs:?}");
+    for target in &refs {
+        assert!(!target.contains("://"), "an external reference {target}");
+        assert!(report.join(target).is_file(), "{target} missing");
+    }
+    for section in [
+        "1. Simulate",
+        "3. Analyse",
+        "4. Compress",
+        "5. Recolour",
+        "6. Render",
+    ] {
+        assert!(html.contains(section), "no section {section}");
+    }
+    // Every simulated preset is in its table.
+    for (name, _) in filum_simulate::fiber::PRESETS {
+        assert!(html.contains(&format!("<td>{name}</td>")), "{name} missing");
+    }
+    // The page in a browser: it loads with no console message, and a screenshot is taken.
+    match chromium() {
+        Some(browser) => {
+            let shot = dir.path().join("report.png");
+            let out = std::process::Command::new(browser)
+                .args([
+                    "--headless",
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--enable-logging=stderr",
+                    "--v=0",
+                    "--window-size=1200,1800",
+                ])
+                .arg(format!("--screenshot={}", shot.display()))
+                .arg(format!("file://{}", report.join("index.html").display()))
+                .output()
+                .unwrap();
+            let log = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "chromium failed: {log}");
+            assert!(!log.contains("CONSOLE"), "console messages: {log}");
+            assert!(std::fs::metadata(&shot).unwrap().len() > 10_000);
+            if let Ok(keep) = std::env::var("FILUM_REPORT_SCREENSHOT") {
+                std::fs::copy(&shot, keep).unwrap();
+            }
+        }
+        None => eprintln!(
+            "no Chromium here: the report's browser check is skipped (.ci/run installs it)"
+        ),
+    }
+}
+
+/// A Chromium on the PATH, if there is one.
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .flat_map(|name| std::env::split_paths(&path).map(move |d| d.join(name)))
+        .find(|p| p.is_file())
+}
+
+/// The `src` and `href` targets of a page.
+fn page_references(html: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for attr in ["src=\"", "href=\""] {
+        let mut rest = html;
+        while let Some(i) = rest.find(attr) {
+            rest = &rest[i + attr.len()..];
+            let j = rest.find('"').unwrap();
+            out.push(rest[..j].to_string());
+            rest = &rest[j..];
+        }
+    }
+    out
+}
+
+#[test]
+fn a_report_of_a_folder_without_a_demo_says_what_to_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let from = dir.path().join("empty");
+    std::fs::create_dir(&from).unwrap();
+    let out = dir.path().join("report");
+    let v = json(&filum(&[
+        "report",
+        "--from",
+        from.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["demo_found"], false);
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("has not run yet") && html.contains("filum demo --out"));
+    assert_eq!(html.matches("has not run yet").count(), 7, "{html}");
+    // Not a folder: refused with the reason.
+    let f = dir.path().join("file");
+    std::fs::write(&f, b"x").unwrap();
+    let out2 = filum(&[
+        "report",
+        "--from",
+        f.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(out2.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out2.stderr).contains("not a folder"));
 }
 
 #[test]

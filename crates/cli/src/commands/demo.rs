@@ -275,14 +275,28 @@ pub fn run(a: Args) -> Result<()> {
     report.insert("recolour".into(), recolour_study(&a)?);
     report.insert("render".into(), render_cloth(&a, render_size)?);
     let seconds = start.elapsed().as_secs_f64();
+    report.insert("seconds".into(), serde_json::json!(seconds));
+    report.insert("out".into(), serde_json::json!(a.out));
+    // The figures beside the files, then the page that shows them.
+    let report = serde_json::Value::Object(report);
+    let text = serde_json::to_vec_pretty(&report).expect("JSON serialises");
+    filum_core::file::atomic_write(&a.out.join(super::report::DEMO_JSON), |w| {
+        std::io::Write::write_all(w, &text)
+    })?;
+    let page = super::report::report(&super::report::Args {
+        from: a.out.clone(),
+        output: a.out.join("report"),
+        json: true,
+    })?;
     if a.json {
-        report.insert("seconds".into(), serde_json::json!(seconds));
-        report.insert("out".into(), serde_json::json!(a.out));
-        print_json(&serde_json::Value::Object(report));
+        let mut report = report;
+        report["report"] = page;
+        print_json(&report);
     } else {
         println!(
-            "demo finished in {seconds:.1} s; everything is in {}",
-            a.out.display()
+            "demo finished in {seconds:.1} s; everything is in {}; the report: {}",
+            a.out.display(),
+            page["index"].as_str().unwrap_or("")
         );
     }
     Ok(())

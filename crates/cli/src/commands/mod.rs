@@ -12,6 +12,7 @@ pub mod info;
 pub mod merge;
 pub mod render;
 pub mod render_compare;
+pub mod report;
 pub mod sample;
 pub mod scenes;
 pub mod sh;
