@@ -211,6 +211,23 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// Okabe & Ito's palette ("Color Universal Design", 2008): eight colours told apart with every
+/// common colour-vision deficiency; black is kept for reference lines.
+const OKABE_ITO: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(86, 180, 233),  // sky blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(240, 228, 66),  // yellow
+];
+
+/// The colour of curve `k`.
+fn series_colour(k: usize) -> RGBAColor {
+    OKABE_ITO[k % OKABE_ITO.len()].to_rgba()
+}
+
 /// A line plot of several curves, log y (and optionally log x), with dashed horizontal lines.
 ///
 /// Log axes are drawn as linear axes over `log10` of the values, labelled with the values
@@ -304,7 +321,7 @@ pub fn log_curves(
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
         }
         for (k, (s, p)) in series.iter().zip(&pts).enumerate() {
-            let color = Palette99::pick(k).to_rgba();
+            let color = series_colour(k);
             chart
                 .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
                 .map_err(draw_err)?
@@ -312,9 +329,19 @@ pub fn log_curves(
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                 });
-            chart
-                .draw_series(p.iter().map(|&q| Circle::new(q, 3, color.filled())))
-                .map_err(draw_err)?;
+            // The marker's shape changes with the series too, for readers who cannot tell
+            // the colours apart and for prints in grey.
+            match (k / OKABE_ITO.len() + k) % 3 {
+                0 => chart
+                    .draw_series(p.iter().map(|&q| Circle::new(q, 3, color.filled())))
+                    .map_err(draw_err)?,
+                1 => chart
+                    .draw_series(p.iter().map(|&q| TriangleMarker::new(q, 4, color.filled())))
+                    .map_err(draw_err)?,
+                _ => chart
+                    .draw_series(p.iter().map(|&q| Cross::new(q, 4, color.stroke_width(2))))
+                    .map_err(draw_err)?,
+            };
         }
         chart
             .configure_series_labels()

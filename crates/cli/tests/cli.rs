@@ -239,12 +239,7 @@ fn demo_runs_and_writes_its_folder() {
         "demo",
         "--out",
         out.to_str().unwrap(),
-        "--res",
-        "10",
-        "--render-spp",
-        "1",
-        "--render-size",
-        "40x30",
+        "--quick",
         "--json",
     ]));
     // The cloth render: an image of the asked size, shaded by the simulated cotton's mixture.

@@ -36,6 +36,10 @@ pub struct Args {
     /// Size of the cloth render, WIDTHxHEIGHT.
     #[arg(long, default_value = "240x180")]
     pub render_size: String,
+    /// The quickest run that still shows every step (what the test suite runs): 10-degree
+    /// tables, a 40x30 render at 1 spp.
+    #[arg(long, conflicts_with_all = ["res", "render_spp", "render_size"])]
+    pub quick: bool,
 }
 
 struct Fiber {
@@ -67,7 +71,12 @@ const FIBERS: [Fiber; 2] = [
 ];
 
 /// Runs `filum demo`.
-pub fn run(a: Args) -> Result<()> {
+pub fn run(mut a: Args) -> Result<()> {
+    if a.quick {
+        a.res = 10.0;
+        a.render_spp = 1;
+        a.render_size = "40x30".into();
+    }
     // Every argument before any work.
     filum_core::Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     let render_size = super::render::parse_size(&a.render_size)?;
