@@ -1,8 +1,8 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder.
 //!
 //! It simulates every built-in fiber preset with the virtual goniometer (10-degree tables,
-//! their energy balance, noise and symmetry checks), then tabulates two analytic reference
-//! fibers (a clear, untilted one and a dyed one with
+//! 2-degree ones with `--full`; their energy balance, noise and symmetry checks), then
+//! tabulates two analytic reference fibers (a clear, untilted one and a dyed one with
 //! tilted scales), prints their info and checks, writes slice pictures, plots how many SH
 //! levels each needs, and compresses each into Gaussian mixtures with their error and a
 //! comparison picture; then it studies depths of shade on polyester (a correlated sweep, an
@@ -40,6 +40,22 @@ pub struct Args {
     /// tables, a 40x30 render at 1 spp.
     #[arg(long, conflicts_with_all = ["res", "render_spp", "render_size"])]
     pub quick: bool,
+    /// Everything at 2 degrees, for those who have the time and the disk (the presets'
+    /// simulations with their symmetries, 3.1 GB a table, about 30 GB in all), and a 480x360
+    /// render at 64 spp.
+    #[arg(long, conflicts_with_all = ["quick", "res", "render_spp", "render_size"])]
+    pub full: bool,
+}
+
+impl Args {
+    /// The resolution of the presets' simulations.
+    fn sim_res(&self) -> f64 {
+        if self.full {
+            2.0
+        } else {
+            10.0
+        }
+    }
 }
 
 struct Fiber {
@@ -77,6 +93,11 @@ pub fn run(mut a: Args) -> Result<()> {
         a.render_spp = 1;
         a.render_size = "40x30".into();
     }
+    if a.full {
+        a.res = 2.0;
+        a.render_spp = 64;
+        a.render_size = "480x360".into();
+    }
     // Every argument before any work.
     filum_core::Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     let render_size = super::render::parse_size(&a.render_size)?;
@@ -97,19 +118,27 @@ pub fn run(mut a: Args) -> Result<()> {
     // Simulate: every preset through the virtual goniometer, checked.
     let mut simulated = serde_json::Map::new();
     if !a.json {
-        println!("== virtual goniometer: every preset at 10 degrees, 1000 paths per cell ==");
+        println!(
+            "== virtual goniometer: every preset at {} degrees, 1000 paths per cell ==",
+            a.sim_res()
+        );
     }
     for (name, _) in filum_simulate::fiber::PRESETS {
-        let out = a.out.join(format!("{name}_sim10.filum"));
+        let out = a.out.join(format!("{name}_sim.filum"));
         let sargs = super::simulate::Args {
             fiber: name.to_string(),
             dos: if *name == "cotton" { 1.0 } else { 0.0 },
-            res: 10.0,
+            res: a.sim_res(),
             samples: 1000,
             seed: 1,
             cells: None,
             shard: None,
-            symmetry: super::simulate::SymmetryArg::None,
+            // At 2 degrees the symmetries save 4x (cotton) to 180x (a round fiber).
+            symmetry: if a.full {
+                super::simulate::SymmetryArg::Auto
+            } else {
+                super::simulate::SymmetryArg::None
+            },
             estimator: super::simulate::EstimatorArg::Bin,
             target_noise: None,
             max_seconds: None,
@@ -412,8 +441,8 @@ fn fit8(
 /// Render: the simulated cotton's mixture on the built-in cotton patch.
 fn render_cloth(a: &Args, size: (usize, usize)) -> Result<serde_json::Value> {
     use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
-    let model_path = a.out.join("cotton_sim10.gmm");
-    let (_, _, fit, model_bytes) = fit8(&a.out.join("cotton_sim10.filum"), &model_path)?;
+    let model_path = a.out.join("cotton_sim.gmm");
+    let (_, _, fit, model_bytes) = fit8(&a.out.join("cotton_sim.filum"), &model_path)?;
     let (file, src) = SceneFile::load("cotton-patch")?;
     let scene = Scene::build(
         &file,

@@ -212,12 +212,19 @@ pub fn report(a: &Args) -> Result<Value> {
     }
 
     // 1. Simulate.
+    let sim_res = d["simulated"]
+        .as_object()
+        .and_then(|m| m.values().next())
+        .and_then(|v| v["simulate"]["res_deg"].as_f64())
+        .unwrap_or(10.0);
     p.section(
         "1. Simulate: the virtual goniometer on every preset",
-        "Monte Carlo light transport through each preset's explicit cross-section at 10 \
-         degrees, 1000 paths per incoming cell. Albedo + microfacet loss + lost energy is 1 \
-         for a clear fiber (energy conservation); reciprocity and mirror are within the \
-         table's own noise (split-half nrmse).",
+        &format!(
+            "Monte Carlo light transport through each preset's explicit cross-section at \
+             {sim_res} degrees, 1000 paths per incoming cell. Albedo + microfacet loss + lost \
+             energy is 1 for a clear fiber (energy conservation); reciprocity and mirror are \
+             within the table's own noise (split-half nrmse)."
+        ),
     );
     match d["simulated"].as_object() {
         Some(sims) => {
@@ -254,8 +261,8 @@ pub fn report(a: &Args) -> Result<Value> {
             );
             let _ = write!(
                 p.html,
-                "<p><code>filum simulate --fiber NAME --dos X --res 10 --samples 1000 -o \
-                 NAME_sim10.filum --json</code>, then <code>filum check NAME_sim10.filum \
+                "<p><code>filum simulate --fiber NAME --dos X --res {sim_res} --samples 1000 -o \
+                 NAME_sim.filum --json</code>, then <code>filum check NAME_sim.filum \
                  --json</code>.</p>"
             );
         }
@@ -445,7 +452,7 @@ pub fn report(a: &Args) -> Result<Value> {
         p.figure(
             &r["image"],
             &caption,
-            "filum render --scene cotton-patch --bcsdf cotton_sim10.gmm -o cotton_patch.png",
+            "filum render --scene cotton-patch --bcsdf cotton_sim.gmm -o cotton_patch.png",
         )?;
     }
 
