@@ -173,14 +173,15 @@ fn run_sim(f: &fiber::Fiber, grid: Grid, samples: u64, threads: usize) -> Result
     run_optics(&cs, &optics, grid, samples, threads)
 }
 
-fn run_optics(
-    cs: &filum_simulate::cross_section::CrossSection,
-    optics: &filum_simulate::transport::Optics,
+/// The benchmarks' setup: seed 1, no symmetry, an RGB table.
+fn bench_setup<'a>(
+    cs: &'a filum_simulate::cross_section::CrossSection,
+    optics: &'a filum_simulate::transport::Optics,
     grid: Grid,
     samples: u64,
-    threads: usize,
-) -> Result<(f64, f64)> {
-    let setup = Setup {
+    estimator: filum_simulate::goniometer::Estimator,
+) -> Setup<'a> {
+    Setup {
         cs,
         optics,
         grid,
@@ -188,8 +189,24 @@ fn run_optics(
         seed: 1,
         symmetry: FiberSymmetry::none(),
         record: filum_simulate::goniometer::Record::Rgb,
-        estimator: filum_simulate::goniometer::Estimator::Bin,
-    };
+        estimator,
+    }
+}
+
+fn run_optics(
+    cs: &filum_simulate::cross_section::CrossSection,
+    optics: &filum_simulate::transport::Optics,
+    grid: Grid,
+    samples: u64,
+    threads: usize,
+) -> Result<(f64, f64)> {
+    let setup = bench_setup(
+        cs,
+        optics,
+        grid,
+        samples,
+        filum_simulate::goniometer::Estimator::Bin,
+    );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -209,16 +226,7 @@ fn cells_noise(
     cells: &[usize],
     estimator: filum_simulate::goniometer::Estimator,
 ) -> Result<(f64, f64)> {
-    let setup = Setup {
-        cs,
-        optics,
-        grid,
-        samples,
-        seed: 1,
-        symmetry: FiberSymmetry::none(),
-        record: filum_simulate::goniometer::Record::Rgb,
-        estimator,
-    };
+    let setup = bench_setup(cs, optics, grid, samples, estimator);
     let mut sums: Option<filum_simulate::goniometer::PartSums> = None;
     for &k in cells {
         let p = simulate_cells(
