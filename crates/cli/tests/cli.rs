@@ -531,3 +531,150 @@ fn fit_compare_export_and_models_everywhere() {
     expect_input_error(&filum(&["fit", ts, "-k", "4"]), "--output");
     expect_input_error(&filum(&["compare", ts, bad.to_str().unwrap()]), "truncated");
 }
+
+fn write_f64(path: &Path, shape: &[usize], v: &[f64]) {
+    let mut b = Vec::new();
+    filum_core::npy::write_f64(&mut b, shape, v).unwrap();
+    std::fs::write(path, b).unwrap();
+}
+
+fn read_f64(path: &Path) -> (Vec<usize>, Vec<f64>) {
+    filum_core::npy::read_f64(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn eval_sample_and_albedo_at_given_directions_agree_with_each_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = tabulate(dir.path(), "t", &["--sigma-a", "0.2,0.5,1"]);
+    let t = t.to_str().unwrap();
+    let p = |n: &str| dir.path().join(n);
+    let n = 4000;
+    let wi = filum_core::Dir::from_degrees(55.0, 30.0).to_vec();
+    // Row k: wi fixed, u on a scrambled lattice.
+    let mut rows = Vec::new();
+    for k in 0..n {
+        let u = [
+            (k as f64 + 0.5) / n as f64,
+            ((k * 1597) % n) as f64 / n as f64,
+            ((k * 2897) % n) as f64 / n as f64,
+        ];
+        rows.extend_from_slice(&[wi.x, wi.y, wi.z, u[0], u[1], u[2]]);
+    }
+    write_f64(&p("u.npy"), &[n, 6], &rows);
+    let (i, o) = (p("u.npy"), p("s.npy"));
+    let v = json(&filum(&[
+        "eval",
+        t,
+        i.to_str().unwrap(),
+        "--query",
+        "sample",
+        "-o",
+        o.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["rows"], n);
+    assert_eq!(v["columns"].as_array().unwrap().len(), 7);
+    let (shape, s) = read_f64(&o);
+    assert_eq!(shape, [n, 7]);
+    // Evaluate at the sampled directions: weight = f / pdf and the pdfs agree exactly.
+    let mut pairs = Vec::new();
+    for r in s.chunks(7) {
+        pairs.extend_from_slice(&[wi.x, wi.y, wi.z, r[0], r[1], r[2]]);
+    }
+    write_f64(&p("pairs.npy"), &[n, 6], &pairs);
+    let e = p("e.npy");
+    json(&filum(&[
+        "eval",
+        t,
+        p("pairs.npy").to_str().unwrap(),
+        "-o",
+        e.to_str().unwrap(),
+        "--json",
+    ]));
+    let (_, f) = read_f64(&e);
+    let mut mean = [0.0; 3];
+    for (r, fp) in s.chunks(7).zip(f.chunks(4)) {
+        assert_eq!(r[6], fp[3], "pdf of a sample = pdf at its direction");
+        for c in 0..3 {
+            let w = (fp[c] as f32 / fp[3] as f32) as f64;
+            assert!(
+                (r[3 + c] - w).abs() <= 1e-6 * w,
+                "weight {} vs f/pdf {w}",
+                r[3 + c]
+            );
+            mean[c] += r[3 + c] / n as f64;
+        }
+    }
+    write_f64(&p("wi.npy"), &[1, 3], &[wi.x, wi.y, wi.z]);
+    let a = p("a.npy");
+    json(&filum(&[
+        "eval",
+        t,
+        p("wi.npy").to_str().unwrap(),
+        "--query",
+        "albedo",
+        "-o",
+        a.to_str().unwrap(),
+        "--json",
+    ]));
+    let (_, albedo) = read_f64(&a);
+    for c in 0..3 {
+        assert!(
+            (mean[c] - albedo[c]).abs() < 0.02 * albedo[c],
+            "channel {c}: mean weight {} vs albedo {}",
+            mean[c],
+            albedo[c]
+        );
+    }
+    // Bad input names the file, the row or the shape.
+    expect_input_error(
+        &filum(&[
+            "eval",
+            t,
+            p("wi.npy").to_str().unwrap(),
+            "-o",
+            p("x.npy").to_str().unwrap(),
+        ]),
+        "this query reads N x 6 rows",
+    );
+    write_f64(&p("bad.npy"), &[1, 6], &[0.0, 0.0, 2.0, 0.0, 0.0, 1.0]);
+    expect_input_error(
+        &filum(&[
+            "eval",
+            t,
+            p("bad.npy").to_str().unwrap(),
+            "-o",
+            p("x.npy").to_str().unwrap(),
+        ]),
+        "wi[0] = (0, 0, 2): not a unit vector",
+    );
+    assert!(!p("x.npy").exists());
+}
+
+#[test]
+fn the_library_runs_a_command_in_process_with_the_binarys_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = tabulate(dir.path(), "t", &[]);
+    let t = t.to_str().unwrap();
+    let from_binary = json(&filum(&["check", t, "--json"]));
+    let in_process = filum_cli::run_json(&["check", t]).unwrap();
+    assert_eq!(in_process, from_binary);
+    match filum_cli::run_json(&["check", t, "--no-such-flag"]) {
+        Err(filum_cli::RunError::Usage { message, kind }) => {
+            assert_eq!(kind, clap::error::ErrorKind::UnknownArgument);
+            assert!(message.contains("--no-such-flag"), "{message}");
+            assert!(!message.contains("Usage:"), "{message}");
+        }
+        r => panic!("an unknown flag is a usage error: {r:?}"),
+    }
+    match filum_cli::run_json(&["check", "/nonexistent.filum"]) {
+        Err(filum_cli::RunError::Failed(e)) => assert_eq!(e.exit_code(), 2),
+        r => panic!("a missing file fails the command: {r:?}"),
+    }
+    assert!(filum_cli::help(&["dos", "study"])
+        .unwrap()
+        .contains("Usage"));
+    assert!(filum_cli::subcommands(&[])
+        .unwrap()
+        .contains(&"eval".to_string()));
+}

@@ -19,6 +19,15 @@ pub fn request(sig: i32) {
     REQUESTED.store(true, Ordering::SeqCst);
 }
 
+/// Forgets any stop request and lets writes be refused again after one: for a host that
+/// handles an interrupt itself and then runs more work in the same process (the Python
+/// package raises `KeyboardInterrupt` and may be called again).
+pub fn clear() {
+    REQUESTED.store(false, Ordering::SeqCst);
+    SIGNAL.store(0, Ordering::SeqCst);
+    WRITE_AFTER.store(false, Ordering::SeqCst);
+}
+
 /// Whether a stop was asked for.
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::SeqCst)

@@ -10,6 +10,7 @@
 // Numerical code indexes several parallel arrays by the same loop variable.
 #![allow(clippy::needless_range_loop)]
 
+pub mod batch;
 pub mod bcsdf;
 pub mod check;
 pub mod color;

@@ -5,6 +5,7 @@ pub mod check;
 pub mod compare;
 pub mod demo;
 pub mod dos;
+pub mod eval;
 pub mod export;
 pub mod fibers;
 pub mod fit;

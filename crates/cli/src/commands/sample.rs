@@ -15,6 +15,16 @@ pub enum Sampler {
     Alias,
 }
 
+impl Sampler {
+    /// The library's name for it.
+    pub fn kind(self) -> SamplerKind {
+        match self {
+            Sampler::Cdf => SamplerKind::Cdf,
+            Sampler::Alias => SamplerKind::Alias,
+        }
+    }
+}
+
 /// Arguments of `filum sample`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -50,11 +60,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.n == 0 {
         return Err(Error::input("-n 0: ask for at least one sample"));
     }
-    let kind = match a.sampler {
-        Sampler::Cdf => SamplerKind::Cdf,
-        Sampler::Alias => SamplerKind::Alias,
-    };
-    let loaded = filum_render::bcsdf_file::open(&a.file, kind)?;
+    let loaded = filum_render::bcsdf_file::open(&a.file, a.sampler.kind())?;
     let b = loaded.bcsdf();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
     super::check_memory(

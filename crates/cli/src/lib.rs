@@ -1,0 +1,187 @@
+//! The filum command line as a library: the argument grammar ([`Cli`]), one handler per
+//! subcommand, and [`run_json`], which runs a command in-process and returns the JSON report it
+//! would print with `--json`. The `filum` binary and the Python package (`crates/python`) are
+//! both thin layers over this crate, so a command's options, checks, messages and report are
+//! the same wherever it is called from.
+
+/// `print!` and `println!` for the whole binary, through [`out::write`]: writing to a closed
+/// pipe or a full disk ends the process with one line on stderr instead of a panic.
+macro_rules! print {
+    ($($t:tt)*) => { $crate::out::write(format_args!($($t)*), false) };
+}
+macro_rules! println {
+    ($($t:tt)*) => { $crate::out::write(format_args!($($t)*), true) };
+}
+
+mod commands;
+mod out;
+mod plot;
+mod progress;
+
+use clap::{CommandFactory, Parser, Subcommand};
+
+/// Data-driven appearance of textile fibers: simulate, analyse, compress, recolour, render.
+#[derive(Parser)]
+#[command(name = "filum", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a fiber with the virtual goniometer into a table (or a shard of one).
+    Simulate(commands::simulate::Args),
+    /// Join the shards of one simulation into its table.
+    Merge(commands::merge::Args),
+    /// List the built-in fibers, print one as TOML, or check a description file.
+    Fibers(commands::fibers::Args),
+    /// Tabulate an analytic fiber model into a table file.
+    Tabulate(commands::tabulate::Args),
+    /// Describe a table: shape, resolution, metadata, bytes, albedo statistics.
+    Info(commands::info::Args),
+    /// Physical checks of a table: albedo, white furnace, reciprocity, z-mirror, bad values.
+    Check(commands::check::Args),
+    /// Picture one outgoing slice (theta_o by phi_o) as a false-colour heat map.
+    Slice(commands::slice::Args),
+    /// Fit Gaussian mixtures to a table (the compact model); --sweep for rate-distortion.
+    Fit(commands::fit::Args),
+    /// Errors of a model or table against a reference table, with comparison pictures.
+    Compare(commands::compare::Args),
+    /// Write a model file as readable JSON.
+    Export(commands::export::Args),
+    /// Spherical-harmonic spectra: error against SH levels for one or more tables.
+    Sh(commands::sh::Args),
+    /// Evaluate, sample or integrate a BCSDF at directions given in an .npy array.
+    Eval(commands::eval::Args),
+    /// Importance-sample outgoing directions for one incoming direction into an .npy file.
+    Sample(commands::sample::Args),
+    /// Measure speed (paths per second, noise against time) side by side in one run.
+    Bench(commands::bench::Args),
+    /// Path-trace a cloth scene shaded by a table, a mixture model or the analytic fiber.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Render(commands::render::Cmd),
+    /// List the built-in scenes, print one as TOML, or check a scene file.
+    Scenes(commands::scenes::Args),
+    /// New depths of shade: sweeps, interpolation, the error study, recolouring a record.
+    Dos(commands::dos::Cmd),
+    /// Run the pipeline on the built-in fibers and write its results into a folder.
+    Demo(commands::demo::Args),
+    /// One static HTML page (no server, no network) from what `filum demo` wrote.
+    Report(commands::report::Args),
+}
+
+impl Cli {
+    /// Runs the parsed command (what the binary does after parsing).
+    pub fn run(self) -> filum_core::Result<()> {
+        match self.command {
+            Command::Simulate(a) => commands::simulate::run(a),
+            Command::Merge(a) => commands::merge::run(a),
+            Command::Fibers(a) => commands::fibers::run(a),
+            Command::Tabulate(a) => commands::tabulate::run(a),
+            Command::Info(a) => commands::info::run(a),
+            Command::Check(a) => commands::check::run(a),
+            Command::Slice(a) => commands::slice::run(a),
+            Command::Sample(a) => commands::sample::run(a),
+            Command::Eval(a) => commands::eval::run(a),
+            Command::Sh(a) => commands::sh::run(a),
+            Command::Fit(a) => commands::fit::run(a),
+            Command::Compare(a) => commands::compare::run(a),
+            Command::Export(a) => commands::export::run(a),
+            Command::Demo(a) => commands::demo::run(a),
+            Command::Report(a) => commands::report::run(a),
+            Command::Render(a) => commands::render::run_cmd(a),
+            Command::Scenes(a) => commands::scenes::run(a),
+            Command::Dos(a) => commands::dos::run(a),
+            Command::Bench(a) => commands::bench::run(a),
+        }
+    }
+}
+
+/// Why [`run_json`] returned no report.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The arguments do not parse (an unknown option, a missing or malformed value): clap's
+    /// message, with its kind so that a binding can tell an unknown option from a bad value.
+    #[error("{message}")]
+    Usage {
+        /// clap's message, without its usage footer.
+        message: String,
+        /// What kind of mistake it is.
+        kind: clap::error::ErrorKind,
+    },
+    /// The command ran and failed: the same error the binary prints.
+    #[error(transparent)]
+    Failed(#[from] filum_core::Error),
+    /// The command succeeded but printed no JSON report (it has no `--json`), or printed
+    /// something that is not one JSON object.
+    #[error("{0}")]
+    NoReport(String),
+}
+
+/// Runs `filum ARGS... --json` in this process and returns its report: what the binary prints
+/// on stdout, parsed. `args` leave out the program name (`["check", "t.filum"]`); `--json` is
+/// added when missing. Progress still goes to stderr. The command's own stdout is captured on
+/// this thread only, so callers on other threads may run commands at the same time.
+pub fn run_json<S: AsRef<str>>(args: &[S]) -> Result<serde_json::Value, RunError> {
+    let mut argv: Vec<String> = std::iter::once("filum".to_string())
+        .chain(args.iter().map(|a| a.as_ref().to_string()))
+        .collect();
+    if !argv.iter().any(|a| a == "--json") {
+        argv.push("--json".to_string());
+    }
+    let cli = Cli::try_parse_from(&argv).map_err(|e| RunError::Usage {
+        message: usage_message(&e),
+        kind: e.kind(),
+    })?;
+    let (result, text) = out::capture(|| cli.run());
+    result?;
+    serde_json::from_str(&text).map_err(|e| {
+        RunError::NoReport(format!(
+            "`filum {}` printed no JSON report ({e})",
+            args.first().map(|a| a.as_ref()).unwrap_or("")
+        ))
+    })
+}
+
+/// clap's message on one line, without "Usage:" and the help hint that only a shell user can
+/// follow.
+fn usage_message(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let first = text
+        .lines()
+        .take_while(|l| !l.trim_start().starts_with("Usage:"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ");
+    first.trim_start_matches("error: ").to_string()
+}
+
+/// The long help of a subcommand (`["dos", "study"]` for a nested one), as `filum CMD --help`
+/// prints it; `None` for an unknown name.
+pub fn help(path: &[&str]) -> Option<String> {
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut c = &mut cmd;
+    for name in path {
+        c = c.find_subcommand_mut(name)?;
+    }
+    Some(c.render_long_help().to_string())
+}
+
+/// The names of the subcommands under `path` (`[]` for the top level).
+pub fn subcommands(path: &[&str]) -> Option<Vec<String>> {
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut c = &cmd;
+    for name in path {
+        c = c.find_subcommand(name)?;
+    }
+    Some(
+        c.get_subcommands()
+            .filter(|s| s.get_name() != "help")
+            .map(|s| s.get_name().to_string())
+            .collect(),
+    )
+}

@@ -1,0 +1,245 @@
+//! Batched queries of any [`Bcsdf`]: rows of Cartesian directions in, rows of numbers out, for
+//! callers outside Rust (`filum eval`, the Python package, a Mitsuba plugin) that hand over a
+//! million directions at once. Every caller goes through these functions, so a value is the
+//! same bit for bit whichever door it came through.
+//!
+//! Directions are unit vectors in the fiber frame (docs/conventions.md): the axis is +z, `wi`
+//! points towards the light, `wo` towards the viewer. Rows are independent, so the work is
+//! split over rayon's threads without changing any value.
+
+use crate::{Bcsdf, Dir, Error, Result, SampleError};
+use rayon::prelude::*;
+
+/// How far from 1 a direction's length may be: f32 inputs normalised in single precision are
+/// within 1e-7; anything further is a mistake (degrees passed as vectors, an unnormalised
+/// half-vector), not rounding.
+pub const UNIT_TOLERANCE: f64 = 1e-4;
+
+/// Rows smaller than this stay on one thread (a rayon task costs about a microsecond).
+const MIN_ROWS_PER_TASK: usize = 256;
+
+/// The direction of row `row` of the array named `what`, checked to be a finite unit vector.
+pub fn unit_dir(v: [f64; 3], what: &str, row: usize) -> Result<Dir> {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if !len.is_finite() || (len - 1.0).abs() > UNIT_TOLERANCE {
+        return Err(Error::input(format!(
+            "{what}[{row}] = ({}, {}, {}): not a unit vector (length {len}); directions are \
+             unit vectors in the fiber frame",
+            v[0], v[1], v[2]
+        )));
+    }
+    Ok(Dir::from_vec(glam::DVec3::from_array(v)))
+}
+
+fn dirs(rows: &[[f64; 3]], what: &str) -> Result<Vec<Dir>> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, v)| unit_dir(*v, what, i))
+        .collect()
+}
+
+fn same_length(a: usize, b: usize, what: &str) -> Result<()> {
+    if a != b {
+        return Err(Error::input(format!(
+            "{what}: {a} rows against {b}: give one row of each per query"
+        )));
+    }
+    Ok(())
+}
+
+fn rgb64(c: crate::Rgb) -> [f64; 3] {
+    c.0.map(f64::from)
+}
+
+/// `f(wi, wo)` per channel for every row.
+pub fn eval(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
+    same_length(wi.len(), wo.len(), "wi and wo")?;
+    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
+    Ok(wi
+        .par_iter()
+        .zip(wo.par_iter())
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|(&i, &o)| rgb64(b.eval(i, o)))
+        .collect())
+}
+
+/// The sampling density of `wo` given `wi` (1/sr) for every row.
+pub fn pdf(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<f64>> {
+    same_length(wi.len(), wo.len(), "wi and wo")?;
+    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
+    Ok(wi
+        .par_iter()
+        .zip(wo.par_iter())
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|(&i, &o)| b.pdf(i, o))
+        .collect())
+}
+
+/// `eval` and `pdf` together ([`Bcsdf::eval_pdf`]): f per channel, then the pdf.
+pub fn eval_pdf(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<[f64; 4]>> {
+    same_length(wi.len(), wo.len(), "wi and wo")?;
+    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
+    Ok(wi
+        .par_iter()
+        .zip(wo.par_iter())
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|(&i, &o)| {
+            let (f, p) = b.eval_pdf(i, o);
+            let f = rgb64(f);
+            [f[0], f[1], f[2], p]
+        })
+        .collect())
+}
+
+/// One sampled row: the outgoing direction, the weight `f / pdf` per channel, the pdf.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleRow {
+    /// The sampled direction (the zero vector where nothing is scattered).
+    pub wo: [f64; 3],
+    /// `f(wi, wo) / pdf` per channel (zero where nothing is scattered).
+    pub weight: [f64; 3],
+    /// The density of `wo` (zero where nothing is scattered).
+    pub pdf: f64,
+}
+
+/// Draws one outgoing direction per row from the uniform numbers `u` (each in [0, 1), used
+/// as [`Bcsdf::sample`] uses them). An incoming direction from which nothing is scattered
+/// gives a zero row, as a renderer treats an absorbed path; a representation that cannot
+/// sample is an error.
+pub fn sample(b: &dyn Bcsdf, wi: &[[f64; 3]], u: &[[f64; 3]]) -> Result<Vec<SampleRow>> {
+    same_length(wi.len(), u.len(), "wi and u")?;
+    if !b.flags().sampling {
+        // Ask once, so the message is the representation's own.
+        if let Err(e @ SampleError::Unsupported(_)) = b.sample(Dir::new(1.0, 0.0), [0.5; 3]) {
+            return Err(Error::input(e.to_string()));
+        }
+    }
+    if let Some((row, v)) = u
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.iter().all(|x| (0.0..1.0).contains(x)))
+    {
+        return Err(Error::input(format!(
+            "u[{row}] = ({}, {}, {}): uniform numbers must lie in [0, 1)",
+            v[0], v[1], v[2]
+        )));
+    }
+    let wi = dirs(wi, "wi")?;
+    wi.par_iter()
+        .zip(u.par_iter())
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|(&i, &u)| match b.sample(i, u) {
+            Ok(s) => Ok(SampleRow {
+                wo: s.wo.to_vec().to_array(),
+                weight: rgb64(s.weight),
+                pdf: s.pdf,
+            }),
+            Err(SampleError::NoEnergy) => Ok(SampleRow {
+                wo: [0.0; 3],
+                weight: [0.0; 3],
+                pdf: 0.0,
+            }),
+            Err(e) => Err(Error::input(e.to_string())),
+        })
+        .collect()
+}
+
+/// The directional albedo per channel for every row.
+pub fn albedo(b: &dyn Bcsdf, wi: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
+    let wi = dirs(wi, "wi")?;
+    Ok(wi
+        .par_iter()
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|&i| rgb64(b.albedo(i)))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BcsdfSample, Rgb};
+
+    /// f = 1/(4 pi) everywhere (a lossless isotropic fiber), sampled uniformly.
+    struct Isotropic;
+    impl Bcsdf for Isotropic {
+        fn eval(&self, _: Dir, _: Dir) -> Rgb {
+            Rgb([1.0 / (4.0 * std::f32::consts::PI); 3])
+        }
+        fn sample(&self, wi: Dir, u: [f64; 3]) -> std::result::Result<BcsdfSample, SampleError> {
+            let z = 1.0 - 2.0 * u[0];
+            let wo = Dir::new(z.acos(), std::f64::consts::TAU * u[1]);
+            BcsdfSample::from_eval(wo, self.eval(wi, wo), self.pdf(wi, wo))
+        }
+        fn pdf(&self, _: Dir, _: Dir) -> f64 {
+            1.0 / (4.0 * std::f64::consts::PI)
+        }
+        fn albedo(&self, _: Dir) -> Rgb {
+            Rgb([1.0; 3])
+        }
+    }
+
+    #[test]
+    fn rows_match_single_calls_whatever_the_batch_size() {
+        let n = 2000;
+        let wi: Vec<[f64; 3]> = (0..n)
+            .map(|k| {
+                Dir::new(0.1 + 3.0 * k as f64 / n as f64, k as f64)
+                    .to_vec()
+                    .to_array()
+            })
+            .collect();
+        let u: Vec<[f64; 3]> = (0..n)
+            .map(|k| {
+                [
+                    (k as f64 + 0.5) / n as f64,
+                    ((k * 7) % n) as f64 / n as f64,
+                    0.3,
+                ]
+            })
+            .collect();
+        let s = sample(&Isotropic, &wi, &u).unwrap();
+        for k in [0, 17, n - 1] {
+            let one = Isotropic
+                .sample(Dir::from_vec(glam::DVec3::from_array(wi[k])), u[k])
+                .unwrap();
+            assert_eq!(s[k].wo, one.wo.to_vec().to_array());
+            assert_eq!(s[k].pdf, one.pdf);
+            assert_eq!(s[k].weight, rgb64(one.weight));
+        }
+        let wo: Vec<[f64; 3]> = s.iter().map(|r| r.wo).collect();
+        let ep = eval_pdf(&Isotropic, &wi, &wo).unwrap();
+        let p = pdf(&Isotropic, &wi, &wo).unwrap();
+        let f = eval(&Isotropic, &wi, &wo).unwrap();
+        for k in 0..n {
+            assert_eq!(ep[k][3], p[k]);
+            assert_eq!(ep[k][..3], f[k]);
+        }
+    }
+
+    #[test]
+    fn bad_rows_are_named() {
+        let e = eval(
+            &Isotropic,
+            &[[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]],
+            &[[0.0, 0.0, 1.0]; 2],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("wi[1]") && e.contains("not a unit vector"),
+            "{e}"
+        );
+        let e = sample(&Isotropic, &[[0.0, 0.0, 1.0]], &[[0.5, 1.0, 0.0]])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("u[0]") && e.contains("[0, 1)"), "{e}");
+        let e = pdf(&Isotropic, &[[0.0, 0.0, 1.0]], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1 rows against 0"), "{e}");
+        let nan = albedo(&Isotropic, &[[f64::NAN, 0.0, 1.0]])
+            .unwrap_err()
+            .to_string();
+        assert!(nan.contains("wi[0]"), "{nan}");
+    }
+}
