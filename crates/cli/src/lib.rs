@@ -185,3 +185,56 @@ pub fn subcommands(path: &[&str]) -> Option<Vec<String>> {
             .collect(),
     )
 }
+
+/// One argument of a command, as a binding needs it to build a command line.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OptionInfo {
+    /// Its name as a keyword (`theta_i` for `--theta-i`, `n` for `-n`).
+    pub name: String,
+    /// What goes on the command line (`--theta-i`, `-n`); empty for a positional argument.
+    pub flag: String,
+    /// Whether it takes a value (false for a switch such as `--json`).
+    pub takes_value: bool,
+    /// Whether it may be given several times (each value its own `--flag V`).
+    pub repeated: bool,
+}
+
+/// The arguments of the command at `path`: positional ones first, in order, then the
+/// options; `None` for an unknown name. A binding uses it to turn keyword arguments into
+/// flags and to refuse unknown ones before running anything.
+pub fn options(path: &[&str]) -> Option<Vec<OptionInfo>> {
+    use clap::ArgAction;
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut c = &cmd;
+    for name in path {
+        c = c.find_subcommand(name)?;
+    }
+    let mut out: Vec<OptionInfo> = c
+        .get_positionals()
+        .map(|a| OptionInfo {
+            name: a.get_id().to_string(),
+            flag: String::new(),
+            takes_value: true,
+            repeated: matches!(a.get_action(), ArgAction::Append),
+        })
+        .collect();
+    for a in c.get_arguments().filter(|a| !a.is_positional()) {
+        let flag = match (a.get_long(), a.get_short()) {
+            (Some(l), _) => format!("--{l}"),
+            (None, Some(s)) => format!("-{s}"),
+            (None, None) => continue,
+        };
+        let name = flag.trim_start_matches('-').replace('-', "_");
+        if name == "help" || name == "version" {
+            continue;
+        }
+        out.push(OptionInfo {
+            name,
+            flag,
+            takes_value: a.get_action().takes_values(),
+            repeated: matches!(a.get_action(), ArgAction::Append),
+        });
+    }
+    Some(out)
+}
