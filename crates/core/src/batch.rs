@@ -20,22 +20,33 @@ const MIN_ROWS_PER_TASK: usize = 256;
 
 /// The direction of row `row` of the array named `what`, checked to be a finite unit vector.
 pub fn unit_dir(v: [f64; 3], what: &str, row: usize) -> Result<Dir> {
-    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if !len.is_finite() || (len - 1.0).abs() > UNIT_TOLERANCE {
-        return Err(Error::input(format!(
+    checked(v).ok_or_else(|| {
+        let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        Error::input(format!(
             "{what}[{row}] = ({}, {}, {}): not a unit vector (length {len}); directions are \
              unit vectors in the fiber frame",
             v[0], v[1], v[2]
-        )));
-    }
-    Ok(Dir::from_vec(glam::DVec3::from_array(v)))
+        ))
+    })
 }
 
-fn dirs(rows: &[[f64; 3]], what: &str) -> Result<Vec<Dir>> {
-    rows.iter()
-        .enumerate()
-        .map(|(i, v)| unit_dir(*v, what, i))
-        .collect()
+fn checked(v: [f64; 3]) -> Option<Dir> {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    (len.is_finite() && (len - 1.0).abs() <= UNIT_TOLERANCE)
+        .then(|| Dir::from_vec(glam::DVec3::from_array(v)))
+}
+
+/// The error for the first row that is not a unit vector (rows are checked in parallel; the
+/// message must not depend on which thread saw a bad row first).
+fn first_bad(arrays: &[(&[[f64; 3]], &str)]) -> Error {
+    for (rows, what) in arrays {
+        for (k, v) in rows.iter().enumerate() {
+            if let Err(e) = unit_dir(*v, what, k) {
+                return e;
+            }
+        }
+    }
+    Error::input("a row that is not a unit vector")
 }
 
 fn same_length(a: usize, b: usize, what: &str) -> Result<()> {
@@ -47,48 +58,42 @@ fn same_length(a: usize, b: usize, what: &str) -> Result<()> {
     Ok(())
 }
 
+/// `f` of every (wi, wo) pair of rows, in parallel, the directions checked on the way.
+fn pairs<T: Send>(
+    wi: &[[f64; 3]],
+    wo: &[[f64; 3]],
+    f: impl Fn(Dir, Dir) -> T + Sync,
+) -> Result<Vec<T>> {
+    same_length(wi.len(), wo.len(), "wi and wo")?;
+    wi.par_iter()
+        .zip(wo.par_iter())
+        .with_min_len(MIN_ROWS_PER_TASK)
+        .map(|(&i, &o)| Some(f(checked(i)?, checked(o)?)))
+        .collect::<Option<Vec<T>>>()
+        .ok_or_else(|| first_bad(&[(wi, "wi"), (wo, "wo")]))
+}
+
 fn rgb64(c: crate::Rgb) -> [f64; 3] {
     c.0.map(f64::from)
 }
 
 /// `f(wi, wo)` per channel for every row.
 pub fn eval(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
-    same_length(wi.len(), wo.len(), "wi and wo")?;
-    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
-    Ok(wi
-        .par_iter()
-        .zip(wo.par_iter())
-        .with_min_len(MIN_ROWS_PER_TASK)
-        .map(|(&i, &o)| rgb64(b.eval(i, o)))
-        .collect())
+    pairs(wi, wo, |i, o| rgb64(b.eval(i, o)))
 }
 
 /// The sampling density of `wo` given `wi` (1/sr) for every row.
 pub fn pdf(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<f64>> {
-    same_length(wi.len(), wo.len(), "wi and wo")?;
-    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
-    Ok(wi
-        .par_iter()
-        .zip(wo.par_iter())
-        .with_min_len(MIN_ROWS_PER_TASK)
-        .map(|(&i, &o)| b.pdf(i, o))
-        .collect())
+    pairs(wi, wo, |i, o| b.pdf(i, o))
 }
 
 /// `eval` and `pdf` together ([`Bcsdf::eval_pdf`]): f per channel, then the pdf.
 pub fn eval_pdf(b: &dyn Bcsdf, wi: &[[f64; 3]], wo: &[[f64; 3]]) -> Result<Vec<[f64; 4]>> {
-    same_length(wi.len(), wo.len(), "wi and wo")?;
-    let (wi, wo) = (dirs(wi, "wi")?, dirs(wo, "wo")?);
-    Ok(wi
-        .par_iter()
-        .zip(wo.par_iter())
-        .with_min_len(MIN_ROWS_PER_TASK)
-        .map(|(&i, &o)| {
-            let (f, p) = b.eval_pdf(i, o);
-            let f = rgb64(f);
-            [f[0], f[1], f[2], p]
-        })
-        .collect())
+    pairs(wi, wo, |i, o| {
+        let (f, p) = b.eval_pdf(i, o);
+        let f = rgb64(f);
+        [f[0], f[1], f[2], p]
+    })
 }
 
 /// One sampled row: the outgoing direction, the weight `f / pdf` per channel, the pdf.
@@ -124,34 +129,38 @@ pub fn sample(b: &dyn Bcsdf, wi: &[[f64; 3]], u: &[[f64; 3]]) -> Result<Vec<Samp
             v[0], v[1], v[2]
         )));
     }
-    let wi = dirs(wi, "wi")?;
-    wi.par_iter()
+    let rows: Option<Vec<Result<SampleRow>>> = wi
+        .par_iter()
         .zip(u.par_iter())
         .with_min_len(MIN_ROWS_PER_TASK)
-        .map(|(&i, &u)| match b.sample(i, u) {
-            Ok(s) => Ok(SampleRow {
-                wo: s.wo.to_vec().to_array(),
-                weight: rgb64(s.weight),
-                pdf: s.pdf,
-            }),
-            Err(SampleError::NoEnergy) => Ok(SampleRow {
-                wo: [0.0; 3],
-                weight: [0.0; 3],
-                pdf: 0.0,
-            }),
-            Err(e) => Err(Error::input(e.to_string())),
+        .map(|(&i, &u)| {
+            Some(match b.sample(checked(i)?, u) {
+                Ok(s) => Ok(SampleRow {
+                    wo: s.wo.to_vec().to_array(),
+                    weight: rgb64(s.weight),
+                    pdf: s.pdf,
+                }),
+                Err(SampleError::NoEnergy) => Ok(SampleRow {
+                    wo: [0.0; 3],
+                    weight: [0.0; 3],
+                    pdf: 0.0,
+                }),
+                Err(e) => Err(Error::input(e.to_string())),
+            })
         })
+        .collect();
+    rows.ok_or_else(|| first_bad(&[(wi, "wi")]))?
+        .into_iter()
         .collect()
 }
 
 /// The directional albedo per channel for every row.
 pub fn albedo(b: &dyn Bcsdf, wi: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
-    let wi = dirs(wi, "wi")?;
-    Ok(wi
-        .par_iter()
+    wi.par_iter()
         .with_min_len(MIN_ROWS_PER_TASK)
-        .map(|&i| rgb64(b.albedo(i)))
-        .collect())
+        .map(|&i| Some(rgb64(b.albedo(checked(i)?))))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| first_bad(&[(wi, "wi")]))
 }
 
 #[cfg(test)]

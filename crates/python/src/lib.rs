@@ -49,6 +49,9 @@ fn rows3(a: ArrayView2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
             a.shape()
         )));
     }
+    if let Some(s) = a.as_slice() {
+        return Ok(s.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect());
+    }
     Ok(a.axis_iter(Axis(0)).map(|r| [r[0], r[1], r[2]]).collect())
 }
 
