@@ -158,26 +158,27 @@ fn usage_message(e: &clap::Error) -> String {
     first.trim_start_matches("error: ").to_string()
 }
 
+/// The built definition of the command at `path` (`[]`: the top level, `["dos", "study"]`:
+/// a nested one); `None` for an unknown name.
+fn command_at(path: &[&str]) -> Option<clap::Command> {
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut c = cmd;
+    for name in path {
+        c = c.find_subcommand(name)?.clone();
+    }
+    Some(c)
+}
+
 /// The long help of a subcommand (`["dos", "study"]` for a nested one), as `filum CMD --help`
 /// prints it; `None` for an unknown name.
 pub fn help(path: &[&str]) -> Option<String> {
-    let mut cmd = Cli::command();
-    cmd.build();
-    let mut c = &mut cmd;
-    for name in path {
-        c = c.find_subcommand_mut(name)?;
-    }
-    Some(c.render_long_help().to_string())
+    Some(command_at(path)?.render_long_help().to_string())
 }
 
 /// The names of the subcommands under `path` (`[]` for the top level).
 pub fn subcommands(path: &[&str]) -> Option<Vec<String>> {
-    let mut cmd = Cli::command();
-    cmd.build();
-    let mut c = &cmd;
-    for name in path {
-        c = c.find_subcommand(name)?;
-    }
+    let c = command_at(path)?;
     Some(
         c.get_subcommands()
             .filter(|s| s.get_name() != "help")
@@ -204,12 +205,7 @@ pub struct OptionInfo {
 /// flags and to refuse unknown ones before running anything.
 pub fn options(path: &[&str]) -> Option<Vec<OptionInfo>> {
     use clap::ArgAction;
-    let mut cmd = Cli::command();
-    cmd.build();
-    let mut c = &cmd;
-    for name in path {
-        c = c.find_subcommand(name)?;
-    }
+    let c = command_at(path)?;
     let mut out: Vec<OptionInfo> = c
         .get_positionals()
         .map(|a| OptionInfo {

@@ -109,6 +109,81 @@ pub fn fit_table(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(GmmModel, FitReport)> {
     let start = std::time::Instant::now();
+    let (res_in, n_theta_nodes) = check_inputs(table, opts)?;
+    let layout = NodeLayout::new(table, opts.symmetry, n_theta_nodes);
+    let g = table.grid();
+    let cell_geom = cell_geometry(g, opts.param);
+    // Rows in parallel; within a row the phi nodes in order, each warm-started from its
+    // neighbour's mixture turned by the azimuth step (same results for any thread count).
+    let fits: Vec<NodeFit> = (0..layout.stored_rows)
+        .into_par_iter()
+        .map_init(
+            || {
+                (
+                    EmScratch::default(),
+                    Vec::<Point>::with_capacity(g.cells()),
+                    Vec::<Point>::with_capacity(g.cells()),
+                )
+            },
+            |(scratch, points, all), r| {
+                let mut out = Vec::with_capacity(layout.cols.len());
+                let mut prev: Option<em::Mixture> = None;
+                for c in 0..layout.cols.len() {
+                    let init = prev
+                        .as_ref()
+                        .map(|m| turned(m, layout.cols[c].1 - layout.cols[c - 1].1));
+                    let node = NodeInput {
+                        index: r * layout.cols.len() + c,
+                        slice: table.slice_flat(layout.rows[r].0 * g.n_phi + layout.cols[c].0),
+                        cell_geom: &cell_geom,
+                        cell: [g.dtheta(), g.dphi()],
+                    };
+                    let (fit, mix) = fit_node(&node, opts, init.as_ref(), scratch, points, all);
+                    progress(1);
+                    out.push(fit);
+                    prev = Some(mix);
+                }
+                out
+            },
+        )
+        .flatten()
+        .collect();
+    let report = FitReport {
+        mirror: layout.mirror,
+        mirror_nrmse: layout.mirror_nrmse,
+        circular: layout.circular,
+        circular_nrmse: layout.circular_nrmse,
+        nodes: fits.len(),
+        iterations_mean: fits.iter().map(|f| f.iterations as f64).sum::<f64>()
+            / fits.len().max(1) as f64,
+        converged_fraction: fits.iter().filter(|f| f.converged).count() as f64
+            / fits.len().max(1) as f64,
+        skipped_mass_max: fits.iter().map(|f| f.skipped).fold(0.0, f64::max),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    let meta = ModelMeta {
+        format_version: MODEL_FORMAT_VERSION,
+        filum_version: env!("CARGO_PKG_VERSION").to_string(),
+        components: opts.components,
+        param: opts.param,
+        incoming_res_deg: res_in,
+        node_theta: layout.node_theta,
+        node_phi: layout.cols.iter().map(|c| c.1).collect(),
+        mirror: layout.mirror,
+        circular: layout.circular,
+        colour: "shared lobes, per-channel component weights".into(),
+        source: serde_json::to_value(table.meta()).expect("table metadata serialises"),
+        fit: serde_json::json!({ "options": opts, "report": &report }),
+    };
+    let comps: Vec<StoredComponent> = fits.into_iter().flat_map(|f| f.comps).collect();
+    let model = GmmModel::new(meta, comps)
+        .map_err(|e| Error::input(format!("fit produced an invalid model: {e}")))?;
+    Ok((model, report))
+}
+
+/// The incoming resolution of the nodes and their number of theta rows, after checking the
+/// table and the options.
+fn check_inputs(table: &Table, opts: &FitOptions) -> Result<(f64, usize)> {
     if table.channels() != 3 {
         return Err(Error::input(format!(
             "fitting needs an RGB table; this one has {} channels",
@@ -132,38 +207,73 @@ pub fn fit_table(
             g.res_deg()
         )));
     }
-    let mirror_nrmse = check::mirror_nrmse(table);
-    let circular_nrmse = check::circular_nrmse(table);
-    let (mirror, circular) = match opts.symmetry {
-        Symmetry::Auto => (mirror_nrmse < 1e-3, circular_nrmse < 1e-3),
-        Symmetry::None => (false, false),
-        Symmetry::Mirror => (true, false),
-        Symmetry::Circular => (false, true),
-        Symmetry::Both => (true, true),
-    };
-    let rows = node_positions(n_theta_nodes, PI, g.n_theta);
-    let cols = if circular {
-        vec![(0, g.dphi() * 0.5)]
-    } else {
-        node_positions(2 * n_theta_nodes, 2.0 * PI, g.n_phi)
-    };
-    let mut node_theta: Vec<f64> = rows.iter().map(|r| r.1).collect();
-    if mirror {
-        // Logical rows past the middle are mirror images of stored ones.
-        let n = node_theta.len();
-        for i in n.div_ceil(2)..n {
-            node_theta[i] = PI - node_theta[n - 1 - i];
+    Ok((res_in, n_theta_nodes))
+}
+
+/// Where the incoming nodes sit and which of them are fitted, given the symmetries used.
+struct NodeLayout {
+    mirror: bool,
+    mirror_nrmse: f64,
+    circular: bool,
+    circular_nrmse: f64,
+    /// Table row and theta of each node row.
+    rows: Vec<(usize, f64)>,
+    /// Table column and phi of each node column (one column for a circular fiber).
+    cols: Vec<(usize, f64)>,
+    /// Theta of every logical node row (mirrored rows included).
+    node_theta: Vec<f64>,
+    /// Node rows fitted (the first half under the mirror symmetry).
+    stored_rows: usize,
+}
+
+impl NodeLayout {
+    fn new(table: &Table, symmetry: Symmetry, n_theta_nodes: usize) -> Self {
+        let g = table.grid();
+        let mirror_nrmse = check::mirror_nrmse(table);
+        let circular_nrmse = check::circular_nrmse(table);
+        let (mirror, circular) = match symmetry {
+            Symmetry::Auto => (mirror_nrmse < 1e-3, circular_nrmse < 1e-3),
+            Symmetry::None => (false, false),
+            Symmetry::Mirror => (true, false),
+            Symmetry::Circular => (false, true),
+            Symmetry::Both => (true, true),
+        };
+        let rows = node_positions(n_theta_nodes, PI, g.n_theta);
+        let cols = if circular {
+            vec![(0, g.dphi() * 0.5)]
+        } else {
+            node_positions(2 * n_theta_nodes, 2.0 * PI, g.n_phi)
+        };
+        let mut node_theta: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        if mirror {
+            // Logical rows past the middle are mirror images of stored ones.
+            let n = node_theta.len();
+            for i in n.div_ceil(2)..n {
+                node_theta[i] = PI - node_theta[n - 1 - i];
+            }
+        }
+        let stored_rows = if mirror {
+            n_theta_nodes.div_ceil(2)
+        } else {
+            n_theta_nodes
+        };
+        NodeLayout {
+            mirror,
+            mirror_nrmse,
+            circular,
+            circular_nrmse,
+            rows,
+            cols,
+            node_theta,
+            stored_rows,
         }
     }
-    let stored_rows = if mirror {
-        n_theta_nodes.div_ceil(2)
-    } else {
-        n_theta_nodes
-    };
-    let k = opts.components;
-    let param = opts.param;
-    // Domain coordinates, spreads and solid angles of the outgoing cells.
-    let cell_geom: Vec<([f64; 2], [f64; 2], f64)> = (0..g.cells())
+}
+
+/// Domain coordinates, spreads (the variance of a uniform cell) and solid angles of the
+/// outgoing cells.
+fn cell_geometry(g: filum_core::Grid, param: Param) -> Vec<([f64; 2], [f64; 2], f64)> {
+    (0..g.cells())
         .map(|ko| {
             let (i, j) = (ko / g.n_phi, ko % g.n_phi);
             let (ta, tb) = g.theta_bounds(i);
@@ -182,132 +292,101 @@ pub fn fit_table(
                 ),
             }
         })
-        .collect();
-    struct NodeFit {
-        comps: Vec<StoredComponent>,
-        iterations: usize,
-        converged: bool,
-        skipped: f64,
+        .collect()
+}
+
+/// A neighbour's mixture turned by `step` in azimuth: the warm start of the next node.
+fn turned(m: &em::Mixture, step: f64) -> em::Mixture {
+    let mut m = m.clone();
+    for gs in &mut m.gauss {
+        gs.mean[1] = (gs.mean[1] + step).rem_euclid(2.0 * PI);
     }
-    // Rows in parallel; within a row the phi nodes in order, each warm-started from its
-    // neighbour's mixture turned by the azimuth step (same results for any thread count).
-    let fits: Vec<NodeFit> = (0..stored_rows)
-        .into_par_iter()
-        .map_init(
-            || {
-                (
-                    EmScratch::default(),
-                    Vec::<Point>::with_capacity(g.cells()),
-                    Vec::<Point>::with_capacity(g.cells()),
-                )
-            },
-            |(scratch, points, all), r| {
-                let mut out = Vec::with_capacity(cols.len());
-                let mut prev: Option<em::Mixture> = None;
-                for c in 0..cols.len() {
-                    let n = r * cols.len() + c;
-                    let ki = rows[r].0 * g.n_phi + cols[c].0;
-                    let s = table.slice_flat(ki);
-                    let mass = |ko: usize, ch: usize| s[ko * 3 + ch] as f64 * cell_geom[ko].2;
-                    let mean_mass = |ko: usize| (mass(ko, 0) + mass(ko, 1) + mass(ko, 2)) / 3.0;
-                    let max_w = (0..g.cells()).map(mean_mass).fold(0.0, f64::max);
-                    points.clear();
-                    all.clear();
-                    let (mut total, mut skipped) = (0.0, 0.0);
-                    for ko in 0..g.cells() {
-                        let w = mean_mass(ko);
-                        total += w;
-                        let p = Point {
-                            x: cell_geom[ko].0,
-                            w,
-                            spread: cell_geom[ko].1,
-                        };
-                        all.push(p);
-                        if w > opts.skip * max_w && w > 0.0 {
-                            points.push(p);
-                        } else {
-                            skipped += w;
-                        }
-                    }
-                    let settings = EmSettings {
-                        components: k,
-                        max_iter: opts.max_iter,
-                        tol: opts.tol,
-                        seed: opts.seed ^ ((n as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
-                        cell: [g.dtheta(), g.dphi()],
-                        param,
-                    };
-                    let init = prev.as_ref().map(|m: &em::Mixture| {
-                        let step = cols[c].1 - cols[c - 1].1;
-                        let mut m = m.clone();
-                        for gs in &mut m.gauss {
-                            gs.mean[1] = (gs.mean[1] + step).rem_euclid(2.0 * PI);
-                        }
-                        m
-                    });
-                    let mix = em::fit_from(points, &settings, init.as_ref(), scratch);
-                    // Per-channel weights: every cell's mass (skipped ones too) by responsibility.
-                    let mut a = vec![[0.0f64; 3]; k];
-                    em::responsibilities(all, &mix, param, |ko, rr| {
-                        for (j, rj) in rr.iter().enumerate() {
-                            for ch in 0..3 {
-                                a[j][ch] += mass(ko, ch) * rj;
-                            }
-                        }
-                    });
-                    let comps = (0..k)
-                        .map(|j| {
-                            let gs = &mix.gauss[j];
-                            StoredComponent {
-                                a: [a[j][0] as f32, a[j][1] as f32, a[j][2] as f32],
-                                mean: [gs.mean[0] as f32, gs.mean[1] as f32],
-                                cov: [gs.cov[0] as f32, gs.cov[1] as f32, gs.cov[2] as f32],
-                            }
-                        })
-                        .collect();
-                    progress(1);
-                    out.push(NodeFit {
-                        comps,
-                        iterations: mix.iterations,
-                        converged: mix.converged,
-                        skipped: if total > 0.0 { skipped / total } else { 0.0 },
-                    });
-                    prev = Some(mix);
-                }
-                out
-            },
-        )
-        .flatten()
-        .collect();
-    let report = FitReport {
-        mirror,
-        mirror_nrmse,
-        circular,
-        circular_nrmse,
-        nodes: fits.len(),
-        iterations_mean: fits.iter().map(|f| f.iterations as f64).sum::<f64>()
-            / fits.len().max(1) as f64,
-        converged_fraction: fits.iter().filter(|f| f.converged).count() as f64
-            / fits.len().max(1) as f64,
-        skipped_mass_max: fits.iter().map(|f| f.skipped).fold(0.0, f64::max),
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    let meta = ModelMeta {
-        format_version: MODEL_FORMAT_VERSION,
-        filum_version: env!("CARGO_PKG_VERSION").to_string(),
+    m
+}
+
+/// What one node's fit needs from the table.
+struct NodeInput<'a> {
+    /// The node's index (seeds its EM).
+    index: usize,
+    /// The outgoing slice of the node's incoming cell.
+    slice: &'a [f32],
+    cell_geom: &'a [([f64; 2], [f64; 2], f64)],
+    cell: [f64; 2],
+}
+
+/// One node's fitted components and how its EM went.
+struct NodeFit {
+    comps: Vec<StoredComponent>,
+    iterations: usize,
+    converged: bool,
+    skipped: f64,
+}
+
+/// Fits one node: the EM on the cells above the skip threshold, weighted by their mean mass,
+/// then per-channel weights from every cell's mass by responsibility.
+fn fit_node(
+    node: &NodeInput<'_>,
+    opts: &FitOptions,
+    init: Option<&em::Mixture>,
+    scratch: &mut EmScratch,
+    points: &mut Vec<Point>,
+    all: &mut Vec<Point>,
+) -> (NodeFit, em::Mixture) {
+    let (s, geom) = (node.slice, node.cell_geom);
+    let mass = |ko: usize, ch: usize| s[ko * 3 + ch] as f64 * geom[ko].2;
+    let mean_mass = |ko: usize| (mass(ko, 0) + mass(ko, 1) + mass(ko, 2)) / 3.0;
+    let max_w = (0..geom.len()).map(mean_mass).fold(0.0, f64::max);
+    points.clear();
+    all.clear();
+    let (mut total, mut skipped) = (0.0, 0.0);
+    for (ko, cg) in geom.iter().enumerate() {
+        let w = mean_mass(ko);
+        total += w;
+        let p = Point {
+            x: cg.0,
+            w,
+            spread: cg.1,
+        };
+        all.push(p);
+        if w > opts.skip * max_w && w > 0.0 {
+            points.push(p);
+        } else {
+            skipped += w;
+        }
+    }
+    let k = opts.components;
+    let settings = EmSettings {
         components: k,
-        param,
-        incoming_res_deg: res_in,
-        node_theta,
-        node_phi: cols.iter().map(|c| c.1).collect(),
-        mirror,
-        circular,
-        colour: "shared lobes, per-channel component weights".into(),
-        source: serde_json::to_value(table.meta()).expect("table metadata serialises"),
-        fit: serde_json::json!({ "options": opts, "report": &report }),
+        max_iter: opts.max_iter,
+        tol: opts.tol,
+        seed: opts.seed ^ ((node.index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
+        cell: node.cell,
+        param: opts.param,
     };
-    let comps: Vec<StoredComponent> = fits.into_iter().flat_map(|f| f.comps).collect();
-    let model = GmmModel::new(meta, comps)
-        .map_err(|e| Error::input(format!("fit produced an invalid model: {e}")))?;
-    Ok((model, report))
+    let mix = em::fit_from(points, &settings, init, scratch);
+    let mut a = vec![[0.0f64; 3]; k];
+    em::responsibilities(all, &mix, opts.param, |ko, rr| {
+        for (j, rj) in rr.iter().enumerate() {
+            for ch in 0..3 {
+                a[j][ch] += mass(ko, ch) * rj;
+            }
+        }
+    });
+    let comps = (0..k)
+        .map(|j| {
+            let gs = &mix.gauss[j];
+            StoredComponent {
+                a: [a[j][0] as f32, a[j][1] as f32, a[j][2] as f32],
+                mean: [gs.mean[0] as f32, gs.mean[1] as f32],
+                cov: [gs.cov[0] as f32, gs.cov[1] as f32, gs.cov[2] as f32],
+            }
+        })
+        .collect();
+    let fit = NodeFit {
+        comps,
+        iterations: mix.iterations,
+        converged: mix.converged,
+        skipped: if total > 0.0 { skipped / total } else { 0.0 },
+    };
+    (fit, mix)
 }
