@@ -204,42 +204,74 @@ pub fn fit_from(
     scratch: &mut EmScratch,
 ) -> Mixture {
     let k = settings.components.max(1);
-    let wraps = settings.param.wraps();
     let total: f64 = points.iter().map(|p| p.w.max(0.0)).sum();
     if points.is_empty() || total <= 0.0 || !total.is_finite() {
-        let g = Gauss2 {
-            mean: [0.0, PI],
-            cov: [1.0, 0.0, 1.0],
-        };
-        return Mixture {
-            weights: vec![0.0; k],
-            gauss: vec![g; k],
-            iterations: 0,
-            log_likelihood: 0.0,
-            converged: true,
-        };
+        return empty_mixture(k);
     }
-    let inv_total = 1.0 / total;
-    // Data spread, for seeding distances and the initial covariances.
-    let mut m = [0.0; 2];
-    let ref_phi = points
-        .iter()
-        .max_by(|a, b| a.w.total_cmp(&b.w))
-        .map(|p| p.x[1])
-        .unwrap_or(PI);
-    for p in points {
-        let d = delta(p.x, [0.0, ref_phi], wraps);
-        m[0] += p.w * inv_total * d[0];
-        m[1] += p.w * inv_total * d[1];
+    let (mut gauss, mut weights) = initial_mixture(points, settings, init, total);
+    scratch.resp.resize(points.len() * k, 0.0);
+    let mut comps: Vec<Comp> = Vec::with_capacity(k);
+    let mut prev_ll = f64::NEG_INFINITY;
+    let (mut iterations, mut converged, mut ll) = (0, false, f64::NEG_INFINITY);
+    while iterations < settings.max_iter {
+        iterations += 1;
+        comps.clear();
+        comps.extend(
+            gauss
+                .iter()
+                .zip(&weights)
+                .map(|(g, &w)| prepare(g, w, settings.param)),
+        );
+        let worst;
+        (ll, worst) = e_step(points, &comps, &mut scratch.resp, total);
+        for j in 0..k {
+            (gauss[j], weights[j]) =
+                m_step(points, &scratch.resp, j, k, &gauss[j], total, settings)
+                    .unwrap_or_else(|| reseeded(points[worst].x, settings));
+        }
+        let sw: f64 = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= sw);
+        if (ll - prev_ll).abs() <= settings.tol * ll.abs().max(1.0) {
+            converged = true;
+            break;
+        }
+        prev_ll = ll;
     }
-    let mut var = [0.0; 2];
-    for p in points {
-        let d = delta(p.x, [m[0], ref_phi + m[1]], wraps);
-        var[0] += p.w * inv_total * (d[0] * d[0] + p.spread[0]);
-        var[1] += p.w * inv_total * (d[1] * d[1] + p.spread[1]);
+    Mixture {
+        weights,
+        gauss,
+        iterations,
+        log_likelihood: ll,
+        converged,
     }
-    let global_floor = floor_at([0.0, 0.0], settings);
-    let var = [var[0].max(global_floor[0]), var[1].max(global_floor[1])];
+}
+
+/// The mixture of an empty or all-zero input: all-zero weights.
+fn empty_mixture(k: usize) -> Mixture {
+    let g = Gauss2 {
+        mean: [0.0, PI],
+        cov: [1.0, 0.0, 1.0],
+    };
+    Mixture {
+        weights: vec![0.0; k],
+        gauss: vec![g; k],
+        iterations: 0,
+        log_likelihood: 0.0,
+        converged: true,
+    }
+}
+
+/// The starting mixture: k-means++ centres with the data's spread shared among the
+/// components, or `init` (kept alive: no component starts empty) when it fits.
+fn initial_mixture(
+    points: &[Point],
+    settings: &EmSettings,
+    init: Option<&Mixture>,
+    total: f64,
+) -> (Vec<Gauss2>, Vec<f64>) {
+    let k = settings.components.max(1);
+    let wraps = settings.param.wraps();
+    let var = data_variance(points, settings, total);
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(settings.seed);
     let centres = seeds(points, k, wraps, var, &mut rng);
     let kf = k as f64;
@@ -261,124 +293,142 @@ pub fn fit_from(
                 mean: m.gauss[j].mean,
                 cov: regularise(m.gauss[j].cov, floor_at(m.gauss[j].mean, settings), wraps),
             };
-            // Keep every component alive so that none starts empty.
             weights[j] = m.weights[j].max(1e-3);
         }
         let sw: f64 = weights.iter().sum();
         weights.iter_mut().for_each(|w| *w /= sw);
     }
-    scratch.resp.resize(points.len() * k, 0.0);
-    let mut comps: Vec<Comp> = Vec::with_capacity(k);
-    let mut prev_ll = f64::NEG_INFINITY;
-    let (mut iterations, mut converged, mut ll) = (0, false, f64::NEG_INFINITY);
-    while iterations < settings.max_iter {
-        iterations += 1;
-        comps.clear();
-        comps.extend(
-            gauss
-                .iter()
-                .zip(&weights)
-                .map(|(g, &w)| prepare(g, w, settings.param)),
-        );
-        // E-step with log-sum-exp; accumulate the weighted log-likelihood.
-        ll = 0.0;
-        let mut worst = (f64::INFINITY, 0usize);
-        for (i, p) in points.iter().enumerate() {
-            let r = &mut scratch.resp[i * k..(i + 1) * k];
-            let mut mx = f64::NEG_INFINITY;
-            for (j, c) in comps.iter().enumerate() {
-                let v = log_weighted_density(c, p.x);
-                r[j] = v;
-                mx = mx.max(v);
-            }
-            let mut s = 0.0;
-            for v in r.iter_mut() {
-                *v = (*v - mx).exp();
-                s += *v;
-            }
-            let inv = 1.0 / s;
-            r.iter_mut().for_each(|v| *v *= inv);
-            let lp = mx + s.ln();
-            ll += p.w * inv_total * lp;
-            if p.w > 0.0 && lp < worst.0 {
-                worst = (lp, i);
-            }
-        }
-        // M-step, centred on the current means (phi images nearest each mean).
-        for j in 0..k {
-            let mean = gauss[j].mean;
-            let (mut n, mut s1, mut s2) = (0.0, [0.0; 2], [0.0; 3]);
-            let (mut cs, mut sn) = (0.0, 0.0);
-            for (i, p) in points.iter().enumerate() {
-                let wr = p.w * scratch.resp[i * k + j];
-                if wr == 0.0 {
-                    continue;
-                }
-                let d = delta(p.x, mean, wraps);
-                n += wr;
-                s1[0] += wr * d[0];
-                s1[1] += wr * d[1];
-                s2[0] += wr * (d[0] * d[0] + p.spread[0]);
-                s2[1] += wr * d[0] * d[1];
-                s2[2] += wr * (d[1] * d[1] + p.spread[1]);
-                if wraps {
-                    cs += wr * d[1].cos();
-                    sn += wr * d[1].sin();
-                }
-            }
-            if n <= 1e-12 * total {
-                // Empty: re-seed at the worst-explained cell.
-                let c = points[worst.1].x;
-                let f = floor_at(c, settings);
-                gauss[j] = Gauss2 {
-                    mean: c,
-                    cov: regularise([f[0] * 4.0, 0.0, f[1] * 4.0], f, wraps),
-                };
-                weights[j] = 1e-3;
-                continue;
-            }
-            let mu = [s1[0] / n, s1[1] / n];
-            let mut cov = [
-                s2[0] / n - mu[0] * mu[0],
-                s2[1] / n - mu[0] * mu[1],
-                s2[2] / n - mu[1] * mu[1],
-            ];
-            if wraps {
-                // On the circle the linear variance of wrapped differences saturates at pi^2/3;
-                // the wrapped normal's own estimate is -2 ln R (mean resultant length R).
-                let r = ((cs * cs + sn * sn).sqrt() / n).clamp(1e-12, 1.0);
-                let circ = -2.0 * r.ln() + p_spread_mean(points, &scratch.resp, j, k, n);
-                if circ > cov[2] {
-                    cov[2] = circ;
-                }
-            }
-            let mut new_mean = [mean[0] + mu[0], mean[1] + mu[1]];
-            if wraps {
-                let (lo, hi) = settings.param.bounds();
-                new_mean[1] = new_mean[1].rem_euclid(TAU);
-                new_mean[0] = new_mean[0].clamp(lo, hi);
-            }
-            gauss[j] = Gauss2 {
-                mean: new_mean,
-                cov: regularise(cov, floor_at(new_mean, settings), wraps),
-            };
-            weights[j] = n * inv_total;
-        }
-        let sw: f64 = weights.iter().sum();
-        weights.iter_mut().for_each(|w| *w /= sw);
-        if (ll - prev_ll).abs() <= settings.tol * ll.abs().max(1.0) {
-            converged = true;
-            break;
-        }
-        prev_ll = ll;
+    (gauss, weights)
+}
+
+/// The weighted variance of the points about their mean (cell spreads included), floored:
+/// the scale of seeding distances and initial covariances.
+fn data_variance(points: &[Point], settings: &EmSettings, total: f64) -> [f64; 2] {
+    let wraps = settings.param.wraps();
+    let inv_total = 1.0 / total;
+    let mut m = [0.0; 2];
+    let ref_phi = points
+        .iter()
+        .max_by(|a, b| a.w.total_cmp(&b.w))
+        .map(|p| p.x[1])
+        .unwrap_or(PI);
+    for p in points {
+        let d = delta(p.x, [0.0, ref_phi], wraps);
+        m[0] += p.w * inv_total * d[0];
+        m[1] += p.w * inv_total * d[1];
     }
-    Mixture {
-        weights,
-        gauss,
-        iterations,
-        log_likelihood: ll,
-        converged,
+    let mut var = [0.0; 2];
+    for p in points {
+        let d = delta(p.x, [m[0], ref_phi + m[1]], wraps);
+        var[0] += p.w * inv_total * (d[0] * d[0] + p.spread[0]);
+        var[1] += p.w * inv_total * (d[1] * d[1] + p.spread[1]);
     }
+    let global_floor = floor_at([0.0, 0.0], settings);
+    [var[0].max(global_floor[0]), var[1].max(global_floor[1])]
+}
+
+/// The E-step with log-sum-exp: responsibilities into `resp` (points x components); returns
+/// the weighted log-likelihood and the index of the worst-explained point of positive weight.
+fn e_step(points: &[Point], comps: &[Comp], resp: &mut [f64], total: f64) -> (f64, usize) {
+    let k = comps.len();
+    let inv_total = 1.0 / total;
+    let mut ll = 0.0;
+    let mut worst = (f64::INFINITY, 0usize);
+    for (i, p) in points.iter().enumerate() {
+        let r = &mut resp[i * k..(i + 1) * k];
+        let mut mx = f64::NEG_INFINITY;
+        for (j, c) in comps.iter().enumerate() {
+            let v = log_weighted_density(c, p.x);
+            r[j] = v;
+            mx = mx.max(v);
+        }
+        let mut s = 0.0;
+        for v in r.iter_mut() {
+            *v = (*v - mx).exp();
+            s += *v;
+        }
+        let inv = 1.0 / s;
+        r.iter_mut().for_each(|v| *v *= inv);
+        let lp = mx + s.ln();
+        ll += p.w * inv_total * lp;
+        if p.w > 0.0 && lp < worst.0 {
+            worst = (lp, i);
+        }
+    }
+    (ll, worst.1)
+}
+
+/// The M-step of component `j`, centred on its current mean (the phi images nearest it):
+/// its new Gaussian and (unnormalised) weight, or `None` when it explains nothing.
+fn m_step(
+    points: &[Point],
+    resp: &[f64],
+    j: usize,
+    k: usize,
+    current: &Gauss2,
+    total: f64,
+    settings: &EmSettings,
+) -> Option<(Gauss2, f64)> {
+    let wraps = settings.param.wraps();
+    let mean = current.mean;
+    let (mut n, mut s1, mut s2) = (0.0, [0.0; 2], [0.0; 3]);
+    let (mut cs, mut sn) = (0.0, 0.0);
+    for (i, p) in points.iter().enumerate() {
+        let wr = p.w * resp[i * k + j];
+        if wr == 0.0 {
+            continue;
+        }
+        let d = delta(p.x, mean, wraps);
+        n += wr;
+        s1[0] += wr * d[0];
+        s1[1] += wr * d[1];
+        s2[0] += wr * (d[0] * d[0] + p.spread[0]);
+        s2[1] += wr * d[0] * d[1];
+        s2[2] += wr * (d[1] * d[1] + p.spread[1]);
+        if wraps {
+            cs += wr * d[1].cos();
+            sn += wr * d[1].sin();
+        }
+    }
+    if n <= 1e-12 * total {
+        return None;
+    }
+    let mu = [s1[0] / n, s1[1] / n];
+    let mut cov = [
+        s2[0] / n - mu[0] * mu[0],
+        s2[1] / n - mu[0] * mu[1],
+        s2[2] / n - mu[1] * mu[1],
+    ];
+    if wraps {
+        // On the circle the linear variance of wrapped differences saturates at pi^2/3;
+        // the wrapped normal's own estimate is -2 ln R (mean resultant length R).
+        let r = ((cs * cs + sn * sn).sqrt() / n).clamp(1e-12, 1.0);
+        let circ = -2.0 * r.ln() + p_spread_mean(points, resp, j, k, n);
+        if circ > cov[2] {
+            cov[2] = circ;
+        }
+    }
+    let mut new_mean = [mean[0] + mu[0], mean[1] + mu[1]];
+    if wraps {
+        let (lo, hi) = settings.param.bounds();
+        new_mean[1] = new_mean[1].rem_euclid(TAU);
+        new_mean[0] = new_mean[0].clamp(lo, hi);
+    }
+    let g = Gauss2 {
+        mean: new_mean,
+        cov: regularise(cov, floor_at(new_mean, settings), wraps),
+    };
+    Some((g, n * (1.0 / total)))
+}
+
+/// An empty component re-seeded at the worst-explained point, with a small weight.
+fn reseeded(c: [f64; 2], settings: &EmSettings) -> (Gauss2, f64) {
+    let f = floor_at(c, settings);
+    let g = Gauss2 {
+        mean: c,
+        cov: regularise([f[0] * 4.0, 0.0, f[1] * 4.0], f, settings.param.wraps()),
+    };
+    (g, 1e-3)
 }
 
 /// Responsibilities of the final mixture at each point (for per-channel weights): calls
