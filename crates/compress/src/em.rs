@@ -15,7 +15,7 @@
 //!   relative change of the weighted log-likelihood.
 
 use crate::gaussian::{wrap_diff, Gauss2, Param, Prepared, MAX_WRAP_SD};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use std::f64::consts::{PI, TAU};
 
 /// One weighted data point: a cell.
@@ -140,8 +140,7 @@ fn p_spread_mean(points: &[Point], resp: &[f64], j: usize, k: usize, n: f64) -> 
         / n
 }
 
-/// Weighted k-means++ seeds: the first centre drawn by weight, each next by weight times the
-/// squared (scaled) distance to the nearest chosen centre.
+/// Weighted k-means++ seeds (scaled distances, wrapped in phi where the domain wraps).
 fn seeds(
     points: &[Point],
     k: usize,
@@ -149,43 +148,11 @@ fn seeds(
     scale: [f64; 2],
     rng: &mut rand_pcg::Pcg64Mcg,
 ) -> Vec<[f64; 2]> {
-    let mut centres: Vec<[f64; 2]> = Vec::with_capacity(k);
-    let mut d2: Vec<f64> = vec![f64::INFINITY; points.len()];
-    for _ in 0..k {
-        let score = |i: usize| {
-            if centres.is_empty() {
-                points[i].w
-            } else {
-                points[i].w * d2[i]
-            }
-        };
-        let total: f64 = (0..points.len()).map(score).sum();
-        let pick = if total > 0.0 {
-            let mut t = rng.random::<f64>() * total;
-            let mut chosen = points.len() - 1;
-            for i in 0..points.len() {
-                t -= score(i);
-                if t <= 0.0 {
-                    chosen = i;
-                    break;
-                }
-            }
-            chosen
-        } else {
-            // All remaining mass sits on chosen centres: reuse the heaviest point.
-            (0..points.len())
-                .max_by(|&a, &b| points[a].w.total_cmp(&points[b].w))
-                .unwrap_or(0)
-        };
-        let c = points[pick].x;
-        centres.push(c);
-        for (i, p) in points.iter().enumerate() {
-            let d = delta(p.x, c, wraps);
-            let dist = d[0] * d[0] / scale[0] + d[1] * d[1] / scale[1];
-            d2[i] = d2[i].min(dist);
-        }
-    }
-    centres
+    let dist = |a: &[f64; 2], c: &[f64; 2]| {
+        let d = delta(*a, *c, wraps);
+        d[0] * d[0] / scale[0] + d[1] * d[1] / scale[1]
+    };
+    crate::seeding::kmeans_pp(points.len(), |i| points[i].x, |i| points[i].w, k, dist, rng)
 }
 
 /// Fits a K-component mixture to weighted points. Points of zero weight are ignored; an

@@ -17,7 +17,7 @@
 
 use crate::gaussian::{norm_cdf, wrap_diff, Gauss2, Param, Prepared, MAX_WRAP_SD};
 use filum_core::{Bcsdf, BcsdfSample, Dir, Error, Result, Rgb, SampleError, Table};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use std::f64::consts::{PI, TAU};
 
 /// One 3D component over `(t_i, t_o, dphi)`.
@@ -119,6 +119,135 @@ fn responsibilities(
     mx + s.ln()
 }
 
+/// The fitted points: `(t_i, t_o, dphi)` of each (incoming row, outgoing cell) pair of the
+/// phi_i = first-column slices, with its mean mass (the EM's weight) and per-channel mass.
+struct JointPoints {
+    x: Vec<[f64; 3]>,
+    w: Vec<f64>,
+    mass: Vec<[f64; 3]>,
+}
+
+impl JointPoints {
+    fn of(table: &Table) -> Self {
+        let g = table.grid();
+        let (dt, dp) = (g.dtheta(), g.dphi());
+        let mut pts = JointPoints {
+            x: Vec::new(),
+            w: Vec::new(),
+            mass: Vec::new(),
+        };
+        for ti in 0..g.n_theta {
+            let s = table.slice(ti, 0);
+            let oi = g.cell_solid_angle(ti);
+            let pi0 = 0.5 * dp;
+            for ko in 0..g.cells() {
+                let (to, po) = (ko / g.n_phi, ko % g.n_phi);
+                let m = [0, 1, 2].map(|c| s[3 * ko + c] as f64 * oi * g.cell_solid_angle(to));
+                pts.x.push([
+                    (ti as f64 + 0.5) * dt,
+                    (to as f64 + 0.5) * dt,
+                    ((po as f64 + 0.5) * dp - pi0).rem_euclid(TAU),
+                ]);
+                pts.w.push((m[0] + m[1] + m[2]) / 3.0);
+                pts.mass.push(m);
+            }
+        }
+        pts
+    }
+}
+
+fn inverses(comps: &[Joint3]) -> Vec<([[f64; 3]; 3], f64)> {
+    comps
+        .iter()
+        .map(|c| inv3(&c.cov).expect("regularised"))
+        .collect()
+}
+
+/// The weighted EM in 3D over the kept points (wrapped in dphi), from `comps` as they are.
+fn em_3d(
+    pts: &JointPoints,
+    keep: &[usize],
+    comps: &mut [Joint3],
+    spread: [f64; 3],
+    floor: [f64; 3],
+    max_iter: usize,
+) {
+    let k = comps.len();
+    let (x, w) = (&pts.x, &pts.w);
+    let total: f64 = keep.iter().map(|&i| w[i]).sum();
+    let mut resp = vec![0.0; keep.len() * k];
+    let mut prev = f64::NEG_INFINITY;
+    for _ in 0..max_iter {
+        let pre = inverses(comps);
+        let mut ll = 0.0;
+        for (jj, &i) in keep.iter().enumerate() {
+            let lp = responsibilities(&x[i], comps, &pre, &mut resp[jj * k..(jj + 1) * k]);
+            ll += w[i] / total * lp;
+        }
+        for (q, c) in comps.iter_mut().enumerate() {
+            let (mut n, mut s1, mut s2) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
+            for (jj, &i) in keep.iter().enumerate() {
+                let wr = w[i] * resp[jj * k + q];
+                if wr == 0.0 {
+                    continue;
+                }
+                let d = [
+                    x[i][0] - c.mean[0],
+                    x[i][1] - c.mean[1],
+                    wrap_diff(x[i][2] - c.mean[2]),
+                ];
+                n += wr;
+                for a in 0..3 {
+                    s1[a] += wr * d[a];
+                    for b in 0..3 {
+                        s2[a][b] += wr * (d[a] * d[b] + if a == b { spread[a] } else { 0.0 });
+                    }
+                }
+            }
+            if n <= 1e-12 * total {
+                c.a = [1e-3; 3];
+                continue;
+            }
+            let mu = s1.map(|v| v / n);
+            let mut cov = [[0.0; 3]; 3];
+            for a in 0..3 {
+                for b in 0..3 {
+                    cov[a][b] = s2[a][b] / n - mu[a] * mu[b];
+                }
+            }
+            c.mean = [
+                (c.mean[0] + mu[0]).clamp(0.0, PI),
+                (c.mean[1] + mu[1]).clamp(0.0, PI),
+                (c.mean[2] + mu[2]).rem_euclid(TAU),
+            ];
+            c.cov = regularise(cov, floor);
+            c.a = [n / total; 3];
+        }
+        if (ll - prev).abs() <= 1e-6 * ll.abs().max(1.0) {
+            break;
+        }
+        prev = ll;
+    }
+}
+
+/// Per-channel weights of the components: every point's mass (all points, kept or not) by
+/// its responsibility, times `columns` (the phi_i columns a circular fiber repeats).
+fn channel_weights(pts: &JointPoints, comps: &[Joint3], columns: f64) -> Vec<[f64; 3]> {
+    let k = comps.len();
+    let pre = inverses(comps);
+    let mut a = vec![[0.0f64; 3]; k];
+    let mut r = vec![0.0; k];
+    for (x, m) in pts.x.iter().zip(&pts.mass) {
+        responsibilities(x, comps, &pre, &mut r);
+        for q in 0..k {
+            for ch in 0..3 {
+                a[q][ch] += m[ch] * r[q] * columns;
+            }
+        }
+    }
+    a
+}
+
 impl JointMixture {
     /// Fits K components to a circular RGB table (checked: `circular_nrmse` must be small).
     pub fn fit(table: &Table, k: usize, seed: u64, max_iter: usize) -> Result<Self> {
@@ -133,65 +262,24 @@ impl JointMixture {
         }
         let g = table.grid();
         let (dt, dp) = (g.dtheta(), g.dphi());
-        // Points: (incoming row, outgoing cell) of the phi_i = first-column slices.
-        let mut x = Vec::new();
-        let mut w = Vec::new();
-        let mut mass = Vec::new();
-        for ti in 0..g.n_theta {
-            let s = table.slice(ti, 0);
-            let oi = g.cell_solid_angle(ti);
-            let pi0 = 0.5 * dp;
-            for ko in 0..g.cells() {
-                let (to, po) = (ko / g.n_phi, ko % g.n_phi);
-                let m = [0, 1, 2].map(|c| s[3 * ko + c] as f64 * oi * g.cell_solid_angle(to));
-                let mean = (m[0] + m[1] + m[2]) / 3.0;
-                x.push([
-                    (ti as f64 + 0.5) * dt,
-                    (to as f64 + 0.5) * dt,
-                    ((po as f64 + 0.5) * dp - pi0).rem_euclid(TAU),
-                ]);
-                w.push(mean);
-                mass.push(m);
-            }
-        }
-        let max_w = w.iter().cloned().fold(0.0, f64::max);
-        let keep: Vec<usize> = (0..x.len()).filter(|&i| w[i] > 1e-5 * max_w).collect();
-        let total: f64 = keep.iter().map(|&i| w[i]).sum();
-        let spread = [dt * dt / 12.0, dt * dt / 12.0, dp * dp / 12.0];
+        let pts = JointPoints::of(table);
+        let max_w = pts.w.iter().cloned().fold(0.0, f64::max);
+        let keep: Vec<usize> = (0..pts.x.len())
+            .filter(|&i| pts.w[i] > 1e-5 * max_w)
+            .collect();
         let floor = [0.25 * dt * dt, 0.25 * dt * dt, 0.25 * dp * dp];
-        // Weighted k-means++ seeds (distances scaled per axis).
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
-        let scale = [1.0, 1.0, 1.0];
-        let dist = |a: &[f64; 3], b: &[f64; 3]| {
-            let d = [a[0] - b[0], a[1] - b[1], wrap_diff(a[2] - b[2])];
-            d[0] * d[0] / scale[0] + d[1] * d[1] / scale[1] + d[2] * d[2] / scale[2]
-        };
-        let mut centres: Vec<[f64; 3]> = Vec::new();
-        let mut d2 = vec![f64::INFINITY; keep.len()];
-        for _ in 0..k {
-            let score = |j: usize| {
-                if centres.is_empty() {
-                    w[keep[j]]
-                } else {
-                    w[keep[j]] * d2[j]
-                }
-            };
-            let tot: f64 = (0..keep.len()).map(score).sum();
-            let mut t = rng.random::<f64>() * tot;
-            let mut pick = keep.len() - 1;
-            for j in 0..keep.len() {
-                t -= score(j);
-                if t <= 0.0 {
-                    pick = j;
-                    break;
-                }
-            }
-            let c = x[keep[pick]];
-            centres.push(c);
-            for j in 0..keep.len() {
-                d2[j] = d2[j].min(dist(&x[keep[j]], &c));
-            }
-        }
+        let centres = crate::seeding::kmeans_pp(
+            keep.len(),
+            |j| pts.x[keep[j]],
+            |j| pts.w[keep[j]],
+            k,
+            |a, b| {
+                let d = [a[0] - b[0], a[1] - b[1], wrap_diff(a[2] - b[2])];
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            },
+            &mut rng,
+        );
         let init = [[0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.5]];
         let mut comps: Vec<Joint3> = centres
             .iter()
@@ -201,79 +289,11 @@ impl JointMixture {
                 cov: regularise(init, floor),
             })
             .collect();
-        let mut resp = vec![0.0; keep.len() * k];
-        let mut prev = f64::NEG_INFINITY;
-        for _ in 0..max_iter {
-            let pre: Vec<([[f64; 3]; 3], f64)> = comps
-                .iter()
-                .map(|c| inv3(&c.cov).expect("regularised"))
-                .collect();
-            let mut ll = 0.0;
-            for (jj, &i) in keep.iter().enumerate() {
-                let lp = responsibilities(&x[i], &comps, &pre, &mut resp[jj * k..(jj + 1) * k]);
-                ll += w[i] / total * lp;
-            }
-            for (q, c) in comps.iter_mut().enumerate() {
-                let (mut n, mut s1, mut s2) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
-                for (jj, &i) in keep.iter().enumerate() {
-                    let wr = w[i] * resp[jj * k + q];
-                    if wr == 0.0 {
-                        continue;
-                    }
-                    let d = [
-                        x[i][0] - c.mean[0],
-                        x[i][1] - c.mean[1],
-                        wrap_diff(x[i][2] - c.mean[2]),
-                    ];
-                    n += wr;
-                    for a in 0..3 {
-                        s1[a] += wr * d[a];
-                        for b in 0..3 {
-                            s2[a][b] += wr * (d[a] * d[b] + if a == b { spread[a] } else { 0.0 });
-                        }
-                    }
-                }
-                if n <= 1e-12 * total {
-                    c.a = [1e-3; 3];
-                    continue;
-                }
-                let mu = s1.map(|v| v / n);
-                let mut cov = [[0.0; 3]; 3];
-                for a in 0..3 {
-                    for b in 0..3 {
-                        cov[a][b] = s2[a][b] / n - mu[a] * mu[b];
-                    }
-                }
-                c.mean = [
-                    (c.mean[0] + mu[0]).clamp(0.0, PI),
-                    (c.mean[1] + mu[1]).clamp(0.0, PI),
-                    (c.mean[2] + mu[2]).rem_euclid(TAU),
-                ];
-                c.cov = regularise(cov, floor);
-                c.a = [n / total; 3];
-            }
-            if (ll - prev).abs() <= 1e-6 * ll.abs().max(1.0) {
-                break;
-            }
-            prev = ll;
-        }
-        // Per-channel weights: every point's true mass by its responsibility (all points).
-        let pre: Vec<([[f64; 3]; 3], f64)> = comps
-            .iter()
-            .map(|c| inv3(&c.cov).expect("regularised"))
-            .collect();
-        let mut a = vec![[0.0f64; 3]; k];
-        let mut r = vec![0.0; k];
-        for i in 0..x.len() {
-            responsibilities(&x[i], &comps, &pre, &mut r);
-            for q in 0..k {
-                let rq = r[q];
-                for ch in 0..3 {
-                    // Mass over all phi_i columns: n_phi slices of the circular fiber.
-                    a[q][ch] += mass[i][ch] * rq * g.n_phi as f64;
-                }
-            }
-        }
+        let spread = [dt * dt / 12.0, dt * dt / 12.0, dp * dp / 12.0];
+        em_3d(&pts, &keep, &mut comps, spread, floor, max_iter);
+        // Per-channel weights: every point's true mass by its responsibility (all points);
+        // the mass over all phi_i columns is n_phi slices of the circular fiber.
+        let a = channel_weights(&pts, &comps, g.n_phi as f64);
         for (c, ac) in comps.iter_mut().zip(a) {
             c.a = ac;
         }

@@ -18,6 +18,7 @@ pub mod fit;
 pub mod gaussian;
 pub mod joint;
 pub mod model;
+mod seeding;
 
 pub use fit::{fit_table, FitOptions, FitReport, Symmetry};
 pub use gaussian::Param;
