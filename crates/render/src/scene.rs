@@ -257,6 +257,17 @@ impl SceneFile {
 
     /// Checks every field; the message names it.
     pub fn validate(&self) -> std::result::Result<(), String> {
+        self.validate_camera()?;
+        self.validate_lights()?;
+        match (&self.cloth, &self.fiber) {
+            (Some(cl), None) => self.validate_cloth(cl)?,
+            (None, Some(f)) => self.validate_fiber(f)?,
+            _ => return Err("a scene holds exactly one of [cloth] and [fiber]".into()),
+        }
+        self.validate_materials()
+    }
+
+    fn validate_camera(&self) -> std::result::Result<(), String> {
         let c = &self.camera;
         finite3("camera.position", c.position)?;
         finite3("camera.look_at", c.look_at)?;
@@ -280,6 +291,10 @@ impl SceneFile {
             c.width,
             c.height,
         )?;
+        Ok(())
+    }
+
+    fn validate_lights(&self) -> std::result::Result<(), String> {
         if self.lights.is_empty() {
             return Err("light: a scene needs at least one [[light]]".into());
         }
@@ -340,74 +355,78 @@ impl SceneFile {
         if envs > 1 {
             return Err("light: at most one environment".into());
         }
-        match (&self.cloth, &self.fiber) {
-            (Some(cl), None) => {
-                if !(1..=200).contains(&cl.warp_yarns) || !(1..=200).contains(&cl.weft_yarns) {
-                    return Err(format!(
-                        "cloth: warp_yarns = {}, weft_yarns = {}: each must be 1 to 200",
-                        cl.warp_yarns, cl.weft_yarns
-                    ));
-                }
-                if !(cl.spacing_um.is_finite() && cl.spacing_um > 0.0 && cl.spacing_um <= 1e5) {
-                    return Err(format!(
-                        "cloth.spacing_um = {}: must be in (0, 1e5]",
-                        cl.spacing_um
-                    ));
-                }
-                if !(cl.crimp_um.is_finite() && cl.crimp_um >= 0.0 && cl.crimp_um <= cl.spacing_um)
-                {
-                    return Err(format!(
-                        "cloth.crimp_um = {}: must be in [0, spacing_um]",
-                        cl.crimp_um
-                    ));
-                }
-                let warp = self
-                    .warp
-                    .as_ref()
-                    .ok_or("warp: a cloth needs a [warp] yarn")?;
-                warp.validate().map_err(|e| format!("warp.{e}"))?;
-                if let Some(w) = &self.weft {
-                    w.validate().map_err(|e| format!("weft.{e}"))?;
-                }
-                if !self.material.contains_key("warp") {
-                    return Err("material.warp: a cloth needs [material.warp]".into());
-                }
-                let segs = self.segment_estimate();
-                if segs > 20_000_000 {
-                    return Err(format!(
-                        "the cloth would have about {segs} segments (over 20 million, {} GB): fewer yarns, fibers or a longer segment_length_um",
-                        segs * 100 / 1_000_000_000
-                    ));
-                }
-            }
-            (None, Some(f)) => {
-                if !(f.length_um.is_finite() && f.length_um > 0.0 && f.length_um <= 1e6) {
-                    return Err(format!(
-                        "fiber.length_um = {}: must be in (0, 1e6]",
-                        f.length_um
-                    ));
-                }
-                if !(f.diameter_um.is_finite() && f.diameter_um > 0.0 && f.diameter_um <= 1e3) {
-                    return Err(format!(
-                        "fiber.diameter_um = {}: must be in (0, 1000]",
-                        f.diameter_um
-                    ));
-                }
-                if !f.turns.is_finite() || f.turns.abs() > 1e4 {
-                    return Err(format!(
-                        "fiber.turns = {}: must be finite, |turns| <= 1e4",
-                        f.turns
-                    ));
-                }
-                if !(1..=1_000_000).contains(&f.segments) {
-                    return Err(format!("fiber.segments = {}: must be 1 to 1e6", f.segments));
-                }
-                if !self.material.contains_key("fiber") {
-                    return Err("material.fiber: a fiber scene needs [material.fiber]".into());
-                }
-            }
-            _ => return Err("a scene holds exactly one of [cloth] and [fiber]".into()),
+        Ok(())
+    }
+
+    fn validate_cloth(&self, cl: &ClothSpec) -> std::result::Result<(), String> {
+        if !(1..=200).contains(&cl.warp_yarns) || !(1..=200).contains(&cl.weft_yarns) {
+            return Err(format!(
+                "cloth: warp_yarns = {}, weft_yarns = {}: each must be 1 to 200",
+                cl.warp_yarns, cl.weft_yarns
+            ));
         }
+        if !(cl.spacing_um.is_finite() && cl.spacing_um > 0.0 && cl.spacing_um <= 1e5) {
+            return Err(format!(
+                "cloth.spacing_um = {}: must be in (0, 1e5]",
+                cl.spacing_um
+            ));
+        }
+        if !(cl.crimp_um.is_finite() && cl.crimp_um >= 0.0 && cl.crimp_um <= cl.spacing_um) {
+            return Err(format!(
+                "cloth.crimp_um = {}: must be in [0, spacing_um]",
+                cl.crimp_um
+            ));
+        }
+        let warp = self
+            .warp
+            .as_ref()
+            .ok_or("warp: a cloth needs a [warp] yarn")?;
+        warp.validate().map_err(|e| format!("warp.{e}"))?;
+        if let Some(w) = &self.weft {
+            w.validate().map_err(|e| format!("weft.{e}"))?;
+        }
+        if !self.material.contains_key("warp") {
+            return Err("material.warp: a cloth needs [material.warp]".into());
+        }
+        let segs = self.segment_estimate();
+        if segs > 20_000_000 {
+            return Err(format!(
+                "the cloth would have about {segs} segments (over 20 million, {} GB): fewer yarns, fibers or a longer segment_length_um",
+                segs * 100 / 1_000_000_000
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_fiber(&self, f: &FiberSpec) -> std::result::Result<(), String> {
+        if !(f.length_um.is_finite() && f.length_um > 0.0 && f.length_um <= 1e6) {
+            return Err(format!(
+                "fiber.length_um = {}: must be in (0, 1e6]",
+                f.length_um
+            ));
+        }
+        if !(f.diameter_um.is_finite() && f.diameter_um > 0.0 && f.diameter_um <= 1e3) {
+            return Err(format!(
+                "fiber.diameter_um = {}: must be in (0, 1000]",
+                f.diameter_um
+            ));
+        }
+        if !f.turns.is_finite() || f.turns.abs() > 1e4 {
+            return Err(format!(
+                "fiber.turns = {}: must be finite, |turns| <= 1e4",
+                f.turns
+            ));
+        }
+        if !(1..=1_000_000).contains(&f.segments) {
+            return Err(format!("fiber.segments = {}: must be 1 to 1e6", f.segments));
+        }
+        if !self.material.contains_key("fiber") {
+            return Err("material.fiber: a fiber scene needs [material.fiber]".into());
+        }
+        Ok(())
+    }
+
+    fn validate_materials(&self) -> std::result::Result<(), String> {
         for (name, m) in &self.material {
             if !matches!(name.as_str(), "warp" | "weft" | "fiber") {
                 return Err(format!(
@@ -646,73 +665,7 @@ pub struct BuildOptions {
 impl Scene {
     /// Opens the materials and lights and builds the geometry and its BVH.
     pub fn build(file: &SceneFile, src: &SceneSource, opts: &BuildOptions) -> Result<Scene> {
-        let open_material = |key: &str| -> Result<Material> {
-            if let Some(p) = &opts.bcsdf {
-                return Ok(Material::new(
-                    Arc::new(bcsdf_file::open(p, opts.sampler)?),
-                    p.display().to_string(),
-                ));
-            }
-            let m = file
-                .material
-                .get(key)
-                .or_else(|| file.material.get("warp"))
-                .ok_or_else(|| Error::input(format!("{}: material.{key} missing", src.name)))?;
-            if m.bcsdf == "chiang" {
-                let p = m.chiang.unwrap_or_default();
-                return Ok(Material::new(
-                    Arc::new(bcsdf_file::analytic(p)?),
-                    "chiang".into(),
-                ));
-            }
-            let path = src.dir.join(&m.bcsdf);
-            let loaded = bcsdf_file::open(&path, opts.sampler)
-                .map_err(|e| Error::input(format!("{}: material.{key}.bcsdf: {e}", src.name)))?;
-            Ok(Material::new(Arc::new(loaded), path.display().to_string()))
-        };
-        let mut lights = Vec::new();
-        let mut environment = None;
-        for (k, l) in file.lights.iter().enumerate() {
-            lights.push(match l {
-                LightSpec::Environment {
-                    radiance,
-                    file: map,
-                    scale,
-                } => {
-                    environment = Some(k);
-                    let map = match map {
-                        Some(p) => Some(Box::new(EnvMap::open(&src.dir.join(p), *scale).map_err(
-                            |e| Error::input(format!("{}: light[{k}].file: {e}", src.name)),
-                        )?)),
-                        None => None,
-                    };
-                    Light::Environment {
-                        radiance: rgb(radiance.unwrap_or([0.0; 3])),
-                        map,
-                    }
-                }
-                LightSpec::Sphere {
-                    center,
-                    radius,
-                    radiance,
-                } => Light::Sphere {
-                    center: (*center).into(),
-                    radius: *radius,
-                    radiance: rgb(*radiance),
-                },
-                LightSpec::Quad {
-                    corner,
-                    edge_u,
-                    edge_v,
-                    radiance,
-                } => Light::Quad {
-                    corner: (*corner).into(),
-                    edge_u: (*edge_u).into(),
-                    edge_v: (*edge_v).into(),
-                    radiance: rgb(*radiance),
-                },
-            });
-        }
+        let (lights, environment) = build_lights(file, src)?;
         let c = &file.camera;
         let (w, h) = opts.size.unwrap_or((c.width, c.height));
         let camera = Camera::new(
@@ -727,75 +680,11 @@ impl Scene {
 
         let t0 = Instant::now();
         let (materials, segments, fibers) = if let Some(f) = &file.fiber {
-            let m = open_material("fiber")?;
-            let r = 0.5 * f.diameter_um * m.bcsdf.bcsdf().max_projected_width();
-            let half = 0.5 * f.length_um;
-            let n = f.segments;
-            let mut curve = FiberCurve::default();
-            for k in 0..=n {
-                let s = k as f64 / n as f64;
-                curve
-                    .points
-                    .push(glam::Vec3::new((-half + s * f.length_um) as f32, 0.0, 0.0));
-                let a = std::f64::consts::TAU * f.turns * s;
-                curve
-                    .x_axes
-                    .push(glam::Vec3::new(0.0, a.cos() as f32, a.sin() as f32));
-            }
-            let mut segs = Vec::new();
-            curve.push_segments(r as f32, 0, 0, &mut 0, &mut segs);
+            let m = open_material(file, src, opts, "fiber")?;
+            let segs = fiber_geometry(f, &m);
             (vec![m], segs, 1)
         } else {
-            let cl = file.cloth.as_ref().expect("validated: cloth or fiber");
-            let warp_p = file.warp.as_ref().expect("validated: warp");
-            let weft_p = file.weft.as_ref().unwrap_or(warp_p);
-            let warp_m = open_material("warp")?;
-            // One BCSDF shared by both kinds of yarn unless the scene gives the weft its own.
-            let same_file = match (file.material.get("warp"), file.material.get("weft")) {
-                (Some(a), Some(b)) => a.bcsdf == b.bcsdf && a.bcsdf != "chiang",
-                _ => false,
-            };
-            let weft_m = if file.material.contains_key("weft") && opts.bcsdf.is_none() && !same_file
-            {
-                open_material("weft")?
-            } else {
-                Material::new(warp_m.bcsdf.clone(), warp_m.origin.clone())
-            };
-            let paths = weave::centrelines(
-                cl.weave,
-                cl.warp_yarns,
-                cl.weft_yarns,
-                cl.spacing_um,
-                cl.crimp_um,
-                32,
-            );
-            let radius = |p: &YarnParams, m: &Material| {
-                (0.5 * p.fiber_diameter_um * m.bcsdf.bcsdf().max_projected_width()) as f32
-            };
-            let (rw, rf) = (radius(warp_p, &warp_m), radius(weft_p, &weft_m));
-            let per_yarn: Vec<Vec<FiberCurve>> = paths
-                .par_iter()
-                .enumerate()
-                .map(|(k, y)| {
-                    let line = Centreline::new(y.points.clone(), y.normal);
-                    let p = if y.warp { warp_p } else { weft_p };
-                    yarn::generate(
-                        p,
-                        &line,
-                        cl.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
-                    )
-                })
-                .collect();
-            let mut segs = Vec::with_capacity(file.segment_estimate());
-            let (mut fiber_id, mut key) = (0u32, 0u32);
-            for (y, fibers) in paths.iter().zip(&per_yarn) {
-                let (r, m) = if y.warp { (rw, 0) } else { (rf, 1) };
-                for f in fibers {
-                    f.push_segments(r, fiber_id, m, &mut key, &mut segs);
-                    fiber_id += 1;
-                }
-            }
-            (vec![warp_m, weft_m], segs, fiber_id as usize)
+            cloth_geometry(file, src, opts)?
         };
         let geometry_seconds = t0.elapsed().as_secs_f64();
         let mut materials = materials;
@@ -840,4 +729,163 @@ impl Scene {
 
 fn rgb(v: [f64; 3]) -> Rgb {
     Rgb([v[0] as f32, v[1] as f32, v[2] as f32])
+}
+
+/// The material of `key` ("fiber", "warp" or "weft"; the warp's when the scene has no weft
+/// material), or the file every material is replaced by (`--bcsdf`).
+fn open_material(
+    file: &SceneFile,
+    src: &SceneSource,
+    opts: &BuildOptions,
+    key: &str,
+) -> Result<Material> {
+    if let Some(p) = &opts.bcsdf {
+        return Ok(Material::new(
+            Arc::new(bcsdf_file::open(p, opts.sampler)?),
+            p.display().to_string(),
+        ));
+    }
+    let m = file
+        .material
+        .get(key)
+        .or_else(|| file.material.get("warp"))
+        .ok_or_else(|| Error::input(format!("{}: material.{key} missing", src.name)))?;
+    if m.bcsdf == "chiang" {
+        let p = m.chiang.unwrap_or_default();
+        return Ok(Material::new(
+            Arc::new(bcsdf_file::analytic(p)?),
+            "chiang".into(),
+        ));
+    }
+    let path = src.dir.join(&m.bcsdf);
+    let loaded = bcsdf_file::open(&path, opts.sampler)
+        .map_err(|e| Error::input(format!("{}: material.{key}.bcsdf: {e}", src.name)))?;
+    Ok(Material::new(Arc::new(loaded), path.display().to_string()))
+}
+
+/// The scene's lights, and the index of its environment if it has one.
+fn build_lights(file: &SceneFile, src: &SceneSource) -> Result<(Vec<Light>, Option<usize>)> {
+    let mut lights = Vec::new();
+    let mut environment = None;
+    for (k, l) in file.lights.iter().enumerate() {
+        lights.push(match l {
+            LightSpec::Environment {
+                radiance,
+                file: map,
+                scale,
+            } => {
+                environment = Some(k);
+                let map = match map {
+                    Some(p) => Some(Box::new(EnvMap::open(&src.dir.join(p), *scale).map_err(
+                        |e| Error::input(format!("{}: light[{k}].file: {e}", src.name)),
+                    )?)),
+                    None => None,
+                };
+                Light::Environment {
+                    radiance: rgb(radiance.unwrap_or([0.0; 3])),
+                    map,
+                }
+            }
+            LightSpec::Sphere {
+                center,
+                radius,
+                radiance,
+            } => Light::Sphere {
+                center: (*center).into(),
+                radius: *radius,
+                radiance: rgb(*radiance),
+            },
+            LightSpec::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                radiance,
+            } => Light::Quad {
+                corner: (*corner).into(),
+                edge_u: (*edge_u).into(),
+                edge_v: (*edge_v).into(),
+                radiance: rgb(*radiance),
+            },
+        });
+    }
+    Ok((lights, environment))
+}
+
+/// The segments of a single straight fiber along x (its cross-section turning `turns` times),
+/// as thick as material `m`'s widest projection.
+fn fiber_geometry(f: &FiberSpec, m: &Material) -> Vec<Segment> {
+    let r = 0.5 * f.diameter_um * m.bcsdf.bcsdf().max_projected_width();
+    let half = 0.5 * f.length_um;
+    let n = f.segments;
+    let mut curve = FiberCurve::default();
+    for k in 0..=n {
+        let s = k as f64 / n as f64;
+        curve
+            .points
+            .push(glam::Vec3::new((-half + s * f.length_um) as f32, 0.0, 0.0));
+        let a = std::f64::consts::TAU * f.turns * s;
+        curve
+            .x_axes
+            .push(glam::Vec3::new(0.0, a.cos() as f32, a.sin() as f32));
+    }
+    let mut segs = Vec::new();
+    curve.push_segments(r as f32, 0, 0, &mut 0, &mut segs);
+    segs
+}
+
+/// The woven cloth's materials (warp, weft), segments and number of fibers.
+fn cloth_geometry(
+    file: &SceneFile,
+    src: &SceneSource,
+    opts: &BuildOptions,
+) -> Result<(Vec<Material>, Vec<Segment>, usize)> {
+    let cl = file.cloth.as_ref().expect("validated: cloth or fiber");
+    let warp_p = file.warp.as_ref().expect("validated: warp");
+    let weft_p = file.weft.as_ref().unwrap_or(warp_p);
+    let warp_m = open_material(file, src, opts, "warp")?;
+    // One BCSDF shared by both kinds of yarn unless the scene gives the weft its own.
+    let same_file = match (file.material.get("warp"), file.material.get("weft")) {
+        (Some(a), Some(b)) => a.bcsdf == b.bcsdf && a.bcsdf != "chiang",
+        _ => false,
+    };
+    let weft_m = if file.material.contains_key("weft") && opts.bcsdf.is_none() && !same_file {
+        open_material(file, src, opts, "weft")?
+    } else {
+        Material::new(warp_m.bcsdf.clone(), warp_m.origin.clone())
+    };
+    let paths = weave::centrelines(
+        cl.weave,
+        cl.warp_yarns,
+        cl.weft_yarns,
+        cl.spacing_um,
+        cl.crimp_um,
+        32,
+    );
+    let radius = |p: &YarnParams, m: &Material| {
+        (0.5 * p.fiber_diameter_um * m.bcsdf.bcsdf().max_projected_width()) as f32
+    };
+    let (rw, rf) = (radius(warp_p, &warp_m), radius(weft_p, &weft_m));
+    let per_yarn: Vec<Vec<FiberCurve>> = paths
+        .par_iter()
+        .enumerate()
+        .map(|(k, y)| {
+            let line = Centreline::new(y.points.clone(), y.normal);
+            let p = if y.warp { warp_p } else { weft_p };
+            yarn::generate(
+                p,
+                &line,
+                cl.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
+            )
+        })
+        .collect();
+    let mut segs = Vec::with_capacity(file.segment_estimate());
+    let (mut fiber_id, mut key) = (0u32, 0u32);
+    for (y, fibers) in paths.iter().zip(&per_yarn) {
+        let (r, m) = if y.warp { (rw, 0) } else { (rf, 1) };
+        for f in fibers {
+            f.push_segments(r, fiber_id, m, &mut key, &mut segs);
+            fiber_id += 1;
+        }
+    }
+    Ok((vec![warp_m, weft_m], segs, fiber_id as usize))
 }
