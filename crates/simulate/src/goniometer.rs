@@ -14,7 +14,7 @@
 
 use crate::cross_section::CrossSection;
 use crate::splat::{self, Region, SplatGrid};
-use crate::symmetry::FiberSymmetry;
+use crate::symmetry::{CellMap, FiberSymmetry};
 use crate::transport::{trace_with, ExitSink, Lobe, NoSplat, Optics, PathEnd};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use rand::{RngExt, SeedableRng};
@@ -219,15 +219,7 @@ impl Setup<'_> {
         if !self.symmetry.any() {
             return cells.len();
         }
-        let mut r: Vec<usize> = self
-            .symmetry
-            .representatives(self.grid, cells)
-            .into_iter()
-            .map(|x| x.0)
-            .collect();
-        r.sort_unstable();
-        r.dedup();
-        r.len()
+        FiberSymmetry::traced(&self.symmetry.representatives(self.grid, cells)).len()
     }
 
     fn check(&self) -> Result<()> {
@@ -317,7 +309,6 @@ pub fn simulate_cells(
         region: Region::default(),
     };
     let sg = SplatGrid::new(grid);
-    let omega = &sg.omega;
     let one = |acc: &mut Acc, k: usize, slice: &mut [f32]| -> [f64; 5] {
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return [0.0; 5];
@@ -335,76 +326,30 @@ pub fn simulate_cells(
         (per, cells.len())
     } else {
         let maps = setup.symmetry.representatives(grid, cells.clone());
-        let mut reps: Vec<usize> = maps.iter().map(|m| m.0).collect();
-        reps.sort_unstable();
-        reps.dedup();
+        let reps = FiberSymmetry::traced(&maps);
         let group = setup.symmetry.group(grid);
         let done: Vec<(Vec<f32>, [f64; 5])> = reps
             .par_iter()
             .map_init(new_acc, |acc, &r| {
-                let mut slice = vec![0.0f32; n];
-                // A map that fixes r (the z-mirror on the middle row, a mirror through r's
-                // azimuth) makes r's own slice symmetric: average it over those maps, exactly
-                // symmetric and less noisy. The noise estimate is then taken on the averaged
-                // halves, so that it describes the stored slice.
-                let stab: Vec<_> = group.iter().filter(|g| g.apply(grid, r) == r).collect();
-                let s = if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    let (mut he, mut ho) = (vec![0.0f64; n], vec![0.0f64; n]);
-                    let mut s = finish_cell(
-                        setup,
-                        r,
-                        acc,
-                        &mut slice,
-                        &sg,
-                        cancel,
-                        Some((&mut he, &mut ho)),
-                    );
+                // The maps that fix r (the z-mirror on the middle row, a mirror through r's
+                // azimuth): r's own slice is averaged over them.
+                let stab: Vec<CellMap> = group
+                    .iter()
+                    .filter(|g| g.apply(grid, r) == r)
+                    .copied()
+                    .collect();
+                if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    let rep = trace_self_symmetric(setup, r, acc, &sg, &stab, cancel);
                     progress(1);
-                    let (mut ae, mut ao) = (vec![0.0f64; n], vec![0.0f64; n]);
-                    for g in &stab {
-                        for o in 0..grid.cells() {
-                            let src = g.apply(grid, o);
-                            for c in 0..nc {
-                                ae[nc * o + c] += he[nc * src + c];
-                                ao[nc * o + c] += ho[nc * src + c];
-                            }
-                        }
-                    }
-                    let (mut d2, mut f2) = (0.0, 0.0);
-                    for o in 0..grid.cells() {
-                        let m = stab.len() as f64;
-                        let r = nc * o..nc * o + nc;
-                        let (d, f) = cell_noise(
-                            &setup.record,
-                            omega[o / grid.n_phi],
-                            r.clone().map(|i| ae[i] / m),
-                            r.map(|i| ao[i] / m),
-                        );
-                        d2 += d;
-                        f2 += f;
-                    }
-                    let w = omega[r / grid.n_phi];
-                    s[0] = d2 * w;
-                    s[1] = f2 * w;
-                    s
+                    rep
                 } else {
-                    one(acc, r, &mut slice)
-                };
-                if stab.len() > 1 {
-                    let mut avg = vec![0.0f64; n];
-                    for g in &stab {
-                        for o in 0..grid.cells() {
-                            let src = g.apply(grid, o);
-                            for c in 0..nc {
-                                avg[nc * o + c] += slice[nc * src + c] as f64;
-                            }
-                        }
+                    let mut slice = vec![0.0f32; n];
+                    let s = one(acc, r, &mut slice);
+                    if stab.len() > 1 {
+                        average_over(&mut slice, &stab, grid, nc);
                     }
-                    for (v, a) in slice.iter_mut().zip(&avg) {
-                        *v = (*a / stab.len() as f64) as f32;
-                    }
+                    (slice, s)
                 }
-                (slice, s)
             })
             .collect();
         let per = values
@@ -428,28 +373,108 @@ pub fn simulate_cells(
             "the simulation was stopped before it finished".into(),
         ));
     }
-    let mut sums = PartSums {
-        paths: samples * traced as u64,
-        seconds: 0.0,
-        diff2: 0.0,
-        full2: 0.0,
-        lost: 0.0,
-        missed: 0.0,
-        microfacet_loss: 0.0,
-    };
-    for p in per {
-        sums.diff2 += p[0];
-        sums.full2 += p[1];
-        sums.lost += p[2];
-        sums.missed += p[3];
-        sums.microfacet_loss += p[4];
-    }
+    let mut sums = PartSums::of_cells(&per, samples * traced as u64);
     sums.seconds = start.elapsed().as_secs_f64();
     Ok(Part {
         cells,
         values,
         sums,
     })
+}
+
+/// Traces representative `r`, which the maps `stab` (more than the identity) leave in place,
+/// and averages its slice over them: exactly symmetric and less noisy. The noise estimate is
+/// taken on the averaged halves, so that it describes the stored slice.
+fn trace_self_symmetric(
+    setup: &Setup,
+    r: usize,
+    acc: &mut Acc,
+    sg: &SplatGrid,
+    stab: &[CellMap],
+    cancel: Option<&AtomicBool>,
+) -> (Vec<f32>, [f64; 5]) {
+    let grid = setup.grid;
+    let nc = setup.record.channels();
+    let n = grid.cells() * nc;
+    let mut slice = vec![0.0f32; n];
+    let (mut he, mut ho) = (vec![0.0f64; n], vec![0.0f64; n]);
+    let mut s = finish_cell(
+        setup,
+        r,
+        acc,
+        &mut slice,
+        sg,
+        cancel,
+        Some((&mut he, &mut ho)),
+    );
+    let (mut ae, mut ao) = (vec![0.0f64; n], vec![0.0f64; n]);
+    for g in stab {
+        for o in 0..grid.cells() {
+            let src = g.apply(grid, o);
+            for c in 0..nc {
+                ae[nc * o + c] += he[nc * src + c];
+                ao[nc * o + c] += ho[nc * src + c];
+            }
+        }
+    }
+    let (mut d2, mut f2) = (0.0, 0.0);
+    let m = stab.len() as f64;
+    for o in 0..grid.cells() {
+        let range = nc * o..nc * o + nc;
+        let (d, f) = cell_noise(
+            &setup.record,
+            sg.omega[o / grid.n_phi],
+            range.clone().map(|i| ae[i] / m),
+            range.map(|i| ao[i] / m),
+        );
+        d2 += d;
+        f2 += f;
+    }
+    let w = sg.omega[r / grid.n_phi];
+    s[0] = d2 * w;
+    s[1] = f2 * w;
+    average_over(&mut slice, stab, grid, nc);
+    (slice, s)
+}
+
+/// Replaces `slice` by its average over the maps `stab` of the outgoing cells.
+fn average_over(slice: &mut [f32], stab: &[CellMap], grid: Grid, nc: usize) {
+    let mut avg = vec![0.0f64; slice.len()];
+    for g in stab {
+        for o in 0..grid.cells() {
+            let src = g.apply(grid, o);
+            for c in 0..nc {
+                avg[nc * o + c] += slice[nc * src + c] as f64;
+            }
+        }
+    }
+    for (v, a) in slice.iter_mut().zip(&avg) {
+        *v = (*a / stab.len() as f64) as f32;
+    }
+}
+
+impl PartSums {
+    /// The sums of the cells' `[diff2, full2, lost, missed, microfacet_loss]` over `paths`
+    /// traced paths (the time is set by the caller).
+    fn of_cells(per: &[[f64; 5]], paths: u64) -> Self {
+        let mut sums = PartSums {
+            paths,
+            seconds: 0.0,
+            diff2: 0.0,
+            full2: 0.0,
+            lost: 0.0,
+            missed: 0.0,
+            microfacet_loss: 0.0,
+        };
+        for p in per {
+            sums.diff2 += p[0];
+            sums.full2 += p[1];
+            sums.lost += p[2];
+            sums.missed += p[3];
+            sums.microfacet_loss += p[4];
+        }
+        sums
+    }
 }
 
 /// Traces incoming cell `k` and writes its slice; returns its solid-angle weighted noise
@@ -463,9 +488,9 @@ fn finish_cell(
     cancel: Option<&AtomicBool>,
     mut halves: Option<(&mut [f64], &mut [f64])>,
 ) -> [f64; 5] {
+    let omega = &sg.omega;
     let (grid, samples) = (setup.grid, setup.samples);
     let s = trace_cell(setup, k, acc, sg, cancel);
-    let omega = &sg.omega;
     let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
     let (mut diff2, mut full2) = (0.0, 0.0);
     let nc = setup.record.channels();

@@ -155,6 +155,15 @@ impl FiberSymmetry {
             .collect()
     }
 
+    /// The distinct representatives of `maps` (from [`Self::representatives`]), sorted: the
+    /// cells actually traced.
+    pub fn traced(maps: &[(usize, CellMap)]) -> Vec<usize> {
+        let mut reps: Vec<usize> = maps.iter().map(|m| m.0).collect();
+        reps.sort_unstable();
+        reps.dedup();
+        reps
+    }
+
     /// Whether any symmetry is used.
     pub fn any(&self) -> bool {
         self.z_mirror || self.mirror_x || self.mirror_y || self.circular
