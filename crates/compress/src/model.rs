@@ -31,9 +31,7 @@ use std::f64::consts::PI;
 
 /// One stored component: per-channel weights, mean and covariance in domain coordinates.
 #[repr(C)]
-#[derive(
-    Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable, Serialize, Deserialize,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StoredComponent {
     /// Weight per channel (these sum, over a node's components, to the node's albedo).
     pub a: [f32; 3],
@@ -42,6 +40,13 @@ pub struct StoredComponent {
     /// Covariance `[xx, xy, yy]`.
     pub cov: [f32; 3],
 }
+
+// SAFETY: `repr(C)` and eight f32 in arrays, so no padding (size 32 = 8 * 4, checked below)
+// and every bit pattern is a valid value: what `#[derive(Pod, Zeroable)]` would check. Written
+// by hand to keep bytemuck's derive macro (and its syn) out of the build.
+unsafe impl bytemuck::Zeroable for StoredComponent {}
+unsafe impl bytemuck::Pod for StoredComponent {}
+const _: () = assert!(std::mem::size_of::<StoredComponent>() == 8 * 4);
 
 /// Metadata of a model (stored as JSON in the model file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -8,6 +8,11 @@
 //! - [`run`]: a `filum` command run in-process (`filum_cli::run_json`), returning its `--json`
 //!   report; Ctrl-C in Python stops it the way SIGINT stops the binary.
 //! - the mapping of filum's errors to the exceptions of `filum.errors`.
+//!
+//! Everything is behind the feature `extension` (maturin turns it on): without it the crate
+//! is empty, so that the workspace builds and tests without a Python.
+
+#![cfg(feature = "extension")]
 
 use filum_core::{batch, Error as FilumError, SamplerKind};
 use filum_render::bcsdf_file::{self, Loaded};

@@ -495,33 +495,66 @@ impl Fiber {
 
     /// The cross-section and optics at depth of shade `dos` (% owf), every field checked.
     pub fn build(&self, dos: f64) -> Result<(CrossSection, Optics)> {
-        let cs = if self.cross_section.shape == ShapeKind::Circle
-            && self.lumen.is_empty()
-            && is_origin(&self.cross_section.center)
-        {
-            self.cross_section.outline("cross_section")?;
-            CrossSection::circle(positive(
-                self.cross_section.diameter,
-                "cross_section.diameter",
-            )?)?
-        } else {
-            let outer = self.cross_section.outline("cross_section")?;
-            let inner = self
-                .lumen
-                .iter()
-                .enumerate()
-                .map(|(i, l)| l.outline(&format!("lumen[{i}]")))
-                .collect::<Result<Vec<_>>>()?;
-            // CrossSection names the outer boundary `cross_section.outline` and holes
-            // `cross_section.inner[i]`; here they are `cross_section` and `lumen[i]`.
-            CrossSection::new(outer, inner).map_err(|e| {
-                Error::input(
-                    e.to_string()
-                        .replace("cross_section.inner[", "lumen[")
-                        .replace("cross_section.outline", "cross_section"),
-                )
-            })?
-        };
+        let cs = self.build_cross_section()?;
+        let eta = self.checked_optics()?;
+        let sigma_a = self.sigma_a_at(dos)?;
+        let medium = self.checked_medium()?;
+        if self.transport.max_events == 0 {
+            return Err(Error::input("transport.max_events = 0: must be at least 1"));
+        }
+        let o = &self.optics;
+        Ok((
+            cs,
+            Optics {
+                eta,
+                alpha: o.roughness,
+                tilt: o.cuticle_tilt_deg.to_radians(),
+                sigma_a,
+                medium,
+                max_events: self.transport.max_events,
+                roulette: true,
+                multiple_scattering: self.transport.microsurface == MicrosurfaceKind::Multiple,
+                birefringence: o.birefringence.map(|b| (b[0], b[1])),
+            },
+        ))
+    }
+
+    /// The outline with its lumens (an exact circle where the fiber is one).
+    fn build_cross_section(&self) -> Result<CrossSection> {
+        Ok(
+            if self.cross_section.shape == ShapeKind::Circle
+                && self.lumen.is_empty()
+                && is_origin(&self.cross_section.center)
+            {
+                self.cross_section.outline("cross_section")?;
+                CrossSection::circle(positive(
+                    self.cross_section.diameter,
+                    "cross_section.diameter",
+                )?)?
+            } else {
+                let outer = self.cross_section.outline("cross_section")?;
+                let inner = self
+                    .lumen
+                    .iter()
+                    .enumerate()
+                    .map(|(i, l)| l.outline(&format!("lumen[{i}]")))
+                    .collect::<Result<Vec<_>>>()?;
+                // CrossSection names the outer boundary `cross_section.outline` and holes
+                // `cross_section.inner[i]`; here they are `cross_section` and `lumen[i]`.
+                CrossSection::new(outer, inner).map_err(|e| {
+                    Error::input(
+                        e.to_string()
+                            .replace("cross_section.inner[", "lumen[")
+                            .replace("cross_section.outline", "cross_section"),
+                    )
+                })?
+            },
+        )
+    }
+
+    /// The optics section checked; returns the index of refraction (the isotropic mean of
+    /// the two indices of a birefringent fiber).
+    fn checked_optics(&self) -> Result<f64> {
         let o = &self.optics;
         let eta =
             match (o.eta, o.birefringence) {
@@ -566,6 +599,12 @@ impl Fiber {
                 }
             }
         }
+        Ok(eta)
+    }
+
+    /// The bulk absorption at depth of shade `dos`: `sigma_a + dos * epsilon` per channel.
+    fn sigma_a_at(&self, dos: f64) -> Result<[f64; 3]> {
+        let o = &self.optics;
         if !(dos.is_finite() && dos >= 0.0) {
             return Err(Error::input(format!(
                 "dos = {dos}: a depth of shade is a dye concentration in % owf, >= 0"
@@ -587,7 +626,12 @@ impl Fiber {
             }
             None => {}
         }
-        let medium = match &self.medium {
+        Ok(sigma_a)
+    }
+
+    /// The scattering medium inside the fiber, if it has one (none when sigma_s is 0).
+    fn checked_medium(&self) -> Result<Option<Medium>> {
+        Ok(match &self.medium {
             None => None,
             Some(m) => {
                 if !(m.sigma_s.is_finite() && m.sigma_s >= 0.0) {
@@ -607,24 +651,7 @@ impl Fiber {
                     g: m.g,
                 })
             }
-        };
-        if self.transport.max_events == 0 {
-            return Err(Error::input("transport.max_events = 0: must be at least 1"));
-        }
-        Ok((
-            cs,
-            Optics {
-                eta,
-                alpha: o.roughness,
-                tilt: o.cuticle_tilt_deg.to_radians(),
-                sigma_a,
-                medium,
-                max_events: self.transport.max_events,
-                roulette: true,
-                multiple_scattering: self.transport.microsurface == MicrosurfaceKind::Multiple,
-                birefringence: o.birefringence.map(|b| (b[0], b[1])),
-            },
-        ))
+        })
     }
 }
 
