@@ -88,9 +88,70 @@ pub fn study(
     spaces: &[Space],
     recolourable: Option<&Recolourable>,
 ) -> Result<Study> {
-    let n = tables.len();
     let independent = reference.is_some();
     let reference = reference.unwrap_or(tables);
+    check_study_inputs(dos, tables, reference, split_half)?;
+    let n = tables.len();
+    let names: Vec<String> = dos.iter().map(|d| format!("DoS {d}")).collect();
+    let metas: Vec<&TableMeta> = tables.iter().map(|t| t.meta()).collect();
+    // Checks that the tables share fiber, dye and grid.
+    AnchorSet::new(&names, &metas)?;
+    let sweep = Sweep {
+        dos,
+        tables,
+        reference,
+        names: &names,
+        metas: &metas,
+        independent,
+    };
+    let out = spaces
+        .iter()
+        .map(|&space| space_study(&sweep, space))
+        .collect::<Result<Vec<_>>>()?;
+    // The first space's best anchors: the set the recolourable record's non-anchor mean uses.
+    let best_set = match out.first() {
+        Some(first) => {
+            let m = dos
+                .iter()
+                .position(|d| *d == first.best_middle_anchor)
+                .expect("a sweep DoS");
+            vec![0, m, n - 1]
+        }
+        None => Vec::new(),
+    };
+    let recolourable = recolourable
+        .map(|r| recolour_study(&sweep, r, &best_set))
+        .transpose()?;
+    Ok(Study {
+        dos: dos.to_vec(),
+        noise_nrmse: split_half
+            .iter()
+            .map(|s| s / std::f64::consts::SQRT_2)
+            .collect(),
+        spaces: out,
+        anchor_floats_per_cell: 3 * tables[0].channels(),
+        recolourable,
+        independent_reference: independent,
+    })
+}
+
+/// The sweep a study works on.
+struct Sweep<'a> {
+    dos: &'a [f64],
+    tables: &'a [Table],
+    reference: &'a [Table],
+    names: &'a [String],
+    metas: &'a [&'a TableMeta],
+    independent: bool,
+}
+
+fn check_study_inputs(
+    dos: &[f64],
+    tables: &[Table],
+    reference: &[Table],
+    split_half: &[f64],
+) -> Result<()> {
+    let n = tables.len();
     if reference.len() != n {
         return Err(Error::input(format!(
             "the reference sweep has {} tables, the sweep {n}",
@@ -115,100 +176,104 @@ pub fn study(
             dos.len()
         )));
     }
-    let names: Vec<String> = dos.iter().map(|d| format!("DoS {d}")).collect();
-    let metas: Vec<&TableMeta> = tables.iter().map(|t| t.meta()).collect();
-    // Checks that the tables share fiber, dye and grid.
-    AnchorSet::new(&names, &metas)?;
-    let mut out = Vec::new();
-    let mut best_set = Vec::new();
-    for &space in spaces {
-        let mut nrmse = BTreeMap::new();
-        let mut means = Vec::new();
-        for m in 1..n - 1 {
-            let idx = [0, m, n - 1];
-            let a_names: Vec<String> = idx.iter().map(|&i| names[i].clone()).collect();
-            let a_metas: Vec<&TableMeta> = idx.iter().map(|&i| metas[i]).collect();
-            let set = AnchorSet::new(&a_names, &a_metas)?;
-            let mut errs = Vec::with_capacity(n);
-            for (j, &x) in dos.iter().enumerate() {
-                let w = set.weights(x, space, false)?;
-                let meta = interpolated_meta(metas[idx[w.lo]], x, space, &[]);
-                let t = blend_tables(&tables[idx[w.lo]], &tables[idx[w.hi]], &w, space, meta)?;
-                errs.push(if idx.contains(&j) && !independent {
-                    0.0
-                } else {
-                    table_nrmse(&reference[j], &t)?
-                });
-            }
-            let inner: Vec<f64> = (0..n)
-                .filter(|j| !idx.contains(j))
-                .map(|j| errs[j])
-                .collect();
-            let mean = inner.iter().sum::<f64>() / inner.len().max(1) as f64;
-            means.push((dos[m], mean));
-            nrmse.insert(format!("{}", dos[m]), errs);
+    Ok(())
+}
+
+/// Every choice of the middle anchor in one interpolation space: the error at every DoS of
+/// the sweep, the mean over the non-anchor ones, and the best choice.
+fn space_study(sweep: &Sweep<'_>, space: Space) -> Result<SpaceStudy> {
+    let Sweep {
+        dos,
+        tables,
+        reference,
+        names,
+        metas,
+        independent,
+    } = *sweep;
+    let n = tables.len();
+    let mut nrmse = BTreeMap::new();
+    let mut means = Vec::new();
+    for m in 1..n - 1 {
+        let idx = [0, m, n - 1];
+        let a_names: Vec<String> = idx.iter().map(|&i| names[i].clone()).collect();
+        let a_metas: Vec<&TableMeta> = idx.iter().map(|&i| metas[i]).collect();
+        let set = AnchorSet::new(&a_names, &a_metas)?;
+        let mut errs = Vec::with_capacity(n);
+        for (j, &x) in dos.iter().enumerate() {
+            let w = set.weights(x, space, false)?;
+            let meta = interpolated_meta(metas[idx[w.lo]], x, space, &[]);
+            let t = blend_tables(&tables[idx[w.lo]], &tables[idx[w.hi]], &w, space, meta)?;
+            errs.push(if idx.contains(&j) && !independent {
+                0.0
+            } else {
+                table_nrmse(&reference[j], &t)?
+            });
         }
-        let &(best, best_mean) = means
-            .iter()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("at least one middle anchor");
-        if out.is_empty() {
-            let m = dos.iter().position(|d| *d == best).expect("a sweep DoS");
-            best_set = vec![0, m, n - 1];
-        }
-        out.push(SpaceStudy {
-            space,
-            nrmse,
-            mean_nrmse_by_middle_anchor: means,
-            best_middle_anchor: best,
-            best_mean_nrmse: best_mean,
-        });
+        let inner: Vec<f64> = (0..n)
+            .filter(|j| !idx.contains(j))
+            .map(|j| errs[j])
+            .collect();
+        let mean = inner.iter().sum::<f64>() / inner.len().max(1) as f64;
+        means.push((dos[m], mean));
+        nrmse.insert(format!("{}", dos[m]), errs);
     }
-    let recolourable = match recolourable {
-        None => None,
-        Some(r) => {
-            if r.grid() != tables[0].grid() {
-                return Err(Error::input(format!(
-                    "the recolourable record is on a {} degree grid, the sweep on {}",
-                    r.grid().res_deg(),
-                    tables[0].grid().res_deg()
-                )));
-            }
-            let fiber = crate::dos::fiber_of(metas[0]);
-            if fiber.as_ref() != Some(&r.meta().fiber) {
-                return Err(Error::input(
-                    "the recolourable record was simulated for another fiber than the sweep's",
-                ));
-            }
-            let eps = crate::dos::epsilon_of(metas[0]);
-            let mut errs = Vec::with_capacity(n);
-            for (j, &x) in dos.iter().enumerate() {
-                errs.push(table_nrmse(&reference[j], &r.at_dos(x, eps)?)?);
-            }
-            let non: Vec<f64> = (0..n)
-                .filter(|j| !best_set.contains(j))
-                .map(|j| errs[j])
-                .collect();
-            Some(RecolourStudy {
-                mean_nrmse: errs.iter().sum::<f64>() / n as f64,
-                mean_nrmse_non_anchor: non.iter().sum::<f64>() / non.len().max(1) as f64,
-                nrmse: errs,
-                floats_per_cell: r.floats_per_cell(),
-                samples: r.meta().record.samples_per_cell,
-                split_half_nrmse: r.meta().simulation["split_half_nrmse"].as_f64(),
-            })
-        }
-    };
-    Ok(Study {
-        dos: dos.to_vec(),
-        noise_nrmse: split_half
-            .iter()
-            .map(|s| s / std::f64::consts::SQRT_2)
-            .collect(),
-        spaces: out,
-        anchor_floats_per_cell: 3 * tables[0].channels(),
-        recolourable,
-        independent_reference: independent,
+    let &(best, best_mean) = means
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("at least one middle anchor");
+    Ok(SpaceStudy {
+        space,
+        nrmse,
+        mean_nrmse_by_middle_anchor: means,
+        best_middle_anchor: best,
+        best_mean_nrmse: best_mean,
+    })
+}
+
+/// The recolourable record's error at every DoS of the sweep (`best_set` are the anchors
+/// whose DoS the non-anchor mean leaves out).
+fn recolour_study(
+    sweep: &Sweep<'_>,
+    r: &Recolourable,
+    best_set: &[usize],
+) -> Result<RecolourStudy> {
+    let Sweep {
+        dos,
+        tables,
+        reference,
+        metas,
+        ..
+    } = *sweep;
+    let n = tables.len();
+    if r.grid() != tables[0].grid() {
+        return Err(Error::input(format!(
+            "the recolourable record is on a {} degree grid, the sweep on {}",
+            r.grid().res_deg(),
+            tables[0].grid().res_deg()
+        )));
+    }
+    let fiber = crate::dos::fiber_of(metas[0]);
+    if fiber.as_ref() != Some(&r.meta().fiber) {
+        return Err(Error::input(
+            "the recolourable record was simulated for another fiber than the sweep's",
+        ));
+    }
+    let eps = crate::dos::epsilon_of(metas[0]);
+    let mut errs = Vec::with_capacity(n);
+    for (j, &x) in dos.iter().enumerate() {
+        errs.push(table_nrmse(&reference[j], &r.at_dos(x, eps)?)?);
+    }
+    let non: Vec<f64> = (0..n)
+        .filter(|j| !best_set.contains(j))
+        .map(|j| errs[j])
+        .collect();
+    Ok(RecolourStudy {
+        mean_nrmse: errs.iter().sum::<f64>() / n as f64,
+        mean_nrmse_non_anchor: non.iter().sum::<f64>() / non.len().max(1) as f64,
+        nrmse: errs,
+        floats_per_cell: r.floats_per_cell(),
+        samples: r.meta().record.samples_per_cell,
+        split_half_nrmse: r.meta().simulation["split_half_nrmse"].as_f64(),
     })
 }
 

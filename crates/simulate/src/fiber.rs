@@ -358,32 +358,7 @@ impl ShapeSpec {
     pub fn outline(&self, field: &str) -> Result<Outline> {
         use ShapeKind::*;
         let f = |name: &str| format!("{field}.{name}");
-        let used: &[&str] = match self.shape {
-            Circle => &["diameter"],
-            Ellipse => &["width", "height"],
-            Kidney => &["width", "height", "depth"],
-            RoundedTriangle | Trilobal => &["diameter", "depth"],
-            Serrated => &["diameter", "depth", "teeth"],
-            Polygon => &["points"],
-        };
-        for (name, given) in [
-            ("diameter", self.diameter.is_some()),
-            ("width", self.width.is_some()),
-            ("height", self.height.is_some()),
-            ("depth", self.depth.is_some()),
-            ("teeth", self.teeth.is_some()),
-            ("points", self.points.is_some()),
-            ("vertices", self.vertices.is_some() && self.shape == Polygon),
-        ] {
-            if given && !used.contains(&name) {
-                return Err(Error::input(format!(
-                    "{}: not a parameter of shape {:?} (it takes {})",
-                    f(name),
-                    self.shape,
-                    used.join(", ")
-                )));
-            }
-        }
+        self.check_parameters(&f)?;
         let n = self.vertices.unwrap_or(256);
         if !(16..=65536).contains(&n) {
             return Err(Error::input(format!(
@@ -414,52 +389,8 @@ impl ShapeSpec {
                 fraction(self.depth, &f("depth"), 0.0, 0.6)?,
                 n,
             ),
-            Serrated => {
-                let teeth = match self.teeth {
-                    Some(t) if (3..=1000).contains(&t) => t as usize,
-                    Some(t) => {
-                        return Err(Error::input(format!(
-                            "{} = {t}: must be in [3, 1000]",
-                            f("teeth")
-                        )))
-                    }
-                    None => return Err(Error::input(format!("{}: missing", f("teeth")))),
-                };
-                if n < 8 * teeth {
-                    return Err(Error::input(format!(
-                        "{} = {n}: a serrated outline needs at least 8 per tooth ({})",
-                        f("vertices"),
-                        8 * teeth
-                    )));
-                }
-                shapes::serrated(
-                    positive(self.diameter, &f("diameter"))?,
-                    fraction(self.depth, &f("depth"), 0.0, 0.5)?,
-                    teeth,
-                    n,
-                )
-            }
-            Polygon => match &self.points {
-                Some(p) => {
-                    if p.len() > MAX_POINTS {
-                        return Err(Error::input(format!(
-                            "{}: {} points, at most {MAX_POINTS}",
-                            f("points"),
-                            p.len()
-                        )));
-                    }
-                    if let Some((i, q)) = p.iter().enumerate().find(|(_, q)| {
-                        !(q[0].abs() <= MAX_LENGTH_UM && q[1].abs() <= MAX_LENGTH_UM)
-                    }) {
-                        return Err(Error::input(format!(
-                            "{}[{i}] = {q:?}: coordinates must be finite and within +-{MAX_LENGTH_UM} um",
-                            f("points")
-                        )));
-                    }
-                    Outline::new(p.clone())
-                }
-                None => return Err(Error::input(format!("{}: missing", f("points")))),
-            },
+            Serrated => self.serrated(&f, n)?,
+            Polygon => self.polygon(&f)?,
         };
         let (c, r) = (self.center, self.rotation_deg);
         if !(c[0].abs() <= MAX_LENGTH_UM && c[1].abs() <= MAX_LENGTH_UM && r.is_finite()) {
@@ -476,6 +407,92 @@ impl ShapeSpec {
                 .map(|p| [c[0] + cs * p[0] - sn * p[1], c[1] + sn * p[0] + cs * p[1]])
                 .collect(),
         ))
+    }
+
+    /// Refuses a parameter the shape does not take.
+    fn check_parameters(&self, f: &dyn Fn(&str) -> String) -> Result<()> {
+        use ShapeKind::*;
+        let used: &[&str] = match self.shape {
+            Circle => &["diameter"],
+            Ellipse => &["width", "height"],
+            Kidney => &["width", "height", "depth"],
+            RoundedTriangle | Trilobal => &["diameter", "depth"],
+            Serrated => &["diameter", "depth", "teeth"],
+            Polygon => &["points"],
+        };
+        for (name, given) in [
+            ("diameter", self.diameter.is_some()),
+            ("width", self.width.is_some()),
+            ("height", self.height.is_some()),
+            ("depth", self.depth.is_some()),
+            ("teeth", self.teeth.is_some()),
+            ("points", self.points.is_some()),
+            ("vertices", self.vertices.is_some() && self.shape == Polygon),
+        ] {
+            if given && !used.contains(&name) {
+                return Err(Error::input(format!(
+                    "{}: not a parameter of shape {:?} (it takes {})",
+                    f(name),
+                    self.shape,
+                    used.join(", ")
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// A serrated outline of `n` vertices, its teeth checked.
+    fn serrated(&self, f: &dyn Fn(&str) -> String, n: usize) -> Result<Outline> {
+        let teeth = match self.teeth {
+            Some(t) if (3..=1000).contains(&t) => t as usize,
+            Some(t) => {
+                return Err(Error::input(format!(
+                    "{} = {t}: must be in [3, 1000]",
+                    f("teeth")
+                )))
+            }
+            None => return Err(Error::input(format!("{}: missing", f("teeth")))),
+        };
+        if n < 8 * teeth {
+            return Err(Error::input(format!(
+                "{} = {n}: a serrated outline needs at least 8 per tooth ({})",
+                f("vertices"),
+                8 * teeth
+            )));
+        }
+        Ok(shapes::serrated(
+            positive(self.diameter, &f("diameter"))?,
+            fraction(self.depth, &f("depth"), 0.0, 0.5)?,
+            teeth,
+            n,
+        ))
+    }
+
+    /// A polygon outline from its points, checked for count and range.
+    fn polygon(&self, f: &dyn Fn(&str) -> String) -> Result<Outline> {
+        match &self.points {
+            Some(p) => {
+                if p.len() > MAX_POINTS {
+                    return Err(Error::input(format!(
+                        "{}: {} points, at most {MAX_POINTS}",
+                        f("points"),
+                        p.len()
+                    )));
+                }
+                if let Some((i, q)) = p
+                    .iter()
+                    .enumerate()
+                    .find(|(_, q)| !(q[0].abs() <= MAX_LENGTH_UM && q[1].abs() <= MAX_LENGTH_UM))
+                {
+                    return Err(Error::input(format!(
+                        "{}[{i}] = {q:?}: coordinates must be finite and within +-{MAX_LENGTH_UM} um",
+                        f("points")
+                    )));
+                }
+                Ok(Outline::new(p.clone()))
+            }
+            None => Err(Error::input(format!("{}: missing", f("points")))),
+        }
     }
 }
 

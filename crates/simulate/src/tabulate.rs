@@ -13,7 +13,7 @@
 use crate::chiang::{ChiangFiber, P_MAX};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use rayon::prelude::*;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 /// Quadrature density for [`tabulate_chiang`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -73,75 +73,18 @@ pub fn tabulate_chiang(
         return Err(Error::input("quadrature needs at least one point per cell"));
     }
     let (nt, np) = (grid.n_theta, grid.n_phi);
-    let dp = grid.dphi();
     let n_h = q.h_points_for(fiber);
-    // Triangle weights on (-1, 1) for the phi difference within a pair of cells.
-    let xs: Vec<(f64, f64)> = {
-        let raw: Vec<(f64, f64)> = (0..q.phi_points)
-            .map(|l| {
-                let x = -1.0 + (2.0 * l as f64 + 1.0) / q.phi_points as f64;
-                (x, 1.0 - x.abs())
-            })
-            .collect();
-        let s: f64 = raw.iter().map(|r| r.1).sum();
-        raw.into_iter().map(|(x, w)| (x, w / s)).collect()
-    };
+    let xs = triangle_weights(q.phi_points);
     let ti_points: Vec<Vec<f64>> = (0..nt)
         .map(|r| cos_midpoints(grid, r, q.theta_points))
         .collect();
-
     // g[to][ti][k][c]: one Vec per outgoing row.
     let g: Vec<Vec<f64>> = (0..nt)
         .into_par_iter()
         .map(|to| {
-            let mut acc = vec![0.0f64; nt * np * 3];
-            // b[p][k][c]: sum over h of A_p(c) * (triangle-averaged N_p at k); p = P_MAX is the
-            // isotropic remainder A_p / 2 pi.
-            let mut b = vec![0.0f64; (P_MAX + 1) * np * 3];
-            for &t_o in &cos_midpoints(grid, to, q.theta_points) {
-                // A stop asked for (SIGINT, SIGTERM) ends the quadrature early; the partial
-                // rows are thrown away below.
-                if filum_core::interrupt::requested() {
-                    break;
-                }
-                b.iter_mut().for_each(|v| *v = 0.0);
-                for kh in 0..n_h {
-                    let h = -1.0 + (2.0 * kh as f64 + 1.0) / n_h as f64;
-                    let terms = fiber.outgoing_terms(t_o, h);
-                    for k in 0..np {
-                        for p in 0..P_MAX {
-                            let mut n = 0.0;
-                            for &(x, w) in &xs {
-                                // pbrt's azimuth argument is phi_i - phi_o = -(k + x) dp.
-                                n += w * fiber.azimuthal(-(k as f64 + x) * dp, terms.phi[p]);
-                            }
-                            for c in 0..3 {
-                                b[(p * np + k) * 3 + c] += terms.ap[p][c] * n;
-                            }
-                        }
-                        for c in 0..3 {
-                            b[(P_MAX * np + k) * 3 + c] += terms.ap[P_MAX][c] / TAU;
-                        }
-                    }
-                }
-                for (ti, pts) in ti_points.iter().enumerate() {
-                    for &t_i in pts {
-                        let m = fiber.longitudinal(t_i, t_o);
-                        let ratio = t_o.sin() / t_i.sin().max(1e-12);
-                        let row = &mut acc[ti * np * 3..(ti + 1) * np * 3];
-                        for (p, &mp) in m.iter().enumerate() {
-                            let w = mp * ratio;
-                            for (r, bv) in row.iter_mut().zip(&b[p * np * 3..(p + 1) * np * 3]) {
-                                *r += w * bv;
-                            }
-                        }
-                    }
-                }
-            }
-            let norm = 1.0 / (n_h * q.theta_points * q.theta_points) as f64;
-            acc.iter_mut().for_each(|v| *v *= norm);
+            let row = outgoing_row(fiber, grid, q, n_h, &xs, &ti_points, to);
             progress(1);
-            acc
+            row
         })
         .collect();
     if filum_core::interrupt::requested() {
@@ -149,7 +92,115 @@ pub fn tabulate_chiang(
             "the tabulation was stopped before it finished".into(),
         ));
     }
+    let meta = chiang_meta(fiber, grid, q, n_h);
+    Table::from_fn(
+        meta,
+        |ti, pi, out| {
+            for to in 0..nt {
+                let src = &g[to][ti * np * 3..(ti + 1) * np * 3];
+                for po in 0..np {
+                    let k = (po + np - pi) % np;
+                    let o = (to * np + po) * 3;
+                    for c in 0..3 {
+                        out[o + c] = src[k * 3 + c] as f32;
+                    }
+                }
+            }
+        },
+        &|_| {},
+    )
+}
 
+/// Triangle weights on (-1, 1) for the phi difference within a pair of cells, normalised.
+fn triangle_weights(phi_points: usize) -> Vec<(f64, f64)> {
+    let raw: Vec<(f64, f64)> = (0..phi_points)
+        .map(|l| {
+            let x = -1.0 + (2.0 * l as f64 + 1.0) / phi_points as f64;
+            (x, 1.0 - x.abs())
+        })
+        .collect();
+    let s: f64 = raw.iter().map(|r| r.1).sum();
+    raw.into_iter().map(|(x, w)| (x, w / s)).collect()
+}
+
+/// The cell averages of outgoing theta row `to`, as `[ti][k][c]` with `k` the azimuth
+/// difference in cells: the h average of each lobe's attenuation times its triangle-averaged
+/// azimuthal term, weighted by the longitudinal term at every pair of theta points.
+fn outgoing_row(
+    fiber: &ChiangFiber,
+    grid: Grid,
+    q: Quadrature,
+    n_h: usize,
+    xs: &[(f64, f64)],
+    ti_points: &[Vec<f64>],
+    to: usize,
+) -> Vec<f64> {
+    let (nt, np) = (grid.n_theta, grid.n_phi);
+    let mut acc = vec![0.0f64; nt * np * 3];
+    // b[p][k][c]: sum over h of A_p(c) * (triangle-averaged N_p at k); p = P_MAX is the
+    // isotropic remainder A_p / 2 pi.
+    let mut b = vec![0.0f64; (P_MAX + 1) * np * 3];
+    for &t_o in &cos_midpoints(grid, to, q.theta_points) {
+        // A stop asked for (SIGINT, SIGTERM) ends the quadrature early; the caller throws the
+        // partial rows away.
+        if filum_core::interrupt::requested() {
+            break;
+        }
+        azimuthal_sums(fiber, t_o, n_h, grid, xs, &mut b);
+        for (ti, pts) in ti_points.iter().enumerate() {
+            for &t_i in pts {
+                let m = fiber.longitudinal(t_i, t_o);
+                let ratio = t_o.sin() / t_i.sin().max(1e-12);
+                let row = &mut acc[ti * np * 3..(ti + 1) * np * 3];
+                for (p, &mp) in m.iter().enumerate() {
+                    let w = mp * ratio;
+                    for (r, bv) in row.iter_mut().zip(&b[p * np * 3..(p + 1) * np * 3]) {
+                        *r += w * bv;
+                    }
+                }
+            }
+        }
+    }
+    let norm = 1.0 / (n_h * q.theta_points * q.theta_points) as f64;
+    acc.iter_mut().for_each(|v| *v *= norm);
+    acc
+}
+
+/// `b[p][k][c]` at outgoing theta `t_o`: the sum over `n_h` offsets of each lobe's attenuation
+/// times its azimuthal term averaged over the triangle `xs` of azimuth differences.
+fn azimuthal_sums(
+    fiber: &ChiangFiber,
+    t_o: f64,
+    n_h: usize,
+    grid: Grid,
+    xs: &[(f64, f64)],
+    b: &mut [f64],
+) {
+    let (np, dp) = (grid.n_phi, grid.dphi());
+    b.iter_mut().for_each(|v| *v = 0.0);
+    for kh in 0..n_h {
+        let h = -1.0 + (2.0 * kh as f64 + 1.0) / n_h as f64;
+        let terms = fiber.outgoing_terms(t_o, h);
+        for k in 0..np {
+            for p in 0..P_MAX {
+                let mut n = 0.0;
+                for &(x, w) in xs {
+                    // pbrt's azimuth argument is phi_i - phi_o = -(k + x) dp.
+                    n += w * fiber.azimuthal(-(k as f64 + x) * dp, terms.phi[p]);
+                }
+                for c in 0..3 {
+                    b[(p * np + k) * 3 + c] += terms.ap[p][c] * n;
+                }
+            }
+            for c in 0..3 {
+                b[(P_MAX * np + k) * 3 + c] += terms.ap[P_MAX][c] / TAU;
+            }
+        }
+    }
+}
+
+/// The table's metadata: the model, its parameters and conventions, the quadrature.
+fn chiang_meta(fiber: &ChiangFiber, grid: Grid, q: Quadrature, n_h: usize) -> TableMeta {
     let params = serde_json::json!({
         "eta": fiber.params.eta,
         "beta_m": fiber.params.beta_m,
@@ -170,21 +221,5 @@ pub fn tabulate_chiang(
         },
     );
     meta.samples_per_cell = Some((q.theta_points * q.theta_points * q.phi_points * n_h) as u64);
-    let _ = PI;
-    Table::from_fn(
-        meta,
-        |ti, pi, out| {
-            for to in 0..nt {
-                let src = &g[to][ti * np * 3..(ti + 1) * np * 3];
-                for po in 0..np {
-                    let k = (po + np - pi) % np;
-                    let o = (to * np + po) * 3;
-                    for c in 0..3 {
-                        out[o + c] = src[k * 3 + c] as f32;
-                    }
-                }
-            }
-        },
-        &|_| {},
-    )
+    meta
 }
