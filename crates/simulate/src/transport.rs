@@ -318,17 +318,9 @@ fn trace_inner(
     let splat_here =
         sink.enabled() && optics.alpha > 0.0 && optics.multiple_scattering && optics.tilt == 0.0;
     let mut d = -wi;
-    let s = (d.x * d.x + d.y * d.y).sqrt();
-    if s < 1e-12 {
+    let Some((mut o, eps)) = launch(cs, d, h) else {
         return PathEnd::Missed;
-    }
-    let dir2: P2 = [d.x / s, d.y / s];
-    let perp: P2 = [-dir2[1], dir2[0]];
-    // Start far upstream of the fiber.
-    let d_ref = cs.reference_diameter().max(1.0);
-    let far = 1e3 * d_ref;
-    let eps = 1e-9 * d_ref;
-    let mut o: P2 = [h * perp[0] - far * dir2[0], h * perp[1] - far * dir2[1]];
+    };
     let mut inside = false;
     let mut started = false;
     let mut weight = [1.0f64; 3];
@@ -386,34 +378,16 @@ fn trace_inner(
             length += l_b;
         }
         let p: P2 = [o[0] + hit.t * dir2[0], o[1] + hit.t * dir2[1]];
-        // The geometric normal out of the material, turned to face the incoming path.
-        let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
-        let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
-        let n_geo = sign * n_out;
-        let eta_rel = if inside {
-            optics.material_index(extraordinary, d, false)
-        } else {
-            1.0 / optics.material_index(extraordinary, d, true)
+        let here = Interface {
+            hit: &hit,
+            inside,
+            extraordinary,
+            splat: splat_here,
+            length,
         };
-        let scattered = if hit.boundary == 0 && optics.tilt != 0.0 {
-            // Cuticle scales: an explicit walk on the sawtooth profile (see `scales_walk`).
-            scales_walk(
-                d,
-                n_out,
-                inside,
-                extraordinary,
-                optics,
-                u,
-                &mut weight,
-                mf_loss,
-            )
-        } else if splat_here && hit.boundary == 0 && hit.final_exit {
-            match splat_walk(d, n_geo, eta_rel, inside, optics, u, &weight, length, sink) {
-                Walked::Splatted => return PathEnd::Splatted,
-                Walked::On(x) => x,
-            }
-        } else {
-            scatter(d, n_geo, eta_rel, optics, u, &mut weight, mf_loss)
+        let scattered = match at_interface(&here, d, optics, u, &mut weight, mf_loss, sink) {
+            Walked::Splatted => return PathEnd::Splatted,
+            Walked::On(x) => x,
         };
         let Some((new_d, crosses)) = scattered else {
             for c in 0..3 {
@@ -442,6 +416,80 @@ fn trace_inner(
         }
     }
     PathEnd::Lost { weight }
+}
+
+/// Where a path along `d` (with a component across the axis) starting at offset `h` across
+/// the fiber enters the cross-section's plane: far upstream, with the distance tolerance of
+/// later intersections; `None` for a path along the axis, which meets nothing.
+fn launch(cs: &CrossSection, d: DVec3, h: f64) -> Option<(P2, f64)> {
+    let s = (d.x * d.x + d.y * d.y).sqrt();
+    if s < 1e-12 {
+        return None;
+    }
+    let dir2: P2 = [d.x / s, d.y / s];
+    let perp: P2 = [-dir2[1], dir2[0]];
+    let d_ref = cs.reference_diameter().max(1.0);
+    let far = 1e3 * d_ref;
+    let eps = 1e-9 * d_ref;
+    Some((
+        [h * perp[0] - far * dir2[0], h * perp[1] - far * dir2[1]],
+        eps,
+    ))
+}
+
+/// A path's state where it meets a boundary.
+struct Interface<'a> {
+    hit: &'a crate::cross_section::Hit,
+    inside: bool,
+    /// The path is the extraordinary ray of a birefringent fiber.
+    extraordinary: bool,
+    /// Rough exits may be splatted by the sink.
+    splat: bool,
+    /// Path length inside so far (for the sink's attenuation).
+    length: f64,
+}
+
+/// The event at a boundary: cuticle scales (an explicit walk on the sawtooth profile, see
+/// `scales_walk`), a splatted rough exit, or scattering at the interface (`scatter`).
+#[inline]
+fn at_interface(
+    at: &Interface<'_>,
+    d: DVec3,
+    optics: &Optics,
+    u: &mut impl FnMut() -> f64,
+    weight: &mut [f64; 3],
+    mf_loss: &mut [f64; 3],
+    sink: &mut impl ExitSink,
+) -> Walked {
+    let hit = at.hit;
+    // The geometric normal out of the material, turned to face the incoming path.
+    let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
+    let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
+    let n_geo = sign * n_out;
+    let eta_rel = if at.inside {
+        optics.material_index(at.extraordinary, d, false)
+    } else {
+        1.0 / optics.material_index(at.extraordinary, d, true)
+    };
+    if hit.boundary == 0 && optics.tilt != 0.0 {
+        let on = scales_walk(
+            d,
+            n_out,
+            at.inside,
+            at.extraordinary,
+            optics,
+            u,
+            weight,
+            mf_loss,
+        );
+        Walked::On(on)
+    } else if at.splat && hit.boundary == 0 && hit.final_exit {
+        splat_walk(
+            d, n_geo, eta_rel, at.inside, optics, u, weight, at.length, sink,
+        )
+    } else {
+        Walked::On(scatter(d, n_geo, eta_rel, optics, u, weight, mf_loss))
+    }
 }
 
 /// Scattering at a dielectric interface with (macro) normal `n` facing the incoming direction
