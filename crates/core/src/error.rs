@@ -1,7 +1,8 @@
 //! Errors shared by every filum crate.
 //!
 //! Two kinds matter to a user: bad input (a damaged file, a value out of range: exit status 2)
-//! and everything else (an I/O failure: exit status 1). Messages name the file, field or value
+//! and everything else (an I/O failure, an internal one: exit status 1); an interrupt exits
+//! with 128 + the signal. Messages name the file, field or value
 //! at fault, so that the CLI can print them as they are.
 
 use std::path::{Path, PathBuf};
@@ -23,6 +24,10 @@ pub enum Error {
     /// The user interrupted the work (Ctrl-C); nothing was written.
     #[error("interrupted: {0}")]
     Interrupted(String),
+    /// filum itself or the system failed (a thread pool that cannot start): not the input's
+    /// fault.
+    #[error("{0}")]
+    Internal(String),
 }
 
 impl Error {
@@ -52,7 +57,7 @@ impl Error {
             // unreadable, read-only, not UTF-8 text) is bad input; a failing disk or device
             // (full, broken) is not.
             Error::Io { source, .. } if is_path_error(source) => 2,
-            Error::Io { .. } => 1,
+            Error::Io { .. } | Error::Internal(_) => 1,
             // 128 + the signal, as shells report a process ended by it (130 Ctrl-C, 143 SIGTERM).
             Error::Interrupted(_) => crate::interrupt::exit_code(),
         }

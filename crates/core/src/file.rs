@@ -168,7 +168,9 @@ pub fn atomic_write_with(
         }
     })?;
     tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
-    // Temporary files are created 0600; a result is an ordinary file.
+    // Temporary files are created 0600; a result is an ordinary file. A file system without
+    // Unix permissions (vfat, some network mounts) refuses: the file is still right, so the
+    // refusal is not an error.
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
@@ -456,11 +458,9 @@ mod tests {
         // (harmless here), not the device; written in place, the link survives.
         let dir = tempfile::tempdir().unwrap();
         let link = dir.path().join("sink");
-        if std::os::unix::fs::symlink("/dev/null", &link).is_err()
-            || !Path::new("/dev/null").exists()
-        {
-            return;
-        }
+        // Every Unix CI machine has both: fail, rather than pass without testing, if not.
+        assert!(Path::new("/dev/null").exists(), "no /dev/null to test with");
+        std::os::unix::fs::symlink("/dev/null", &link).expect("a symlink in a temporary folder");
         write_table(&link, &small_table()).unwrap();
         let lt = std::fs::symlink_metadata(&link).unwrap().file_type();
         assert!(

@@ -222,8 +222,6 @@ mod tests {
     #[test]
     fn rejects_other_dtypes() {
         let mut h = header_f32(&[2, 2]);
-        let s = String::from_utf8(h.clone()).unwrap_or_default();
-        let _ = s;
         let pos = h.windows(3).position(|w| w == b"<f4").unwrap();
         h[pos + 2] = b'8';
         assert!(parse_header(&h).unwrap_err().contains("unsupported"));

@@ -1,7 +1,7 @@
 //! Discrete distributions for sampling tabulated slices: the paper's baseline (a marginal CDF
 //! over theta rows, then a conditional CDF over the row's phi cells, each inverted by binary
 //! search, as Aliaga et al.'s original model did) and Walker's alias method (O(1) per sample, at
-//! twice the memory). Both turn two uniforms into a cell plus a uniform point inside it.
+//! three times the memory: 12 bytes a cell against the CDFs' 4). Both turn two uniforms into a cell plus a uniform point inside it.
 
 /// A piecewise-constant 1D distribution over `n` bins, sampled by binary search on its CDF.
 #[derive(Debug, Clone)]
@@ -24,13 +24,10 @@ impl Cdf1D {
             .collect();
         if acc > 0.0 {
             let inv = 1.0 / acc;
-            let mut run = 0.0f64;
             // Renormalise from the f64 running sum so the last entry is exactly 1.
             for v in cdf.iter_mut() {
-                run = *v as f64 * inv;
-                *v = run as f32;
+                *v = (*v as f64 * inv) as f32;
             }
-            let _ = run;
             if let Some(l) = cdf.last_mut() {
                 *l = 1.0;
             }

@@ -44,6 +44,7 @@ fn to_py(py: Python<'_>, e: FilumError) -> PyErr {
         FilumError::Input(m) => filum_exception(py, "InputError", m),
         e @ FilumError::Io { .. } => filum_exception(py, "FileError", e.to_string()),
         FilumError::Interrupted(m) => PyKeyboardInterrupt::new_err(m),
+        e @ FilumError::Internal(_) => filum_exception(py, "Error", e.to_string()),
     }
 }
 

@@ -39,8 +39,8 @@ pub struct SimulationReport {
     /// Fraction of the intercepted energy removed by single-scattering microfacets (their
     /// shadowing-masking and wrong-side directions; 0 for smooth fibers), mean of channels.
     pub microfacet_loss: f64,
-    /// nrmse between the tables of the even and the odd paths, divided by sqrt(2) (issue 3's
-    /// definition: the noise of a table with half the paths; the full table's own noise is
+    /// nrmse between the tables of the even and the odd paths, divided by sqrt(2) (the
+    /// definition of docs/conventions.md: the noise of a table with half the paths; the full table's own noise is
     /// this divided by sqrt(2) again).
     pub split_half_nrmse: f64,
 }

@@ -475,19 +475,17 @@ mod tests {
         for alpha in [0.1, 0.5, 1.0] {
             for cz in [0.9f64, 0.3, 0.05] {
                 let wi = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
-                let (mut left, mut refl) = (0, 0);
+                let mut left = 0;
                 let n = 50_000;
                 for _ in 0..n {
                     if let Some((w, upper)) = walk(wi, alpha, 1.5, || rng.random()) {
                         left += 1;
-                        refl += upper as usize;
                         assert!((w.length() - 1.0).abs() < 1e-9);
                         assert!(if upper { w.z > 0.0 } else { w.z < 0.0 }, "{w:?} {upper}");
                     }
                 }
                 // Everything leaves (the order cap is reached practically never).
                 assert!(left as f64 > 0.9999 * n as f64, "alpha {alpha}: {left}/{n}");
-                let _ = refl;
             }
         }
         // Nearly smooth: the reflected fraction is Fresnel's.

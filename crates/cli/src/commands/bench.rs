@@ -210,7 +210,7 @@ fn run_optics(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| Error::input(format!("thread pool: {e}")))?;
+        .map_err(|e| Error::Internal(format!("cannot start a pool of {threads} threads: {e}")))?;
     let part = pool.install(|| simulate_cells(&setup, 0..grid.cells(), &|_| {}, None))?;
     let r = part.sums.report(grid.cells());
     Ok((r.paths_per_s, r.split_half_nrmse))
