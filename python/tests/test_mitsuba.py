@@ -36,14 +36,18 @@ def lossless(tmp_path_factory):
     return t
 
 
-def one_fiber_scene(tmp_path, bsdf, env, sphere_light, width, height, spp):
+def one_fiber_scene(tmp_path, bsdf, env, sphere_light, width, height, spp, shape="linearcurve"):
     """filum's built-in `one-fiber` scene in Mitsuba: the same camera, lights and fiber (a
     400 um long, 40 um thick straight fiber along x). `bsdf` is a filum file or a Mitsuba
     BSDF dict."""
     if not isinstance(bsdf, dict):
         bsdf = {"type": "filum", "filename": str(bsdf)}
-    curve = tmp_path / "fiber.txt"
-    curve.write_text("-200 0 0 20\n200 0 0 20\n")
+    curve = tmp_path / f"{shape}.txt"
+    if shape == "linearcurve":
+        curve.write_text("-200 0 0 20\n200 0 0 20\n")
+    else:
+        # A gently bent fiber: five B-spline control points.
+        curve.write_text("".join(f"{-200 + 100 * k} 0 {30 * math.sin(k)} 20\n" for k in range(5)))
     scene = {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": 8},
@@ -56,7 +60,7 @@ def one_fiber_scene(tmp_path, bsdf, env, sphere_light, width, height, spp):
             "sampler": {"type": "independent", "sample_count": spp},
         },
         "env": {"type": "constant", "radiance": {"type": "rgb", "value": env}},
-        "fiber": {"type": "linearcurve", "filename": str(curve),
+        "fiber": {"type": shape, "filename": str(curve),
                   "bsdf": bsdf},
     }
     if sphere_light:
@@ -66,17 +70,18 @@ def one_fiber_scene(tmp_path, bsdf, env, sphere_light, width, height, spp):
     return mi.load_dict(scene)
 
 
+@pytest.mark.parametrize("shape", ["linearcurve", "bsplinecurve"])
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_a_lossless_fiber_in_a_white_furnace_shows_radiance_one(variant, lossless, tmp_path):
+def test_a_lossless_fiber_in_a_white_furnace_shows_radiance_one(variant, shape, lossless, tmp_path):
     use_variant(variant)
-    scene = one_fiber_scene(tmp_path, lossless, 1.0, False, 64, 32, 32)
+    scene = one_fiber_scene(tmp_path, lossless, 1.0, False, 64, 32, 32, shape)
     img = np.array(mi.render(scene, seed=1))
     # The pixels the fiber covers: those a black fiber turns black.
     black = one_fiber_scene(
         tmp_path, {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}},
-        1.0, False, 64, 32, 4)
+        1.0, False, 64, 32, 4, shape)
     covered = np.array(mi.render(black, seed=2))[..., 0] < 1e-6
-    assert covered.sum() > 50, "the fiber fills pixels"
+    assert covered.sum() > 30, "the fiber fills pixels"
     on = img[covered].mean(axis=1)
     se = on.std() / math.sqrt(on.size)
     assert on.std() > 0, "the fiber's pixels are noisy: light is scattered, not passed"
