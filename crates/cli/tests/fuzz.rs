@@ -196,7 +196,8 @@ fn table_and_shard_files() {
     assert!(n > 0);
     let n = fuzz("shard", 12, &seeds, |b| {
         let p = write(work.path(), b);
-        if let Ok((meta, part)) = filum_simulate::shard::read_shard(&p) {
+        if let Ok((shard, part)) = filum_simulate::shard::read_shard(&p) {
+            let meta = shard.table;
             let g = meta
                 .validate()
                 .expect("an accepted shard has valid metadata");

@@ -142,6 +142,91 @@ fn shards_merge_into_the_whole_run() {
 }
 
 #[test]
+fn recolourable_shards_merge_into_the_whole_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let common = [
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "300",
+        "--seed",
+        "5",
+        "--recolourable",
+    ];
+    let whole = p("whole.rcl");
+    let w = json(&filum(
+        &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
+    ));
+    assert_eq!(w["kind"], "recolourable");
+    let mut shards = Vec::new();
+    for i in 0..2 {
+        let s = p(&format!("s{i}"));
+        let shard = format!("{i}/2");
+        let v = json(&filum(
+            &[
+                &["simulate"][..],
+                &common,
+                &["--shard", &shard, "-o", &s, "--json"],
+            ]
+            .concat(),
+        ));
+        assert_eq!(v["kind"], "recolourable shard");
+        shards.push(s);
+    }
+    let i = json(&filum(&["info", &shards[0], "--json"]));
+    assert_eq!(
+        (&i["kind"], &i["of"]),
+        (&"shard".into(), &"recolourable".into())
+    );
+    let merged = p("merged.rcl");
+    let v = json(&filum(&[
+        "merge", "-o", &merged, &shards[1], &shards[0], "--json",
+    ]));
+    assert_eq!(v["kind"], "recolourable");
+    assert_eq!(v["paths"], w["paths"]);
+    assert!(
+        (v["split_half_nrmse"].as_f64().unwrap() - w["split_half_nrmse"].as_f64().unwrap()).abs()
+            < 1e-12
+    );
+    // The records differ only in their wall-clock figures, so any DoS recoloured from them is
+    // the same table, byte for byte.
+    for (rec, out) in [(&whole, p("w.filum")), (&merged, p("m.filum"))] {
+        json(&filum(&[
+            "dos", "recolour", rec, "--dos", "2", "-o", &out, "--json",
+        ]));
+    }
+    assert!(
+        std::fs::read(p("w.filum")).unwrap() == std::fs::read(p("m.filum")).unwrap(),
+        "a DoS recoloured from merged shards differs from the whole record's"
+    );
+    // A table's shard does not belong with a record's.
+    let table_shard = p("t0");
+    json(&filum(&[
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "300",
+        "--seed",
+        "5",
+        "--shard",
+        "1/2",
+        "-o",
+        &table_shard,
+        "--json",
+    ]));
+    expect_input_error(
+        &filum(&["merge", "-o", &p("x"), &shards[0], &table_shard]),
+        "one is a shard of a table, the other of a recolourable record",
+    );
+}
+
+#[test]
 fn fibers_list_print_and_check() {
     let v = json(&filum(&["fibers", "--json"]));
     let names: Vec<&str> = v["fibers"]

@@ -79,7 +79,17 @@ fn main() -> filum_core::Result<()> {
     }
     for (label, edges) in variants {
         let bins = label;
-        let (rec, _) = simulate_with(&fiber, &cs, &optics, &edges, &s, &|_| {}, None)?;
+        let (rec, _) = simulate_with(
+            &fiber,
+            &cs,
+            &optics,
+            &edges,
+            &s,
+            0..s.grid.cells(),
+            &|_| {},
+            None,
+        )?
+        .into_record()?;
         print!("{bins:>5} {:>7}", rec.floats_per_cell());
         for (d, b) in dos_list.iter().zip(&brute) {
             print!("  {:<9.2e}", table_nrmse(b, &rec.at_dos(*d, None)?)?);

@@ -34,10 +34,12 @@ use crate::dos;
 use filum_core::file::{open_trailed, write_trailed, RECOLOURABLE_MAGIC};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup, SimulationReport};
+use filum_simulate::goniometer::{assemble, simulate_cells, Part, Record, Setup, SimulationReport};
+use filum_simulate::shard::Merged;
 use filum_simulate::symmetry::FiberSymmetry;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -60,6 +62,33 @@ pub struct RecolourableMeta {
     pub fiber: Fiber,
     /// The simulation's figures (noise of the clear table).
     pub simulation: serde_json::Value,
+}
+
+impl RecolourableMeta {
+    /// The structure a record needs: a valid grid, `1 + 2 K` channels for `K - 1` length edges,
+    /// edges positive and ascending, a fiber that builds.
+    fn check(&self) -> std::result::Result<(), String> {
+        self.record.validate()?;
+        let k = self.length_edges_um.len() + 1;
+        if self.record.channels != 1 + 2 * k {
+            return Err(format!(
+                "{} channels, but {} length edges need {}",
+                self.record.channels,
+                k - 1,
+                1 + 2 * k
+            ));
+        }
+        let e = &self.length_edges_um;
+        if e.iter().any(|x| !(x.is_finite() && *x > 0.0)) || e.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(format!(
+                "length_edges_um {e:?} are not positive and ascending"
+            ));
+        }
+        self.fiber
+            .build(0.0)
+            .map(|_| ())
+            .map_err(|e| format!("fiber: {e}"))
+    }
 }
 
 /// A recolourable record in memory.
@@ -115,6 +144,20 @@ pub fn simulate(
     progress: &(dyn Fn(usize) + Sync),
     cancel: Option<&AtomicBool>,
 ) -> Result<(Recolourable, SimulationReport)> {
+    simulate_part(fiber, s, 0..s.grid.cells(), progress, cancel)?.into_record()
+}
+
+/// The record's part over incoming cells `cells` (flat `t_i * n_phi + p_i`): the whole record
+/// when they are all, else a shard that `filum merge` joins with the others
+/// ([`Recolourable::from_merged`]). Each cell's paths depend only on (seed, cell), so merged
+/// shards equal the whole run bit for bit.
+pub fn simulate_part(
+    fiber: &Fiber,
+    s: &Settings,
+    cells: Range<usize>,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<RecolourablePart> {
     if s.bins == 0 || s.bins > 64 {
         return Err(Error::input(format!(
             "bins = {}: need 1 to 64 length bins",
@@ -123,22 +166,24 @@ pub fn simulate(
     }
     let (cs, optics) = fiber.build(0.0)?;
     let edges = default_edges(cs.reference_diameter(), s.bins);
-    simulate_with(fiber, &cs, &optics, &edges, s, progress, cancel)
+    simulate_with(fiber, &cs, &optics, &edges, s, cells, progress, cancel)
 }
 
-/// [`simulate`] with the transport given: `cs` and `optics` of `fiber` (whose absorption is
-/// set to 0 here) and the interior length-bin edges (um; `s.bins` is not used). Tests use it to
-/// trace with roulette off, which makes the record's paths those of a dyed brute-force run with
-/// the same seed.
+/// [`simulate_part`] with the transport given: `cs` and `optics` of `fiber` (whose absorption
+/// is set to 0 here) and the interior length-bin edges (um; `s.bins` is not used). Tests use it
+/// to trace with roulette off, which makes the record's paths those of a dyed brute-force run
+/// with the same seed.
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_with(
     fiber: &Fiber,
     cs: &filum_simulate::cross_section::CrossSection,
     optics: &filum_simulate::transport::Optics,
     edges: &[f64],
     s: &Settings,
+    cells: Range<usize>,
     progress: &(dyn Fn(usize) + Sync),
     cancel: Option<&AtomicBool>,
-) -> Result<(Recolourable, SimulationReport)> {
+) -> Result<RecolourablePart> {
     let optics = filum_simulate::transport::Optics {
         sigma_a: [0.0; 3],
         ..*optics
@@ -163,19 +208,110 @@ pub fn simulate_with(
         model: fiber.name.clone(),
         params: serde_json::json!({ "fiber": fiber, "symmetry": symmetry }),
     };
-    let part = simulate_cells(&setup, 0..s.grid.cells(), progress, cancel)?;
-    let (record, report) = assemble(setup.table_meta(source), vec![part])?;
-    let meta = RecolourableMeta {
-        format_version: FORMAT_VERSION,
-        record: record.meta().clone(),
-        length_edges_um: edges.to_vec(),
-        fiber: fiber.clone(),
-        simulation: serde_json::to_value(&report).expect("a report serialises"),
-    };
-    Ok((Recolourable { meta, record }, report))
+    let part = simulate_cells(&setup, cells, progress, cancel)?;
+    Ok(RecolourablePart {
+        meta: setup.table_meta(source),
+        extra: ShardExtra {
+            format_version: FORMAT_VERSION,
+            length_edges_um: edges.to_vec(),
+            fiber: fiber.clone(),
+        },
+        part,
+    })
+}
+
+/// What a recolourable record's shards carry beyond the array's metadata (the shard's `extra`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShardExtra {
+    format_version: u32,
+    length_edges_um: Vec<f64>,
+    fiber: Fiber,
+}
+
+/// The key under which a shard's `extra` holds a recolourable record's [`ShardExtra`].
+const EXTRA_KEY: &str = "recolourable";
+
+/// Some incoming cells of a recolourable record, as simulated.
+pub struct RecolourablePart {
+    meta: TableMeta,
+    extra: ShardExtra,
+    part: Part,
+}
+
+impl RecolourablePart {
+    /// Incoming cells covered.
+    pub fn cells(&self) -> Range<usize> {
+        self.part.cells.clone()
+    }
+
+    /// Whether these are all the grid's incoming cells.
+    pub fn is_whole(&self) -> bool {
+        self.part.cells == (0..self.meta.n_theta * self.meta.n_phi)
+    }
+
+    /// The simulation's figures over these cells.
+    pub fn report(&self) -> SimulationReport {
+        self.part.sums.report(self.part.cells.len())
+    }
+
+    /// Interior length-bin edges, um.
+    pub fn length_edges_um(&self) -> &[f64] {
+        &self.extra.length_edges_um
+    }
+
+    /// Floats stored per (incoming, outgoing) cell pair.
+    pub fn floats_per_cell(&self) -> usize {
+        self.meta.channels
+    }
+
+    /// Writes these cells as a shard for `filum merge` (atomically).
+    pub fn write_shard(&self, path: &Path) -> Result<()> {
+        let extra = serde_json::json!({ EXTRA_KEY: self.extra });
+        filum_simulate::shard::write_shard(path, &self.meta, &self.part, Some(&extra))
+    }
+
+    /// The whole record; refused for a part of the grid (write it as a shard).
+    pub fn into_record(self) -> Result<(Recolourable, SimulationReport)> {
+        let (record, report) = assemble(self.meta, vec![self.part])?;
+        Ok((Recolourable::new(self.extra, record, &report)?, report))
+    }
 }
 
 impl Recolourable {
+    fn new(extra: ShardExtra, record: Table, report: &SimulationReport) -> Result<Recolourable> {
+        let meta = RecolourableMeta {
+            format_version: extra.format_version,
+            record: record.meta().clone(),
+            length_edges_um: extra.length_edges_um,
+            fiber: extra.fiber,
+            simulation: serde_json::to_value(report).expect("a report serialises"),
+        };
+        meta.check().map_err(Error::input)?;
+        Ok(Recolourable { meta, record })
+    }
+
+    /// The record that merged shards of `simulate_part` make. Shards without a recolourable
+    /// `extra` (a table's) or with another one are refused, naming `file` (the first shard).
+    pub fn from_merged(m: Merged, file: &Path) -> Result<Recolourable> {
+        let bad = |e: String| Error::bad_file(file, format!("shard metadata: extra: {e}"));
+        let extra = m
+            .extra
+            .ok_or_else(|| bad("none: the shards are a table's".into()))?;
+        let inner = extra
+            .get(EXTRA_KEY)
+            .ok_or_else(|| bad(format!("no `{EXTRA_KEY}` entry: not a shard filum wrote")))?;
+        let extra: ShardExtra =
+            serde_json::from_value(inner.clone()).map_err(|e| bad(e.to_string()))?;
+        if extra.format_version != FORMAT_VERSION {
+            return Err(bad(format!(
+                "recolourable format version {} (this filum reads {FORMAT_VERSION})",
+                extra.format_version
+            )));
+        }
+        Recolourable::new(extra, m.table, &m.report).map_err(|e| bad(e.to_string()))
+    }
+
     /// Metadata.
     pub fn meta(&self) -> &RecolourableMeta {
         &self.meta
@@ -215,24 +351,7 @@ impl Recolourable {
                 meta.format_version
             )));
         }
-        meta.record
-            .validate()
-            .map_err(|e| bad(format!("metadata: {e}")))?;
-        let k = meta.length_edges_um.len() + 1;
-        if meta.record.channels != 1 + 2 * k {
-            return Err(bad(format!(
-                "metadata: {} channels, but {} length edges need {}",
-                meta.record.channels,
-                k - 1,
-                1 + 2 * k
-            )));
-        }
-        let e = &meta.length_edges_um;
-        if e.iter().any(|x| !(x.is_finite() && *x > 0.0)) || e.windows(2).any(|w| w[0] >= w[1]) {
-            return Err(bad(format!(
-                "metadata: length_edges_um {e:?} are not positive and ascending"
-            )));
-        }
+        meta.check().map_err(|e| bad(format!("metadata: {e}")))?;
         if t.header.shape != meta.record.shape() {
             return Err(bad(format!(
                 "shape mismatch: the array has shape {:?}, the metadata says {:?}",
@@ -244,9 +363,6 @@ impl Recolourable {
         if let Some(v) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(bad(format!("holds an invalid value {v}")));
         }
-        meta.fiber
-            .build(0.0)
-            .map_err(|e| bad(format!("metadata: fiber: {e}")))?;
         let record = Table::new(meta.record.clone(), values)?;
         Ok(Recolourable { meta, record })
     }

@@ -172,7 +172,19 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
         .iter()
         .map(|&bins| {
             let edges = default_edges(cs.reference_diameter(), bins);
-            let (rec, _) = simulate_with(&f, &cs, &optics, &edges, &s, &|_| {}, None).unwrap();
+            let (rec, _) = simulate_with(
+                &f,
+                &cs,
+                &optics,
+                &edges,
+                &s,
+                0..s.grid.cells(),
+                &|_| {},
+                None,
+            )
+            .unwrap()
+            .into_record()
+            .unwrap();
             let source = filum_core::Source {
                 kind: "recoloured".into(),
                 model: "cotton".into(),

@@ -6,6 +6,10 @@
 //! for a whole table. Its trailer holds the metadata of the table the whole run produces, its
 //! cell range and the additive sums of the report ([`PartSums`]). Because every incoming cell's
 //! random stream depends only on (seed, cell), merged shards are bit-identical to the whole run.
+//!
+//! A shard may also carry an `extra` JSON value that the merged file needs beyond the table's
+//! metadata (a recolourable record's length bins and fiber, which `filum-recolour` writes and
+//! reads); shards of one run carry the same one, and [`merge`] hands it back.
 
 use crate::goniometer::{assemble, Part, PartSums, SimulationReport};
 use filum_core::file::{open_trailed, write_trailed, SHARD_MAGIC};
@@ -22,14 +26,35 @@ pub struct ShardMeta {
     pub cells: [usize; 2],
     /// The report's sums over those cells.
     pub sums: PartSums,
+    /// What the merged file needs beyond `table` (absent for a table's shards).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extra: Option<serde_json::Value>,
 }
 
-/// Writes a shard (atomically).
-pub fn write_shard(path: &Path, table: &TableMeta, part: &Part) -> Result<()> {
+/// Shards joined: the whole run's array (as a table of the shards' channels), its report, and
+/// the shards' common `extra` value.
+#[derive(Debug)]
+pub struct Merged {
+    /// The joined array with the whole run's metadata.
+    pub table: Table,
+    /// The whole run's report.
+    pub report: SimulationReport,
+    /// The shards' `extra` value, if they carry one.
+    pub extra: Option<serde_json::Value>,
+}
+
+/// Writes a shard (atomically), with the `extra` value its merged file needs, if any.
+pub fn write_shard(
+    path: &Path,
+    table: &TableMeta,
+    part: &Part,
+    extra: Option<&serde_json::Value>,
+) -> Result<()> {
     let meta = ShardMeta {
         table: table.clone(),
         cells: [part.cells.start, part.cells.end],
         sums: part.sums.clone(),
+        extra: extra.cloned(),
     };
     let json = serde_json::to_vec(&meta).expect("shard metadata serialises");
     let shape = [part.cells.len(), table.n_theta, table.n_phi, table.channels];
@@ -37,7 +62,7 @@ pub fn write_shard(path: &Path, table: &TableMeta, part: &Part) -> Result<()> {
 }
 
 /// Reads a shard, checking its structure against its metadata.
-pub fn read_shard(path: &Path) -> Result<(TableMeta, Part)> {
+pub fn read_shard(path: &Path) -> Result<(ShardMeta, Part)> {
     let t = open_trailed(path, SHARD_MAGIC, "filum shard")?;
     let bad = |m: String| Error::bad_file(path, m);
     let meta: ShardMeta =
@@ -69,14 +94,27 @@ pub fn read_shard(path: &Path) -> Result<(TableMeta, Part)> {
     if let Some(v) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
         return Err(bad(format!("holds an invalid value {v}")));
     }
+    let sums = meta.sums.clone();
     Ok((
-        meta.table,
+        meta,
         Part {
             cells: a..b,
             values,
-            sums: meta.sums,
+            sums,
         },
     ))
+}
+
+/// What a shard's merged file is: a table, or the kind its `extra` names (its first key).
+fn kind_of(m: &ShardMeta) -> String {
+    match &m.extra {
+        None => "table".into(),
+        Some(serde_json::Value::Object(o)) => o
+            .keys()
+            .next()
+            .map_or("record".into(), |k| format!("{k} record")),
+        Some(_) => "record".into(),
+    }
 }
 
 /// The first top-level field in which two JSON objects differ.
@@ -100,27 +138,40 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) 
     }
 }
 
-/// Joins shard files into one table, after checking they come from one run (same fiber, depth
-/// of shade, resolution, samples, seed and filum version) and cover every incoming cell once.
-pub fn merge(paths: &[PathBuf]) -> Result<(Table, SimulationReport)> {
+/// Joins shard files into one array, after checking they come from one run (same fiber, depth
+/// of shade, resolution, samples, seed, filum version and `extra`) and cover every incoming
+/// cell once.
+pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     if paths.is_empty() {
         return Err(Error::input("merge: no shard files given"));
     }
-    let mut first: Option<(TableMeta, serde_json::Value)> = None;
+    let mut first: Option<(ShardMeta, serde_json::Value)> = None;
     let mut parts = Vec::with_capacity(paths.len());
     let mut owner: Vec<(usize, usize, &Path)> = Vec::new();
     for p in paths {
         let (meta, part) = read_shard(p)?;
-        let v = serde_json::to_value(&meta).expect("metadata serialises");
+        // The run's identity: everything but this shard's own range and sums.
+        let v = serde_json::json!({ "table": meta.table, "extra": meta.extra });
         match &first {
             None => first = Some((meta, v)),
+            Some((m0, _)) if m0.extra.is_some() != meta.extra.is_some() => {
+                return Err(Error::bad_file(
+                    p,
+                    format!(
+                        "does not belong with {}: one is a shard of a {}, the other of a {}",
+                        paths[0].display(),
+                        kind_of(&meta),
+                        kind_of(m0)
+                    ),
+                ))
+            }
             Some((_, v0)) if *v0 != v => {
                 return Err(Error::bad_file(
                     p,
                     format!(
                         "does not belong with {}: they differ in {}",
                         paths[0].display(),
-                        first_difference(v0, &v, "")
+                        first_difference(v0, &v, "").trim_start_matches("table.")
                     ),
                 ))
             }
@@ -143,7 +194,13 @@ pub fn merge(paths: &[PathBuf]) -> Result<(Table, SimulationReport)> {
         parts.push(part);
     }
     let (meta, _) = first.expect("at least one shard");
-    assemble(meta, parts).map_err(|e| Error::input(format!("merge: {e}: give every shard")))
+    let (table, report) = assemble(meta.table, parts)
+        .map_err(|e| Error::input(format!("merge: {e}: give every shard")))?;
+    Ok(Merged {
+        table,
+        report,
+        extra: meta.extra,
+    })
 }
 
 #[cfg(test)]
@@ -185,12 +242,17 @@ mod tests {
         for (i, r) in [0..30, 30..31, 31..grid.cells()].into_iter().enumerate() {
             let part = simulate_cells(&setup, r, &|_| {}, None).unwrap();
             let p = dir.path().join(format!("part{i}"));
-            write_shard(&p, &meta, &part).unwrap();
+            write_shard(&p, &meta, &part, None).unwrap();
             files.push(p);
         }
         // Any order.
         files.reverse();
-        let (tm, rm) = merge(&files).unwrap();
+        let Merged {
+            table: tm,
+            report: rm,
+            extra,
+        } = merge(&files).unwrap();
+        assert!(extra.is_none());
         assert_eq!(tw.values(), tm.values());
         assert_eq!(tw.meta(), tm.meta());
         assert!((rw.split_half_nrmse - rm.split_half_nrmse).abs() < 1e-12);
@@ -205,7 +267,7 @@ mod tests {
         m2.seed = Some(8);
         let p = dir.path().join("stranger");
         let part = simulate_cells(&other, 0..30, &|_| {}, None).unwrap();
-        write_shard(&p, &m2, &part).unwrap();
+        write_shard(&p, &m2, &part, None).unwrap();
         let e = merge(&[files[0].clone(), p.clone()])
             .unwrap_err()
             .to_string();
@@ -213,6 +275,30 @@ mod tests {
             e.contains("stranger") && e.contains("differ in seed"),
             "{e}"
         );
+        // Shards carrying an `extra` hand it back; another `extra`, or none, is refused.
+        let extra = serde_json::json!({"bins": {"edges": [1.0, 2.0]}});
+        let mut with = Vec::new();
+        for (i, r) in [0..40, 40..grid.cells()].into_iter().enumerate() {
+            let part = simulate_cells(&setup, r, &|_| {}, None).unwrap();
+            let p = dir.path().join(format!("extra{i}"));
+            write_shard(&p, &meta, &part, Some(&extra)).unwrap();
+            with.push(p);
+        }
+        let m = merge(&with).unwrap();
+        assert_eq!(m.extra.as_ref(), Some(&extra));
+        assert_eq!(m.table.values(), tw.values());
+        let e = merge(&[with[0].clone(), files[0].clone()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a shard of a table, the other of a bins record"),
+            "{e}"
+        );
+        let other = serde_json::json!({"bins": {"edges": [1.0, 3.0]}});
+        let part = simulate_cells(&setup, 40..grid.cells(), &|_| {}, None).unwrap();
+        write_shard(&with[1], &meta, &part, Some(&other)).unwrap();
+        let e = merge(&with).unwrap_err().to_string();
+        assert!(e.contains("differ in extra.bins.edges"), "{e}");
         // A shard is not a table.
         let e = filum_core::file::open_table(&files[0])
             .unwrap_err()

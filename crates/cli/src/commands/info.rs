@@ -82,12 +82,14 @@ fn model_info(path: &std::path::Path) -> Result<serde_json::Value> {
 
 /// The figures of a simulation shard: its cells, its run, its report sums.
 fn shard_info(path: &std::path::Path) -> Result<serde_json::Value> {
-    let (meta, part) = filum_simulate::shard::read_shard(path)?;
+    let (shard, part) = filum_simulate::shard::read_shard(path)?;
+    let meta = shard.table;
     let g = meta.validate().map_err(filum_core::Error::input)?;
     let report = part.sums.report(part.cells.len());
     Ok(serde_json::json!({
         "file": path,
         "kind": "shard",
+        "of": if shard.extra.is_some() { "recolourable" } else { "table" },
         "res_deg": g.res_deg(),
         "cells": [part.cells.start, part.cells.end],
         "total_cells": g.cells(),
@@ -106,9 +108,14 @@ pub fn run(a: Args) -> Result<()> {
     }
     if v["kind"] == "shard" {
         println!(
-            "{}: shard of a simulation, incoming cells {}..{} of {} ({} fiber at {} deg, seed {}); \
-             join every shard with `filum merge`",
+            "{}: shard of a simulated {}, incoming cells {}..{} of {} ({} fiber at {} deg, seed \
+             {}); join every shard with `filum merge`",
             a.file.display(),
+            if v["of"] == "recolourable" {
+                "recolourable record"
+            } else {
+                "table"
+            },
             v["cells"][0],
             v["cells"][1],
             v["total_cells"],

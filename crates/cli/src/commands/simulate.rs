@@ -54,7 +54,7 @@ pub struct Args {
     /// Write a recolourable record of the clear fiber instead of a table: per cell, the
     /// paths' weights binned by their length inside the material, from which `filum dos
     /// recolour` makes the table of any DoS and dye (docs/recolour.md).
-    #[arg(long, conflicts_with_all = ["cells", "shard"])]
+    #[arg(long)]
     pub recolourable: bool,
     /// Length bins of a recolourable record (9 floats per cell with 4, the storage of three
     /// RGB tables).
@@ -161,6 +161,34 @@ pub fn simulation_bytes(run_cells: usize, grid: Grid) -> u128 {
     run_cells as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8)
 }
 
+/// The incoming cells `--cells` or `--shard` selects on `grid` (all of them by default).
+fn incoming_cells(a: &Args, grid: Grid) -> Result<Range<usize>> {
+    match (&a.cells, a.shard) {
+        (Some(r), _) => {
+            if r.end > grid.cells() {
+                return Err(Error::input(format!(
+                    "--cells {}..{}: the {} degree grid has incoming cells 0..{}",
+                    r.start,
+                    r.end,
+                    a.res,
+                    grid.cells()
+                )));
+            }
+            Ok(r.clone())
+        }
+        (None, Some((i, n))) => {
+            if n > grid.cells() {
+                return Err(Error::input(format!(
+                    "--shard {i}/{n}: more shards than the {} incoming cells",
+                    grid.cells()
+                )));
+            }
+            Ok(shard_range(i, n, grid.cells()))
+        }
+        (None, None) => Ok(0..grid.cells()),
+    }
+}
+
 /// Simulates and writes; returns the figures as JSON.
 pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
@@ -179,30 +207,7 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
             a.samples
         )));
     }
-    let cells = match (&a.cells, a.shard) {
-        (Some(r), _) => {
-            if r.end > grid.cells() {
-                return Err(Error::input(format!(
-                    "--cells {}..{}: the {} degree grid has incoming cells 0..{}",
-                    r.start,
-                    r.end,
-                    a.res,
-                    grid.cells()
-                )));
-            }
-            r.clone()
-        }
-        (None, Some((i, n))) => {
-            if n > grid.cells() {
-                return Err(Error::input(format!(
-                    "--shard {i}/{n}: more shards than the {} incoming cells",
-                    grid.cells()
-                )));
-            }
-            shard_range(i, n, grid.cells())
-        }
-        (None, None) => 0..grid.cells(),
-    };
+    let cells = incoming_cells(a, grid)?;
     super::check_memory(
         simulation_bytes(cells.len(), grid),
         &format!(
@@ -287,7 +292,7 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     let albedo = part_albedo(grid, &part);
     let report = part.sums.report(cells.len());
     if partial {
-        shard::write_shard(&a.output, &meta, &part)?;
+        shard::write_shard(&a.output, &meta, &part, None)?;
     } else {
         let (table, _) = assemble(meta, vec![part])?;
         file::write_table(&a.output, &table)?;
@@ -344,13 +349,17 @@ fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Val
             a.length_bins
         )));
     }
+    let cells = incoming_cells(a, grid)?;
     super::check_memory(
-        recolourable::record_bytes(grid, a.length_bins),
+        recolourable::record_bytes(grid, a.length_bins) * cells.len() as u128
+            / grid.cells() as u128,
         &format!(
-            "a {} degree recolourable record with {} length bins",
-            a.res, a.length_bins
+            "a {} degree recolourable record of {} incoming cells with {} length bins",
+            a.res,
+            cells.len(),
+            a.length_bins
         ),
-        "use a coarser --res or fewer --length-bins",
+        "use a coarser --res, fewer --length-bins, or split the work with --shard I/N",
     )?;
     let s = Settings {
         grid,
@@ -375,29 +384,40 @@ fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Val
         record: filum_simulate::goniometer::Record::Rgb,
         estimator: filum_simulate::goniometer::Estimator::Bin,
     };
-    let traced = probe.traced_cells(0..grid.cells());
+    let traced = probe.traced_cells(cells.clone());
     let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
     let samples = a.samples;
-    let (rec, report) = recolourable::simulate(
+    let part = recolourable::simulate_part(
         fib,
         &s,
+        cells.clone(),
         &|n| pb.inc(n as u64 * samples),
         Some(filum_core::interrupt::flag()),
     )?;
     pb.finish_and_clear();
-    rec.write(&a.output)?;
+    let (edges, floats) = (part.length_edges_um().to_vec(), part.floats_per_cell());
+    let whole = part.is_whole();
+    let report = if whole {
+        let (rec, report) = part.into_record()?;
+        rec.write(&a.output)?;
+        report
+    } else {
+        part.write_shard(&a.output)?;
+        part.report()
+    };
     Ok(serde_json::json!({
         "output": a.output,
-        "kind": "recolourable",
+        "kind": if whole { "recolourable" } else { "recolourable shard" },
         "fiber": fib.name,
         "res_deg": grid.res_deg(),
         "samples": a.samples,
         "seed": a.seed,
+        "cells": [cells.start, cells.end],
         "symmetry": sym,
         "traced_cells": traced,
         "length_bins": a.length_bins,
-        "length_edges_um": rec.meta().length_edges_um,
-        "floats_per_cell": rec.floats_per_cell(),
+        "length_edges_um": edges,
+        "floats_per_cell": floats,
         "threads": rayon::current_num_threads(),
         "paths": report.paths,
         "seconds": report.seconds,
@@ -417,8 +437,13 @@ pub fn run(a: Args) -> Result<()> {
         print_json(&v);
     } else if a.recolourable {
         println!(
-            "wrote recolourable record {} ({} bytes, {} floats per cell): {} paths in {:.1} s \
-             ({:.2} M/s), clear split_half_nrmse {:.4}",
+            "wrote {} {} ({} bytes, {} floats per cell): {} paths in {:.1} s ({:.2} M/s), clear \
+             split_half_nrmse {:.4}",
+            if v["kind"] == "recolourable" {
+                "recolourable record"
+            } else {
+                "recolourable shard"
+            },
             a.output.display(),
             v["bytes"],
             v["floats_per_cell"],
