@@ -12,7 +12,7 @@ pub const THRESHOLDS: [(&str, f64); 3] = [("0.1", 0.1), ("0.05", 0.05), ("0.01",
 
 /// The result of [`analyse_table`]. Every figure is for the least-squares fit of each slice's
 /// cell averages with `L` levels (degrees `0..L`, `L^2` coefficients per slice and channel).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ShAnalysis {
     /// Level counts `1..=max_level`.
     pub levels: Vec<usize>,
@@ -35,7 +35,7 @@ pub struct ShAnalysis {
     /// The same for the factored basis the fit uses.
     pub fitted_basis_orthonormality_residual: f64,
     /// How the projection is done.
-    pub quadrature: &'static str,
+    pub quadrature: String,
     /// Wall-clock seconds of the projection.
     pub seconds: f64,
 }
@@ -151,7 +151,7 @@ pub fn analyse_table(
         bytes_at: (1..=lv).map(|l| (g.cells() * c * l * l * 4) as u64).collect(),
         cell_basis_orthonormality_residual: plain,
         fitted_basis_orthonormality_residual: fact,
-        quadrature: "least-squares fit to the cell averages: real FFT per theta ring, then a QR-factored Legendre transform per m",
+        quadrature: "least-squares fit to the cell averages: real FFT per theta ring, then a QR-factored Legendre transform per m".into(),
         seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -15,7 +15,6 @@ macro_rules! println {
 
 mod commands;
 mod out;
-mod plot;
 mod progress;
 
 use clap::{CommandFactory, Parser, Subcommand};

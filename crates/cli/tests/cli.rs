@@ -246,17 +246,56 @@ fn demo_runs_and_writes_its_folder() {
     let png = std::fs::read(out.join("cotton_patch.png")).unwrap();
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 40);
     assert_eq!(v["render"]["render"]["spp"], 1);
-    assert!(v["render"]["segments"].as_u64().unwrap() > 300_000);
+    assert!(v["render"]["scene"]["segments"].as_u64().unwrap() > 300_000);
     let m = v["render"]["render"]["mean_radiance"].as_array().unwrap();
     assert!(
         m.iter()
             .all(|x| x.as_f64().unwrap() > 0.0 && x.as_f64().unwrap() < 10.0),
         "{m:?}"
     );
+    // The figures, typed: what the demo wrote beside its files is what it printed, and it
+    // reads back into the library's report type.
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("demo.json")).unwrap()).unwrap();
+    let mut printed = v.clone();
+    printed.as_object_mut().unwrap().remove("report");
+    assert_eq!(file, printed);
+    let typed: filum_report::demo::DemoReport = serde_json::from_value(file).unwrap();
+    // Physics, not just files: every clear preset conserves energy within its noise, and its
+    // table is as reciprocal as its noise allows.
+    for (name, p) in &typed.simulated {
+        let s = &p.simulation;
+        let (_, optics) = filum_simulate::fiber::preset(name)
+            .unwrap()
+            .build(p.dos)
+            .unwrap();
+        let sum = p.check.albedo.mean + s.microfacet_loss + s.energy_lost;
+        if optics.sigma_a == [0.0; 3] {
+            assert!((sum - 1.0).abs() < 0.01, "{name}: albedo + losses = {sum}");
+        } else {
+            assert!(sum < 1.0, "{name} absorbs, yet albedo + losses = {sum}");
+        }
+        assert!(
+            p.check.reciprocity_nrmse < 2.0 * s.split_half_nrmse + 0.02,
+            "{name}: reciprocity {} against noise {}",
+            p.check.reciprocity_nrmse,
+            s.split_half_nrmse
+        );
+    }
     for f in ["clear", "dyed"] {
-        assert!(out.join(format!("{f}.filum")).exists());
-        assert!(v[f]["check"]["albedo"]["mean"].is_f64());
-        assert_eq!(v[f]["slices"].as_array().unwrap().len(), 3);
+        let r = &typed.reference[f];
+        assert!(r.table.exists());
+        assert_eq!(r.slices.len(), 3);
+        // A clear fiber absorbs nothing: no incoming direction loses energy (near the axis the
+        // Chiang model's albedo exceeds 1, as it is not reciprocal: crates/simulate/src/chiang.rs).
+        if f == "clear" {
+            assert!(r.check.albedo.min > 0.97, "{f}: {:?}", r.check.albedo);
+        }
+        assert!(r.gmm.errors.nrmse < 0.5 && r.gmm.compression_ratio > 1.0);
+        assert!(
+            r.sh.nrmse.windows(2).all(|w| w[1] <= w[0] + 1e-9),
+            "SH error grows"
+        );
     }
     // The report: every picture and link it names is beside it, nothing points outside.
     let r = &v["report"];

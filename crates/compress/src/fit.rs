@@ -66,7 +66,7 @@ impl Default for FitOptions {
 }
 
 /// What a fit did.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct FitReport {
     /// Whether the z-mirror symmetry was used, and the table's `mirror_nrmse`.
     pub mirror: bool,

@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 /// Minimum, maximum and mean of a set of values.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Stats {
     /// Smallest value.
     pub min: f64,
@@ -49,7 +49,7 @@ impl Stats {
 }
 
 /// The report of `filum check`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct CheckReport {
     /// Albedo over incoming cells (mean of channels).
     pub albedo: Stats,

@@ -27,7 +27,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// The study in one interpolation space.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct SpaceStudy {
     /// The space.
     pub space: Space,
@@ -42,7 +42,7 @@ pub struct SpaceStudy {
 }
 
 /// A recolourable record's error at every DoS of the sweep.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct RecolourStudy {
     /// nrmse against the brute-force table at each DoS.
     pub nrmse: Vec<f64>,
@@ -60,7 +60,7 @@ pub struct RecolourStudy {
 }
 
 /// The whole study.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Study {
     /// DoS of the sweep, ascending.
     pub dos: Vec<f64>,

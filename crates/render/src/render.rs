@@ -31,7 +31,7 @@ pub struct RenderOptions {
 }
 
 /// Figures of a render (the `--json` report of `filum render`).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct RenderReport {
     /// Seconds spent tracing (geometry and BVH build excluded).
     pub seconds: f64,

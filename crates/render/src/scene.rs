@@ -621,7 +621,7 @@ fn attach_dye(
 }
 
 /// Figures of a built scene.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct SceneStats {
     /// Curve segments.
     pub segments: usize,

@@ -6,8 +6,9 @@
 //! target noise needs, extrapolated by noise ~ 1/sqrt(paths).
 
 use super::print_json;
-use crate::{plot, progress};
+use crate::progress;
 use filum_core::{Error, Grid, Result};
+use filum_report::plot;
 use filum_simulate::fiber;
 use filum_simulate::goniometer::{simulate_cells, Setup};
 use filum_simulate::symmetry::FiberSymmetry;

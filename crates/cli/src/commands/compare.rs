@@ -1,8 +1,8 @@
 //! `filum compare`: a model or table against a reference table, with the paper's Figure 2.
 
 use super::{incoming_dir, print_json};
-use crate::plot;
-use filum_core::{compare, file, Bcsdf, Dir, Error, Result, SamplerKind, Table};
+use filum_core::{compare, file, Error, Result, SamplerKind};
+use filum_report::figures;
 use std::path::PathBuf;
 
 /// Arguments of `filum compare`.
@@ -51,7 +51,7 @@ pub fn run(a: Args) -> Result<()> {
                 name(&a.reference),
                 name(&a.other)
             );
-            picture(&reference, b, dirs[k], &p, &title)?;
+            figures::table_vs_approx(&reference, b, dirs[k], &p, &title)?;
             pictures.push(p);
         }
     }
@@ -84,45 +84,6 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The paper's Figure 2 for one incoming direction: the reference slice, the approximation at
-/// the cell centres, and their absolute difference, side by side on the reference's scale.
-pub fn picture(
-    reference: &Table,
-    approx: &dyn Bcsdf,
-    wi: Dir,
-    path: &std::path::Path,
-    title: &str,
-) -> Result<()> {
-    let g = reference.grid();
-    let (ti, pi) = g.cell_of(wi);
-    let centre = g.cell_center(ti, pi);
-    let s = reference.slice(ti, pi);
-    let c = reference.channels();
-    let r: Vec<f64> = (0..g.cells())
-        .map(|k| s[k * c..k * c + c].iter().map(|&v| v as f64).sum::<f64>() / c as f64)
-        .collect();
-    let m: Vec<f64> = (0..g.cells())
-        .map(|k| {
-            approx
-                .eval(centre, g.cell_center(k / g.n_phi, k % g.n_phi))
-                .mean() as f64
-        })
-        .collect();
-    let err: Vec<f64> = r.iter().zip(&m).map(|(x, y)| (x - y).abs()).collect();
-    plot::panels(
-        path,
-        title,
-        &[
-            ("reference", &r),
-            ("approximation", &m),
-            ("absolute error", &err),
-        ],
-        g.n_theta,
-        g.n_phi,
-        false,
-    )
 }
 
 fn name(p: &std::path::Path) -> String {

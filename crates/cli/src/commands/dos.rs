@@ -2,7 +2,7 @@
 //! Figure 3 study, and recolouring a recolourable record (library: `filum-recolour`).
 
 use super::{file_bytes, print_json};
-use crate::{plot, progress};
+use crate::progress;
 use filum_core::{file, Error, Grid, Result};
 use filum_recolour::dos::{dos_values, Spacing};
 use filum_recolour::interpolate::{interpolate_models, interpolate_tables, Space};
@@ -447,84 +447,10 @@ fn study_cmd(a: &StudyArgs) -> Result<serde_json::Value> {
         v["family"] = serde_json::json!(fs);
     }
     if let Some(dir) = &a.plot {
-        let files = plot_study(dir, &m.fiber.name, &s)?;
+        let files = filum_report::figures::dos_study(dir, &m.fiber.name, &s)?;
         v["plots"] = serde_json::json!(files);
     }
     Ok(v)
-}
-
-/// Writes the study's two plots into `dir` (also used by `filum demo`).
-pub fn plot_study(dir: &Path, fiber: &str, s: &study::Study) -> Result<Vec<PathBuf>> {
-    let first = &s.spaces[0];
-    let mut curves: Vec<plot::Series> = first
-        .nrmse
-        .iter()
-        .map(|(k, errs)| plot::Series {
-            name: format!("middle anchor {:.3}", k.parse::<f64>().unwrap_or(f64::NAN)),
-            points: s.dos.iter().copied().zip(errs.iter().copied()).collect(),
-        })
-        .collect();
-    curves.sort_by(|a, b| a.name.cmp(&b.name));
-    // The yardsticks first, so that they take the palette's two strongest colours.
-    let mut lead = vec![plot::Series {
-        name: "noise of the reference tables".into(),
-        points: s
-            .dos
-            .iter()
-            .copied()
-            .zip(s.noise_nrmse.iter().copied())
-            .collect(),
-    }];
-    if let Some(r) = &s.recolourable {
-        lead.push(plot::Series {
-            name: "recoloured (one simulation)".into(),
-            points: s.dos.iter().copied().zip(r.nrmse.iter().copied()).collect(),
-        });
-    }
-    lead.append(&mut curves);
-    let curves = lead;
-    let left = dir.join("dos_study_nrmse.png");
-    plot::log_curves(
-        &left,
-        &format!("{fiber}: three-anchor interpolation (linear in DoS), nrmse at each DoS"),
-        "depth of shade (% owf)",
-        "nrmse against the brute-force table",
-        &curves,
-        &[],
-        true,
-    )?;
-    let mut means: Vec<plot::Series> = s
-        .spaces
-        .iter()
-        .map(|sp| plot::Series {
-            name: format!("interpolation in {}", sp.space.name()),
-            points: sp.mean_nrmse_by_middle_anchor.clone(),
-        })
-        .collect();
-    if let Some(r) = &s.recolourable {
-        means.push(plot::Series {
-            name: format!(
-                "recoloured, {} floats/cell (mean at non-anchor DoS)",
-                r.floats_per_cell
-            ),
-            points: first
-                .mean_nrmse_by_middle_anchor
-                .iter()
-                .map(|(x, _)| (*x, r.mean_nrmse_non_anchor))
-                .collect(),
-        });
-    }
-    let right = dir.join("dos_study_mean.png");
-    plot::log_curves(
-        &right,
-        &format!("{fiber}: mean nrmse over the non-anchor DoS, by middle anchor"),
-        "middle anchor DoS (% owf)",
-        "mean nrmse",
-        &means,
-        &[],
-        true,
-    )?;
-    Ok(vec![left, right])
 }
 
 fn summary_study(v: &serde_json::Value) {

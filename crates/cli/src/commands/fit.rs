@@ -1,9 +1,10 @@
 //! `filum fit`: Gaussian mixtures fitted to a table (and `--sweep`: the rate-distortion curve).
 
 use super::{file_bytes, print_json};
-use crate::{plot, progress};
+use crate::progress;
 use filum_compress::{fit_table, FitOptions, Param, Symmetry};
 use filum_core::{compare, file, Error, Result, Table};
+use filum_report::plot;
 use std::path::{Path, PathBuf};
 
 /// Parameter domains on the command line.

@@ -2,11 +2,11 @@
 //! uniform sampling, the table's importance sampling and the mixture's, timed side by side.
 
 use super::check_output;
-use crate::plot::{image_comparison, ImagePanel};
 use filum_core::{Error, Result, SamplerKind};
 use filum_render::compare::{compare, CompareOptions, Comparison};
 use filum_render::film::{srgb, Film};
 use filum_render::{BuildOptions, Scene, SceneFile};
+use filum_report::plot::{image_comparison, ImagePanel};
 use std::path::PathBuf;
 
 /// Arguments of `filum render compare`.

@@ -1,9 +1,11 @@
 //! `filum sh`: spherical-harmonic spectra of tables (how many levels each fiber needs).
 
 use super::print_json;
-use crate::{plot, progress};
-use filum_analyse::analyse_table;
+use crate::progress;
+use filum_analyse::{analyse_table, ShAnalysis};
 use filum_core::{file, Error, Result};
+use filum_report::figures;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Arguments of `filum sh`.
@@ -26,69 +28,38 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Analyses one table; returns its figures as JSON.
-pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<serde_json::Value> {
+/// The `--json` report of `filum sh` for one table: its analysis and where it came from.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Report {
+    /// The table.
+    pub file: PathBuf,
+    /// Its bytes on disk.
+    pub table_bytes: u64,
+    /// Its resolution, degrees.
+    pub res_deg: f64,
+    /// The spectrum and the truncation errors.
+    #[serde(flatten)]
+    pub analysis: ShAnalysis,
+}
+
+/// Analyses one table.
+pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<Report> {
     let t = file::open_table_checked(path)?;
     let pb = progress::bar(t.grid().n_theta as u64, "sh", quiet);
-    let a = analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(
-        |e| match super::flag_error(e, &[("max_level", "--max-level")]) {
-            Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
-            e => e,
-        },
-    )?;
+    let analysis =
+        analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(
+            |e| match super::flag_error(e, &[("max_level", "--max-level")]) {
+                Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
+                e => e,
+            },
+        )?;
     pb.finish_and_clear();
-    let mut v = serde_json::to_value(&a).expect("analysis serialises");
-    v["file"] = serde_json::json!(path);
-    v["table_bytes"] = serde_json::json!(super::file_bytes(path)?);
-    v["res_deg"] = serde_json::json!(t.grid().res_deg());
-    Ok(v)
-}
-
-/// Analyses several tables and writes their plot, printing nothing.
-pub fn run_quiet(
-    files: &[PathBuf],
-    max_level: usize,
-    plot_path: &std::path::Path,
-) -> Result<Vec<serde_json::Value>> {
-    let results = files
-        .iter()
-        .map(|f| analyse(f, max_level, true))
-        .collect::<Result<Vec<_>>>()?;
-    plot_curves(&results, files, plot_path)?;
-    Ok(results)
-}
-
-fn plot_curves(
-    results: &[serde_json::Value],
-    files: &[PathBuf],
-    p: &std::path::Path,
-) -> Result<()> {
-    let series: Vec<plot::Series> = results
-        .iter()
-        .zip(files)
-        .map(|(r, f)| plot::Series {
-            name: f
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            points: r["levels"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .zip(r["nrmse"].as_array().into_iter().flatten())
-                .map(|(l, e)| (l.as_f64().unwrap_or(0.0), e.as_f64().unwrap_or(0.0)))
-                .collect(),
-        })
-        .collect();
-    plot::log_curves(
-        p,
-        "SH truncation error of fiber tables",
-        "SH levels L (L^2 coefficients)",
-        "nrmse",
-        &series,
-        &[0.1, 0.05],
-        false,
-    )
+    Ok(Report {
+        file: path.to_path_buf(),
+        table_bytes: super::file_bytes(path)?,
+        res_deg: t.grid().res_deg(),
+        analysis,
+    })
 }
 
 /// Runs `filum sh`.
@@ -102,34 +73,46 @@ pub fn run(a: Args) -> Result<()> {
         results.push(analyse(f, a.max_level, a.quiet || a.json)?);
     }
     if let Some(p) = &a.plot {
-        plot_curves(&results, &a.files, p)?;
+        let curves: Vec<(String, &ShAnalysis)> = results
+            .iter()
+            .map(|r| (figures::file_name(&r.file), &r.analysis))
+            .collect();
+        figures::sh_levels(&curves, p)?;
     }
     if a.json {
-        if results.len() == 1 {
-            print_json(&results[0]);
-        } else {
-            print_json(&serde_json::json!({ "tables": results }));
-        }
+        let v = match results.as_slice() {
+            [one] => serde_json::to_value(one),
+            _ => serde_json::to_value(serde_json::json!({ "tables": results })),
+        };
+        print_json(&v.expect("the analysis serialises"));
         return Ok(());
     }
     for r in &results {
-        let lf = &r["levels_for_nrmse"];
+        let s = &r.analysis;
+        let lf = |k: &str| {
+            s.levels_for_nrmse
+                .get(k)
+                .copied()
+                .flatten()
+                .map_or_else(|| "null".to_string(), |l| l.to_string())
+        };
         println!(
             "{}: levels for nrmse 0.1: {}, 0.05: {}, 0.01: {}; most negative value {:.3e} (max {:.3}); {:.2} s",
-            r["file"].as_str().unwrap_or("?"),
-            lf["0.1"],
-            lf["0.05"],
-            lf["0.01"],
-            r["min_value"].as_f64().unwrap_or(f64::NAN),
-            r["max_value"].as_f64().unwrap_or(f64::NAN),
-            r["seconds"].as_f64().unwrap_or(f64::NAN)
+            r.file.display(),
+            lf("0.1"),
+            lf("0.05"),
+            lf("0.01"),
+            s.min_value,
+            s.max_value,
+            s.seconds
         );
-        let levels = r["levels"].as_array().cloned().unwrap_or_default();
-        let line: Vec<String> = levels
+        let line: Vec<String> = s
+            .levels
             .iter()
+            .zip(&s.nrmse)
             .enumerate()
             .filter(|(i, _)| (i + 1) % 5 == 0 || *i == 0)
-            .map(|(i, l)| format!("L={l}: {:.4}", r["nrmse"][i].as_f64().unwrap_or(f64::NAN)))
+            .map(|(_, (l, e))| format!("L={l}: {e:.4}"))
             .collect();
         println!("  nrmse  {}", line.join("  "));
     }
