@@ -4,9 +4,9 @@
 use filum_compress::em::{self, EmScratch, EmSettings, Point};
 use filum_compress::gaussian::{Gauss2, Param, Prepared};
 use filum_compress::{file, fit_table, FitOptions, GmmModel, Symmetry};
-use filum_core::validate::{chi_square, consistency, pdf_integral, sample_weights, sidak};
 use filum_core::{compare, Bcsdf, Dir, Grid, Table};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_testing::{chi_square, consistency, pdf_integral, sample_weights, sidak};
 use std::f64::consts::PI;
 
 fn chiang(res: f64, p: ChiangParams) -> Table {

@@ -23,7 +23,6 @@ pub mod npy;
 pub mod sampling;
 pub mod table;
 pub mod tabulated;
-pub mod validate;
 pub mod width;
 
 pub use bcsdf::{Bcsdf, BcsdfFlags, BcsdfSample, SampleError};

@@ -21,6 +21,7 @@
 //! viewer-side furnace, and filum's albedo `integral f dw_o` is close to 1 wherever the
 //! longitudinal lobes stay near the specular cone (the model is not exactly reciprocal).
 
+use crate::interface::fresnel_dielectric;
 use filum_core::{Dir, Error, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
@@ -138,24 +139,6 @@ pub fn log_bessel_i0(x: f64) -> f64 {
     } else {
         bessel_i0(x).ln()
     }
-}
-
-/// Unpolarised Fresnel reflectance of a dielectric interface (eta = inside / outside).
-pub fn fresnel_dielectric(cos_i: f64, eta: f64) -> f64 {
-    let (cos_i, eta) = if cos_i < 0.0 {
-        (-cos_i, 1.0 / eta)
-    } else {
-        (cos_i, eta)
-    };
-    let cos_i = cos_i.min(1.0);
-    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if sin2_t >= 1.0 {
-        return 1.0;
-    }
-    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
-    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (r_parl * r_parl + r_perp * r_perp)
 }
 
 fn logistic(x: f64, s: f64) -> f64 {
@@ -358,15 +341,6 @@ mod tests {
         // Series and asymptotic branches meet smoothly.
         let (a, b) = (log_bessel_i0(50.0), log_bessel_i0(50.0 + 1e-9));
         assert!((a - b).abs() < 1e-7, "{a} {b}");
-    }
-
-    #[test]
-    fn fresnel_limits() {
-        let eta: f64 = 1.55;
-        let r0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
-        assert!((fresnel_dielectric(1.0, eta) - r0).abs() < 1e-12);
-        assert!((fresnel_dielectric(0.0, eta) - 1.0).abs() < 1e-12);
-        assert_eq!(fresnel_dielectric(-0.1, eta), 1.0); // total internal reflection from inside
     }
 
     #[test]

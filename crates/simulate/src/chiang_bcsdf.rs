@@ -229,7 +229,7 @@ mod tests {
         // grid, cells expecting fewer than 5 samples pooled.
         let m = model();
         for wi in [Dir::new(0.8, 1.0), Dir::new(2.2, 4.0)] {
-            let stat = filum_core::validate::chi_square(&m, wi, 16, 32, 100_000, 9);
+            let stat = filum_testing::chi_square(&m, wi, 16, 32, 100_000, 9);
             assert!(stat.p_value > 0.001, "wi {wi:?}: {stat:?}");
         }
     }

@@ -15,25 +15,12 @@
 //! Heights: uniform on [-1, 1] (`C1(h) = (h + 1) / 2`), the choice of the paper, which makes
 //! the BSDF independent of the height distribution.
 
-use crate::chiang::fresnel_dielectric;
+use crate::interface::sample_visible_normal;
+use crate::interface::{fresnel_dielectric, ggx_d, ggx_lambda as lambda};
 use glam::DVec3;
 
 /// Steps after which a walk is abandoned (its energy counted as lost).
 pub const MAX_ORDER: u32 = 64;
-
-/// Smith's Lambda of GGX for direction `w` (local frame, any hemisphere):
-/// `(-1 + sign(cos) sqrt(1 + alpha^2 tan^2)) / 2`, so that `Lambda(-w) = -1 - Lambda(w)`.
-fn lambda(w: DVec3, alpha: f64) -> f64 {
-    let z = w.z;
-    if z > 0.9999 {
-        return 0.0;
-    }
-    if z < -0.9999 {
-        return -1.0;
-    }
-    let t2 = (1.0 - z * z).max(0.0) / (z * z);
-    0.5 * (-1.0 + z.signum() * (1.0 + alpha * alpha * t2).sqrt())
-}
 
 /// The next intersection of a ray travelling along `w` (upper side) from the height whose
 /// `ln C1` is `lc`: `ln C1` of the new height, or None when the ray leaves. Smith's masking at
@@ -63,21 +50,6 @@ fn next_log_c1(w: DVec3, lc: f64, alpha: f64, u: f64) -> Option<f64> {
 /// `C1(-h) = 1 - C1(h)`.
 fn flip_log_c1(lc: f64) -> f64 {
     (-lc.exp_m1()).ln()
-}
-
-/// A visible GGX normal for the direction `v` (pointing away from the surface; it may lie
-/// below the horizon, as it does after a step of the walk), in the spherical-cap form of
-/// Dupuy & Benyoub 2023: in the configuration stretched to alpha = 1 the visible normals of
-/// the hemisphere seen from `v` are `normalize(c + v)` with `c` uniform on the spherical cap
-/// `z >= -v.z`, which holds for any `v` with `|v.z| < 1`.
-pub fn sample_visible_normal(v: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
-    let vh = DVec3::new(alpha * v.x, alpha * v.y, v.z).normalize();
-    let phi = std::f64::consts::TAU * u1;
-    let z = (1.0 - u2) * (1.0 + vh.z) - vh.z;
-    let s = (1.0 - z * z).max(0.0).sqrt();
-    let (sp, cp) = phi.sin_cos();
-    let h = DVec3::new(s * cp, s * sp, z) + vh;
-    DVec3::new(alpha * h.x, alpha * h.y, h.z.max(1e-12)).normalize()
 }
 
 /// One step of the walk at an intersection: a visible microfacet for the ray travelling
@@ -248,12 +220,10 @@ impl Vertex {
         self.alpha
     }
 
-    /// GGX `D(m) = alpha^2 / (pi (1 + m_z^2 (alpha^2 - 1))^2)` for a unit `m` with `m_z > 0`.
+    /// GGX `D(m)` of this interface.
     #[inline]
     fn ggx(&self, mz: f64) -> f64 {
-        let a2 = self.alpha * self.alpha;
-        let t = 1.0 + mz * mz * (a2 - 1.0);
-        a2 / (std::f64::consts::PI * t * t)
+        ggx_d(mz, self.alpha)
     }
 
     /// The density per unit solid angle of leaving along `wo` (unit, the walk's frame).

@@ -15,8 +15,10 @@
 //! without bias. A path still inside after `max_events` events is counted as lost energy,
 //! never dropped silently.
 
-use crate::chiang::fresnel_dielectric;
 use crate::cross_section::{CrossSection, P2};
+use crate::interface::{
+    fresnel_dielectric, ggx_g1, reflect, refract, sample_visible_normal_about, tangent_frame,
+};
 use crate::microsurface;
 use glam::DVec3;
 
@@ -121,34 +123,6 @@ impl ExitSink for NoSplat {
     fn splat(&mut self, _: &Lobe) {}
 }
 
-/// GGX visible-normal sampling: a microfacet normal for the view direction `v` (pointing away
-/// from the surface, `v . n > 0`) around the macro normal `n`. Heitz 2018's method in the
-/// spherical-cap form of Dupuy & Benyoub 2023 ("Sampling Visible GGX Normals with Spherical
-/// Caps"): the same distribution with no per-sample frame on the hemisphere.
-fn sample_ggx_vnd(v: DVec3, n: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
-    let (t1, t2) = frame(n);
-    let vl = DVec3::new(v.dot(t1), v.dot(t2), v.dot(n));
-    // The view direction in the stretched (alpha = 1) configuration.
-    let vh = DVec3::new(alpha * vl.x, alpha * vl.y, vl.z).normalize();
-    let phi = std::f64::consts::TAU * u1;
-    let z = (1.0 - u2) * (1.0 + vh.z) - vh.z;
-    let sin = (1.0 - z * z).max(0.0).sqrt();
-    let (sp, cp) = phi.sin_cos();
-    let h = DVec3::new(sin * cp, sin * sp, z) + vh;
-    let ml = DVec3::new(alpha * h.x, alpha * h.y, h.z.max(1e-12)).normalize();
-    ml.x * t1 + ml.y * t2 + ml.z * n
-}
-
-/// Smith masking of GGX for direction `w` against macro normal `n`.
-fn ggx_g1(w: DVec3, n: DVec3, alpha: f64) -> f64 {
-    let c = w.dot(n).abs().min(1.0);
-    if c <= 0.0 {
-        return 0.0;
-    }
-    let tan2 = (1.0 - c * c) / (c * c);
-    2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
-}
-
 /// A scattering medium inside the fiber material (delustering TiO2 particles).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Medium {
@@ -224,37 +198,9 @@ impl Optics {
     }
 }
 
-/// An orthonormal pair perpendicular to unit `n` (cheap when n is horizontal, as the fiber's
-/// plain normals are).
-fn frame(n: DVec3) -> (DVec3, DVec3) {
-    let l2 = n.x * n.x + n.y * n.y;
-    let t1 = if l2 > 0.01 {
-        DVec3::new(-n.y, n.x, 0.0) / l2.sqrt()
-    } else {
-        DVec3::X.cross(n).normalize()
-    };
-    (t1, n.cross(t1))
-}
-
 /// Below this largest channel weight a path plays Russian roulette; survivors are scaled
 /// back up to it, so the estimator stays unbiased (E[w'] = q * w / q = w).
 const ROULETTE_WEIGHT: f64 = 0.05;
-
-fn reflect(d: DVec3, n: DVec3) -> DVec3 {
-    d - 2.0 * d.dot(n) * n
-}
-
-/// Refraction of unit `d` through a surface with unit normal `n` facing the incident side,
-/// relative index `eta = n_incident / n_transmitted`; None for total internal reflection.
-fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
-    let cos_i = -d.dot(n);
-    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
-    if sin2_t >= 1.0 {
-        return None;
-    }
-    let cos_t = (1.0 - sin2_t).sqrt();
-    Some((eta * d + (eta * cos_i - cos_t) * n).normalize())
-}
 
 /// A new propagation direction after scattering, from the Henyey-Greenstein phase function
 /// about the old one `d` (its inverse CDF in the cosine, e.g. pbrt-v4's `SampleHenyeyGreenstein`).
@@ -510,13 +456,13 @@ fn scatter(
     let rough = optics.alpha > 0.0;
     if rough && optics.multiple_scattering {
         // The random walk on the microsurface (Heitz et al. 2016) in a frame around n.
-        let (t1, t2) = frame(n);
+        let (t1, t2) = tangent_frame(n);
         let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
         let (w, upper) = microsurface::walk(wi_l, optics.alpha, 1.0 / eta_rel, &mut *u)?;
         return Some((w.x * t1 + w.y * t2 + w.z * n, !upper));
     }
     let m = if rough {
-        sample_ggx_vnd(-d, n, optics.alpha, u(), u())
+        sample_visible_normal_about(-d, n, optics.alpha, u(), u())
     } else {
         n
     };
@@ -573,7 +519,7 @@ fn splat_walk(
     length: f64,
     sink: &mut impl ExitSink,
 ) -> Walked {
-    let (t1, t2) = frame(n);
+    let (t1, t2) = tangent_frame(n);
     let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
     let air_upper = !inside;
     let eta = 1.0 / eta_rel;

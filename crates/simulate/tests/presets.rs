@@ -2,10 +2,10 @@
 //! Beer-Lambert absorption against the exact smooth cylinder, Russian roulette unbiased.
 
 use filum_core::{check, Grid, Source};
-use filum_simulate::chiang::fresnel_dielectric;
 use filum_simulate::cross_section::CrossSection;
 use filum_simulate::fiber::presets;
 use filum_simulate::goniometer::simulate;
+use filum_simulate::interface::fresnel_dielectric;
 use filum_simulate::transport::{Medium, Optics};
 
 fn source(name: &str) -> Source {

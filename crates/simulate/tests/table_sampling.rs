@@ -2,11 +2,11 @@
 //! chi-square test, sampling weights, pdf normalisation and sampling consistency, for both the
 //! CDF sampler of the paper and the alias table.
 
-use filum_core::validate::{chi_square, consistency, pdf_integral, sample_weights, sidak};
 use filum_core::{
     Bcsdf, BcsdfSample, Dir, Grid, Interp, Rgb, SampleError, SamplerKind, TabulatedBcsdf,
 };
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_testing::{chi_square, consistency, pdf_integral, sample_weights, sidak};
 
 fn bcsdf(p: ChiangParams, res: f64, kind: SamplerKind, interp: Interp) -> TabulatedBcsdf {
     let fiber = ChiangFiber::new(p).unwrap();

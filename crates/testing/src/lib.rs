@@ -1,4 +1,4 @@
-//! Statistical checks that any [`Bcsdf`] must pass, shared by the tests of every representation
+//! filum-testing: statistical checks that any [`Bcsdf`] must pass, shared by the tests of every representation
 //! (pbrt-v4's hair and BSDF tests, in filum's terms):
 //!
 //! - [`chi_square`]: a histogram of sampled directions on a theta-phi grid against the pdf
@@ -11,9 +11,9 @@
 //!   `integral f(wi, wo) g(wo) dwo` agree.
 //!
 //! Random numbers come from PCG streams keyed by (seed, chunk), so results do not depend on
-//! the thread count.
+//! the thread count. This crate is a dev-dependency only: no library ships test code.
 
-use crate::{Bcsdf, Dir};
+use filum_core::{Bcsdf, Dir};
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
