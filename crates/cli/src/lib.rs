@@ -17,6 +17,35 @@ mod commands;
 mod out;
 mod progress;
 
+/// The typed `--json` report of every command: what each prints is its report type serialised,
+/// so a key cannot drift from the field it comes from (`crates/cli/tests/reports.rs` reads
+/// every command's output back into its type and checks the round trip).
+pub mod reports {
+    pub use crate::commands::bench::{RenderBench, SimBench};
+    pub use crate::commands::check::Report as Check;
+    pub use crate::commands::compare::Report as Compare;
+    pub use crate::commands::demo::Report as Demo;
+    pub use crate::commands::dos::{
+        FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
+        RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
+    };
+    pub use crate::commands::eval::Report as Eval;
+    pub use crate::commands::export::Report as Export;
+    pub use crate::commands::fibers::{List as FiberList, Summary as Fiber};
+    pub use crate::commands::fit::{FitRun as Fit, SweepReport as FitSweep};
+    pub use crate::commands::info::Report as Info;
+    pub use crate::commands::merge::Report as Merge;
+    pub use crate::commands::render::Report as Render;
+    pub use crate::commands::render_compare::Report as RenderCompare;
+    pub use crate::commands::report::PageReport as Report;
+    pub use crate::commands::sample::Report as Sample;
+    pub use crate::commands::scenes::{List as SceneList, Summary as Scene};
+    pub use crate::commands::sh::{List as ShList, Report as Sh};
+    pub use crate::commands::simulate::Report as Simulate;
+    pub use crate::commands::slice::SliceFigure as Slice;
+    pub use crate::commands::tabulate::Report as Tabulate;
+}
+
 use clap::{CommandFactory, Parser, Subcommand};
 
 /// Data-driven appearance of textile fibers: simulate, analyse, compress, recolour, render.

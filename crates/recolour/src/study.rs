@@ -279,7 +279,7 @@ fn recolour_study(
 
 /// How a family of anchor mixtures ([`crate::family::DosFamily`]) does at every DoS of a
 /// sweep, against fresh fits of the brute-force tables.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct FamilyStudy {
     /// The family's anchor DoS.
     pub anchors: Vec<f64>,

@@ -12,7 +12,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Throughput of closest-hit queries.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct RayFigures {
     /// Rays traced.
     pub rays: u64,
@@ -23,7 +23,7 @@ pub struct RayFigures {
 }
 
 /// One strategy's render.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct StrategyFigures {
     /// What was measured (`uniform`, `bcsdf`, with or without MIS).
     pub name: String,

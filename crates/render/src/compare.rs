@@ -35,7 +35,7 @@ pub struct CompareOptions {
 }
 
 /// One strategy's result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct StrategyResult {
     /// `uniform`, `table` or `gmm`.
     pub name: String,
@@ -54,7 +54,7 @@ pub struct StrategyResult {
 }
 
 /// A reference image's figures.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ReferenceResult {
     /// What it renders (`table` or `gmm`).
     pub name: String,
@@ -67,7 +67,7 @@ pub struct ReferenceResult {
 }
 
 /// A time ratio at equal relMSE.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct Speedup {
     /// `seconds(other) / seconds(gmm)`.
     pub value: f64,
@@ -76,7 +76,7 @@ pub struct Speedup {
 }
 
 /// The whole comparison.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Comparison {
     /// The target relMSE.
     pub target_rel_mse: f64,

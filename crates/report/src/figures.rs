@@ -240,6 +240,23 @@ pub fn dos_study(dir: &Path, fiber: &str, s: &Study) -> Result<Vec<PathBuf>> {
     Ok(vec![left, right])
 }
 
+/// A named curve of (x, y) points.
+pub type Curve = plot::Series;
+
+/// The rate-distortion curves of Gaussian-mixture fits: nrmse against model bytes, log-log,
+/// with the 0.1 threshold marked.
+pub fn rate_distortion(path: &Path, curves: &[Curve]) -> Result<()> {
+    plot::log_curves(
+        path,
+        "Rate-distortion of Gaussian-mixture fits",
+        "model bytes",
+        "nrmse",
+        curves,
+        &[0.1],
+        true,
+    )
+}
+
 /// The last component of a path, for titles and legends.
 pub fn file_name(p: &Path) -> String {
     p.file_name()

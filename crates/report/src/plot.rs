@@ -253,30 +253,12 @@ pub fn log_curves(
                 .collect()
         })
         .collect();
-    let range = |v: &mut dyn Iterator<Item = f64>| {
-        v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        })
-    };
-    let (x0, x1) = range(&mut pts.iter().flatten().map(|p| p.0));
-    let (x0, x1) = if !x0.is_finite() {
-        (0.0, 1.0)
-    } else {
-        let pad = ((x1 - x0) * 0.05).max(if log_x { 0.05 } else { 1e-9 + x0.abs() * 0.01 });
-        (x0 - pad, x1 + pad)
-    };
     let hl: Vec<f64> = hlines
         .iter()
         .filter(|h| **h > 0.0)
         .map(|h| h.log10())
         .collect();
-    let (y0, y1) = range(&mut pts.iter().flatten().map(|p| p.1).chain(hl.iter().copied()));
-    // Room above the curves for the legend.
-    let (y0, y1) = if y0.is_finite() {
-        (y0 - 0.3, y1 + 0.3 + 0.45 * (y1 - y0).max(0.5))
-    } else {
-        (-3.0, 0.0)
-    };
+    let ((x0, x1), (y0, y1)) = plot_bounds(&pts, &hl, log_x);
     let label = |log: bool| {
         move |v: &f64| {
             if log {
@@ -353,6 +335,30 @@ pub fn log_curves(
             .map_err(draw_err)?;
         root.present().map_err(draw_err)
     })
+}
+
+/// The axes' ranges of a log plot: the points' (already in axis units) padded by 5% in x, and
+/// in y the points and the horizontal lines with room above for the legend.
+fn plot_bounds(pts: &[Vec<(f64, f64)>], hl: &[f64], log_x: bool) -> ((f64, f64), (f64, f64)) {
+    let range = |v: &mut dyn Iterator<Item = f64>| {
+        v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+    };
+    let (x0, x1) = range(&mut pts.iter().flatten().map(|p| p.0));
+    let x = if !x0.is_finite() {
+        (0.0, 1.0)
+    } else {
+        let pad = ((x1 - x0) * 0.05).max(if log_x { 0.05 } else { 1e-9 + x0.abs() * 0.01 });
+        (x0 - pad, x1 + pad)
+    };
+    let (y0, y1) = range(&mut pts.iter().flatten().map(|p| p.1).chain(hl.iter().copied()));
+    let y = if y0.is_finite() {
+        (y0 - 0.3, y1 + 0.3 + 0.45 * (y1 - y0).max(0.5))
+    } else {
+        (-3.0, 0.0)
+    };
+    (x, y)
 }
 
 /// A value for an axis label with two significant digits (`0.016`, `2.5`, `1.2e5`).

@@ -2,12 +2,15 @@
 //!
 //! - [`fiber`]: fiber descriptions (TOML) and the built-in presets;
 //! - [`cross_section`]: outlines and their 2D intersection;
+//! - [`interface`]: the optics of one dielectric interface (Fresnel, Snell, GGX), shared by
+//!   the transport, the microsurface walk and the analytic fiber;
 //! - [`transport`]: one Monte Carlo path through an extruded fiber;
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
 //! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
+//! - [`bench`]: the transport's measured speed and time to a target noise;
 //! - [`chiang_bcsdf`]: the analytic fiber behind the `Bcsdf` interface, for renderers;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
 //!   quadrature (for tests and for the later stages before simulated tables exist).
@@ -16,11 +19,13 @@
 // Numerical code indexes several parallel arrays by the same loop variable.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod chiang;
 pub mod chiang_bcsdf;
 pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
+pub mod interface;
 pub mod microsurface;
 pub mod rounds;
 pub mod shard;

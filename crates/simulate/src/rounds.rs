@@ -22,7 +22,7 @@ use std::time::Instant;
 pub const MIN_TARGET: f64 = 1e-4;
 
 /// One round's figures.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Round {
     /// Paths per incoming cell in this round.
     pub samples: u64,
@@ -39,7 +39,7 @@ pub struct Round {
 }
 
 /// How [`simulate_to_noise`] ended.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Outcome {
     /// The rounds, in order.
     pub rounds: Vec<Round>,

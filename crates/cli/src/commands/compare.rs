@@ -1,8 +1,9 @@
 //! `filum compare`: a model or table against a reference table, with the paper's Figure 2.
 
-use super::{incoming_dir, print_json};
+use super::{incoming_dir, print_report};
 use filum_core::{compare, file, Error, Result, SamplerKind};
 use filum_report::figures;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Arguments of `filum compare`.
@@ -27,6 +28,32 @@ pub struct Args {
     pub json: bool,
 }
 
+/// The `--json` report of `filum compare`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Report {
+    /// The reference table.
+    pub reference: PathBuf,
+    /// The file compared with it.
+    pub other: PathBuf,
+    /// nrmse over every cell and channel.
+    pub nrmse: f64,
+    /// nrmse per incoming cell, averaged.
+    pub nrmse_slice_mean: f64,
+    /// nrmse near the axis (null: the band has no cell or no energy).
+    pub edge_nrmse: Option<f64>,
+    /// The edge band's width, degrees.
+    pub edge_deg: f64,
+    /// The other file's bytes.
+    pub bytes: u64,
+    /// The reference's bytes.
+    pub reference_bytes: u64,
+    /// Seconds of the comparison.
+    pub seconds: f64,
+    /// Pictures written.
+    pub pictures: Vec<PathBuf>,
+}
+
 /// Runs `filum compare`.
 pub fn run(a: Args) -> Result<()> {
     super::check_edge_deg(a.edge_deg)?;
@@ -48,27 +75,27 @@ pub fn run(a: Args) -> Result<()> {
             let p = dir.join(format!("compare_theta{t:.0}.png"));
             let title = format!(
                 "theta_i {t:.0} deg, phi_i 0: {} vs {}",
-                name(&a.reference),
-                name(&a.other)
+                figures::file_name(&a.reference),
+                figures::file_name(&a.other)
             );
             figures::table_vs_approx(&reference, b, dirs[k], &p, &title)?;
             pictures.push(p);
         }
     }
-    let v = serde_json::json!({
-        "reference": a.reference,
-        "other": a.other,
-        "nrmse": e.nrmse,
-        "nrmse_slice_mean": e.nrmse_slice_mean,
-        "edge_nrmse": e.edge_nrmse,
-        "edge_deg": e.edge_deg,
-        "bytes": super::file_bytes(&a.other)?,
-        "reference_bytes": super::file_bytes(&a.reference)?,
-        "seconds": start.elapsed().as_secs_f64(),
-        "pictures": pictures,
-    });
+    let r = Report {
+        reference: a.reference.clone(),
+        other: a.other.clone(),
+        nrmse: e.nrmse,
+        nrmse_slice_mean: e.nrmse_slice_mean,
+        edge_nrmse: e.edge_nrmse,
+        edge_deg: e.edge_deg,
+        bytes: super::file_bytes(&a.other)?,
+        reference_bytes: super::file_bytes(&a.reference)?,
+        seconds: start.elapsed().as_secs_f64(),
+        pictures,
+    };
     if a.json {
-        print_json(&v);
+        print_report(&r);
     } else {
         println!(
             "{} vs {}: nrmse {:.4}, slice mean {:.4}, edge ({} deg) {}",
@@ -79,15 +106,9 @@ pub fn run(a: Args) -> Result<()> {
             e.edge_deg,
             super::show_band(e.edge_nrmse)
         );
-        for p in &pictures {
+        for p in &r.pictures {
             println!("  picture {}", p.display());
         }
     }
     Ok(())
-}
-
-fn name(p: &std::path::Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
 }

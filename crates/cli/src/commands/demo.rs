@@ -1,7 +1,7 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder (`filum_report::demo`),
 //! then the HTML report of it (`filum_report::page`).
 
-use super::print_json;
+use super::print_report;
 use filum_core::Result;
 use filum_report::demo::{self, DemoOptions, DemoReport, Hooks};
 use filum_report::page::{self, PageReport};
@@ -102,7 +102,7 @@ pub fn demo(a: &Args) -> Result<Report> {
 pub fn run(a: Args) -> Result<()> {
     let r = demo(&a)?;
     if a.json {
-        print_json(&serde_json::to_value(&r).expect("the demo's report serialises"));
+        print_report(&r);
     } else {
         println!(
             "demo finished in {:.1} s; everything is in {}; the report: {}",

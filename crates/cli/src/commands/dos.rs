@@ -1,7 +1,7 @@
 //! `filum dos`: depths of shade without a simulation each: sweeps, interpolation, the paper's
 //! Figure 3 study, and recolouring a recolourable record (library: `filum-recolour`).
 
-use super::{file_bytes, print_json};
+use super::{file_bytes, print_report};
 use crate::progress;
 use filum_core::{file, Error, Grid, Result};
 use filum_recolour::dos::{dos_values, Spacing};
@@ -9,6 +9,8 @@ use filum_recolour::interpolate::{interpolate_models, interpolate_tables, Space}
 use filum_recolour::recolourable::Recolourable;
 use filum_recolour::{study, sweep};
 use filum_simulate::fiber;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// `filum dos` and its subcommands.
@@ -37,21 +39,173 @@ pub enum Sub {
 /// Runs `filum dos ...`.
 pub fn run(c: Cmd) -> Result<()> {
     match c.command {
-        Sub::Sweep(a) => output(sweep_cmd(&a)?, a.json, summary_sweep),
-        Sub::Interpolate(a) => output(interpolate(&a)?, a.json, summary_interpolate),
-        Sub::Study(a) => output(study_cmd(&a)?, a.json, summary_study),
-        Sub::Recolour(a) => output(recolour(&a)?, a.json, summary_recolour),
-        Sub::Family(a) => output(family(&a)?, a.json, summary_family),
+        Sub::Sweep(a) => output(&sweep_cmd(&a)?, a.json, summary_sweep),
+        Sub::Interpolate(a) => output(&interpolate(&a)?, a.json, summary_interpolate),
+        Sub::Study(a) => output(&study_cmd(&a)?, a.json, summary_study),
+        Sub::Recolour(a) => output(&recolour(&a)?, a.json, summary_recolour),
+        Sub::Family(a) => output(&family(&a)?, a.json, summary_family),
     }
 }
 
-fn output(v: serde_json::Value, json: bool, summary: fn(&serde_json::Value)) -> Result<()> {
+fn output<T: Serialize>(r: &T, json: bool, summary: fn(&T)) -> Result<()> {
     if json {
-        print_json(&v);
+        print_report(r);
     } else {
-        summary(&v);
+        summary(r);
     }
     Ok(())
+}
+
+/// The `--json` report of `filum dos sweep`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepReport {
+    /// The sweep's folder.
+    pub output: PathBuf,
+    /// The fiber's name.
+    pub fiber: String,
+    /// DoS of the tables, ascending.
+    pub dos: Vec<f64>,
+    /// Their spacing.
+    pub spacing: Spacing,
+    /// The tables' file names in the folder.
+    pub tables: Vec<String>,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// The seed (shared by every DoS).
+    pub seed: u64,
+    /// Seconds of all simulations.
+    pub seconds: f64,
+    /// Each table's split-half noise.
+    pub split_half_nrmse: Vec<f64>,
+    /// Each table's simulation figures.
+    pub reports: Vec<filum_simulate::goniometer::SimulationReport>,
+}
+
+/// The `--json` report of `filum dos interpolate`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InterpolateReport {
+    /// `table` or `model`.
+    pub kind: String,
+    /// Components of a model (none for a table).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub components: Option<usize>,
+    /// The file written.
+    pub output: PathBuf,
+    /// Its DoS.
+    pub dos: f64,
+    /// The interpolation space.
+    pub space: Space,
+    /// The anchors.
+    pub anchors: Vec<String>,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// The `--json` report of `filum dos study`: the study in the `dos` space at the top level
+/// (the paper's figure), every space under `spaces`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyReport {
+    /// The sweep's folder.
+    pub dir: PathBuf,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell of the sweep.
+    pub samples: u64,
+    /// DoS of the sweep.
+    pub dos: Vec<f64>,
+    /// Middle anchor -> nrmse at every DoS (space `dos`).
+    pub nrmse: BTreeMap<String, Vec<f64>>,
+    /// (middle anchor, mean nrmse over the non-anchor DoS) (space `dos`).
+    pub mean_nrmse_by_middle_anchor: Vec<(f64, f64)>,
+    /// The best middle anchor (space `dos`).
+    pub best_middle_anchor: f64,
+    /// Its mean nrmse.
+    pub best_mean_nrmse: f64,
+    /// The brute-force tables' own noise.
+    pub noise_nrmse: Vec<f64>,
+    /// Whether errors are against an independent sweep.
+    pub independent_reference: bool,
+    /// That sweep.
+    pub reference: Option<PathBuf>,
+    /// Floats per cell three RGB anchors store.
+    pub anchor_floats_per_cell: usize,
+    /// Bytes of three anchors' values.
+    pub anchor_bytes: usize,
+    /// The study in each space, by name.
+    pub spaces: BTreeMap<String, study::SpaceStudy>,
+    /// The recolourable record's figures.
+    pub recolourable: Option<study::RecolourStudy>,
+    /// Its file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recolourable_file: Option<PathBuf>,
+    /// Its bytes on disk.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recolourable_bytes: Option<u64>,
+    /// The family's figures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<study::FamilyStudy>,
+    /// The plots written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plots: Option<Vec<PathBuf>>,
+}
+
+/// The `--json` report of `filum dos recolour`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecolourReport {
+    /// The table written.
+    pub output: PathBuf,
+    /// The recolourable record.
+    pub record: PathBuf,
+    /// The fiber's name.
+    pub fiber: String,
+    /// The DoS, % owf.
+    pub dos: f64,
+    /// The other dye's absorptivity, if given.
+    pub epsilon: Option<[f64; 3]>,
+    /// The absorption applied, 1/um.
+    pub sigma_a: [f64; 3],
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Seconds to read, recolour and write.
+    pub seconds: f64,
+    /// Albedo statistics.
+    pub albedo: filum_core::check::Stats,
+    /// Bytes written.
+    pub bytes: u64,
+    /// The record's bytes.
+    pub record_bytes: u64,
+}
+
+/// The `--json` report of `filum dos family`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FamilyReport {
+    /// The family's folder.
+    pub output: PathBuf,
+    /// The recolourable record.
+    pub record: PathBuf,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Anchor DoS.
+    pub anchors: Vec<f64>,
+    /// The models' file names.
+    pub models: Vec<String>,
+    /// Components per node.
+    pub components: usize,
+    /// Seconds of each fit.
+    pub fit_seconds: Vec<f64>,
+    /// Bytes on disk.
+    pub bytes: u64,
+    /// Bytes in memory.
+    pub memory_bytes: usize,
 }
 
 /// `--spacing`.
@@ -138,7 +292,7 @@ fn grid(res: f64) -> Result<Grid> {
     Grid::from_res_deg(res).map_err(|e| Error::input(format!("--res: {e}")))
 }
 
-fn sweep_cmd(a: &SweepArgs) -> Result<serde_json::Value> {
+fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
     let fib = fiber::load(&a.fiber)?;
     if fib.dye.is_none() {
         return Err(Error::input(format!(
@@ -199,41 +353,37 @@ fn sweep_cmd(a: &SweepArgs) -> Result<serde_json::Value> {
     )?;
     pb.finish_and_clear();
     let seconds: f64 = m.reports.iter().map(|r| r.seconds).sum();
-    Ok(serde_json::json!({
-        "output": a.output,
-        "fiber": fib.name,
-        "dos": m.dos,
-        "spacing": m.spacing,
-        "tables": m.tables,
-        "res_deg": m.res_deg,
-        "samples": m.samples,
-        "seed": m.seed,
-        "seconds": seconds,
-        "split_half_nrmse": m.reports.iter().map(|r| r.split_half_nrmse).collect::<Vec<_>>(),
-        "reports": m.reports,
-    }))
+    Ok(SweepReport {
+        output: a.output.clone(),
+        fiber: fib.name.clone(),
+        split_half_nrmse: m.reports.iter().map(|r| r.split_half_nrmse).collect(),
+        dos: m.dos,
+        spacing: m.spacing,
+        tables: m.tables,
+        res_deg: m.res_deg,
+        samples: m.samples,
+        seed: m.seed,
+        seconds,
+        reports: m.reports,
+    })
 }
 
-fn summary_sweep(v: &serde_json::Value) {
+fn summary_sweep(v: &SweepReport) {
     println!(
         "wrote {} tables of {} into {} ({:.1} s); DoS {}",
-        v["tables"].as_array().map_or(0, |t| t.len()),
-        v["fiber"].as_str().unwrap_or(""),
-        v["output"].as_str().unwrap_or(""),
-        v["seconds"].as_f64().unwrap_or(f64::NAN),
-        fmt_list(&v["dos"], 4),
+        v.tables.len(),
+        v.fiber,
+        v.output.display(),
+        v.seconds,
+        fmt_list(&v.dos, 4),
     );
 }
 
-fn fmt_list(v: &serde_json::Value, digits: usize) -> String {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .map(|x| format!("{:.*}", digits, x.as_f64().unwrap_or(f64::NAN)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .unwrap_or_default()
+fn fmt_list(v: &[f64], digits: usize) -> String {
+    v.iter()
+        .map(|x| format!("{x:.digits$}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Arguments of `filum dos interpolate`.
@@ -260,7 +410,7 @@ pub struct InterpolateArgs {
     pub json: bool,
 }
 
-fn interpolate(a: &InterpolateArgs) -> Result<serde_json::Value> {
+fn interpolate(a: &InterpolateArgs) -> Result<InterpolateReport> {
     let inputs: Vec<&Path> = a.anchors.iter().map(|p| p.as_path()).collect();
     super::refuse_clobber(&inputs, &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
@@ -271,7 +421,7 @@ fn interpolate(a: &InterpolateArgs) -> Result<serde_json::Value> {
         .map(|p| file::detect(p))
         .collect::<Result<Vec<_>>>()?;
     let space = Space::from(a.space);
-    let kind = if kinds.iter().all(|k| *k == file::FileKind::GmmModel) {
+    let (kind, components) = if kinds.iter().all(|k| *k == file::FileKind::GmmModel) {
         let models = a
             .anchors
             .iter()
@@ -281,7 +431,7 @@ fn interpolate(a: &InterpolateArgs) -> Result<serde_json::Value> {
         let m = interpolate_models(&names, &refs, a.dos, space, a.extrapolate)
             .map_err(|e| super::flag_error(e, &[("dos", "--dos"), ("space", "--space")]))?;
         filum_compress::file::write_model(&a.output, &m)?;
-        serde_json::json!({"kind": "model", "components": m.meta().components})
+        ("model", Some(m.meta().components))
     } else if kinds.iter().all(|k| *k == file::FileKind::Table) {
         let tables = a
             .anchors
@@ -292,7 +442,7 @@ fn interpolate(a: &InterpolateArgs) -> Result<serde_json::Value> {
         let t = interpolate_tables(&names, &refs, a.dos, space, a.extrapolate)
             .map_err(|e| super::flag_error(e, &[("dos", "--dos")]))?;
         file::write_table(&a.output, &t)?;
-        serde_json::json!({"kind": "table"})
+        ("table", None)
     } else {
         let (i, k) = kinds
             .iter()
@@ -310,23 +460,25 @@ fn interpolate(a: &InterpolateArgs) -> Result<serde_json::Value> {
             }
         )));
     };
-    let mut v = kind;
-    v["output"] = serde_json::json!(a.output);
-    v["dos"] = serde_json::json!(a.dos);
-    v["space"] = serde_json::json!(space);
-    v["anchors"] = serde_json::json!(names);
-    v["bytes"] = serde_json::json!(file_bytes(&a.output)?);
-    Ok(v)
+    Ok(InterpolateReport {
+        kind: kind.into(),
+        components,
+        output: a.output.clone(),
+        dos: a.dos,
+        space,
+        anchors: names,
+        bytes: file_bytes(&a.output)?,
+    })
 }
 
-fn summary_interpolate(v: &serde_json::Value) {
+fn summary_interpolate(v: &InterpolateReport) {
     println!(
         "wrote {} {} at DoS {} ({} space, {} bytes)",
-        v["kind"].as_str().unwrap_or(""),
-        v["output"].as_str().unwrap_or(""),
-        v["dos"],
-        v["space"].as_str().unwrap_or(""),
-        v["bytes"],
+        v.kind,
+        v.output.display(),
+        v.dos,
+        v.space.name(),
+        v.bytes,
     );
 }
 
@@ -357,7 +509,7 @@ pub struct StudyArgs {
     pub json: bool,
 }
 
-fn study_cmd(a: &StudyArgs) -> Result<serde_json::Value> {
+fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
     if let Some(p) = &a.plot {
         if !p.is_dir() {
             return Err(Error::input(format!(
@@ -412,112 +564,96 @@ fn study_cmd(a: &StudyArgs) -> Result<serde_json::Value> {
         &Space::ALL,
         rec.as_ref(),
     )?;
+    let recolourable_bytes = a.recolourable.as_deref().map(file_bytes).transpose()?;
+    let family = match &a.family {
+        Some(fdir) => {
+            let fam = filum_recolour::family::DosFamily::open(fdir)?;
+            let opts = filum_compress::fit::FitOptions {
+                components: fam.models()[0].meta().components,
+                ..Default::default()
+            };
+            let against = reference.as_ref().map_or(&tables, |(_, t)| t);
+            let fresh = a.fresh_fits.then_some(&opts);
+            Some(study::family_study(&m.dos, against, &fam, fresh)?)
+        }
+        None => None,
+    };
+    let plots = match &a.plot {
+        Some(dir) => Some(filum_report::figures::dos_study(dir, &m.fiber.name, &s)?),
+        None => None,
+    };
     let first = &s.spaces[0];
-    let mut v = serde_json::json!({
-        "dir": a.dir,
-        "fiber": m.fiber.name,
-        "res_deg": m.res_deg,
-        "samples": m.samples,
-        "dos": s.dos,
-        "nrmse": first.nrmse,
-        "mean_nrmse_by_middle_anchor": first.mean_nrmse_by_middle_anchor,
-        "best_middle_anchor": first.best_middle_anchor,
-        "best_mean_nrmse": first.best_mean_nrmse,
-        "noise_nrmse": s.noise_nrmse,
-        "independent_reference": s.independent_reference,
-        "reference": a.reference,
-        "anchor_floats_per_cell": s.anchor_floats_per_cell,
-        "anchor_bytes": tables.iter().map(|t| t.value_bytes()).next().unwrap_or(0) * 3,
-        "spaces": s.spaces.iter().map(|sp| (sp.space.name().to_string(), serde_json::json!(sp))).collect::<serde_json::Map<_, _>>(),
-        "recolourable": s.recolourable,
-    });
-    if let (Some(p), Some(r)) = (&a.recolourable, &rec) {
-        v["recolourable_file"] = serde_json::json!(p);
-        v["recolourable_bytes"] = serde_json::json!(file_bytes(p)?);
-        v["recolourable_floats_per_cell"] = serde_json::json!(r.floats_per_cell());
-    }
-    if let Some(fdir) = &a.family {
-        let fam = filum_recolour::family::DosFamily::open(fdir)?;
-        let opts = filum_compress::fit::FitOptions {
-            components: fam.models()[0].meta().components,
-            ..Default::default()
-        };
-        let against = reference.as_ref().map_or(&tables, |(_, t)| t);
-        let fs = study::family_study(&m.dos, against, &fam, a.fresh_fits.then_some(&opts))?;
-        v["family"] = serde_json::json!(fs);
-    }
-    if let Some(dir) = &a.plot {
-        let files = filum_report::figures::dos_study(dir, &m.fiber.name, &s)?;
-        v["plots"] = serde_json::json!(files);
-    }
-    Ok(v)
+    Ok(StudyReport {
+        dir: a.dir.clone(),
+        fiber: m.fiber.name.clone(),
+        res_deg: m.res_deg,
+        samples: m.samples,
+        dos: s.dos.clone(),
+        nrmse: first.nrmse.clone(),
+        mean_nrmse_by_middle_anchor: first.mean_nrmse_by_middle_anchor.clone(),
+        best_middle_anchor: first.best_middle_anchor,
+        best_mean_nrmse: first.best_mean_nrmse,
+        noise_nrmse: s.noise_nrmse.clone(),
+        independent_reference: s.independent_reference,
+        reference: a.reference.clone(),
+        anchor_floats_per_cell: s.anchor_floats_per_cell,
+        anchor_bytes: tables.iter().map(|t| t.value_bytes()).next().unwrap_or(0) * 3,
+        spaces: s
+            .spaces
+            .iter()
+            .map(|sp| (sp.space.name().to_string(), sp.clone()))
+            .collect(),
+        recolourable: s.recolourable.clone(),
+        recolourable_file: a.recolourable.clone(),
+        recolourable_bytes,
+        family,
+        plots,
+    })
 }
 
-fn summary_study(v: &serde_json::Value) {
+fn summary_study(v: &StudyReport) {
     println!(
         "{} ({} deg, {} paths/cell), DoS {}",
-        v["fiber"].as_str().unwrap_or(""),
-        v["res_deg"],
-        v["samples"],
-        fmt_list(&v["dos"], 3)
+        v.fiber,
+        v.res_deg,
+        v.samples,
+        fmt_list(&v.dos, 3)
     );
-    println!("tables' own noise: {}", fmt_list(&v["noise_nrmse"], 4));
-    if let Some(spaces) = v["spaces"].as_object() {
-        for (name, sp) in spaces {
-            println!(
-                "{name:>13}: best middle anchor {:.3} (mean nrmse {:.4}); by middle anchor: {}",
-                sp["best_middle_anchor"].as_f64().unwrap_or(f64::NAN),
-                sp["best_mean_nrmse"].as_f64().unwrap_or(f64::NAN),
-                sp["mean_nrmse_by_middle_anchor"]
-                    .as_array()
-                    .map(|a| a
-                        .iter()
-                        .map(|p| format!(
-                            "{:.3}: {:.4}",
-                            p[0].as_f64().unwrap_or(f64::NAN),
-                            p[1].as_f64().unwrap_or(f64::NAN)
-                        ))
-                        .collect::<Vec<_>>()
-                        .join(", "))
-                    .unwrap_or_default()
-            );
-        }
+    println!("tables' own noise: {}", fmt_list(&v.noise_nrmse, 4));
+    for (name, sp) in &v.spaces {
+        let by: Vec<String> = sp
+            .mean_nrmse_by_middle_anchor
+            .iter()
+            .map(|(x, e)| format!("{x:.3}: {e:.4}"))
+            .collect();
+        println!(
+            "{name:>13}: best middle anchor {:.3} (mean nrmse {:.4}); by middle anchor: {}",
+            sp.best_middle_anchor,
+            sp.best_mean_nrmse,
+            by.join(", ")
+        );
     }
-    if v["recolourable"].is_object() {
-        let r = &v["recolourable"];
+    if let Some(r) = &v.recolourable {
         println!(
             "  recoloured: mean nrmse {:.4} over every DoS, {:.4} at the non-anchor DoS ({} floats \
              per cell, three anchors {})",
-            r["mean_nrmse"].as_f64().unwrap_or(f64::NAN),
-            r["mean_nrmse_non_anchor"].as_f64().unwrap_or(f64::NAN),
-            r["floats_per_cell"],
-            v["anchor_floats_per_cell"]
+            r.mean_nrmse, r.mean_nrmse_non_anchor, r.floats_per_cell, v.anchor_floats_per_cell
         );
     }
-    if v["family"].is_object() {
-        let f = &v["family"];
+    if let Some(f) = &v.family {
         println!(
             "  family of {} mixtures (anchors {}), nrmse per DoS: {}",
-            f["anchors"].as_array().map_or(0, |a| a.len()),
-            fmt_list(&f["anchors"], 3),
-            fmt_list(&f["nrmse"], 4)
+            f.anchors.len(),
+            fmt_list(&f.anchors, 3),
+            fmt_list(&f.nrmse, 4)
         );
-        if f["fresh_fit_nrmse"].is_array() {
-            println!(
-                "  fresh fits of each table ({:.1} s): {}",
-                f["fresh_fit_seconds"].as_f64().unwrap_or(f64::NAN),
-                fmt_list(&f["fresh_fit_nrmse"], 4)
-            );
+        if let (Some(e), Some(t)) = (&f.fresh_fit_nrmse, f.fresh_fit_seconds) {
+            println!("  fresh fits of each table ({t:.1} s): {}", fmt_list(e, 4));
         }
     }
-    if let Some(p) = v["plots"].as_array() {
-        println!(
-            "plots: {}",
-            p.iter()
-                .filter_map(|x| x.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+    if let Some(p) = &v.plots {
+        let names: Vec<String> = p.iter().map(|x| x.display().to_string()).collect();
+        println!("plots: {}", names.join(", "));
     }
 }
 
@@ -541,7 +677,7 @@ pub struct RecolourArgs {
     pub json: bool,
 }
 
-fn recolour(a: &RecolourArgs) -> Result<serde_json::Value> {
+fn recolour(a: &RecolourArgs) -> Result<RecolourReport> {
     super::refuse_clobber(&[&a.record], &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
     match file::detect(&a.record)? {
@@ -567,31 +703,32 @@ fn recolour(a: &RecolourArgs) -> Result<serde_json::Value> {
         .map_err(|e| super::flag_error(e, &[("dos", "--dos"), ("epsilon[0]", "--epsilon[0]")]))?;
     file::write_table(&a.output, &t)?;
     let albedo = filum_core::check::Stats::of(filum_core::check::albedo_mean_per_cell(&t));
-    Ok(serde_json::json!({
-        "output": a.output,
-        "record": a.record,
-        "fiber": r.meta().fiber.name,
-        "dos": a.dos,
-        "epsilon": a.epsilon,
-        "sigma_a": t.meta().source.params["sigma_a"],
-        "res_deg": r.grid().res_deg(),
-        "seconds": start.elapsed().as_secs_f64(),
-        "albedo": albedo,
-        "bytes": file_bytes(&a.output)?,
-        "record_bytes": file_bytes(&a.record)?,
-    }))
+    let sigma_a = filum_recolour::dos::absorption(&r.meta().fiber, a.dos, a.epsilon)?;
+    Ok(RecolourReport {
+        output: a.output.clone(),
+        record: a.record.clone(),
+        fiber: r.meta().fiber.name.clone(),
+        dos: a.dos,
+        epsilon: a.epsilon,
+        sigma_a,
+        res_deg: r.grid().res_deg(),
+        seconds: start.elapsed().as_secs_f64(),
+        albedo,
+        bytes: file_bytes(&a.output)?,
+        record_bytes: file_bytes(&a.record)?,
+    })
 }
 
-fn summary_recolour(v: &serde_json::Value) {
+fn summary_recolour(v: &RecolourReport) {
     println!(
-        "wrote {} ({} bytes): {} at DoS {}, sigma_a {} 1/um, in {:.2} s; albedo mean {:.4}",
-        v["output"].as_str().unwrap_or(""),
-        v["bytes"],
-        v["fiber"].as_str().unwrap_or(""),
-        v["dos"],
-        v["sigma_a"],
-        v["seconds"].as_f64().unwrap_or(f64::NAN),
-        v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
+        "wrote {} ({} bytes): {} at DoS {}, sigma_a {:?} 1/um, in {:.2} s; albedo mean {:.4}",
+        v.output.display(),
+        v.bytes,
+        v.fiber,
+        v.dos,
+        v.sigma_a,
+        v.seconds,
+        v.albedo.mean,
     );
 }
 
@@ -620,7 +757,7 @@ pub struct FamilyArgs {
     pub quiet: bool,
 }
 
-fn family(a: &FamilyArgs) -> Result<serde_json::Value> {
+fn family(a: &FamilyArgs) -> Result<FamilyReport> {
     if file::detect(&a.record)? != file::FileKind::Recolourable {
         return Err(Error::bad_file(
             &a.record,
@@ -661,27 +798,27 @@ fn family(a: &FamilyArgs) -> Result<serde_json::Value> {
         .iter()
         .map(|n| file_bytes(&a.output.join(n)))
         .sum::<Result<u64>>()?;
-    Ok(serde_json::json!({
-        "output": a.output,
-        "record": a.record,
-        "fiber": m.fiber,
-        "anchors": m.dos,
-        "models": m.models,
-        "components": m.components,
-        "fit_seconds": m.fit_seconds,
-        "bytes": bytes,
-        "memory_bytes": fam.memory_bytes(),
-    }))
+    Ok(FamilyReport {
+        output: a.output.clone(),
+        record: a.record.clone(),
+        fiber: m.fiber,
+        anchors: m.dos,
+        models: m.models,
+        components: m.components,
+        fit_seconds: m.fit_seconds,
+        bytes,
+        memory_bytes: fam.memory_bytes(),
+    })
 }
 
-fn summary_family(v: &serde_json::Value) {
+fn summary_family(v: &FamilyReport) {
     println!(
         "wrote a family of {} mixtures ({} components, {} bytes) of {} into {}: anchors {}",
-        v["models"].as_array().map_or(0, |m| m.len()),
-        v["components"],
-        v["bytes"],
-        v["fiber"].as_str().unwrap_or(""),
-        v["output"].as_str().unwrap_or(""),
-        fmt_list(&v["anchors"], 3),
+        v.models.len(),
+        v.components,
+        v.bytes,
+        v.fiber,
+        v.output.display(),
+        fmt_list(&v.anchors, 3),
     );
 }

@@ -2,8 +2,9 @@
 //! array, for scripts and tools outside filum (the values are those of the Python package,
 //! bit for bit: both go through `filum_core::batch`).
 
-use super::print_json;
+use super::print_report;
 use filum_core::{batch, file, npy, Error, Result};
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -77,6 +78,26 @@ fn triples(v: &[f64], width: usize, first: usize) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The `--json` report of `filum eval`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Report {
+    /// The BCSDF file.
+    pub file: PathBuf,
+    /// What it is (`table`, `model`, ...).
+    pub kind: String,
+    /// The directions read.
+    pub input: PathBuf,
+    /// The values written.
+    pub output: PathBuf,
+    /// The query.
+    pub query: String,
+    /// Rows.
+    pub rows: usize,
+    /// The output's columns.
+    pub columns: Vec<String>,
+}
+
 /// Runs `filum eval`.
 pub fn run(a: Args) -> Result<()> {
     super::refuse_clobber(&[&a.file, &a.input], &[("-o", &a.output)])?;
@@ -120,17 +141,17 @@ pub fn run(a: Args) -> Result<()> {
         npy::write_f64(w, &[n, columns.len()], &out)?;
         w.flush()
     })?;
-    let v = serde_json::json!({
-        "file": a.file,
-        "kind": loaded.kind(),
-        "input": a.input,
-        "output": a.output,
-        "query": format!("{:?}", a.query).to_lowercase(),
-        "rows": n,
-        "columns": columns,
-    });
+    let r = Report {
+        file: a.file.clone(),
+        kind: loaded.kind().to_string(),
+        input: a.input.clone(),
+        output: a.output.clone(),
+        query: format!("{:?}", a.query).to_lowercase(),
+        rows: n,
+        columns: columns.iter().map(|c| c.to_string()).collect(),
+    };
     if a.json {
-        print_json(&v);
+        print_report(&r);
     } else {
         println!(
             "wrote {n} rows ({}) to {}",

@@ -1,8 +1,9 @@
 //! `filum fibers`: the built-in fiber presets, one as TOML, or a check of a custom description.
 
-use super::print_json;
+use super::print_report;
 use filum_core::Result;
 use filum_simulate::fiber;
+use serde::{Deserialize, Serialize};
 
 /// Arguments of `filum fibers`.
 #[derive(clap::Args, Debug)]
@@ -18,24 +19,66 @@ pub struct Args {
     pub json: bool,
 }
 
-fn summary(f: &fiber::Fiber) -> Result<serde_json::Value> {
+/// A fiber's figures (the `--json` report of `filum fibers NAME`).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {
+    /// Its name.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Its cross-section's shape.
+    pub shape: fiber::ShapeKind,
+    /// Reference diameter, um.
+    pub reference_diameter_um: f64,
+    /// Cross-section area, um^2.
+    pub area_um2: f64,
+    /// Lumens.
+    pub lumens: usize,
+    /// Index of refraction (isotropic mean).
+    pub eta: f64,
+    /// GGX roughness alpha.
+    pub roughness: f64,
+    /// Cuticle tilt, degrees.
+    pub cuticle_tilt_deg: f64,
+    /// Absorption of the clear fiber, 1/um.
+    pub sigma_a: [f64; 3],
+    /// Its dye.
+    pub dye: Option<fiber::Dye>,
+    /// Its scattering medium.
+    pub medium: Option<fiber::MediumSpec>,
+    /// Sources of its figures.
+    pub references: Vec<String>,
+    /// The whole description.
+    pub fiber: fiber::Fiber,
+}
+
+/// The `--json` report of `filum fibers`: every preset.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct List {
+    /// The presets.
+    pub fibers: Vec<Summary>,
+}
+
+fn summary(f: &fiber::Fiber) -> Result<Summary> {
     let (cs, o) = f.build(0.0)?;
-    Ok(serde_json::json!({
-        "name": f.name,
-        "description": f.description,
-        "shape": f.cross_section.shape,
-        "reference_diameter_um": cs.reference_diameter(),
-        "area_um2": cs.area(),
-        "lumens": f.lumen.len(),
-        "eta": o.eta,
-        "roughness": o.alpha,
-        "cuticle_tilt_deg": f.optics.cuticle_tilt_deg,
-        "sigma_a": o.sigma_a,
-        "dye": f.dye,
-        "medium": f.medium,
-        "references": f.references,
-        "fiber": f,
-    }))
+    Ok(Summary {
+        name: f.name.clone(),
+        description: f.description.clone(),
+        shape: f.cross_section.shape,
+        reference_diameter_um: cs.reference_diameter(),
+        area_um2: cs.area(),
+        lumens: f.lumen.len(),
+        eta: o.eta,
+        roughness: o.alpha,
+        cuticle_tilt_deg: f.optics.cuticle_tilt_deg,
+        sigma_a: o.sigma_a,
+        dye: f.dye.clone(),
+        medium: f.medium.clone(),
+        references: f.references.clone(),
+        fiber: f.clone(),
+    })
 }
 
 /// Runs `filum fibers`.
@@ -49,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
                     Err(_) => print!("{}", f.to_toml()),
                 }
             } else if a.json {
-                print_json(&summary(&f)?);
+                print_report(&summary(&f)?);
             } else {
                 let s = summary(&f)?;
                 println!("{}: {}", f.name, f.description);
@@ -57,7 +100,7 @@ pub fn run(a: Args) -> Result<()> {
                     "  {:?} section, reference diameter {:.2} um, {} lumen(s); eta {}, GGX alpha {}, \
                      cuticle tilt {} deg",
                     f.cross_section.shape,
-                    s["reference_diameter_um"].as_f64().unwrap_or(0.0),
+                    s.reference_diameter_um,
                     f.lumen.len(),
                     f.optics.eta.map_or_else(
                         || format!("{:?} (birefringent)", f.optics.birefringence.unwrap_or_default()),
@@ -74,8 +117,8 @@ pub fn run(a: Args) -> Result<()> {
         None => {
             let all = fiber::presets();
             if a.json {
-                let list = all.iter().map(summary).collect::<Result<Vec<_>>>()?;
-                print_json(&serde_json::json!({ "fibers": list }));
+                let fibers = all.iter().map(summary).collect::<Result<Vec<_>>>()?;
+                print_report(&List { fibers });
             } else {
                 for f in &all {
                     println!("{:22} {}", f.name, f.description);

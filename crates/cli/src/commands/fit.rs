@@ -1,10 +1,11 @@
 //! `filum fit`: Gaussian mixtures fitted to a table (and `--sweep`: the rate-distortion curve).
 
-use super::{file_bytes, print_json};
+use super::{file_bytes, print_report};
 use crate::progress;
-use filum_compress::{fit_table, FitOptions, Param, Symmetry};
+use filum_compress::{fit_table, FitOptions, FitReport, Param, Symmetry};
 use filum_core::{compare, file, Error, Result, Table};
-use filum_report::plot;
+use filum_report::figures;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Parameter domains on the command line.
@@ -106,6 +107,76 @@ fn options(a: &Args, k: usize, res: Option<f64>) -> FitOptions {
     }
 }
 
+/// The `--json` report of `filum fit` for one model.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitRun {
+    /// The model written (none in a sweep).
+    pub output: Option<PathBuf>,
+    /// Components per node and channel.
+    pub components: usize,
+    /// Spacing of the incoming nodes, degrees.
+    pub incoming_res_deg: f64,
+    /// The parameterisation.
+    pub param: Param,
+    /// The model's bytes (on disk, or as it would be written).
+    pub bytes: u64,
+    /// The table's bytes on disk.
+    pub table_bytes: u64,
+    /// Table bytes over model bytes.
+    pub compression_ratio: f64,
+    /// nrmse against the table.
+    pub nrmse: f64,
+    /// nrmse per incoming cell, averaged.
+    pub nrmse_slice_mean: f64,
+    /// nrmse near the axis (null: the band has no cell or no energy).
+    pub edge_nrmse: Option<f64>,
+    /// The edge band's width, degrees.
+    pub edge_deg: f64,
+    /// Seconds of the fit.
+    pub seconds: f64,
+    /// Seconds of the comparison.
+    pub compare_seconds: f64,
+    /// Nodes stored.
+    pub stored_nodes: usize,
+    /// Bytes in memory.
+    pub memory_bytes: usize,
+    /// The fit's figures.
+    pub fit: FitReport,
+}
+
+/// A joint (t_i, t_o, dphi) mixture's figures in a sweep.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointRun {
+    /// Components.
+    pub joint_components: usize,
+    /// Bytes of its components.
+    pub bytes: usize,
+    /// What `bytes` counts.
+    pub bytes_are: String,
+    /// nrmse against the table.
+    pub nrmse: f64,
+    /// nrmse per incoming cell, averaged.
+    pub nrmse_slice_mean: f64,
+    /// nrmse near the axis (null: none).
+    pub edge_nrmse: Option<f64>,
+    /// Seconds of the fit.
+    pub seconds: f64,
+}
+
+/// The `--json` report of `filum fit --sweep`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepReport {
+    /// The table.
+    pub table: PathBuf,
+    /// One fit per (incoming spacing, components).
+    pub sweep: Vec<FitRun>,
+    /// The joint mixtures.
+    pub joint: Vec<JointRun>,
+}
+
 /// Fits one model; writes it if `out` is given; returns the figures.
 fn fit_one(
     table: &Table,
@@ -114,7 +185,7 @@ fn fit_one(
     out: Option<&Path>,
     a: &Args,
     quiet: bool,
-) -> Result<serde_json::Value> {
+) -> Result<FitRun> {
     let g = table.grid();
     let nodes = opts
         .incoming_res
@@ -145,28 +216,28 @@ fn fit_one(
     let t0 = std::time::Instant::now();
     let errors = compare::compare(table, &model, a.edge_deg);
     let table_bytes = file_bytes(path)?;
-    Ok(serde_json::json!({
-        "output": out,
-        "components": opts.components,
-        "incoming_res_deg": model.meta().incoming_res_deg,
-        "param": opts.param,
-        "bytes": bytes,
-        "table_bytes": table_bytes,
-        "compression_ratio": table_bytes as f64 / bytes as f64,
-        "nrmse": errors.nrmse,
-        "nrmse_slice_mean": errors.nrmse_slice_mean,
-        "edge_nrmse": errors.edge_nrmse,
-        "edge_deg": errors.edge_deg,
-        "seconds": report.seconds,
-        "compare_seconds": t0.elapsed().as_secs_f64(),
-        "stored_nodes": model.meta().stored_nodes(),
-        "memory_bytes": model.memory_bytes(),
-        "fit": report,
-    }))
+    Ok(FitRun {
+        output: out.map(Path::to_path_buf),
+        components: opts.components,
+        incoming_res_deg: model.meta().incoming_res_deg,
+        param: opts.param,
+        bytes,
+        table_bytes,
+        compression_ratio: table_bytes as f64 / bytes as f64,
+        nrmse: errors.nrmse,
+        nrmse_slice_mean: errors.nrmse_slice_mean,
+        edge_nrmse: errors.edge_nrmse,
+        edge_deg: errors.edge_deg,
+        seconds: report.seconds,
+        compare_seconds: t0.elapsed().as_secs_f64(),
+        stored_nodes: model.meta().stored_nodes(),
+        memory_bytes: model.memory_bytes(),
+        fit: report,
+    })
 }
 
-/// Runs `filum fit`.
-pub fn run(a: Args) -> Result<()> {
+/// Checks every argument before the work.
+fn check_args(a: &Args) -> Result<()> {
     super::check_edge_deg(a.edge_deg)?;
     let mut outs: Vec<(&str, &std::path::Path)> = Vec::new();
     if let Some(o) = &a.output {
@@ -187,79 +258,91 @@ pub fn run(a: Args) -> Result<()> {
             )));
         }
     }
-    let table = file::open_table_checked(&a.table)?;
-    let quiet = a.quiet || a.json;
     if !a.sweep {
-        let out = a.output.as_deref().ok_or_else(|| {
-            Error::input("-o/--output: name the model file to write (or use --sweep)")
-        })?;
+        if a.output.is_none() {
+            return Err(Error::input(
+                "-o/--output: name the model file to write (or use --sweep)",
+            ));
+        }
         if a.components.len() != 1 || a.incoming_res.len() > 1 {
             return Err(Error::input(
                 "--components and --incoming-res take one value each without --sweep",
             ));
         }
-        let v = fit_one(
-            &table,
-            &a.table,
-            options(&a, a.components[0], a.incoming_res.first().copied()),
-            Some(out),
-            &a,
-            quiet,
-        )?;
+    }
+    Ok(())
+}
+
+/// Runs `filum fit`.
+pub fn run(a: Args) -> Result<()> {
+    check_args(&a)?;
+    let table = file::open_table_checked(&a.table)?;
+    let quiet = a.quiet || a.json;
+    if let (false, Some(out)) = (a.sweep, a.output.as_deref()) {
+        let options = options(&a, a.components[0], a.incoming_res.first().copied());
+        let r = fit_one(&table, &a.table, options, Some(out), &a, quiet)?;
         if a.json {
-            print_json(&v);
+            print_report(&r);
         } else {
             println!(
                 "wrote {} ({} bytes, {:.0}x smaller than the table) in {:.1} s: nrmse {:.4}, slice mean {:.4}, edge {}",
                 out.display(),
-                v["bytes"],
-                v["compression_ratio"].as_f64().unwrap_or(0.0),
-                v["seconds"].as_f64().unwrap_or(0.0),
-                v["nrmse"].as_f64().unwrap_or(f64::NAN),
-                v["nrmse_slice_mean"].as_f64().unwrap_or(f64::NAN),
-                super::show_band(v["edge_nrmse"].as_f64())
+                r.bytes,
+                r.compression_ratio,
+                r.seconds,
+                r.nrmse,
+                r.nrmse_slice_mean,
+                super::show_band(r.edge_nrmse)
             );
         }
         return Ok(());
     }
-    let res: Vec<Option<f64>> = if a.incoming_res.is_empty() {
-        vec![None]
-    } else {
-        a.incoming_res.iter().map(|r| Some(*r)).collect()
-    };
-    let mut points = Vec::new();
-    for r in &res {
+    let r = sweep(&a, &table, quiet)?;
+    if let Some(p) = &a.plot {
+        let curves = rate_distortion_curves(&a, &table, &r);
+        figures::rate_distortion(p, &curves)?;
+        if !a.json {
+            println!("plot: {}", p.display());
+        }
+    }
+    if a.json {
+        print_report(&r);
+    }
+    Ok(())
+}
+
+/// Fits every (incoming spacing, components) pair and every joint mixture, printing a line
+/// for each unless `--json`.
+fn sweep(a: &Args, table: &Table, quiet: bool) -> Result<SweepReport> {
+    let mut sweep = Vec::new();
+    for r in sweep_spacings(a) {
         for &k in &a.components {
-            let v = fit_one(&table, &a.table, options(&a, k, *r), None, &a, quiet)?;
+            let v = fit_one(table, &a.table, options(a, k, r), None, a, quiet)?;
             if !a.json {
                 println!(
                     "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
                     k,
-                    v["incoming_res_deg"],
-                    v["bytes"],
-                    v["nrmse"].as_f64().unwrap_or(f64::NAN),
-                    super::show_band(v["edge_nrmse"].as_f64()),
-                    v["seconds"].as_f64().unwrap_or(0.0)
+                    v.incoming_res_deg,
+                    v.bytes,
+                    v.nrmse,
+                    super::show_band(v.edge_nrmse),
+                    v.seconds
                 );
             }
-            points.push(v);
+            sweep.push(v);
         }
     }
-    let mut joint_points = Vec::new();
+    let mut joint = Vec::new();
     for &k in &a.joint {
         let t0 = std::time::Instant::now();
-        let j = filum_compress::joint::JointMixture::fit(&table, k, a.seed, a.max_iter).map_err(
+        let j = filum_compress::joint::JointMixture::fit(table, k, a.seed, a.max_iter).map_err(
             |e| match e {
                 Error::Input(m) => Error::bad_file(&a.table, m),
                 e => e,
             },
         )?;
         let seconds = t0.elapsed().as_secs_f64();
-        let e = compare::compare(&table, &j, a.edge_deg);
-        let v = serde_json::json!({
-            "joint_components": k, "bytes": j.bytes(), "bytes_are": "f32 payload (no file format yet)",
-            "nrmse": e.nrmse, "nrmse_slice_mean": e.nrmse_slice_mean, "edge_nrmse": e.edge_nrmse, "seconds": seconds,
-        });
+        let e = compare::compare(table, &j, a.edge_deg);
         if !a.json {
             println!(
                 "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
@@ -270,57 +353,54 @@ pub fn run(a: Args) -> Result<()> {
                 seconds
             );
         }
-        joint_points.push(v);
+        joint.push(JointRun {
+            joint_components: k,
+            bytes: j.bytes(),
+            bytes_are: "f32 payload (no file format yet)".into(),
+            nrmse: e.nrmse,
+            nrmse_slice_mean: e.nrmse_slice_mean,
+            edge_nrmse: e.edge_nrmse,
+            seconds,
+        });
     }
-    if let Some(p) = &a.plot {
-        let mut series: Vec<plot::Series> = res
-            .iter()
-            .map(|r| {
-                let want = r.unwrap_or(table.grid().res_deg());
-                plot::Series {
-                    name: format!("incoming nodes every {want} deg"),
-                    points: points
-                        .iter()
-                        .filter(|v| v["incoming_res_deg"].as_f64() == Some(want))
-                        .map(|v| {
-                            (
-                                v["bytes"].as_f64().unwrap_or(0.0),
-                                v["nrmse"].as_f64().unwrap_or(0.0),
-                            )
-                        })
-                        .collect(),
-                }
-            })
-            .collect();
-        if !joint_points.is_empty() {
-            let pts = joint_points.iter().map(|v| {
-                (
-                    v["bytes"].as_f64().unwrap_or(0.0),
-                    v["nrmse"].as_f64().unwrap_or(0.0),
-                )
-            });
-            series.push(plot::Series {
-                name: "joint (t_i, t_o, dphi) mixture".into(),
-                points: pts.collect(),
-            });
-        }
-        plot::log_curves(
-            p,
-            "Rate-distortion of Gaussian-mixture fits",
-            "model bytes",
-            "nrmse",
-            &series,
-            &[0.1],
-            true,
-        )?;
-        if !a.json {
-            println!("plot: {}", p.display());
-        }
+    Ok(SweepReport {
+        table: a.table.clone(),
+        sweep,
+        joint,
+    })
+}
+
+/// The incoming node spacings a sweep fits (`None`: the table's own).
+fn sweep_spacings(a: &Args) -> Vec<Option<f64>> {
+    if a.incoming_res.is_empty() {
+        vec![None]
+    } else {
+        a.incoming_res.iter().map(|r| Some(*r)).collect()
     }
-    if a.json {
-        print_json(
-            &serde_json::json!({ "table": a.table, "sweep": points, "joint": joint_points }),
-        );
+}
+
+/// One (bytes, nrmse) curve per incoming spacing, and one for the joint mixtures.
+fn rate_distortion_curves(a: &Args, table: &Table, r: &SweepReport) -> Vec<figures::Curve> {
+    let mut curves: Vec<figures::Curve> = sweep_spacings(a)
+        .iter()
+        .map(|res| {
+            let want = res.unwrap_or(table.grid().res_deg());
+            figures::Curve {
+                name: format!("incoming nodes every {want} deg"),
+                points: r
+                    .sweep
+                    .iter()
+                    .filter(|v| v.incoming_res_deg == want)
+                    .map(|v| (v.bytes as f64, v.nrmse))
+                    .collect(),
+            }
+        })
+        .collect();
+    if !r.joint.is_empty() {
+        curves.push(figures::Curve {
+            name: "joint (t_i, t_o, dphi) mixture".into(),
+            points: r.joint.iter().map(|v| (v.bytes as f64, v.nrmse)).collect(),
+        });
     }
-    Ok(())
+    curves
 }

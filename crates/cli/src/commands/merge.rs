@@ -1,9 +1,10 @@
 //! `filum merge`: shards of one simulation into its table (or its recolourable record).
 
-use super::{file_bytes, print_json};
+use super::{file_bytes, print_report};
 use filum_core::{check, file, Result};
 use filum_recolour::recolourable::Recolourable;
 use filum_simulate::shard;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Arguments of `filum merge`.
@@ -20,6 +21,28 @@ pub struct Args {
     pub json: bool,
 }
 
+/// The `--json` report of `filum merge`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Report {
+    /// The file written.
+    pub output: PathBuf,
+    /// `table` or `recolourable`.
+    pub kind: String,
+    /// Shards joined.
+    pub shards: usize,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// The whole run's figures.
+    #[serde(flatten)]
+    pub simulation: filum_simulate::goniometer::SimulationReport,
+    /// Albedo statistics over the incoming cells (a table's only).
+    pub albedo: Option<check::Stats>,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
 /// Runs `filum merge`.
 pub fn run(a: Args) -> Result<()> {
     let inputs: Vec<&std::path::Path> = a.shards.iter().map(|f| f.as_path()).collect();
@@ -30,47 +53,43 @@ pub fn run(a: Args) -> Result<()> {
         merged.table.meta().source.model.clone(),
         merged.table.meta().res_deg,
     );
-    let r = merged.report.clone();
+    let simulation = merged.report.clone();
     // A record's channels are length bins, not colours: it has no albedo of its own.
     let (kind, albedo) = if merged.extra.is_some() {
         Recolourable::from_merged(merged, &a.shards[0])?.write(&a.output)?;
-        ("recolourable", None)
+        ("recolourable".to_string(), None)
     } else {
         file::write_table(&a.output, &merged.table)?;
         let albedo = check::Stats::of(check::albedo_mean_per_cell(&merged.table));
-        ("table", Some(albedo))
+        ("table".to_string(), Some(albedo))
     };
-    let v = serde_json::json!({
-        "output": a.output,
-        "kind": kind,
-        "shards": a.shards.len(),
-        "fiber": fiber,
-        "res_deg": res_deg,
-        "paths": r.paths,
-        "seconds": r.seconds,
-        "paths_per_s": r.paths_per_s,
-        "energy_lost": r.energy_lost,
-        "missed": r.missed,
-        "microfacet_loss": r.microfacet_loss,
-        "albedo": albedo,
-        "split_half_nrmse": r.split_half_nrmse,
-        "bytes": file_bytes(&a.output)?,
-    });
+    let r = Report {
+        bytes: file_bytes(&a.output)?,
+        output: a.output,
+        kind,
+        shards: a.shards.len(),
+        fiber,
+        res_deg,
+        simulation,
+        albedo,
+    };
     if a.json {
-        print_json(&v);
+        print_report(&r);
     } else {
-        let albedo = albedo.map_or(String::new(), |s| format!("albedo mean {:.4}, ", s.mean));
+        let albedo = r
+            .albedo
+            .map_or(String::new(), |s| format!("albedo mean {:.4}, ", s.mean));
         println!(
             "merged {} shards into {} {} ({} bytes): {albedo}split_half_nrmse {:.4}",
-            a.shards.len(),
-            if kind == "table" {
+            r.shards,
+            if r.kind == "table" {
                 "table"
             } else {
                 "recolourable record"
             },
-            a.output.display(),
-            v["bytes"],
-            r.split_half_nrmse
+            r.output.display(),
+            r.bytes,
+            r.simulation.split_half_nrmse
         );
     }
     Ok(())

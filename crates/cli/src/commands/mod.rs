@@ -24,11 +24,11 @@ pub mod tabulate;
 use filum_core::{Error, Result};
 use std::path::Path;
 
-/// Prints one JSON object on stdout.
-pub fn print_json(v: &serde_json::Value) {
+/// Prints a command's typed report as one JSON object on stdout.
+pub fn print_report<T: serde::Serialize>(r: &T) {
     println!(
         "{}",
-        serde_json::to_string_pretty(v).expect("JSON serialises")
+        serde_json::to_string_pretty(r).expect("a report serialises")
     );
 }
 

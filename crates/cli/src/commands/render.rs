@@ -4,8 +4,11 @@
 use super::check_output;
 use crate::progress;
 use filum_core::{Error, Result, SamplerKind};
-use filum_render::{render, BuildOptions, RenderOptions, Scene, SceneFile, Settings, Strategy};
-use serde::Serialize;
+use filum_render::film::Film;
+use filum_render::{
+    render, BuildOptions, RenderOptions, RenderReport, Scene, SceneFile, Settings, Strategy,
+};
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Direction sampling at each scattering event.
@@ -109,37 +112,49 @@ pub struct Args {
     pub json: bool,
 }
 
-/// The `--json` report.
-#[derive(Serialize)]
-struct Report {
+/// The `--json` report of `filum render`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Report {
+    /// The render's figures.
     #[serde(flatten)]
-    render: filum_render::RenderReport,
+    pub render: filum_render::RenderReport,
+    /// The scene's geometry.
     #[serde(flatten)]
-    scene: filum_render::scene::SceneStats,
-    scene_name: String,
-    width: usize,
-    height: usize,
-    bcsdf: Vec<Bcsdf>,
-    bcsdf_memory_bytes: usize,
+    pub scene: filum_render::scene::SceneStats,
+    /// Where the scene came from.
+    pub scene_name: String,
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// Each material's BCSDF.
+    pub bcsdf: Vec<Bcsdf>,
+    /// Bytes all of them hold.
+    pub bcsdf_memory_bytes: usize,
     /// Dyed materials (a family of mixtures shading every DoS): the distinct DoS the scene
     /// asks for, and what one table per DoS would hold instead.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    dye: Option<DyeReport>,
-    peak_memory_bytes: Option<u64>,
-    sampler: String,
-    outputs: Vec<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dye: Option<DyeReport>,
+    /// Peak resident memory of the process, bytes (where the system says).
+    pub peak_memory_bytes: Option<u64>,
+    /// How tables sample.
+    pub sampler: String,
+    /// The images written.
+    pub outputs: Vec<PathBuf>,
 }
 
-#[derive(Serialize)]
-struct DyeReport {
+/// The dye figures of a scene.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DyeReport {
     /// Distinct DoS values over the dyed materials.
-    distinct_dos: usize,
+    pub distinct_dos: usize,
     /// Their lowest and highest.
-    dos_range: [f64; 2],
+    pub dos_range: [f64; 2],
     /// Bytes the families hold in memory.
-    family_memory_bytes: usize,
+    pub family_memory_bytes: usize,
     /// Bytes of one table (f32, RGB, the family's grid) per distinct DoS.
-    one_table_per_dos_bytes: u128,
+    pub one_table_per_dos_bytes: u128,
 }
 
 /// The dye figures of a scene, if any material is dyed.
@@ -173,11 +188,16 @@ fn dye_report(scene: &Scene) -> Option<DyeReport> {
     })
 }
 
-#[derive(Serialize)]
-struct Bcsdf {
-    kind: &'static str,
-    origin: String,
-    memory_bytes: usize,
+/// A material's BCSDF in the report.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bcsdf {
+    /// What it is (`table`, `model`, ...).
+    pub kind: String,
+    /// Its file or description.
+    pub origin: String,
+    /// Bytes it holds.
+    pub memory_bytes: usize,
 }
 
 /// Parses WIDTHxHEIGHT.
@@ -196,9 +216,9 @@ pub fn parse_size(s: &str) -> Result<(usize, usize)> {
     Ok((w, h))
 }
 
-/// Runs `filum render`.
-pub fn run(a: Args) -> Result<()> {
-    // Every argument before any work.
+/// Checks every argument before any work; returns the images to write (the `-o` image, and
+/// a tone-mapped PNG beside an EXR).
+fn check_args(a: &Args) -> Result<Vec<PathBuf>> {
     if a.spp.is_none() && a.seconds.is_none() {
         return Err(Error::input("give --spp N or --seconds S (or both)"));
     }
@@ -251,19 +271,13 @@ pub fn run(a: Args) -> Result<()> {
     for o in &outputs {
         check_output(o)?;
     }
-    let size = a.size.as_deref().map(parse_size).transpose()?;
-    let (file, src) = SceneFile::load(&a.scene)?;
+    Ok(outputs)
+}
 
-    let scene = Scene::build(
-        &file,
-        &src,
-        &BuildOptions {
-            bcsdf: a.bcsdf.clone(),
-            sampler: SamplerKind::Cdf,
-            size,
-        },
-    )?;
-    let strategy = match a.sampler {
+/// The sampling strategy `--sampler` asks for, refused where a material's BCSDF is not of the
+/// kind it names.
+fn strategy(a: &Args, scene: &Scene) -> Result<Strategy> {
+    Ok(match a.sampler {
         Sampler::Uniform => Strategy::Uniform,
         Sampler::Bcsdf => Strategy::Bcsdf,
         Sampler::Table | Sampler::Gmm => {
@@ -286,9 +300,15 @@ pub fn run(a: Args) -> Result<()> {
             }
             Strategy::Bcsdf
         }
-    };
-    // Ctrl-C or SIGTERM ends the render after the pass in progress; its image is kept.
-    filum_core::interrupt::keep_writes_after_interrupt();
+    })
+}
+
+/// Renders with a progress bar (passes, or seconds with a time budget).
+fn render_with_progress(
+    a: &Args,
+    scene: &Scene,
+    strategy: Strategy,
+) -> Result<(Film, RenderReport)> {
     let quiet = a.quiet || a.json;
     let pb = match a.spp {
         Some(n) if a.seconds.is_none() => progress::bar(n as u64, "spp", quiet),
@@ -306,7 +326,7 @@ pub fn run(a: Args) -> Result<()> {
         seconds: a.seconds,
         seed: a.seed,
     };
-    let (film, report) = render(&scene, &opts, filum_core::interrupt::flag(), &|done, _| {
+    let r = render(scene, &opts, filum_core::interrupt::flag(), &|done, _| {
         if timed {
             pb.set_position(t0.elapsed().as_secs());
         } else {
@@ -314,6 +334,27 @@ pub fn run(a: Args) -> Result<()> {
         }
     })?;
     pb.finish_and_clear();
+    Ok(r)
+}
+
+/// Runs `filum render`.
+pub fn run(a: Args) -> Result<()> {
+    let outputs = check_args(&a)?;
+    let size = a.size.as_deref().map(parse_size).transpose()?;
+    let (file, src) = SceneFile::load(&a.scene)?;
+    let scene = Scene::build(
+        &file,
+        &src,
+        &BuildOptions {
+            bcsdf: a.bcsdf.clone(),
+            sampler: SamplerKind::Cdf,
+            size,
+        },
+    )?;
+    let strategy = strategy(&a, &scene)?;
+    // Ctrl-C or SIGTERM ends the render after the pass in progress; its image is kept.
+    filum_core::interrupt::keep_writes_after_interrupt();
+    let (film, report) = render_with_progress(&a, &scene, strategy)?;
     if film.spp == 0 {
         return Err(Error::Interrupted(
             "stopped before the first pass; nothing written".into(),
@@ -326,7 +367,7 @@ pub fn run(a: Args) -> Result<()> {
     let bcsdf: Vec<Bcsdf> = distinct_materials(&scene)
         .into_iter()
         .map(|m| Bcsdf {
-            kind: m.bcsdf.kind(),
+            kind: m.bcsdf.kind().to_string(),
             origin: m.origin.clone(),
             memory_bytes: m.bcsdf.bytes(),
         })
@@ -345,7 +386,7 @@ pub fn run(a: Args) -> Result<()> {
         outputs: outputs.clone(),
     };
     if a.json {
-        super::print_json(&serde_json::to_value(&out).expect("report serialises"));
+        super::print_report(&out);
     } else {
         println!(
             "wrote {} ({}x{}, {} spp, {:.1} s, {:.2} Mrays/s, {} segments, BVH {:.2} s){}",

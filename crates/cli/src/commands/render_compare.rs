@@ -70,6 +70,18 @@ fn kb(b: usize) -> String {
     }
 }
 
+/// The `--json` report of `filum render compare`.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct Report {
+    /// The comparison's figures.
+    #[serde(flatten)]
+    pub comparison: filum_render::compare::Comparison,
+    /// The paper's Figure 1, as PNG.
+    pub figure: std::path::PathBuf,
+    /// Peak resident memory of the process, bytes (where the system says).
+    pub peak_memory_bytes: Option<u64>,
+}
+
 /// Runs `filum render compare`.
 pub fn run(a: Args) -> Result<()> {
     if a.output.exists() && !a.output.is_dir() {
@@ -154,10 +166,11 @@ pub fn run(a: Args) -> Result<()> {
     }
     write_outputs(&a, &cmp, &images)?;
     if a.json {
-        let mut v = serde_json::to_value(&cmp).expect("report serialises");
-        v["figure"] = serde_json::json!(figure);
-        v["peak_memory_bytes"] = serde_json::json!(filum_render::render::peak_memory_bytes());
-        super::print_json(&v);
+        super::print_report(&Report {
+            comparison: cmp,
+            figure,
+            peak_memory_bytes: filum_render::render::peak_memory_bytes(),
+        });
     } else {
         for s in &cmp.strategies {
             println!(

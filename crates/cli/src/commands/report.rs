@@ -1,10 +1,11 @@
 //! `filum report`: one static HTML page from what `filum demo` wrote into a folder
 //! (`filum_report::page`).
 
-use super::print_json;
+use super::print_report;
 use filum_core::Result;
 use filum_report::demo::DEMO_JSON;
-use filum_report::page::{self, PageReport};
+use filum_report::page;
+pub use filum_report::page::PageReport;
 use std::path::PathBuf;
 
 /// Arguments of `filum report`.
@@ -31,7 +32,7 @@ pub fn report(a: &Args) -> Result<PageReport> {
 pub fn run(a: Args) -> Result<()> {
     let r = report(&a)?;
     if a.json {
-        print_json(&serde_json::to_value(&r).expect("the page's report serialises"));
+        print_report(&r);
     } else {
         println!(
             "wrote {} ({} pictures){}",

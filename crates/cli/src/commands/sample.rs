@@ -1,8 +1,9 @@
 //! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
 
-use super::{incoming_dir, print_json};
+use super::{incoming_dir, print_report};
 use filum_core::{file, npy, Error, Result, SamplerKind};
 use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -53,6 +54,24 @@ pub struct Args {
     pub json: bool,
 }
 
+/// The `--json` report of `filum sample`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Report {
+    /// The samples written (.npy, N x 4).
+    pub output: PathBuf,
+    /// Samples.
+    pub n: usize,
+    /// The incoming direction `[theta, phi]`, degrees.
+    pub incoming: [f64; 2],
+    /// Mean sample weight (estimates the albedo).
+    pub mean_weight: f64,
+    /// The albedo at the incoming direction.
+    pub albedo: f64,
+    /// The columns.
+    pub columns: Vec<String>,
+}
+
 /// Runs `filum sample`.
 pub fn run(a: Args) -> Result<()> {
     super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
@@ -87,23 +106,23 @@ pub fn run(a: Args) -> Result<()> {
         npy::write_f32(w, &[a.n, 4], &data)?;
         w.flush()
     })?;
-    let v = serde_json::json!({
-        "output": a.output,
-        "n": a.n,
-        "incoming": [wi.theta.to_degrees(), wi.phi.to_degrees()],
-        "mean_weight": sum_w / a.n as f64,
-        "albedo": b.albedo(wi).mean(),
-        "columns": ["theta", "phi", "pdf", "weight"],
-    });
+    let r = Report {
+        output: a.output.clone(),
+        n: a.n,
+        incoming: [wi.theta.to_degrees(), wi.phi.to_degrees()],
+        mean_weight: sum_w / a.n as f64,
+        albedo: b.albedo(wi).mean() as f64,
+        columns: ["theta", "phi", "pdf", "weight"].map(String::from).to_vec(),
+    };
     if a.json {
-        print_json(&v);
+        print_report(&r);
     } else {
         println!(
             "wrote {} samples to {} (mean weight {:.4}, albedo {:.4})",
-            a.n,
-            a.output.display(),
-            v["mean_weight"].as_f64().unwrap_or(f64::NAN),
-            v["albedo"].as_f64().unwrap_or(f64::NAN)
+            r.n,
+            r.output.display(),
+            r.mean_weight,
+            r.albedo
         );
     }
     Ok(())

@@ -16,16 +16,49 @@ pub struct Args {
     pub json: bool,
 }
 
+/// A built-in scene in the list.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Entry {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    pub description: String,
+}
+
+/// The `--json` report of `filum scenes`.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct List {
+    /// The built-in scenes.
+    pub scenes: Vec<Entry>,
+}
+
+/// The `--json` report of `filum scenes NAME`.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {
+    /// Where it came from.
+    pub name: String,
+    /// About how many segments it builds.
+    pub segments_estimate: usize,
+    /// The scene.
+    pub scene: SceneFile,
+}
+
 /// Runs `filum scenes`.
 pub fn run(a: Args) -> Result<()> {
     match &a.name {
         None => {
             if a.json {
-                let list: Vec<_> = BUILTIN
+                let scenes = BUILTIN
                     .iter()
-                    .map(|(n, d, _)| serde_json::json!({"name": n, "description": d}))
+                    .map(|(n, d, _)| Entry {
+                        name: n.to_string(),
+                        description: d.to_string(),
+                    })
                     .collect();
-                super::print_json(&serde_json::json!({ "scenes": list }));
+                super::print_report(&List { scenes });
             } else {
                 for (n, d, _) in BUILTIN {
                     println!("{n:>14}  {d}");
@@ -44,11 +77,11 @@ pub fn run(a: Args) -> Result<()> {
                     ),
                 }
             } else if a.json {
-                super::print_json(&serde_json::json!({
-                    "name": src.name,
-                    "segments_estimate": scene.segment_estimate(),
-                    "scene": scene,
-                }));
+                super::print_report(&Summary {
+                    name: src.name.clone(),
+                    segments_estimate: scene.segment_estimate(),
+                    scene: scene.clone(),
+                });
             } else {
                 println!(
                     "{}: valid; about {} segments",

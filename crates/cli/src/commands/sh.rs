@@ -1,6 +1,6 @@
 //! `filum sh`: spherical-harmonic spectra of tables (how many levels each fiber needs).
 
-use super::print_json;
+use super::print_report;
 use crate::progress;
 use filum_analyse::{analyse_table, ShAnalysis};
 use filum_core::{file, Error, Result};
@@ -42,6 +42,14 @@ pub struct Report {
     pub analysis: ShAnalysis,
 }
 
+/// The `--json` report of `filum sh` for several tables.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct List {
+    /// One report per table, in the order given.
+    pub tables: Vec<Report>,
+}
+
 /// Analyses one table.
 pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<Report> {
     let t = file::open_table_checked(path)?;
@@ -80,11 +88,10 @@ pub fn run(a: Args) -> Result<()> {
         figures::sh_levels(&curves, p)?;
     }
     if a.json {
-        let v = match results.as_slice() {
-            [one] => serde_json::to_value(one),
-            _ => serde_json::to_value(serde_json::json!({ "tables": results })),
-        };
-        print_json(&v.expect("the analysis serialises"));
+        match results.as_slice() {
+            [one] => print_report(one),
+            _ => print_report(&List { tables: results }),
+        }
         return Ok(());
     }
     for r in &results {

@@ -1,11 +1,14 @@
 //! `filum simulate`: the virtual goniometer on a fiber description into a table (or a shard).
 
-use super::{file_bytes, print_json};
+use super::{file_bytes, print_report};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result, Source};
-use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Part, Setup};
+use filum_simulate::goniometer::{
+    assemble, simulate_cells, Estimator, Part, Setup, SimulationReport,
+};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::{fiber, shard};
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::PathBuf;
 
@@ -189,8 +192,137 @@ fn incoming_cells(a: &Args, grid: Grid) -> Result<Range<usize>> {
     }
 }
 
-/// Simulates and writes; returns the figures as JSON.
-pub fn simulate(a: &Args) -> Result<serde_json::Value> {
+/// The `--json` report of `filum simulate`: a table or a table's shard, or a recolourable
+/// record or its shard.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Report {
+    /// A table or its shard.
+    Table(TableRun),
+    /// A recolourable record or its shard.
+    Recolourable(RecolourableRun),
+}
+
+/// What a simulation of a table (or a shard of one) did.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct TableRun {
+    /// The file written.
+    pub output: PathBuf,
+    /// `table` or `shard`.
+    pub kind: String,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Depth of shade, % owf.
+    pub dos: f64,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell (all rounds).
+    pub samples: Option<u64>,
+    /// The seed.
+    pub seed: u64,
+    /// Incoming cells `[start, end)` simulated.
+    pub cells: [usize; 2],
+    /// The symmetries used.
+    pub symmetry: FiberSymmetry,
+    /// How exits reach the table.
+    pub estimator: Estimator,
+    /// Incoming cells traced (the others are symmetric copies).
+    pub traced_cells: usize,
+    /// Threads.
+    pub threads: usize,
+    /// The simulation's figures.
+    #[serde(flatten)]
+    pub simulation: SimulationReport,
+    /// Paths per second per thread.
+    pub paths_per_s_per_thread: f64,
+    /// Albedo statistics over the simulated incoming cells.
+    pub albedo: check::Stats,
+    /// The asked noise (`--target-noise`).
+    pub target_noise: Option<f64>,
+    /// Whether it was reached (with `--target-noise`).
+    pub reached: Option<bool>,
+    /// The rounds (with `--target-noise`).
+    pub rounds: Option<Vec<filum_simulate::rounds::Round>>,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// What a simulation of a recolourable record (or a shard of one) did.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct RecolourableRun {
+    /// The file written.
+    pub output: PathBuf,
+    /// `recolourable` or `recolourable shard`.
+    pub kind: String,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// The seed.
+    pub seed: u64,
+    /// Incoming cells `[start, end)` simulated.
+    pub cells: [usize; 2],
+    /// The symmetries used.
+    pub symmetry: FiberSymmetry,
+    /// Incoming cells traced.
+    pub traced_cells: usize,
+    /// Length bins.
+    pub length_bins: usize,
+    /// Interior bin edges, um.
+    pub length_edges_um: Vec<f64>,
+    /// Floats stored per cell pair.
+    pub floats_per_cell: usize,
+    /// Threads.
+    pub threads: usize,
+    /// The simulation's figures (of the clear fiber).
+    #[serde(flatten)]
+    pub simulation: SimulationReport,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// Traces the incoming cells `cells` (`traced` of them traced, the rest symmetric copies) with
+/// a progress bar: in rounds to `--target-noise`, or once with `--samples`.
+fn trace(
+    a: &Args,
+    setup: &Setup,
+    cells: Range<usize>,
+    traced: usize,
+    name: &str,
+) -> Result<(Part, Option<filum_simulate::rounds::Outcome>)> {
+    let quiet = a.quiet || a.json;
+    let cancel = Some(filum_core::interrupt::flag());
+    let Some(target) = a.target_noise else {
+        let pb = progress::paths_bar(traced as u64 * a.samples, name, quiet);
+        let samples = a.samples;
+        let part = simulate_cells(setup, cells, &|n| pb.inc(n as u64 * samples), cancel)?;
+        pb.finish_and_clear();
+        return Ok((part, None));
+    };
+    // One bar, restarted for every round (its length is known only then).
+    let bar = progress::paths_bar(traced as u64 * a.samples, name, quiet);
+    let step = std::sync::atomic::AtomicU64::new(a.samples);
+    let (part, outcome) = filum_simulate::rounds::simulate_to_noise(
+        setup,
+        target,
+        a.max_seconds,
+        &mut |r, n| {
+            step.store(n, std::sync::atomic::Ordering::Relaxed);
+            bar.set_length(traced as u64 * n);
+            bar.set_position(0);
+            bar.set_message(format!("{name} round {}", r + 1));
+        },
+        &|k| bar.inc(k as u64 * step.load(std::sync::atomic::Ordering::Relaxed)),
+        cancel,
+    )?;
+    bar.finish_and_clear();
+    Ok((part, Some(outcome)))
+}
+
+/// Simulates and writes; returns the figures.
+pub fn simulate(a: &Args) -> Result<Report> {
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     super::check_output(&a.output)?;
     let fib = fiber::load(&a.fiber)?;
@@ -254,40 +386,10 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
     let mut meta = setup.table_meta(source);
     meta.depth_of_shade = Some(a.dos);
     let traced = setup.traced_cells(cells.clone());
-    let mut rounds = None;
-    let part = if let Some(target) = a.target_noise {
-        // One bar, restarted for every round (its length is known only then).
-        let bar = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
-        let step = std::sync::atomic::AtomicU64::new(a.samples);
-        let (part, outcome) = filum_simulate::rounds::simulate_to_noise(
-            &setup,
-            target,
-            a.max_seconds,
-            &mut |r, n| {
-                step.store(n, std::sync::atomic::Ordering::Relaxed);
-                bar.set_length(traced as u64 * n);
-                bar.set_position(0);
-                bar.set_message(format!("{} round {}", fib.name, r + 1));
-            },
-            &|k| bar.inc(k as u64 * step.load(std::sync::atomic::Ordering::Relaxed)),
-            Some(filum_core::interrupt::flag()),
-        )?;
-        bar.finish_and_clear();
-        meta.samples_per_cell = outcome.rounds.last().map(|r| r.total_samples);
-        rounds = Some(outcome);
-        part
-    } else {
-        let pb = progress::paths_bar(traced as u64 * a.samples, &fib.name, a.quiet || a.json);
-        let samples = a.samples;
-        let part = simulate_cells(
-            &setup,
-            cells.clone(),
-            &|n| pb.inc(n as u64 * samples),
-            Some(filum_core::interrupt::flag()),
-        )?;
-        pb.finish_and_clear();
-        part
-    };
+    let (part, rounds) = trace(a, &setup, cells.clone(), traced, &fib.name)?;
+    if let Some(o) = &rounds {
+        meta.samples_per_cell = o.rounds.last().map(|r| r.total_samples);
+    }
     let total_samples = meta.samples_per_cell;
     let albedo = part_albedo(grid, &part);
     let report = part.sums.report(cells.len());
@@ -297,37 +399,32 @@ pub fn simulate(a: &Args) -> Result<serde_json::Value> {
         let (table, _) = assemble(meta, vec![part])?;
         file::write_table(&a.output, &table)?;
     }
-    Ok(serde_json::json!({
-        "output": a.output,
-        "kind": if partial { "shard" } else { "table" },
-        "fiber": fib.name,
-        "dos": a.dos,
-        "res_deg": grid.res_deg(),
-        "samples": total_samples,
-        "seed": a.seed,
-        "cells": [cells.start, cells.end],
-        "symmetry": symmetry,
-        "estimator": estimator,
-        "traced_cells": traced,
-        "threads": rayon::current_num_threads(),
-        "paths": report.paths,
-        "seconds": report.seconds,
-        "paths_per_s": report.paths_per_s,
-        "paths_per_s_per_thread": report.paths_per_s / rayon::current_num_threads() as f64,
-        "energy_lost": report.energy_lost,
-        "missed": report.missed,
-        "microfacet_loss": report.microfacet_loss,
-        "albedo": albedo,
-        "split_half_nrmse": report.split_half_nrmse,
-        "target_noise": a.target_noise,
-        "reached": rounds.as_ref().map(|r| r.reached),
-        "rounds": rounds.map(|r| r.rounds),
-        "bytes": file_bytes(&a.output)?,
+    let threads = rayon::current_num_threads();
+    Ok(Report::Table(TableRun {
+        output: a.output.clone(),
+        kind: if partial { "shard" } else { "table" }.into(),
+        fiber: fib.name.clone(),
+        dos: a.dos,
+        res_deg: grid.res_deg(),
+        samples: total_samples,
+        seed: a.seed,
+        cells: [cells.start, cells.end],
+        symmetry,
+        estimator,
+        traced_cells: traced,
+        threads,
+        paths_per_s_per_thread: report.paths_per_s / threads as f64,
+        simulation: report,
+        albedo,
+        target_noise: a.target_noise,
+        reached: rounds.as_ref().map(|r| r.reached),
+        rounds: rounds.map(|r| r.rounds),
+        bytes: file_bytes(&a.output)?,
     }))
 }
 
 /// `filum simulate --recolourable`: the clear fiber's record.
-fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Value> {
+fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<Report> {
     use filum_recolour::recolourable::{self, Settings};
     if a.dos != 0.0 {
         return Err(Error::input(format!(
@@ -405,70 +502,68 @@ fn simulate_recolourable(a: &Args, fib: &fiber::Fiber) -> Result<serde_json::Val
         part.write_shard(&a.output)?;
         part.report()
     };
-    Ok(serde_json::json!({
-        "output": a.output,
-        "kind": if whole { "recolourable" } else { "recolourable shard" },
-        "fiber": fib.name,
-        "res_deg": grid.res_deg(),
-        "samples": a.samples,
-        "seed": a.seed,
-        "cells": [cells.start, cells.end],
-        "symmetry": sym,
-        "traced_cells": traced,
-        "length_bins": a.length_bins,
-        "length_edges_um": edges,
-        "floats_per_cell": floats,
-        "threads": rayon::current_num_threads(),
-        "paths": report.paths,
-        "seconds": report.seconds,
-        "paths_per_s": report.paths_per_s,
-        "energy_lost": report.energy_lost,
-        "missed": report.missed,
-        "microfacet_loss": report.microfacet_loss,
-        "split_half_nrmse": report.split_half_nrmse,
-        "bytes": file_bytes(&a.output)?,
+    Ok(Report::Recolourable(RecolourableRun {
+        output: a.output.clone(),
+        kind: if whole {
+            "recolourable"
+        } else {
+            "recolourable shard"
+        }
+        .into(),
+        fiber: fib.name.clone(),
+        res_deg: grid.res_deg(),
+        samples: a.samples,
+        seed: a.seed,
+        cells: [cells.start, cells.end],
+        symmetry: sym,
+        traced_cells: traced,
+        length_bins: a.length_bins,
+        length_edges_um: edges,
+        floats_per_cell: floats,
+        threads: rayon::current_num_threads(),
+        simulation: report,
+        bytes: file_bytes(&a.output)?,
     }))
 }
 
 /// Runs `filum simulate`.
 pub fn run(a: Args) -> Result<()> {
-    let v = simulate(&a)?;
+    let r = simulate(&a)?;
     if a.json {
-        print_json(&v);
-    } else if a.recolourable {
-        println!(
+        print_report(&r);
+        return Ok(());
+    }
+    match &r {
+        Report::Recolourable(v) => {
+            println!(
             "wrote {} {} ({} bytes, {} floats per cell): {} paths in {:.1} s ({:.2} M/s), clear \
              split_half_nrmse {:.4}",
-            if v["kind"] == "recolourable" {
-                "recolourable record"
-            } else {
-                "recolourable shard"
-            },
-            a.output.display(),
-            v["bytes"],
-            v["floats_per_cell"],
-            v["paths"],
-            v["seconds"].as_f64().unwrap_or(0.0),
-            v["paths_per_s"].as_f64().unwrap_or(0.0) / 1e6,
-            v["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
-        );
-    } else {
-        println!(
+            if v.kind == "recolourable" { "recolourable record" } else { "recolourable shard" },
+            v.output.display(),
+            v.bytes,
+            v.floats_per_cell,
+            v.simulation.paths,
+            v.simulation.seconds,
+            v.simulation.paths_per_s / 1e6,
+            v.simulation.split_half_nrmse,
+        )
+        }
+        Report::Table(v) => println!(
             "wrote {} {} ({} bytes): {} paths in {:.1} s ({:.2} M/s), albedo mean {:.4} \
              [{:.4}, {:.4}], microfacet_loss {:.4}, energy_lost {:.1e}, split_half_nrmse {:.4}",
-            v["kind"].as_str().unwrap_or(""),
-            a.output.display(),
-            v["bytes"],
-            v["paths"],
-            v["seconds"].as_f64().unwrap_or(0.0),
-            v["paths_per_s"].as_f64().unwrap_or(0.0) / 1e6,
-            v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN),
-            v["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
-            v["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
-            v["microfacet_loss"].as_f64().unwrap_or(f64::NAN),
-            v["energy_lost"].as_f64().unwrap_or(f64::NAN),
-            v["split_half_nrmse"].as_f64().unwrap_or(f64::NAN),
-        );
+            v.kind,
+            v.output.display(),
+            v.bytes,
+            v.simulation.paths,
+            v.simulation.seconds,
+            v.simulation.paths_per_s / 1e6,
+            v.albedo.mean,
+            v.albedo.min,
+            v.albedo.max,
+            v.simulation.microfacet_loss,
+            v.simulation.energy_lost,
+            v.simulation.split_half_nrmse,
+        ),
     }
     Ok(())
 }

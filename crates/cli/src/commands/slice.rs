@@ -1,8 +1,9 @@
 //! `filum slice`: a false-colour picture of one outgoing slice.
 
-use super::{incoming_dir, print_json};
+use super::{incoming_dir, print_report};
 use filum_core::{file, Result};
-use filum_report::figures::{self, SliceFigure};
+use filum_report::figures;
+pub use filum_report::figures::SliceFigure;
 use std::path::PathBuf;
 
 /// Which value of each cell is shown.
@@ -62,7 +63,7 @@ pub fn run(a: Args) -> Result<()> {
     super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
     let f = slice(&a)?;
     if a.json {
-        print_json(&serde_json::to_value(&f).expect("the figure's report serialises"));
+        print_report(&f);
     } else {
         println!(
             "wrote {} (slice of cell {:?}, {}: max f {:.4} 1/sr; stored maxima per channel {:?})",

@@ -1,9 +1,10 @@
 //! `filum tabulate`: an analytic fiber model into a table file.
 
-use super::{file_bytes, parse_rgb, print_json};
+use super::{file_bytes, parse_rgb, print_report};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use serde::{Deserialize, Serialize};
 
 /// The library's parameter names and this command's flags for them.
 const CHIANG_FLAGS: &[(&str, &str)] = &[
@@ -65,8 +66,30 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Tabulates and writes the table; returns the figures as JSON.
-pub fn tabulate(a: &Args) -> Result<serde_json::Value> {
+/// The `--json` report of `filum tabulate`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Report {
+    /// The table written.
+    pub output: PathBuf,
+    /// The analytic model (`chiang`).
+    pub model: String,
+    /// Its parameters.
+    pub params: ChiangParams,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Quadrature points across the width used.
+    pub h_points: usize,
+    /// Bytes written.
+    pub bytes: u64,
+    /// Seconds to tabulate and write.
+    pub seconds: f64,
+    /// Albedo statistics over the incoming cells.
+    pub albedo: check::Stats,
+}
+
+/// Tabulates and writes the table; returns the figures.
+pub fn tabulate(a: &Args) -> Result<Report> {
     let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
     super::check_memory(
         (grid.cells() as u128).pow(2) * 3 * 4,
@@ -93,32 +116,32 @@ pub fn tabulate(a: &Args) -> Result<serde_json::Value> {
     file::write_table(&a.output, &table)?;
     let seconds = start.elapsed().as_secs_f64();
     let albedo = check::Stats::of(check::albedo_mean_per_cell(&table));
-    Ok(serde_json::json!({
-        "output": a.output,
-        "model": "chiang",
-        "params": params,
-        "res_deg": grid.res_deg(),
-        "h_points": q.h_points_for(&fiber),
-        "bytes": file_bytes(&a.output)?,
-        "seconds": seconds,
-        "albedo": albedo,
-    }))
+    Ok(Report {
+        output: a.output.clone(),
+        model: "chiang".into(),
+        params,
+        res_deg: grid.res_deg(),
+        h_points: q.h_points_for(&fiber),
+        bytes: file_bytes(&a.output)?,
+        seconds,
+        albedo,
+    })
 }
 
 /// Runs `filum tabulate`.
 pub fn run(a: Args) -> Result<()> {
-    let v = tabulate(&a)?;
+    let r = tabulate(&a)?;
     if a.json {
-        print_json(&v);
+        print_report(&r);
     } else {
         println!(
             "wrote {} ({} bytes, {:.1} s): albedo min {:.4} max {:.4} mean {:.4}",
-            a.output.display(),
-            v["bytes"],
-            v["seconds"].as_f64().unwrap_or(0.0),
-            v["albedo"]["min"].as_f64().unwrap_or(f64::NAN),
-            v["albedo"]["max"].as_f64().unwrap_or(f64::NAN),
-            v["albedo"]["mean"].as_f64().unwrap_or(f64::NAN)
+            r.output.display(),
+            r.bytes,
+            r.seconds,
+            r.albedo.min,
+            r.albedo.max,
+            r.albedo.mean
         );
     }
     Ok(())

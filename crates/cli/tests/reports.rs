@@ -1,0 +1,202 @@
+//! Every command's `--json` output is its report type serialised, nothing more and nothing
+//! less: each output is read back into its type (`filum_cli::reports`, unknown keys refused
+//! where the type has no flattened part) and written again, and the two must be equal. A key
+//! added beside the type, renamed, dropped or left NaN (JSON null in a number field) fails here.
+
+mod common;
+use common::{filum, json};
+use filum_cli::reports;
+use serde::{de::DeserializeOwned, Serialize};
+
+/// Runs `filum ARGS --json` and checks its output against report type `T`.
+fn check<T: DeserializeOwned + Serialize>(args: &[&str]) -> serde_json::Value {
+    let v = json(&filum(&[args, &["--json"]].concat()));
+    let typed: T = serde_json::from_value(v.clone())
+        .unwrap_or_else(|e| panic!("filum {}: not its report type: {e}\n{v:#}", args.join(" ")));
+    let back = serde_json::to_value(&typed).unwrap();
+    assert_eq!(
+        back,
+        v,
+        "filum {}: the output's keys are not its report type's",
+        args.join(" ")
+    );
+    v
+}
+
+#[test]
+fn every_commands_json_is_its_report_type() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    let (t, m, s0, s1, rec) = (p("t.filum"), p("m.gmm"), p("s0"), p("s1"), p("r.rcl"));
+    check::<reports::Tabulate>(&["tabulate", "--res", "30", "-o", &t, "-q"]);
+    check::<reports::Check>(&["check", &t]);
+    check::<reports::Info>(&["info", &t]);
+    check::<reports::Slice>(&["slice", &t, "--theta-i", "60", "-o", &p("s.png")]);
+    check::<reports::Fit>(&["fit", &t, "-k", "2", "-o", &m, "-q"]);
+    check::<reports::FitSweep>(&["fit", &t, "--sweep", "-k", "1,2", "--joint", "2", "-q"]);
+    check::<reports::Info>(&["info", &m]);
+    check::<reports::Compare>(&["compare", &t, &m]);
+    check::<reports::Export>(&["export", &m, "-o", &p("m.json")]);
+    check::<reports::Sh>(&["sh", &t, "--max-level", "4", "-q"]);
+    check::<reports::ShList>(&["sh", &t, &t, "--max-level", "4", "-q"]);
+    check::<reports::Sample>(&[
+        "sample",
+        &t,
+        "--theta-i",
+        "60",
+        "-n",
+        "50",
+        "-o",
+        &p("x.npy"),
+    ]);
+    check::<reports::FiberList>(&["fibers"]);
+    check::<reports::Fiber>(&["fibers", "cotton"]);
+    check::<reports::SceneList>(&["scenes"]);
+    check::<reports::Scene>(&["scenes", "one-fiber"]);
+
+    // Simulation: a table, its shards, their merge; a recolourable record.
+    let sim = [
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "50",
+        "-q",
+    ];
+    let v = check::<reports::Simulate>(&[&sim[..], &["-o", &p("sim.filum")]].concat());
+    assert_eq!(v["kind"], "table");
+    for (i, s) in [(0, &s0), (1, &s1)] {
+        let shard = format!("{i}/2");
+        check::<reports::Simulate>(&[&sim[..], &["--shard", &shard, "-o", s]].concat());
+    }
+    check::<reports::Info>(&["info", &s0]);
+    check::<reports::Merge>(&["merge", &s0, &s1, "-o", &p("merged.filum")]);
+    let v = check::<reports::Simulate>(&[&sim[..], &["--recolourable", "-o", &rec]].concat());
+    assert_eq!(v["kind"], "recolourable");
+
+    // Depths of shade.
+    let (sw, rf) = (p("sweep"), p("ref"));
+    for (out, seed) in [(&sw, "1"), (&rf, "2")] {
+        check::<reports::DosSweep>(&[
+            "dos",
+            "sweep",
+            "--fiber",
+            "polyester",
+            "--dos-range",
+            "0.5..4",
+            "--count",
+            "4",
+            "--res",
+            "30",
+            "--samples",
+            "50",
+            "--seed",
+            seed,
+            "-o",
+            out,
+            "-q",
+        ]);
+    }
+    let anchors: Vec<String> = (0..3).map(|i| format!("{sw}/dos_{i:02}.filum")).collect();
+    check::<reports::DosInterpolate>(&[
+        "dos",
+        "interpolate",
+        &anchors[0],
+        &anchors[2],
+        "--dos",
+        "1",
+        "-o",
+        &p("i.filum"),
+    ]);
+    check::<reports::DosRecolour>(&["dos", "recolour", &rec, "--dos", "2", "-o", &p("rc.filum")]);
+    let fam = p("family");
+    check::<reports::DosFamily>(&[
+        "dos",
+        "family",
+        &rec,
+        "--anchors",
+        "0.5,4",
+        "-k",
+        "2",
+        "-o",
+        &fam,
+        "-q",
+    ]);
+    check::<reports::DosStudy>(&[
+        "dos",
+        "study",
+        &sw,
+        "--reference",
+        &rf,
+        "--recolourable",
+        &rec,
+        "--family",
+        &fam,
+    ]);
+
+    // Rendering and the benches.
+    check::<reports::Render>(&[
+        "render",
+        "--scene",
+        "one-fiber",
+        "--bcsdf",
+        &m,
+        "--spp",
+        "1",
+        "--size",
+        "16x8",
+        "-o",
+        &p("r.png"),
+    ]);
+    check::<reports::RenderCompare>(&[
+        "render",
+        "compare",
+        "--scene",
+        "one-fiber",
+        "--table",
+        &t,
+        "--model",
+        &m,
+        "--size",
+        "16x8",
+        "--target-rel-mse",
+        "0.2",
+        "--max-seconds",
+        "1",
+        "--reference-seconds",
+        "0.5",
+        "-o",
+        &p("cmp"),
+    ]);
+    check::<reports::RenderBench>(&[
+        "bench",
+        "render",
+        "--scene",
+        "one-fiber",
+        "--bcsdf",
+        &m,
+        "--spp",
+        "1",
+        "--size",
+        "16x8",
+    ]);
+    check::<reports::SimBench>(&[
+        "bench",
+        "simulate",
+        "--speed-res",
+        "30",
+        "--speed-samples",
+        "20",
+        "--res",
+        "30",
+        "--samples",
+        "20",
+        "--noise-samples",
+        "20",
+    ]);
+    // The report of a folder without a demo (the demo's own is checked in cli.rs).
+    std::fs::create_dir(p("empty")).unwrap();
+    check::<reports::Report>(&["report", "--from", &p("empty"), "-o", &p("page")]);
+}
