@@ -56,32 +56,19 @@ fn output<T: Serialize>(r: &T, json: bool, summary: fn(&T)) -> Result<()> {
     Ok(())
 }
 
-/// The `--json` report of `filum dos sweep`.
+/// The `--json` report of `filum dos sweep`: the folder's manifest, where it is, and the
+/// simulations' time and noise.
 #[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct SweepReport {
     /// The sweep's folder.
     pub output: PathBuf,
-    /// The fiber's name.
-    pub fiber: String,
-    /// DoS of the tables, ascending.
-    pub dos: Vec<f64>,
-    /// Their spacing.
-    pub spacing: Spacing,
-    /// The tables' file names in the folder.
-    pub tables: Vec<String>,
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Paths per incoming cell.
-    pub samples: u64,
-    /// The seed (shared by every DoS).
-    pub seed: u64,
     /// Seconds of all simulations.
     pub seconds: f64,
     /// Each table's split-half noise.
     pub split_half_nrmse: Vec<f64>,
-    /// Each table's simulation figures.
-    pub reports: Vec<filum_simulate::goniometer::SimulationReport>,
+    /// What the folder's `manifest.json` holds.
+    #[serde(flatten)]
+    pub manifest: sweep::Manifest,
 }
 
 /// The `--json` report of `filum dos interpolate`.
@@ -355,27 +342,20 @@ fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
     let seconds: f64 = m.reports.iter().map(|r| r.seconds).sum();
     Ok(SweepReport {
         output: a.output.clone(),
-        fiber: fib.name.clone(),
-        split_half_nrmse: m.reports.iter().map(|r| r.split_half_nrmse).collect(),
-        dos: m.dos,
-        spacing: m.spacing,
-        tables: m.tables,
-        res_deg: m.res_deg,
-        samples: m.samples,
-        seed: m.seed,
         seconds,
-        reports: m.reports,
+        split_half_nrmse: m.reports.iter().map(|r| r.split_half_nrmse).collect(),
+        manifest: m,
     })
 }
 
 fn summary_sweep(v: &SweepReport) {
     println!(
         "wrote {} tables of {} into {} ({:.1} s); DoS {}",
-        v.tables.len(),
-        v.fiber,
+        v.manifest.tables.len(),
+        v.manifest.fiber.name,
         v.output.display(),
         v.seconds,
-        fmt_list(&v.dos, 4),
+        fmt_list(&v.manifest.dos, 4),
     );
 }
 
