@@ -438,7 +438,9 @@ fn joint_mixture_samples_exactly_and_keeps_energy() {
         Dir::from_degrees(50.0, 30.0),
         Dir::from_degrees(115.0, 200.0),
     ] {
-        let r = chi_square(&j, wi, 80, 160, 500_000, 9);
+        // 40 x 80 bins (4.5 degrees): the joint mixture's pdf costs microseconds, and pbrt's
+        // 80 x 160 took 10 s per direction for the 144 quadrature points of every bin.
+        let r = chi_square(&j, wi, 40, 80, 400_000, 9);
         assert!(r.p_value > alpha, "{wi:?}: {r:?}");
         let (we, pe) = sample_weights(&j, wi, 5000, 3);
         assert!(we < 1e-4 && pe < 1e-6, "{we} {pe}");

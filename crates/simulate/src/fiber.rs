@@ -721,7 +721,7 @@ mod tests {
     const BASE: &str = "name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = 10.0\n";
 
     #[test]
-    fn bad_descriptions_name_the_field() {
+    fn bad_optics_name_the_field() {
         let e = err(&format!("{BASE}[optics]\neta = 1.0\n"));
         assert!(e.starts_with("f.toml: optics.eta = 1"), "{e}");
         let e = err(&format!("{BASE}[optics]\neta = 1.5\nroughness = -0.1\n"));
@@ -755,6 +755,10 @@ mod tests {
         assert!(e.contains("expected 3 numbers, got 4"), "{e}");
         let e = err("name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0,1],[10,0,1],[0,10,1]]\n[optics]\neta = 1.5\n");
         assert!(e.contains("point 0: expected 2 numbers, got 3"), "{e}");
+    }
+
+    #[test]
+    fn bad_outlines_name_the_field() {
         // A polygon that touches itself (a vertex on a non-adjacent edge), huge coordinates,
         // a repeated point, too many points.
         let poly = |pts: &str| {

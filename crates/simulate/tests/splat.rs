@@ -7,6 +7,7 @@ use filum_simulate::cross_section::{shapes, CrossSection};
 use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
+use rayon::prelude::*;
 
 fn run(
     cs: &CrossSection,
@@ -91,46 +92,55 @@ fn splatted_white_furnace_keeps_every_cell() {
     // alpha 0.3 span several cells: every path's energy is in the table in expectation, each
     // incoming cell's albedo with the losses is 1 within its noise, and their mean within 2e-3.
     let grid = Grid::from_res_deg(10.0).unwrap();
-    let (mut sum, mut count) = (0.0, 0);
-    for (name, cs) in fibers() {
-        let o = Optics {
-            alpha: 0.3,
-            ..Optics::smooth(1.55, [0.0; 3])
-        };
-        for row in [0, 1, 3, 6, 8, 11, 17] {
-            for seed in [3, 4] {
-                let k = row * grid.n_phi + 5;
-                let setup = Setup {
-                    cs: &cs,
-                    optics: &o,
-                    grid,
-                    samples: 20_000,
-                    seed,
-                    symmetry: FiberSymmetry::none(),
-                    record: Record::Rgb,
-                    estimator: Estimator::Splat,
-                };
-                let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
-                let albedo: f64 = (0..grid.cells())
-                    .map(|c| {
-                        let v = &part.values[3 * c..3 * c + 3];
-                        (v[0] + v[1] + v[2]) as f64 / 3.0 * grid.cell_solid_angle(c / grid.n_phi)
-                    })
-                    .sum();
-                let s = &part.sums;
-                let total = albedo + s.microfacet_loss + s.lost + s.missed;
-                // Next-event estimation gives each path the expected energy of every exit it
-                // might take, not the one it takes: a path's total varies (sd about 0.6 here),
-                // so a cell's sum has the noise 0.6 / sqrt(paths) = 0.004 that binning lacks.
-                assert!(
-                    (total - 1.0).abs() < 0.015,
-                    "{name}, incoming cell {k}: albedo {albedo} + losses = {total}"
-                );
-                sum += total - 1.0;
-                count += 1;
-            }
-        }
-    }
+    let o = Optics {
+        alpha: 0.3,
+        ..Optics::smooth(1.55, [0.0; 3])
+    };
+    let fibers = fibers();
+    let cases: Vec<(usize, usize, u64)> = (0..fibers.len())
+        .flat_map(|f| {
+            [0, 1, 3, 6, 8, 11, 17]
+                .into_iter()
+                .flat_map(move |row| [3, 4].map(move |seed| (f, row, seed)))
+        })
+        .collect();
+    // One incoming cell per case, the cases in parallel (each cell's paths depend only on its
+    // seed, so the figures do not depend on the order).
+    let totals: Vec<f64> = cases
+        .par_iter()
+        .map(|&(f, row, seed)| {
+            let (name, cs) = &fibers[f];
+            let k = row * grid.n_phi + 5;
+            let setup = Setup {
+                cs,
+                optics: &o,
+                grid,
+                samples: 20_000,
+                seed,
+                symmetry: FiberSymmetry::none(),
+                record: Record::Rgb,
+                estimator: Estimator::Splat,
+            };
+            let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
+            let albedo: f64 = (0..grid.cells())
+                .map(|c| {
+                    let v = &part.values[3 * c..3 * c + 3];
+                    (v[0] + v[1] + v[2]) as f64 / 3.0 * grid.cell_solid_angle(c / grid.n_phi)
+                })
+                .sum();
+            let s = &part.sums;
+            let total = albedo + s.microfacet_loss + s.lost + s.missed;
+            // Next-event estimation gives each path the expected energy of every exit it
+            // might take, not the one it takes: a path's total varies (sd about 0.6 here),
+            // so a cell's sum has the noise 0.6 / sqrt(paths) = 0.004 that binning lacks.
+            assert!(
+                (total - 1.0).abs() < 0.015,
+                "{name}, incoming cell {k}: albedo {albedo} + losses = {total}"
+            );
+            total - 1.0
+        })
+        .collect();
+    let (sum, count) = (totals.iter().sum::<f64>(), totals.len());
     // Over all 42 cells the noise is 0.0006: the mean must be 1 to 2e-3 (it is 6e-4).
     let mean = sum / count as f64;
     assert!(mean.abs() < 2e-3, "mean albedo + losses - 1 = {mean}");
@@ -150,8 +160,8 @@ fn splatted_tables_are_reciprocal_mirror_symmetric_and_thread_independent() {
             .build()
             .unwrap()
     };
-    let (t1, r1) = pool(1).install(|| run(&cs, &o, grid, 3000, 9, Estimator::Splat));
-    let (t2, _) = pool(2).install(|| run(&cs, &o, grid, 3000, 9, Estimator::Splat));
+    let (t1, r1) = pool(1).install(|| run(&cs, &o, grid, 1500, 9, Estimator::Splat));
+    let (t2, _) = pool(2).install(|| run(&cs, &o, grid, 1500, 9, Estimator::Splat));
     assert_eq!(
         t1.values(),
         t2.values(),

@@ -7,8 +7,17 @@
 //! serrated) or given as points, in micrometres. A description is checked before any work:
 //! at least three points, finite, a non-zero area, no self-intersection, inner boundaries
 //! inside the outer one and apart from each other.
+//!
+//! Submodules: [`shapes`] (the parametric outlines), `polygon` (the plane predicates the checks
+//! and hulls rest on) and `edge_grid` (the uniform grid a ray walks to meet only nearby edges).
 
+mod edge_grid;
+mod polygon;
+pub mod shapes;
+
+use edge_grid::{edge_hit, EdgeGrid};
 use filum_core::{Error, Result};
+use polygon::{check_outline, convex_hull, cross, is_convex, segments_cross, signed_area, sub};
 use std::f64::consts::{PI, TAU};
 
 /// A 2D point or vector in micrometres.
@@ -45,103 +54,6 @@ pub struct CrossSection {
     hull_first: usize,
 }
 
-/// A uniform grid over the edges (about two cells per edge along each axis's square root),
-/// walked by a 2D DDA so that a ray tests only the edges near its path. Written here because
-/// it is forty lines; no 2D BVH crate handles segments with per-edge boundary ids.
-#[derive(Debug, Clone, PartialEq)]
-struct EdgeGrid {
-    lo: P2,
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    /// Cell c's edges are `items[starts[c]..starts[c + 1]]` (flat, one allocation).
-    starts: Vec<u32>,
-    items: Vec<u32>,
-    edges: Vec<Edge>,
-}
-
-/// One polygon edge, prepared for the intersection test.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Edge {
-    p: P2,
-    /// q - p.
-    e: P2,
-    /// Unit normal out of the material.
-    normal: P2,
-    boundary: usize,
-    /// On the convex hull of the outer outline.
-    on_hull: bool,
-}
-
-impl EdgeGrid {
-    /// `hull`: the outer outline's convex hull, counter-clockwise.
-    fn new(boundaries: &[&Outline], hull: &[P2]) -> EdgeGrid {
-        let key = |p: P2| (p[0].to_bits(), p[1].to_bits());
-        let hull_edges: std::collections::HashSet<_> = (0..hull.len())
-            .map(|k| (key(hull[k]), key(hull[(k + 1) % hull.len()])))
-            .collect();
-        let edges: Vec<(P2, P2, usize)> = boundaries
-            .iter()
-            .enumerate()
-            .flat_map(|(b, o)| o.edges().map(move |(p, q)| (p, q, b)))
-            .collect();
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for (p, q, _) in &edges {
-            for v in [p, q] {
-                for a in 0..2 {
-                    lo[a] = lo[a].min(v[a]);
-                    hi[a] = hi[a].max(v[a]);
-                }
-            }
-        }
-        let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
-        let pad = 1e-6 * size;
-        let lo = [lo[0] - pad, lo[1] - pad];
-        let n = (((edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
-        let cell = (size + 2.0 * pad) / n as f64;
-        let (nx, ny) = (n, n);
-        let mut cells = vec![Vec::new(); nx * ny];
-        for (i, (p, q, _)) in edges.iter().enumerate() {
-            let ix = |v: f64| (((v - lo[0]) / cell) as usize).min(nx - 1);
-            let iy = |v: f64| (((v - lo[1]) / cell) as usize).min(ny - 1);
-            for y in iy(p[1].min(q[1]))..=iy(p[1].max(q[1])) {
-                for x in ix(p[0].min(q[0]))..=ix(p[0].max(q[0])) {
-                    cells[y * nx + x].push(i as u32);
-                }
-            }
-        }
-        let mut starts = Vec::with_capacity(cells.len() + 1);
-        let mut items = Vec::new();
-        for c in &cells {
-            starts.push(items.len() as u32);
-            items.extend_from_slice(c);
-        }
-        starts.push(items.len() as u32);
-        let edges = edges
-            .into_iter()
-            .map(|(p, q, b)| {
-                let e = sub(q, p);
-                Edge {
-                    p,
-                    e,
-                    normal: edge_normal(e, b),
-                    on_hull: b == 0 && hull_edges.contains(&(key(p), key(q))),
-                    boundary: b,
-                }
-            })
-            .collect();
-        EdgeGrid {
-            lo,
-            cell,
-            nx,
-            ny,
-            starts,
-            items,
-            edges,
-        }
-    }
-}
-
 /// Where a 2D ray meets a boundary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
@@ -155,14 +67,6 @@ pub struct Hit {
     /// is gone for good (no need to look for another crossing). Always false from
     /// [`CrossSection::intersect_brute`].
     pub final_exit: bool,
-}
-
-fn cross(a: P2, b: P2) -> f64 {
-    a[0] * b[1] - a[1] * b[0]
-}
-
-fn sub(a: P2, b: P2) -> P2 {
-    [a[0] - b[0], a[1] - b[1]]
 }
 
 impl Outline {
@@ -211,105 +115,6 @@ impl Outline {
         }
         hi - lo
     }
-}
-
-fn signed_area(p: &[P2]) -> f64 {
-    let n = p.len();
-    0.5 * (0..n).map(|i| cross(p[i], p[(i + 1) % n])).sum::<f64>()
-}
-
-/// Whether segments ab and cd intersect (sharing an endpoint does not count).
-fn segments_cross(a: P2, b: P2, c: P2, d: P2) -> bool {
-    let d1 = cross(sub(b, a), sub(c, a));
-    let d2 = cross(sub(b, a), sub(d, a));
-    let d3 = cross(sub(d, c), sub(a, c));
-    let d4 = cross(sub(d, c), sub(b, c));
-    d1 * d2 < 0.0 && d3 * d4 < 0.0
-}
-
-/// Whether closed segments `ab` and `cd` share a point (crossing, touching or overlapping).
-fn segments_touch(a: P2, b: P2, c: P2, d: P2) -> bool {
-    let d1 = cross(sub(b, a), sub(c, a));
-    let d2 = cross(sub(b, a), sub(d, a));
-    let d3 = cross(sub(d, c), sub(a, c));
-    let d4 = cross(sub(d, c), sub(b, c));
-    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
-        return true;
-    }
-    // An endpoint on the other segment (collinear within rounding).
-    let on = |p: P2, q: P2, r: P2, d: f64| {
-        let scale = (sub(q, p)[0].abs() + sub(q, p)[1].abs()).max(1e-300);
-        d.abs() <= 1e-12 * scale * scale
-            && r[0] >= p[0].min(q[0])
-            && r[0] <= p[0].max(q[0])
-            && r[1] >= p[1].min(q[1])
-            && r[1] <= p[1].max(q[1])
-    };
-    on(a, b, c, d1) || on(a, b, d, d2) || on(c, d, a, d3) || on(c, d, b, d4)
-}
-
-/// Whether two non-adjacent edges of the outline share a point (it crosses or touches
-/// itself). Edges are swept in order of their smallest x, so only pairs whose x ranges overlap
-/// are tested: about n log n for a fiber's outline, not the n^2 / 2 of every pair (a 100,000
-/// point polygon took 17 s that way).
-fn self_intersects(o: &Outline) -> bool {
-    let e: Vec<(P2, P2)> = o.edges().collect();
-    let n = e.len();
-    let mut order: Vec<usize> = (0..n).collect();
-    let x_lo = |i: usize| e[i].0[0].min(e[i].1[0]);
-    let x_hi = |i: usize| e[i].0[0].max(e[i].1[0]);
-    order.sort_by(|a, b| x_lo(*a).total_cmp(&x_lo(*b)));
-    for (k, &i) in order.iter().enumerate() {
-        let (y0, y1) = (e[i].0[1].min(e[i].1[1]), e[i].0[1].max(e[i].1[1]));
-        for &j in &order[k + 1..] {
-            if x_lo(j) > x_hi(i) {
-                break;
-            }
-            let adjacent = i.abs_diff(j) == 1 || i.abs_diff(j) == n - 1;
-            if adjacent || e[j].0[1].min(e[j].1[1]) > y1 || e[j].0[1].max(e[j].1[1]) < y0 {
-                continue;
-            }
-            if segments_touch(e[i].0, e[i].1, e[j].0, e[j].1) {
-                return true;
-            }
-        }
-    }
-    false
-}
-
-fn check_outline(o: &Outline, name: &str) -> Result<()> {
-    if o.points.len() < 3 {
-        return Err(Error::input(format!(
-            "{name}: an outline needs at least 3 points, got {}",
-            o.points.len()
-        )));
-    }
-    if let Some(p) = o
-        .points
-        .iter()
-        .find(|p| !(p[0].is_finite() && p[1].is_finite()))
-    {
-        return Err(Error::input(format!("{name}: point {p:?} is not finite")));
-    }
-    if let Some(i) =
-        (0..o.points.len()).find(|&i| o.points[i] == o.points[(i + 1) % o.points.len()])
-    {
-        return Err(Error::input(format!(
-            "{name}: point {i} {:?} repeats the next one (an edge of no length)",
-            o.points[i]
-        )));
-    }
-    if self_intersects(o) {
-        return Err(Error::input(format!(
-            "{name}: the outline crosses or touches itself"
-        )));
-    }
-    if o.area().abs() < 1e-12 {
-        return Err(Error::input(format!(
-            "{name}: the outline encloses no area"
-        )));
-    }
-    Ok(())
 }
 
 impl CrossSection {
@@ -589,156 +394,6 @@ fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
         boundary: 0,
         final_exit: true,
     })
-}
-
-/// Andrew's monotone chain: the convex hull, counter-clockwise, without collinear points.
-fn convex_hull(points: &[P2]) -> Vec<P2> {
-    let mut p = points.to_vec();
-    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    p.dedup();
-    if p.len() < 3 {
-        return p;
-    }
-    let turn = |o: P2, a: P2, b: P2| cross(sub(a, o), sub(b, o));
-    let mut h: Vec<P2> = Vec::with_capacity(2 * p.len());
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &P2>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in iter {
-            while h.len() >= start + 2 && turn(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
-                h.pop();
-            }
-            h.push(q);
-        }
-        h.pop();
-    }
-    h
-}
-
-fn is_convex(o: &Outline) -> bool {
-    let n = o.points.len();
-    // The area once, not per vertex (that made a 65,536-point outline take 14 s).
-    let tol = -1e-12 * (1.0 + o.area().abs());
-    (0..n).all(|i| {
-        let (a, b, c) = (o.points[i], o.points[(i + 1) % n], o.points[(i + 2) % n]);
-        cross(sub(b, a), sub(c, b)) >= tol
-    })
-}
-
-/// The unit normal out of the material of edge vector `e` on boundary `b`: a
-/// counter-clockwise outline's outward normal is the edge turned right; a hole's material lies
-/// outside it, so its out-of-material normal points into the hole.
-fn edge_normal(e: P2, b: usize) -> P2 {
-    let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
-    let right = [e[1] / len, -e[0] / len];
-    if b == 0 {
-        right
-    } else {
-        [-right[0], -right[1]]
-    }
-}
-
-/// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
-#[inline]
-fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
-    let e = sub(q, p);
-    let den = cross(dir, e);
-    if den.abs() < 1e-300 {
-        return None;
-    }
-    let w = sub(p, o);
-    let t = cross(w, e) / den;
-    let s = cross(w, dir) / den;
-    if t > t_min && (0.0..=1.0).contains(&s) {
-        Some(Hit {
-            t,
-            normal: edge_normal(e, b),
-            boundary: b,
-            final_exit: false,
-        })
-    } else {
-        None
-    }
-}
-
-/// Shapes generated from parameters, `n` vertices each (all lengths in um).
-pub mod shapes {
-    use super::*;
-
-    /// A circle of diameter `d`.
-    pub fn circle(d: f64, n: usize) -> Outline {
-        ellipse(d, d, n)
-    }
-
-    /// An ellipse with axes `a` (along x) and `b`.
-    pub fn ellipse(a: f64, b: f64, n: usize) -> Outline {
-        Outline::new(
-            (0..n)
-                .map(|k| {
-                    let t = TAU * k as f64 / n as f64;
-                    [0.5 * a * t.cos(), 0.5 * b * t.sin()]
-                })
-                .collect(),
-        )
-    }
-
-    /// A kidney (bean): an ellipse of axes `a x b` whose top is pushed in by `depth` (a
-    /// fraction of b), the collapsed-tube shape of a cotton fiber.
-    pub fn kidney(a: f64, b: f64, depth: f64, n: usize) -> Outline {
-        Outline::new(
-            (0..n)
-                .map(|k| {
-                    let t = TAU * k as f64 / n as f64;
-                    let (x, y) = (0.5 * a * t.cos(), 0.5 * b * t.sin());
-                    let dent = depth
-                        * b
-                        * (1.0 - (2.0 * x / a).powi(2)).max(0.0).powi(2)
-                        * t.sin().max(0.0);
-                    [x, y - dent]
-                })
-                .collect(),
-        )
-    }
-
-    /// A rounded triangle of circumradius `r`, rounding `s` in [0, 1) (0: circle-like, near 1:
-    /// sharp), the shape of a silk fibroin filament.
-    pub fn rounded_triangle(r: f64, s: f64, n: usize) -> Outline {
-        lobed(r, s, 3, n)
-    }
-
-    /// A trilobal outline (nylon): three lobes of relative depth `s`.
-    pub fn trilobal(r: f64, s: f64, n: usize) -> Outline {
-        lobed(r, -s, 3, n)
-    }
-
-    /// A serrated outline (viscose): `teeth` small waves of relative depth `s`.
-    pub fn serrated(d: f64, s: f64, teeth: usize, n: usize) -> Outline {
-        Outline::new(
-            (0..n)
-                .map(|k| {
-                    let t = TAU * k as f64 / n as f64;
-                    let r = 0.5 * d * (1.0 - s * (0.5 + 0.5 * (teeth as f64 * t).cos()));
-                    [r * t.cos(), r * t.sin()]
-                })
-                .collect(),
-        )
-    }
-
-    fn lobed(r: f64, s: f64, lobes: usize, n: usize) -> Outline {
-        Outline::new(
-            (0..n)
-                .map(|k| {
-                    let t = TAU * k as f64 / n as f64;
-                    let rr = r * (1.0 + s * (lobes as f64 * t).cos()) / (1.0 + s.abs());
-                    [rr * t.cos(), rr * t.sin()]
-                })
-                .collect(),
-        )
-    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,138 @@
+//! The edge grid: a uniform grid over a cross-section's polygon edges, walked by a 2D DDA so
+//! that a ray tests only the edges near its path, and the ray-edge crossing itself.
+
+use super::polygon::{cross, sub};
+use super::{Hit, Outline, P2};
+
+/// A uniform grid over the edges (about two cells per edge along each axis's square root),
+/// walked by a 2D DDA so that a ray tests only the edges near its path. Written here because
+/// it is forty lines; no 2D BVH crate handles segments with per-edge boundary ids.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct EdgeGrid {
+    pub(super) lo: P2,
+    pub(super) cell: f64,
+    pub(super) nx: usize,
+    pub(super) ny: usize,
+    /// Cell c's edges are `items[starts[c]..starts[c + 1]]` (flat, one allocation).
+    pub(super) starts: Vec<u32>,
+    pub(super) items: Vec<u32>,
+    pub(super) edges: Vec<Edge>,
+}
+
+/// One polygon edge, prepared for the intersection test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Edge {
+    pub(super) p: P2,
+    /// q - p.
+    pub(super) e: P2,
+    /// Unit normal out of the material.
+    pub(super) normal: P2,
+    pub(super) boundary: usize,
+    /// On the convex hull of the outer outline.
+    pub(super) on_hull: bool,
+}
+
+impl EdgeGrid {
+    /// `hull`: the outer outline's convex hull, counter-clockwise.
+    pub(super) fn new(boundaries: &[&Outline], hull: &[P2]) -> EdgeGrid {
+        let key = |p: P2| (p[0].to_bits(), p[1].to_bits());
+        let hull_edges: std::collections::HashSet<_> = (0..hull.len())
+            .map(|k| (key(hull[k]), key(hull[(k + 1) % hull.len()])))
+            .collect();
+        let edges: Vec<(P2, P2, usize)> = boundaries
+            .iter()
+            .enumerate()
+            .flat_map(|(b, o)| o.edges().map(move |(p, q)| (p, q, b)))
+            .collect();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (p, q, _) in &edges {
+            for v in [p, q] {
+                for a in 0..2 {
+                    lo[a] = lo[a].min(v[a]);
+                    hi[a] = hi[a].max(v[a]);
+                }
+            }
+        }
+        let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
+        let pad = 1e-6 * size;
+        let lo = [lo[0] - pad, lo[1] - pad];
+        let n = (((edges.len() as f64).sqrt()).ceil() as usize).clamp(1, 256);
+        let cell = (size + 2.0 * pad) / n as f64;
+        let (nx, ny) = (n, n);
+        let mut cells = vec![Vec::new(); nx * ny];
+        for (i, (p, q, _)) in edges.iter().enumerate() {
+            let ix = |v: f64| (((v - lo[0]) / cell) as usize).min(nx - 1);
+            let iy = |v: f64| (((v - lo[1]) / cell) as usize).min(ny - 1);
+            for y in iy(p[1].min(q[1]))..=iy(p[1].max(q[1])) {
+                for x in ix(p[0].min(q[0]))..=ix(p[0].max(q[0])) {
+                    cells[y * nx + x].push(i as u32);
+                }
+            }
+        }
+        let mut starts = Vec::with_capacity(cells.len() + 1);
+        let mut items = Vec::new();
+        for c in &cells {
+            starts.push(items.len() as u32);
+            items.extend_from_slice(c);
+        }
+        starts.push(items.len() as u32);
+        let edges = edges
+            .into_iter()
+            .map(|(p, q, b)| {
+                let e = sub(q, p);
+                Edge {
+                    p,
+                    e,
+                    normal: edge_normal(e, b),
+                    on_hull: b == 0 && hull_edges.contains(&(key(p), key(q))),
+                    boundary: b,
+                }
+            })
+            .collect();
+        EdgeGrid {
+            lo,
+            cell,
+            nx,
+            ny,
+            starts,
+            items,
+            edges,
+        }
+    }
+}
+
+/// The unit normal out of the material of edge vector `e` on boundary `b`: a
+/// counter-clockwise outline's outward normal is the edge turned right; a hole's material lies
+/// outside it, so its out-of-material normal points into the hole.
+pub(super) fn edge_normal(e: P2, b: usize) -> P2 {
+    let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+    let right = [e[1] / len, -e[0] / len];
+    if b == 0 {
+        right
+    } else {
+        [-right[0], -right[1]]
+    }
+}
+
+/// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
+#[inline]
+pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
+    let e = sub(q, p);
+    let den = cross(dir, e);
+    if den.abs() < 1e-300 {
+        return None;
+    }
+    let w = sub(p, o);
+    let t = cross(w, e) / den;
+    let s = cross(w, dir) / den;
+    if t > t_min && (0.0..=1.0).contains(&s) {
+        Some(Hit {
+            t,
+            normal: edge_normal(e, b),
+            boundary: b,
+            final_exit: false,
+        })
+    } else {
+        None
+    }
+}
