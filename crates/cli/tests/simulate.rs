@@ -58,6 +58,27 @@ fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
     assert_eq!(info["metadata"]["samples_per_cell"], 3000);
 }
 
+/// Runs `filum simulate ARGS --shard i/n` for every i into `dir/s{i}`, checking each report's
+/// `kind`; returns the shard files in order.
+fn simulate_shards(args: &[&str], n: usize, dir: &std::path::Path, kind: &str) -> Vec<String> {
+    (0..n)
+        .map(|i| {
+            let s = dir.join(format!("s{i}")).to_str().unwrap().to_string();
+            let shard = format!("{i}/{n}");
+            let v = json(&filum(
+                &[
+                    &["simulate"][..],
+                    args,
+                    &["--shard", &shard, "-o", &s, "--json"],
+                ]
+                .concat(),
+            ));
+            assert_eq!(v["kind"], kind);
+            s
+        })
+        .collect()
+}
+
 #[test]
 fn shards_merge_into_the_whole_run() {
     let dir = tempfile::tempdir().unwrap();
@@ -78,21 +99,7 @@ fn shards_merge_into_the_whole_run() {
     json(&filum(
         &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
     ));
-    let mut shards = Vec::new();
-    for i in 0..3 {
-        let s = p(&format!("s{i}"));
-        let shard = format!("{i}/3");
-        let v = json(&filum(
-            &[
-                &["simulate"][..],
-                &common,
-                &["--shard", &shard, "-o", &s, "--json"],
-            ]
-            .concat(),
-        ));
-        assert_eq!(v["kind"], "shard");
-        shards.push(s);
-    }
+    let shards = simulate_shards(&common, 3, dir.path(), "shard");
     // A shard is not a table, but `info` describes it.
     expect_input_error(&filum(&["check", &shards[0]]), "filum merge");
     let i = json(&filum(&["info", &shards[1], "--json"]));
@@ -161,21 +168,7 @@ fn recolourable_shards_merge_into_the_whole_record() {
         &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
     ));
     assert_eq!(w["kind"], "recolourable");
-    let mut shards = Vec::new();
-    for i in 0..2 {
-        let s = p(&format!("s{i}"));
-        let shard = format!("{i}/2");
-        let v = json(&filum(
-            &[
-                &["simulate"][..],
-                &common,
-                &["--shard", &shard, "-o", &s, "--json"],
-            ]
-            .concat(),
-        ));
-        assert_eq!(v["kind"], "recolourable shard");
-        shards.push(s);
-    }
+    let shards = simulate_shards(&common, 2, dir.path(), "recolourable shard");
     let i = json(&filum(&["info", &shards[0], "--json"]));
     assert_eq!(
         (&i["kind"], &i["of"]),
