@@ -25,10 +25,6 @@ pub mod reports {
     pub use crate::commands::check::Report as Check;
     pub use crate::commands::compare::Report as Compare;
     pub use crate::commands::demo::Report as Demo;
-    pub use crate::commands::dos::{
-        FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
-        RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
-    };
     pub use crate::commands::eval::Report as Eval;
     pub use crate::commands::export::Report as Export;
     pub use crate::commands::fibers::{List as FiberList, Summary as Fiber};
@@ -44,6 +40,10 @@ pub mod reports {
     pub use crate::commands::simulate::Report as Simulate;
     pub use crate::commands::slice::SliceFigure as Slice;
     pub use crate::commands::tabulate::Report as Tabulate;
+    pub use filum_recolour::jobs::{
+        FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
+        RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
+    };
 }
 
 use clap::{CommandFactory, Parser, Subcommand};

@@ -20,6 +20,7 @@ pub mod file;
 pub mod frame;
 pub mod interrupt;
 pub mod npy;
+pub mod output;
 pub mod sampling;
 pub mod table;
 pub mod tabulated;

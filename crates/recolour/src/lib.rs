@@ -14,7 +14,9 @@
 //!   spectrum follows (`filum simulate --recolourable`, `filum dos recolour`);
 //! - [`family`]: mixtures fitted at a few DoS of one recolourable record, and the BCSDF of any
 //!   DoS between them ([`blend`], evaluated lazily), so that a renderer can give every fiber its
-//!   own DoS from a handful of mixtures.
+//!   own DoS from a handful of mixtures;
+//! - [`jobs`]: each of the above as one call from files to files with its typed report (what
+//!   the `filum dos` subcommands and `filum simulate --recolourable` run).
 //!
 //! Design and measured figures: docs/recolour.md.
 
@@ -22,6 +24,7 @@ pub mod blend;
 pub mod dos;
 pub mod family;
 pub mod interpolate;
+pub mod jobs;
 pub mod recolourable;
 pub mod study;
 pub mod sweep;

@@ -8,6 +8,7 @@
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
+//! - [`job`]: `filum simulate` as one call, a fiber into a table or shard on disk;
 //! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
 //! - [`bench`]: the transport's measured speed and time to a target noise;
@@ -26,6 +27,7 @@ pub mod cross_section;
 pub mod fiber;
 pub mod goniometer;
 pub mod interface;
+pub mod job;
 pub mod microsurface;
 pub mod rounds;
 pub mod shard;

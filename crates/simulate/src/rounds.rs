@@ -56,7 +56,17 @@ pub fn round_seed(seed: u64, r: u64) -> u64 {
     }
 }
 
-/// Checks a target noise.
+/// Refuses a time cap that is not a positive number of seconds.
+pub fn check_max_seconds(max_seconds: Option<f64>) -> Result<()> {
+    match max_seconds {
+        Some(m) if !(m.is_finite() && m > 0.0) => Err(Error::input(format!(
+            "max_seconds = {m}: need a positive number of seconds"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses a target noise no run can reach or show.
 pub fn check_target(target: f64) -> Result<()> {
     if !(target.is_finite() && target > 0.0 && target < 1.0) {
         return Err(Error::input(format!(
@@ -86,13 +96,7 @@ pub fn simulate_to_noise(
     cancel: Option<&AtomicBool>,
 ) -> Result<(Part, Outcome)> {
     check_target(target)?;
-    if let Some(m) = max_seconds {
-        if !(m.is_finite() && m > 0.0) {
-            return Err(Error::input(format!(
-                "max_seconds = {m}: need a positive number of seconds"
-            )));
-        }
-    }
+    check_max_seconds(max_seconds)?;
     let start = Instant::now();
     let cells = 0..setup.grid.cells();
     let mut acc: Option<Part> = None;

@@ -210,7 +210,7 @@ fn settings(a: &SimArgs) -> Result<Settings> {
         )
     })?;
     super::check_memory(
-        super::simulate::simulation_bytes(grid.cells(), grid),
+        filum_simulate::job::simulation_bytes(grid.cells(), grid),
         &format!("a {} degree noise curve", a.res),
         "use a coarser --res",
     )?;

@@ -1,17 +1,18 @@
 //! `filum dos`: depths of shade without a simulation each: sweeps, interpolation, the paper's
 //! Figure 3 study, and recolouring a recolourable record (library: `filum-recolour`).
 
-use super::{file_bytes, print_report};
+use super::print_report;
 use crate::progress;
-use filum_core::{file, Error, Grid, Result};
-use filum_recolour::dos::{dos_values, Spacing};
-use filum_recolour::interpolate::{interpolate_models, interpolate_tables, Space};
-use filum_recolour::recolourable::Recolourable;
-use filum_recolour::{study, sweep};
+use filum_core::{Error, Result};
+use filum_recolour::dos::Spacing;
+use filum_recolour::interpolate::Space;
+use filum_recolour::jobs::{
+    self, FamilyJob, FamilyReport, InterpolateReport, RecolourReport, StudyJob, StudyReport,
+    SweepJob, SweepReport,
+};
 use filum_simulate::fiber;
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use serde::Serialize;
+use std::path::PathBuf;
 
 /// `filum dos` and its subcommands.
 #[derive(clap::Args, Debug)]
@@ -54,145 +55,6 @@ fn output<T: Serialize>(r: &T, json: bool, summary: fn(&T)) -> Result<()> {
         summary(r);
     }
     Ok(())
-}
-
-/// The `--json` report of `filum dos sweep`: the folder's manifest, where it is, and the
-/// simulations' time and noise.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct SweepReport {
-    /// The sweep's folder.
-    pub output: PathBuf,
-    /// Seconds of all simulations.
-    pub seconds: f64,
-    /// Each table's split-half noise.
-    pub split_half_nrmse: Vec<f64>,
-    /// What the folder's `manifest.json` holds.
-    #[serde(flatten)]
-    pub manifest: sweep::Manifest,
-}
-
-/// The `--json` report of `filum dos interpolate`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InterpolateReport {
-    /// `table` or `model`.
-    pub kind: String,
-    /// Components of a model (none for a table).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub components: Option<usize>,
-    /// The file written.
-    pub output: PathBuf,
-    /// Its DoS.
-    pub dos: f64,
-    /// The interpolation space.
-    pub space: Space,
-    /// The anchors.
-    pub anchors: Vec<String>,
-    /// Bytes written.
-    pub bytes: u64,
-}
-
-/// The `--json` report of `filum dos study`: the study in the `dos` space at the top level
-/// (the paper's figure), every space under `spaces`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StudyReport {
-    /// The sweep's folder.
-    pub dir: PathBuf,
-    /// The fiber's name.
-    pub fiber: String,
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Paths per incoming cell of the sweep.
-    pub samples: u64,
-    /// DoS of the sweep.
-    pub dos: Vec<f64>,
-    /// Middle anchor -> nrmse at every DoS (space `dos`).
-    pub nrmse: BTreeMap<String, Vec<f64>>,
-    /// (middle anchor, mean nrmse over the non-anchor DoS) (space `dos`).
-    pub mean_nrmse_by_middle_anchor: Vec<(f64, f64)>,
-    /// The best middle anchor (space `dos`).
-    pub best_middle_anchor: f64,
-    /// Its mean nrmse.
-    pub best_mean_nrmse: f64,
-    /// The brute-force tables' own noise.
-    pub noise_nrmse: Vec<f64>,
-    /// Whether errors are against an independent sweep.
-    pub independent_reference: bool,
-    /// That sweep.
-    pub reference: Option<PathBuf>,
-    /// Floats per cell three RGB anchors store.
-    pub anchor_floats_per_cell: usize,
-    /// Bytes of three anchors' values.
-    pub anchor_bytes: usize,
-    /// The study in each space, by name.
-    pub spaces: BTreeMap<String, study::SpaceStudy>,
-    /// The recolourable record's figures.
-    pub recolourable: Option<study::RecolourStudy>,
-    /// Its file.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub recolourable_file: Option<PathBuf>,
-    /// Its bytes on disk.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub recolourable_bytes: Option<u64>,
-    /// The family's figures.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub family: Option<study::FamilyStudy>,
-    /// The plots written.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub plots: Option<Vec<PathBuf>>,
-}
-
-/// The `--json` report of `filum dos recolour`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RecolourReport {
-    /// The table written.
-    pub output: PathBuf,
-    /// The recolourable record.
-    pub record: PathBuf,
-    /// The fiber's name.
-    pub fiber: String,
-    /// The DoS, % owf.
-    pub dos: f64,
-    /// The other dye's absorptivity, if given.
-    pub epsilon: Option<[f64; 3]>,
-    /// The absorption applied, 1/um.
-    pub sigma_a: [f64; 3],
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Seconds to read, recolour and write.
-    pub seconds: f64,
-    /// Albedo statistics.
-    pub albedo: filum_core::check::Stats,
-    /// Bytes written.
-    pub bytes: u64,
-    /// The record's bytes.
-    pub record_bytes: u64,
-}
-
-/// The `--json` report of `filum dos family`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FamilyReport {
-    /// The family's folder.
-    pub output: PathBuf,
-    /// The recolourable record.
-    pub record: PathBuf,
-    /// The fiber's name.
-    pub fiber: String,
-    /// Anchor DoS.
-    pub anchors: Vec<f64>,
-    /// The models' file names.
-    pub models: Vec<String>,
-    /// Components per node.
-    pub components: usize,
-    /// Seconds of each fit.
-    pub fit_seconds: Vec<f64>,
-    /// Bytes on disk.
-    pub bytes: u64,
-    /// Bytes in memory.
-    pub memory_bytes: usize,
 }
 
 /// `--spacing`.
@@ -275,77 +137,52 @@ fn parse_dos_range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((num(a)?, num(b)?))
 }
 
-fn grid(res: f64) -> Result<Grid> {
-    Grid::from_res_deg(res).map_err(|e| Error::input(format!("--res: {e}")))
+/// The library's names for these commands' parameters, and the flags that give them.
+const FLAGS: &[(&str, &str)] = &[
+    ("output", "-o"),
+    ("fiber", "--fiber"),
+    ("dos_range", "--dos-range"),
+    ("res", "--res"),
+    ("samples", "--samples"),
+    ("reference", "--reference"),
+    ("dos", "--dos"),
+    ("space", "--space"),
+    ("epsilon[0]", "--epsilon[0]"),
+    ("components", "--components"),
+    ("anchors", "--anchors"),
+];
+
+fn fl(e: Error) -> Error {
+    super::flag_error(e, FLAGS)
 }
 
 fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
-    let fib = fiber::load(&a.fiber)?;
-    if fib.dye.is_none() {
-        return Err(Error::input(format!(
-            "--fiber {}: has no [dye] section; a DoS sweep doses the fiber's dye",
-            a.fiber
-        )));
-    }
-    let spacing = match a.spacing {
-        SpacingArg::Linear => Spacing::Linear,
-        SpacingArg::Geometric => Spacing::Geometric,
-    };
-    let dos = dos_values(a.dos_range.0, a.dos_range.1, a.count, spacing).map_err(|e| {
-        Error::input(format!(
-            "--dos-range {}..{} --count {}: {e}",
-            a.dos_range.0, a.dos_range.1, a.count
-        ))
-    })?;
-    let g = grid(a.res)?;
-    if a.samples < 2 {
-        return Err(Error::input(format!(
-            "--samples {}: need at least 2 paths per incoming cell",
-            a.samples
-        )));
-    }
-    if a.output.is_file() {
-        return Err(Error::input(format!(
-            "-o {}: is a file; a sweep writes a folder",
-            a.output.display()
-        )));
-    }
-    if a.output.join(sweep::MANIFEST).exists() {
-        return Err(Error::input(format!(
-            "-o {}: already holds a sweep (manifest.json); choose another folder or remove it",
-            a.output.display()
-        )));
-    }
-    super::check_memory(
-        super::simulate::simulation_bytes(g.cells(), g),
-        &format!("a {} degree simulation", a.res),
-        "use a coarser --res",
-    )?;
-    let settings = sweep::Settings {
-        grid: g,
+    let job = SweepJob {
+        fiber: fiber::load(&a.fiber)?,
+        dos_range: a.dos_range,
+        count: a.count,
+        spacing: match a.spacing {
+            SpacingArg::Linear => Spacing::Linear,
+            SpacingArg::Geometric => Spacing::Geometric,
+        },
+        res_deg: a.res,
         samples: a.samples,
         seed: a.seed,
         symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
-    };
-    let total = sweep::paths(&fib, dos.len(), &settings)?;
-    let pb = progress::paths_bar(total, &fib.name, a.quiet || a.json);
-    let m = sweep::run(
-        &fib,
-        &dos,
-        spacing,
-        &settings,
-        &a.output,
-        &|n| pb.inc(n),
-        Some(filum_core::interrupt::flag()),
-    )?;
-    pb.finish_and_clear();
-    let seconds: f64 = m.reports.iter().map(|r| r.seconds).sum();
-    Ok(SweepReport {
         output: a.output.clone(),
-        seconds,
-        split_half_nrmse: m.reports.iter().map(|r| r.split_half_nrmse).collect(),
-        manifest: m,
-    })
+    };
+    let total = job.paths().map_err(fl)?;
+    super::check_memory(
+        job.memory_bytes().map_err(fl)?,
+        &format!("a {} degree simulation", a.res),
+        "use a coarser --res",
+    )?;
+    let pb = progress::paths_bar(total, &job.fiber.name, a.quiet || a.json);
+    let r = job
+        .run(&|n| pb.inc(n), Some(filum_core::interrupt::flag()))
+        .map_err(fl)?;
+    pb.finish_and_clear();
+    Ok(r)
 }
 
 fn summary_sweep(v: &SweepReport) {
@@ -391,64 +228,14 @@ pub struct InterpolateArgs {
 }
 
 fn interpolate(a: &InterpolateArgs) -> Result<InterpolateReport> {
-    let inputs: Vec<&Path> = a.anchors.iter().map(|p| p.as_path()).collect();
-    super::refuse_clobber(&inputs, &[("-o", &a.output)])?;
-    super::check_output(&a.output)?;
-    let names: Vec<String> = a.anchors.iter().map(|p| p.display().to_string()).collect();
-    let kinds = a
-        .anchors
-        .iter()
-        .map(|p| file::detect(p))
-        .collect::<Result<Vec<_>>>()?;
-    let space = Space::from(a.space);
-    let (kind, components) = if kinds.iter().all(|k| *k == file::FileKind::GmmModel) {
-        let models = a
-            .anchors
-            .iter()
-            .map(|p| filum_compress::file::read_model(p))
-            .collect::<Result<Vec<_>>>()?;
-        let refs: Vec<_> = models.iter().collect();
-        let m = interpolate_models(&names, &refs, a.dos, space, a.extrapolate)
-            .map_err(|e| super::flag_error(e, &[("dos", "--dos"), ("space", "--space")]))?;
-        filum_compress::file::write_model(&a.output, &m)?;
-        ("model", Some(m.meta().components))
-    } else if kinds.iter().all(|k| *k == file::FileKind::Table) {
-        let tables = a
-            .anchors
-            .iter()
-            .map(|p| file::open_table_checked(p))
-            .collect::<Result<Vec<_>>>()?;
-        let refs: Vec<_> = tables.iter().collect();
-        let t = interpolate_tables(&names, &refs, a.dos, space, a.extrapolate)
-            .map_err(|e| super::flag_error(e, &[("dos", "--dos")]))?;
-        file::write_table(&a.output, &t)?;
-        ("table", None)
-    } else {
-        let (i, k) = kinds
-            .iter()
-            .enumerate()
-            .find(|(_, k)| **k != file::FileKind::Table && **k != file::FileKind::GmmModel)
-            .map_or((0, kinds[0]), |(i, k)| (i, *k));
-        return Err(Error::input(format!(
-            "{}: {}; the anchors must be all tables or all models",
-            names[i],
-            match k {
-                file::FileKind::Table | file::FileKind::GmmModel => "tables and models mixed",
-                file::FileKind::Recolourable =>
-                    "a recolourable record: use `filum dos recolour` for it",
-                _ => "neither a filum table nor a filum model",
-            }
-        )));
-    };
-    Ok(InterpolateReport {
-        kind: kind.into(),
-        components,
-        output: a.output.clone(),
-        dos: a.dos,
-        space,
-        anchors: names,
-        bytes: file_bytes(&a.output)?,
-    })
+    jobs::interpolate_files(
+        &a.anchors,
+        a.dos,
+        Space::from(a.space),
+        a.extrapolate,
+        &a.output,
+    )
+    .map_err(fl)
 }
 
 fn summary_interpolate(v: &InterpolateReport) {
@@ -498,97 +285,18 @@ fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
             )));
         }
     }
-    let (m, tables) = sweep::open(&a.dir)?;
-    let rec = a
-        .recolourable
-        .as_deref()
-        .map(|p| {
-            if file::detect(p)? != file::FileKind::Recolourable {
-                return Err(Error::bad_file(
-                    p,
-                    "not a recolourable record (`filum simulate --recolourable` writes one)",
-                ));
-            }
-            Recolourable::open(p)
-        })
-        .transpose()?;
-    let reference = a.reference.as_deref().map(sweep::open).transpose()?;
-    if let Some((rm, _)) = &reference {
-        if rm.dos != m.dos || rm.res_deg != m.res_deg {
-            return Err(Error::input(format!(
-                "--reference {}: its DoS values or grid differ from the sweep's",
-                a.reference.as_ref().expect("given").display()
-            )));
-        }
-        if rm.seed == m.seed {
-            return Err(Error::input(format!(
-                "--reference {}: made with the sweep's own seed {}; an independent reference \
-                 needs another --seed",
-                a.reference.as_ref().expect("given").display(),
-                m.seed
-            )));
-        }
-    }
-    let split: Vec<f64> = reference
-        .as_ref()
-        .map_or(&m, |(rm, _)| rm)
-        .reports
-        .iter()
-        .map(|r| r.split_half_nrmse)
-        .collect();
-    let s = study::study(
-        &m.dos,
-        &tables,
-        reference.as_ref().map(|(_, t)| t.as_slice()),
-        &split,
-        &Space::ALL,
-        rec.as_ref(),
-    )?;
-    let recolourable_bytes = a.recolourable.as_deref().map(file_bytes).transpose()?;
-    let family = match &a.family {
-        Some(fdir) => {
-            let fam = filum_recolour::family::DosFamily::open(fdir)?;
-            let opts = filum_compress::fit::FitOptions {
-                components: fam.models()[0].meta().components,
-                ..Default::default()
-            };
-            let against = reference.as_ref().map_or(&tables, |(_, t)| t);
-            let fresh = a.fresh_fits.then_some(&opts);
-            Some(study::family_study(&m.dos, against, &fam, fresh)?)
-        }
-        None => None,
-    };
-    let plots = match &a.plot {
-        Some(dir) => Some(filum_report::figures::dos_study(dir, &m.fiber.name, &s)?),
-        None => None,
-    };
-    let first = &s.spaces[0];
-    Ok(StudyReport {
+    let job = StudyJob {
         dir: a.dir.clone(),
-        fiber: m.fiber.name.clone(),
-        res_deg: m.res_deg,
-        samples: m.samples,
-        dos: s.dos.clone(),
-        nrmse: first.nrmse.clone(),
-        mean_nrmse_by_middle_anchor: first.mean_nrmse_by_middle_anchor.clone(),
-        best_middle_anchor: first.best_middle_anchor,
-        best_mean_nrmse: first.best_mean_nrmse,
-        noise_nrmse: s.noise_nrmse.clone(),
-        independent_reference: s.independent_reference,
+        recolourable: a.recolourable.clone(),
         reference: a.reference.clone(),
-        anchor_floats_per_cell: s.anchor_floats_per_cell,
-        anchor_bytes: tables.iter().map(|t| t.value_bytes()).next().unwrap_or(0) * 3,
-        spaces: s
-            .spaces
-            .iter()
-            .map(|sp| (sp.space.name().to_string(), sp.clone()))
-            .collect(),
-        recolourable: s.recolourable.clone(),
-        recolourable_file: a.recolourable.clone(),
-        recolourable_bytes,
-        family,
-        plots,
-    })
+        family: a.family.clone(),
+        fresh_fits: a.fresh_fits,
+    };
+    let (mut r, s) = job.run().map_err(fl)?;
+    if let Some(dir) = &a.plot {
+        r.plots = Some(filum_report::figures::dos_study(dir, &r.fiber, &s)?);
+    }
+    Ok(r)
 }
 
 fn summary_study(v: &StudyReport) {
@@ -658,45 +366,7 @@ pub struct RecolourArgs {
 }
 
 fn recolour(a: &RecolourArgs) -> Result<RecolourReport> {
-    super::refuse_clobber(&[&a.record], &[("-o", &a.output)])?;
-    super::check_output(&a.output)?;
-    match file::detect(&a.record)? {
-        file::FileKind::Recolourable => {}
-        file::FileKind::Table => {
-            return Err(Error::bad_file(
-                &a.record,
-                "a table, not a recolourable record: make one with `filum simulate \
-                 --recolourable`, or interpolate tables with `filum dos interpolate`",
-            ))
-        }
-        _ => {
-            return Err(Error::bad_file(
-                &a.record,
-                "not a recolourable record (`filum simulate --recolourable` writes one)",
-            ))
-        }
-    }
-    let start = std::time::Instant::now();
-    let r = Recolourable::open(&a.record)?;
-    let t = r
-        .at_dos(a.dos, a.epsilon)
-        .map_err(|e| super::flag_error(e, &[("dos", "--dos"), ("epsilon[0]", "--epsilon[0]")]))?;
-    file::write_table(&a.output, &t)?;
-    let albedo = filum_core::check::Stats::of(filum_core::check::albedo_mean_per_cell(&t));
-    let sigma_a = filum_recolour::dos::absorption(&r.meta().fiber, a.dos, a.epsilon)?;
-    Ok(RecolourReport {
-        output: a.output.clone(),
-        record: a.record.clone(),
-        fiber: r.meta().fiber.name.clone(),
-        dos: a.dos,
-        epsilon: a.epsilon,
-        sigma_a,
-        res_deg: r.grid().res_deg(),
-        seconds: start.elapsed().as_secs_f64(),
-        albedo,
-        bytes: file_bytes(&a.output)?,
-        record_bytes: file_bytes(&a.record)?,
-    })
+    jobs::recolour_file(&a.record, a.dos, a.epsilon, &a.output).map_err(fl)
 }
 
 fn summary_recolour(v: &RecolourReport) {
@@ -738,57 +408,17 @@ pub struct FamilyArgs {
 }
 
 fn family(a: &FamilyArgs) -> Result<FamilyReport> {
-    if file::detect(&a.record)? != file::FileKind::Recolourable {
-        return Err(Error::bad_file(
-            &a.record,
-            "not a recolourable record (`filum simulate --recolourable` writes one)",
-        ));
-    }
-    if a.output.is_file() {
-        return Err(Error::input(format!(
-            "-o {}: is a file; a family is a folder",
-            a.output.display()
-        )));
-    }
-    if a.output.join(filum_recolour::family::MANIFEST).exists() {
-        return Err(Error::input(format!(
-            "-o {}: already holds a family (family.json); choose another folder or remove it",
-            a.output.display()
-        )));
-    }
-    if a.components == 0 || a.components > 64 {
-        return Err(Error::input(format!(
-            "--components {}: need 1 to 64",
-            a.components
-        )));
-    }
-    let r = Recolourable::open(&a.record)?;
-    let opts = filum_compress::fit::FitOptions {
+    let job = FamilyJob {
+        record: a.record.clone(),
+        anchors: a.anchors.clone(),
+        epsilon: a.epsilon,
         components: a.components,
-        ..Default::default()
+        output: a.output.clone(),
     };
     let pb = progress::bar(a.anchors.len() as u64, "anchors", a.quiet || a.json);
-    let (fam, secs) =
-        filum_recolour::family::DosFamily::fit(&r, &a.anchors, a.epsilon, &opts, &|_| pb.inc(1))
-            .map_err(|e| super::flag_error(e, &[("anchors", "--anchors"), ("dos", "--anchors")]))?;
+    let r = job.run(&|_| pb.inc(1)).map_err(fl)?;
     pb.finish_and_clear();
-    let m = fam.write(&a.output, &r.meta().fiber.name, &secs)?;
-    let bytes: u64 = m
-        .models
-        .iter()
-        .map(|n| file_bytes(&a.output.join(n)))
-        .sum::<Result<u64>>()?;
-    Ok(FamilyReport {
-        output: a.output.clone(),
-        record: a.record.clone(),
-        fiber: m.fiber,
-        anchors: m.dos,
-        models: m.models,
-        components: m.components,
-        fit_seconds: m.fit_seconds,
-        bytes,
-        memory_bytes: fam.memory_bytes(),
-    })
+    Ok(r)
 }
 
 fn summary_family(v: &FamilyReport) {

@@ -22,7 +22,6 @@ pub mod slice;
 pub mod tabulate;
 
 use filum_core::{Error, Result};
-use std::path::Path;
 
 /// Prints a command's typed report as one JSON object on stdout.
 pub fn print_report<T: serde::Serialize>(r: &T) {
@@ -33,11 +32,7 @@ pub fn print_report<T: serde::Serialize>(r: &T) {
 }
 
 /// Bytes of a file on disk.
-pub fn file_bytes(path: &Path) -> Result<u64> {
-    Ok(std::fs::metadata(path)
-        .map_err(|e| Error::io(path, e))?
-        .len())
-}
+pub use filum_core::output::file_bytes;
 
 /// Parses "a,b,c" into three numbers (one number is repeated).
 pub fn parse_rgb(s: &str) -> std::result::Result<[f64; 3], String> {
@@ -74,31 +69,9 @@ pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
     Ok(filum_core::Dir::from_degrees(theta_deg, phi_deg))
 }
 
-/// Refuses an output that cannot be written before long work, not after it: its folder must
-/// exist and take a new file, and it must not be a folder itself.
+/// Refuses an output file (`-o`) that cannot be written, before long work, not after it.
 pub fn check_output(path: &std::path::Path) -> Result<()> {
-    if path.is_dir() {
-        return Err(Error::input(format!(
-            "-o {}: is a folder; give a file name",
-            path.display()
-        )));
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => std::path::Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(Error::input(format!(
-            "-o {}: the folder {} does not exist",
-            path.display(),
-            dir.display()
-        )));
-    }
-    tempfile::Builder::new()
-        .prefix(".filum-probe-")
-        .tempfile_in(dir)
-        .map(drop)
-        .map_err(|e| Error::io(dir, e))
+    filum_core::output::check_file("output", path).map_err(|e| flag_error(e, &[("output", "-o")]))
 }
 
 /// A library error whose message starts with a parameter name (`eta = 0.9: ...`), retold with
@@ -114,57 +87,19 @@ pub fn flag_error(e: filum_core::Error, flags: &[(&str, &str)]) -> filum_core::E
     e
 }
 
-/// Refuses, before any work, an output that names one of the command's inputs (directly,
-/// through a link or another spelling) or another of its outputs: writing it would destroy the
-/// input or the other output.
+/// Refuses, before any work, an output that names one of the command's inputs or another of
+/// its outputs; outputs are `(flag, path)`.
 pub fn refuse_clobber(
     inputs: &[&std::path::Path],
     outputs: &[(&str, &std::path::Path)],
 ) -> Result<()> {
-    let key = |p: &std::path::Path| std::fs::canonicalize(p).ok();
-    for (k, (flag, out)) in outputs.iter().enumerate() {
-        let Some(o) = key(out) else { continue };
-        if let Some(i) = inputs.iter().find(|i| key(i).as_ref() == Some(&o)) {
-            return Err(Error::input(format!(
-                "{flag} {}: is the input {}; writing it would destroy the input, choose another name",
-                out.display(),
-                i.display()
-            )));
-        }
-        if let Some((f2, _)) = outputs[..k]
-            .iter()
-            .find(|(_, p)| key(p).as_ref() == Some(&o))
-        {
-            return Err(Error::input(format!(
-                "{flag} {}: is also the {f2} output; choose two names",
-                out.display()
-            )));
-        }
-    }
-    Ok(())
+    filum_core::output::refuse_clobber(inputs, outputs).map_err(|e| {
+        let same: Vec<(&str, &str)> = outputs.iter().map(|(f, _)| (*f, *f)).collect();
+        flag_error(e, &same)
+    })
 }
 
-/// Memory the system can still give (Linux `MemAvailable`), if it says.
-pub fn memory_available() -> Option<u128> {
-    let s = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = s.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u128 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-/// Refuses, before the work, a command whose estimated memory exceeds what the machine has:
-/// the message names the figure, the machine's, and the flag that lowers it (`hint`).
-pub fn check_memory(bytes: u128, what: &str, hint: &str) -> Result<()> {
-    let avail = memory_available().unwrap_or(u128::MAX);
-    if bytes > avail {
-        return Err(Error::input(format!(
-            "{what} needs about {:.1} GB of memory, and this machine has {:.1} GB available: {hint}",
-            bytes as f64 / 1e9,
-            avail as f64 / 1e9
-        )));
-    }
-    Ok(())
-}
+pub use filum_core::output::check_memory;
 
 /// Checks `--edge-deg`: the width of the band of outgoing cells near the fiber axis where
 /// `edge_nrmse` is measured, in (0, 90] degrees.

@@ -1,0 +1,370 @@
+//! `filum simulate` as one library call: a fiber, a grid and the paths asked for in; a table
+//! (or a shard of one, for `filum merge`) on disk and its figures out, as [`TableRun`].
+//!
+//! The checks come first and name the parameter they are about (`samples = 1: ...`), so that
+//! hours of tracing never end in an unwritable output or a machine out of memory.
+
+use crate::goniometer::SimulationReport;
+use crate::goniometer::{assemble, simulate_cells, Estimator, Part, Record, Setup};
+use crate::rounds::{self, Round};
+use crate::symmetry::FiberSymmetry;
+use crate::{fiber::Fiber, shard};
+use filum_core::{check, file, output, Error, Grid, Result, Source};
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Which incoming cells a run traces: all of them (a table) or a part (a shard).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Cells {
+    /// Every incoming cell: the run writes a table.
+    All,
+    /// Flat incoming cells `start..end` (`t_i * n_phi + p_i`).
+    Range(Range<usize>),
+    /// Shard `index` of `count` equal ranges.
+    Shard {
+        /// 0-based.
+        index: usize,
+        /// How many shards the grid is split into.
+        count: usize,
+    },
+}
+
+impl Cells {
+    /// The flat range on `grid`, or an error naming the parameter (`cells`, `shard`).
+    pub fn on(&self, grid: Grid) -> Result<Range<usize>> {
+        let n = grid.cells();
+        match self {
+            Cells::All => Ok(0..n),
+            Cells::Range(r) if r.start >= r.end => Err(Error::input(format!(
+                "cells = {}..{}: the range is empty",
+                r.start, r.end
+            ))),
+            Cells::Range(r) if r.end > n => Err(Error::input(format!(
+                "cells = {}..{}: the {} degree grid has incoming cells 0..{n}",
+                r.start,
+                r.end,
+                grid.res_deg()
+            ))),
+            Cells::Range(r) => Ok(r.clone()),
+            Cells::Shard { index, count } if *count == 0 || index >= count => Err(Error::input(
+                format!("shard = {index}/{count}: need 0 <= I < N for shard I of N"),
+            )),
+            Cells::Shard { index, count } if *count > n => Err(Error::input(format!(
+                "shard = {index}/{count}: more shards than the {n} incoming cells"
+            ))),
+            Cells::Shard { index, count } => Ok(shard_range(*index, *count, n)),
+        }
+    }
+}
+
+/// The incoming cells of shard `i` of `n` over `cells` cells: contiguous, sizes differ by <= 1.
+pub fn shard_range(i: usize, n: usize, cells: usize) -> Range<usize> {
+    (i * cells / n)..((i + 1) * cells / n)
+}
+
+/// Memory a simulation of `run_cells` incoming cells on `grid` holds: its part of the table in
+/// f32 and the accumulators of the two halves of the noise estimate in f64, per channel.
+pub fn simulation_bytes(run_cells: usize, grid: Grid) -> u128 {
+    run_cells as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8)
+}
+
+/// Refuses fewer than 2 paths per incoming cell (the split-half noise needs two halves).
+pub fn check_samples(samples: u64) -> Result<()> {
+    if samples < 2 {
+        return Err(Error::input(format!(
+            "samples = {samples}: need at least 2 paths per incoming cell"
+        )));
+    }
+    Ok(())
+}
+
+/// The grid of a cell size in degrees, or an error naming `res`.
+pub fn grid(res_deg: f64) -> Result<Grid> {
+    Grid::from_res_deg(res_deg).map_err(|e| Error::input(format!("res = {res_deg}: {e}")))
+}
+
+/// A simulation of a table (or of a shard of one).
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// The fiber.
+    pub fiber: Fiber,
+    /// Depth of shade, % owf.
+    pub dos: f64,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell (the first round's with a target noise).
+    pub samples: u64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// The incoming cells traced.
+    pub cells: Cells,
+    /// Exploit the fiber's exact symmetries.
+    pub symmetry: bool,
+    /// How exits reach the table.
+    pub estimator: Estimator,
+    /// Trace in rounds until the split-half noise is at or below this (whole tables only).
+    pub target_noise: Option<f64>,
+    /// With a target: stop before a round that would end later than this.
+    pub max_seconds: Option<f64>,
+    /// The file written.
+    pub output: PathBuf,
+}
+
+/// What a simulation of a table (or a shard of one) did: `filum simulate --json`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct TableRun {
+    /// The file written.
+    pub output: PathBuf,
+    /// `table` or `shard`.
+    pub kind: String,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Depth of shade, % owf.
+    pub dos: f64,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Paths per incoming cell (all rounds).
+    pub samples: Option<u64>,
+    /// The seed.
+    pub seed: u64,
+    /// Incoming cells `[start, end)` simulated.
+    pub cells: [usize; 2],
+    /// The symmetries used.
+    pub symmetry: FiberSymmetry,
+    /// How exits reach the table.
+    pub estimator: Estimator,
+    /// Incoming cells traced (the others are symmetric copies).
+    pub traced_cells: usize,
+    /// Threads.
+    pub threads: usize,
+    /// The simulation's figures.
+    #[serde(flatten)]
+    pub simulation: SimulationReport,
+    /// Paths per second per thread.
+    pub paths_per_s_per_thread: f64,
+    /// Albedo statistics over the simulated incoming cells.
+    pub albedo: check::Stats,
+    /// The asked noise.
+    pub target_noise: Option<f64>,
+    /// Whether it was reached (with a target).
+    pub reached: Option<bool>,
+    /// The rounds (with a target).
+    pub rounds: Option<Vec<Round>>,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// What a long run tells its caller: `start(message, paths)` when a pass over the cells begins
+/// (once, or once per round), `paths(n)` as cells finish; `cancel` stops it between cells.
+pub struct Hooks<'a> {
+    /// A pass begins: its label and the paths it will trace.
+    pub start: &'a mut dyn FnMut(&str, u64),
+    /// Paths finished.
+    pub paths: &'a (dyn Fn(u64) + Sync),
+    /// Set to stop (the run then fails with an interrupt and writes nothing).
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+impl Job {
+    /// Every check that needs no tracing: the grid, the paths, the cells, the target, the
+    /// fiber at this DoS, the output. Returns the grid and the cells.
+    pub fn check(&self) -> Result<(Grid, Range<usize>)> {
+        output::check_file("output", &self.output)?;
+        self.fiber.build(self.dos)?;
+        let grid = grid(self.res_deg)?;
+        check_samples(self.samples)?;
+        let cells = self.cells.on(grid)?;
+        if let Some(t) = self.target_noise {
+            if cells.len() != grid.cells() {
+                return Err(Error::input(format!(
+                    "target_noise = {t}: a shard takes a fixed number of samples"
+                )));
+            }
+            rounds::check_target(t)?;
+            rounds::check_max_seconds(self.max_seconds)?;
+        }
+        Ok((grid, cells))
+    }
+
+    /// Memory the run holds (its part of the table and the noise accumulators).
+    pub fn memory_bytes(&self) -> Result<u128> {
+        let grid = grid(self.res_deg)?;
+        Ok(simulation_bytes(self.cells.on(grid)?.len(), grid))
+    }
+
+    /// Traces and writes the table (or the shard); returns the figures.
+    pub fn run(&self, hooks: Hooks) -> Result<TableRun> {
+        let (grid, cells) = self.check()?;
+        output::check_memory(
+            simulation_bytes(cells.len(), grid),
+            &format!(
+                "a {} degree simulation of {} incoming cells",
+                self.res_deg,
+                cells.len()
+            ),
+            "use a coarser res, or split the work into shards",
+        )?;
+        let (cs, optics) = self.fiber.build(self.dos)?;
+        let symmetry = if self.symmetry {
+            FiberSymmetry::detect(&cs, &optics)
+        } else {
+            FiberSymmetry::none()
+        };
+        let setup = Setup {
+            cs: &cs,
+            optics: &optics,
+            grid,
+            samples: self.samples,
+            seed: self.seed,
+            symmetry,
+            record: Record::Rgb,
+            estimator: self.estimator,
+        };
+        let source = Source {
+            kind: "simulated".into(),
+            model: self.fiber.name.clone(),
+            params: serde_json::json!({
+                "fiber": self.fiber, "dos": self.dos, "symmetry": symmetry,
+                "estimator": self.estimator,
+            }),
+        };
+        let mut meta = setup.table_meta(source);
+        meta.depth_of_shade = Some(self.dos);
+        let traced = setup.traced_cells(cells.clone());
+        let (part, rounds) = self.trace(&setup, cells.clone(), traced, hooks)?;
+        if let Some(o) = &rounds {
+            meta.samples_per_cell = o.rounds.last().map(|r| r.total_samples);
+        }
+        let total_samples = meta.samples_per_cell;
+        let albedo = part_albedo(grid, &part);
+        let report = part.sums.report(cells.len());
+        let partial = cells.len() != grid.cells();
+        if partial {
+            shard::write_shard(&self.output, &meta, &part, None)?;
+        } else {
+            let (table, _) = assemble(meta, vec![part])?;
+            file::write_table(&self.output, &table)?;
+        }
+        let threads = rayon::current_num_threads();
+        Ok(TableRun {
+            output: self.output.clone(),
+            kind: if partial { "shard" } else { "table" }.into(),
+            fiber: self.fiber.name.clone(),
+            dos: self.dos,
+            res_deg: grid.res_deg(),
+            samples: total_samples,
+            seed: self.seed,
+            cells: [cells.start, cells.end],
+            symmetry,
+            estimator: self.estimator,
+            traced_cells: traced,
+            threads,
+            paths_per_s_per_thread: report.paths_per_s / threads as f64,
+            simulation: report,
+            albedo,
+            target_noise: self.target_noise,
+            reached: rounds.as_ref().map(|r| r.reached),
+            rounds: rounds.map(|r| r.rounds),
+            bytes: output::file_bytes(&self.output)?,
+        })
+    }
+
+    /// Traces `cells` (`traced` of them traced, the rest symmetric copies): in rounds to the
+    /// target noise, or once.
+    fn trace(
+        &self,
+        setup: &Setup,
+        cells: Range<usize>,
+        traced: usize,
+        hooks: Hooks,
+    ) -> Result<(Part, Option<rounds::Outcome>)> {
+        let name = &self.fiber.name;
+        let Some(target) = self.target_noise else {
+            (hooks.start)(name, traced as u64 * self.samples);
+            let samples = self.samples;
+            let part = simulate_cells(
+                setup,
+                cells,
+                &|n| (hooks.paths)(n as u64 * samples),
+                hooks.cancel,
+            )?;
+            return Ok((part, None));
+        };
+        // Paths per cell of the round under way, for the per-cell progress calls.
+        let step = AtomicU64::new(self.samples);
+        let start = hooks.start;
+        let (part, outcome) = rounds::simulate_to_noise(
+            setup,
+            target,
+            self.max_seconds,
+            &mut |r, n| {
+                step.store(n, Ordering::Relaxed);
+                start(&format!("{name} round {}", r + 1), traced as u64 * n);
+            },
+            &|k| (hooks.paths)(k as u64 * step.load(Ordering::Relaxed)),
+            hooks.cancel,
+        )?;
+        Ok((part, Some(outcome)))
+    }
+}
+
+/// Albedo statistics (mean of channels) of the slices of a part.
+fn part_albedo(grid: Grid, part: &Part) -> check::Stats {
+    let n = grid.cells() * 3;
+    let omega: Vec<f64> = (0..grid.n_theta)
+        .map(|t| grid.cell_solid_angle(t))
+        .collect();
+    check::Stats::of(part.values.chunks(n).map(|s| {
+        s.iter()
+            .enumerate()
+            .map(|(o, v)| *v as f64 * omega[o / 3 / grid.n_phi])
+            .sum::<f64>()
+            / 3.0
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_the_grid_once() {
+        let g = Grid::from_res_deg(30.0).unwrap();
+        for count in [1, 2, 5, g.cells()] {
+            let mut next = 0;
+            for index in 0..count {
+                let r = Cells::Shard { index, count }.on(g).unwrap();
+                assert_eq!(r.start, next);
+                assert!(r.len() + 1 >= g.cells() / count && r.len() <= g.cells() / count + 1);
+                next = r.end;
+            }
+            assert_eq!(next, g.cells());
+        }
+    }
+
+    #[test]
+    fn cells_outside_the_grid_are_refused_by_name() {
+        let g = Grid::from_res_deg(30.0).unwrap();
+        let n = g.cells();
+        let e = Cells::Range(0..n + 1).on(g).unwrap_err().to_string();
+        assert!(
+            e.starts_with("cells = ") && e.contains(&format!("0..{n}")),
+            "{e}"
+        );
+        let e = Cells::Shard {
+            index: 0,
+            count: n + 1,
+        }
+        .on(g)
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("shard = ") && e.contains("more shards"),
+            "{e}"
+        );
+        assert!(Cells::Shard { index: 2, count: 2 }.on(g).is_err());
+        assert!(Cells::Range(3..3).on(g).is_err());
+    }
+}
