@@ -28,11 +28,8 @@ pub mod reports {
     pub use crate::commands::eval::Report as Eval;
     pub use crate::commands::export::Report as Export;
     pub use crate::commands::fibers::{List as FiberList, Summary as Fiber};
-    pub use crate::commands::fit::{FitRun as Fit, SweepReport as FitSweep};
     pub use crate::commands::info::Report as Info;
     pub use crate::commands::merge::Report as Merge;
-    pub use crate::commands::render::Report as Render;
-    pub use crate::commands::render_compare::Report as RenderCompare;
     pub use crate::commands::report::PageReport as Report;
     pub use crate::commands::sample::Report as Sample;
     pub use crate::commands::scenes::{List as SceneList, Summary as Scene};
@@ -40,10 +37,12 @@ pub mod reports {
     pub use crate::commands::simulate::Report as Simulate;
     pub use crate::commands::slice::SliceFigure as Slice;
     pub use crate::commands::tabulate::Report as Tabulate;
+    pub use filum_compress::jobs::{FitRun as Fit, SweepReport as FitSweep};
     pub use filum_recolour::jobs::{
         FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
         RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
     };
+    pub use filum_render::job::{CompareReport as RenderCompare, Report as Render};
 }
 
 use clap::{CommandFactory, Parser, Subcommand};

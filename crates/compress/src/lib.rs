@@ -7,6 +7,8 @@
 //! - [`fit`]: fitting every incoming node of a table, in parallel, exploiting symmetries.
 //! - [`model`]: the mixtures behind the common `Bcsdf` interface, interpolated in `wi`.
 //! - [`file`]: the compact binary model file and its JSON export.
+//! - [`jobs`]: a table file fitted and measured, and the rate-distortion sweep, with their
+//!   typed reports (what `filum fit` runs).
 
 #![warn(missing_docs)]
 // Numerical code indexes several parallel arrays by the same loop variable.
@@ -16,6 +18,7 @@ pub mod em;
 pub mod file;
 pub mod fit;
 pub mod gaussian;
+pub mod jobs;
 pub mod joint;
 pub mod model;
 mod seeding;

@@ -34,6 +34,29 @@ pub struct CompareOptions {
     pub seed: u64,
 }
 
+impl CompareOptions {
+    /// Refuses a target or a time that is not positive.
+    pub fn check(&self) -> Result<()> {
+        if !(self.target_rel_mse.is_finite() && self.target_rel_mse > 0.0) {
+            return Err(Error::input(format!(
+                "target_rel_mse = {}: must be > 0",
+                self.target_rel_mse
+            )));
+        }
+        for (name, v) in [
+            ("max_seconds", self.max_seconds),
+            ("reference_seconds", self.reference_seconds),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::input(format!(
+                    "{name} = {v}: must be a positive time"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One strategy's result.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct StrategyResult {
@@ -137,22 +160,7 @@ pub fn compare(
     stop: &AtomicBool,
     progress: &dyn Fn(&str),
 ) -> Result<(Comparison, CompareImages)> {
-    if !(opts.target_rel_mse.is_finite() && opts.target_rel_mse > 0.0) {
-        return Err(Error::input(format!(
-            "target_rel_mse = {}: must be > 0",
-            opts.target_rel_mse
-        )));
-    }
-    for (name, v) in [
-        ("max_seconds", opts.max_seconds),
-        ("reference_seconds", opts.reference_seconds),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Error::input(format!(
-                "{name} = {v}: must be a positive time"
-            )));
-        }
-    }
+    opts.check()?;
     let reference = |scene: &Scene, name: &str, seed: u64| -> Result<(Film, ReferenceResult)> {
         progress(&format!("reference ({name})"));
         let o = RenderOptions {

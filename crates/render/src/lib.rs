@@ -8,7 +8,8 @@
 //! - [`integrator`]: the path tracer, with the far-field coupling derived in its doc;
 //! - [`film`], [`render`]: progressive rendering, OpenEXR and PNG output, the report;
 //! - [`compare`]: strategies at equal quality against converged references (Figure 1);
-//! - [`scene`]: scene files (TOML), the built-in scenes, the built scene.
+//! - [`scene`]: scene files (TOML), the built-in scenes, the built scene;
+//! - [`job`]: `filum render` as one call, a scene into images on disk and a typed report.
 
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
@@ -22,6 +23,7 @@ pub mod dye;
 pub mod film;
 pub mod geometry;
 pub mod integrator;
+pub mod job;
 pub mod light;
 pub mod render;
 pub mod scene;

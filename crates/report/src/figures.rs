@@ -263,3 +263,77 @@ pub fn file_name(p: &Path) -> String {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default()
 }
+
+/// A byte count as the figures print it (`84.0 KB`, `4.8 MB`).
+pub fn size_label(b: usize) -> String {
+    if b >= 1 << 20 {
+        format!("{:.1} MB", b as f64 / (1u64 << 20) as f64)
+    } else {
+        format!("{:.1} KB", b as f64 / 1024.0)
+    }
+}
+
+/// The paper's Figure 1 at `path`: the table's reference, then every strategy at equal
+/// quality with its relMSE map against its reference, time, samples and BCSDF size under each.
+pub fn figure1(
+    path: &Path,
+    cmp: &filum_render::compare::Comparison,
+    images: &filum_render::compare::CompareImages,
+) -> Result<()> {
+    use filum_render::film::{rel_mse_per_pixel, srgb, Film};
+    let tone = |f: &Film| -> Vec<[u8; 3]> {
+        f.mean()
+            .iter()
+            .map(|p| [p.x, p.y, p.z].map(|v| (srgb(v) * 255.0 + 0.5) as u8))
+            .collect()
+    };
+    let refs = [&images.reference, &images.model_reference];
+    let (w, h) = (images.reference.width, images.reference.height);
+    let mut panels = vec![plot::ImagePanel {
+        title: "reference (table)".into(),
+        caption: vec![
+            format!(
+                "{:.0} s, {} spp",
+                cmp.references[0].seconds, cmp.references[0].spp
+            ),
+            format!("own relMSE {:.1e}", cmp.references[0].reference_rel_mse),
+        ],
+        size: (w, h),
+        rgb: tone(&images.reference),
+        error: None,
+    }];
+    for ((s, f), &r) in cmp
+        .strategies
+        .iter()
+        .zip(&images.strategies)
+        .zip(&images.reference_of)
+    {
+        panels.push(plot::ImagePanel {
+            title: s.name.clone(),
+            caption: vec![
+                format!(
+                    "{}{:.1} s, {} spp",
+                    if s.reached { "" } else { ">= " },
+                    s.seconds,
+                    s.spp
+                ),
+                format!("relMSE {:.4}", s.rel_mse),
+                format!("BCSDF {}", size_label(s.bcsdf_bytes)),
+            ],
+            size: (w, h),
+            rgb: tone(f),
+            error: Some(rel_mse_per_pixel(&f.mean(), &refs[r].mean())),
+        });
+    }
+    let fmt = |s: &Option<filum_render::compare::Speedup>| match s {
+        Some(x) => format!("{}{:.1}x", if x.lower_bound { ">=" } else { "" }, x.value),
+        None => "n/a".into(),
+    };
+    let title = format!(
+        "equal quality (relMSE {}): gmm vs uniform {}, gmm vs table {}",
+        cmp.target_rel_mse,
+        fmt(&cmp.speedup_gmm_vs_uniform),
+        fmt(&cmp.speedup_gmm_vs_table)
+    );
+    plot::image_comparison(path, &title, &panels)
+}

@@ -1,12 +1,12 @@
 //! `filum fit`: Gaussian mixtures fitted to a table (and `--sweep`: the rate-distortion curve).
 
-use super::{file_bytes, print_report};
+use super::print_report;
 use crate::progress;
-use filum_compress::{fit_table, FitOptions, FitReport, Param, Symmetry};
-use filum_core::{compare, file, Error, Result, Table};
+use filum_compress::jobs::{self, SweepStep};
+use filum_compress::{FitOptions, Param, Symmetry};
+use filum_core::{file, Error, Result};
 use filum_report::figures;
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Parameter domains on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -107,134 +107,11 @@ fn options(a: &Args, k: usize, res: Option<f64>) -> FitOptions {
     }
 }
 
-/// The `--json` report of `filum fit` for one model.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FitRun {
-    /// The model written (none in a sweep).
-    pub output: Option<PathBuf>,
-    /// Components per node and channel.
-    pub components: usize,
-    /// Spacing of the incoming nodes, degrees.
-    pub incoming_res_deg: f64,
-    /// The parameterisation.
-    pub param: Param,
-    /// The model's bytes (on disk, or as it would be written).
-    pub bytes: u64,
-    /// The table's bytes on disk.
-    pub table_bytes: u64,
-    /// Table bytes over model bytes.
-    pub compression_ratio: f64,
-    /// nrmse against the table.
-    pub nrmse: f64,
-    /// nrmse per incoming cell, averaged.
-    pub nrmse_slice_mean: f64,
-    /// nrmse near the axis (null: the band has no cell or no energy).
-    pub edge_nrmse: Option<f64>,
-    /// The edge band's width, degrees.
-    pub edge_deg: f64,
-    /// Seconds of the fit.
-    pub seconds: f64,
-    /// Seconds of the comparison.
-    pub compare_seconds: f64,
-    /// Nodes stored.
-    pub stored_nodes: usize,
-    /// Bytes in memory.
-    pub memory_bytes: usize,
-    /// The fit's figures.
-    pub fit: FitReport,
-}
-
-/// A joint (t_i, t_o, dphi) mixture's figures in a sweep.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointRun {
-    /// Components.
-    pub joint_components: usize,
-    /// Bytes of its components.
-    pub bytes: usize,
-    /// What `bytes` counts.
-    pub bytes_are: String,
-    /// nrmse against the table.
-    pub nrmse: f64,
-    /// nrmse per incoming cell, averaged.
-    pub nrmse_slice_mean: f64,
-    /// nrmse near the axis (null: none).
-    pub edge_nrmse: Option<f64>,
-    /// Seconds of the fit.
-    pub seconds: f64,
-}
-
-/// The `--json` report of `filum fit --sweep`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SweepReport {
-    /// The table.
-    pub table: PathBuf,
-    /// One fit per (incoming spacing, components).
-    pub sweep: Vec<FitRun>,
-    /// The joint mixtures.
-    pub joint: Vec<JointRun>,
-}
-
-/// Fits one model; writes it if `out` is given; returns the figures.
-fn fit_one(
-    table: &Table,
-    path: &Path,
-    opts: FitOptions,
-    out: Option<&Path>,
-    a: &Args,
-    quiet: bool,
-) -> Result<FitRun> {
-    let g = table.grid();
-    let nodes = opts
-        .incoming_res
-        .map_or(g.n_theta, |r| (180.0 / r).round() as usize);
-    let pb = progress::bar(nodes as u64, "fit", quiet);
-    let (model, report) = fit_table(table, &opts, &|n| pb.inc(n as u64)).map_err(|e| {
-        match super::flag_error(
-            e,
-            &[
-                ("incoming_res", "--incoming-res"),
-                ("components", "--components"),
-            ],
-        ) {
-            Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
-            e => e,
-        }
-    })?;
-    pb.finish_and_clear();
-    let bytes = match out {
-        Some(o) => filum_compress::file::write_model(o, &model)?,
-        None => filum_compress::file::to_bytes(&model).len() as u64,
-    };
-    if let Some(j) = &a.export_json {
-        if out.is_some() {
-            filum_compress::file::export_json(j, &model)?;
-        }
-    }
-    let t0 = std::time::Instant::now();
-    let errors = compare::compare(table, &model, a.edge_deg);
-    let table_bytes = file_bytes(path)?;
-    Ok(FitRun {
-        output: out.map(Path::to_path_buf),
-        components: opts.components,
-        incoming_res_deg: model.meta().incoming_res_deg,
-        param: opts.param,
-        bytes,
-        table_bytes,
-        compression_ratio: table_bytes as f64 / bytes as f64,
-        nrmse: errors.nrmse,
-        nrmse_slice_mean: errors.nrmse_slice_mean,
-        edge_nrmse: errors.edge_nrmse,
-        edge_deg: errors.edge_deg,
-        seconds: report.seconds,
-        compare_seconds: t0.elapsed().as_secs_f64(),
-        stored_nodes: model.meta().stored_nodes(),
-        memory_bytes: model.memory_bytes(),
-        fit: report,
-    })
-}
+/// The library's names for this command's parameters, and the flags that give them.
+const FLAGS: &[(&str, &str)] = &[
+    ("incoming_res", "--incoming-res"),
+    ("components", "--components"),
+];
 
 /// Checks every argument before the work.
 fn check_args(a: &Args) -> Result<()> {
@@ -279,8 +156,19 @@ pub fn run(a: Args) -> Result<()> {
     let table = file::open_table_checked(&a.table)?;
     let quiet = a.quiet || a.json;
     if let (false, Some(out)) = (a.sweep, a.output.as_deref()) {
-        let options = options(&a, a.components[0], a.incoming_res.first().copied());
-        let r = fit_one(&table, &a.table, options, Some(out), &a, quiet)?;
+        let opts = options(&a, a.components[0], a.incoming_res.first().copied());
+        let pb = progress::bar(jobs::nodes(&table, &opts) as u64, "fit", quiet);
+        let r = jobs::fit_file(
+            &table,
+            &a.table,
+            &opts,
+            Some(out),
+            a.export_json.as_deref(),
+            a.edge_deg,
+            &|n| pb.inc(n as u64),
+        )
+        .map_err(|e| super::flag_error(e, FLAGS))?;
+        pb.finish_and_clear();
         if a.json {
             print_report(&r);
         } else {
@@ -297,9 +185,56 @@ pub fn run(a: Args) -> Result<()> {
         }
         return Ok(());
     }
-    let r = sweep(&a, &table, quiet)?;
+    let sweep = jobs::Sweep {
+        base: options(&a, 1, None),
+        components: a.components.clone(),
+        incoming_res: if a.incoming_res.is_empty() {
+            vec![None]
+        } else {
+            a.incoming_res.iter().map(|r| Some(*r)).collect()
+        },
+        joint: a.joint.clone(),
+        edge_deg: a.edge_deg,
+    };
+    let pb = progress::bar(0, "fit", quiet);
+    let mut step = |s: SweepStep| match s {
+        SweepStep::Begin(nodes) => {
+            pb.set_length(nodes as u64);
+            pb.set_position(0);
+        }
+        SweepStep::Fit(v) if !a.json => pb.suspend(|| {
+            println!(
+                "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
+                v.components,
+                v.incoming_res_deg,
+                v.bytes,
+                v.nrmse,
+                super::show_band(v.edge_nrmse),
+                v.seconds
+            )
+        }),
+        SweepStep::Joint(v) if !a.json => pb.suspend(|| {
+            println!(
+                "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
+                v.joint_components,
+                v.bytes,
+                v.nrmse,
+                super::show_band(v.edge_nrmse),
+                v.seconds
+            )
+        }),
+        _ => {}
+    };
+    let r = sweep
+        .run(&table, &a.table, &mut step, &|n| pb.inc(n as u64))
+        .map_err(|e| super::flag_error(e, FLAGS))?;
+    pb.finish_and_clear();
     if let Some(p) = &a.plot {
-        let curves = rate_distortion_curves(&a, &table, &r);
+        let curves: Vec<figures::Curve> = sweep
+            .curves(&table, &r)
+            .into_iter()
+            .map(|(name, points)| figures::Curve { name, points })
+            .collect();
         figures::rate_distortion(p, &curves)?;
         if !a.json {
             println!("plot: {}", p.display());
@@ -309,98 +244,4 @@ pub fn run(a: Args) -> Result<()> {
         print_report(&r);
     }
     Ok(())
-}
-
-/// Fits every (incoming spacing, components) pair and every joint mixture, printing a line
-/// for each unless `--json`.
-fn sweep(a: &Args, table: &Table, quiet: bool) -> Result<SweepReport> {
-    let mut sweep = Vec::new();
-    for r in sweep_spacings(a) {
-        for &k in &a.components {
-            let v = fit_one(table, &a.table, options(a, k, r), None, a, quiet)?;
-            if !a.json {
-                println!(
-                    "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
-                    k,
-                    v.incoming_res_deg,
-                    v.bytes,
-                    v.nrmse,
-                    super::show_band(v.edge_nrmse),
-                    v.seconds
-                );
-            }
-            sweep.push(v);
-        }
-    }
-    let mut joint = Vec::new();
-    for &k in &a.joint {
-        let t0 = std::time::Instant::now();
-        let j = filum_compress::joint::JointMixture::fit(table, k, a.seed, a.max_iter).map_err(
-            |e| match e {
-                Error::Input(m) => Error::bad_file(&a.table, m),
-                e => e,
-            },
-        )?;
-        let seconds = t0.elapsed().as_secs_f64();
-        let e = compare::compare(table, &j, a.edge_deg);
-        if !a.json {
-            println!(
-                "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
-                k,
-                j.bytes(),
-                e.nrmse,
-                super::show_band(e.edge_nrmse),
-                seconds
-            );
-        }
-        joint.push(JointRun {
-            joint_components: k,
-            bytes: j.bytes(),
-            bytes_are: "f32 payload (no file format yet)".into(),
-            nrmse: e.nrmse,
-            nrmse_slice_mean: e.nrmse_slice_mean,
-            edge_nrmse: e.edge_nrmse,
-            seconds,
-        });
-    }
-    Ok(SweepReport {
-        table: a.table.clone(),
-        sweep,
-        joint,
-    })
-}
-
-/// The incoming node spacings a sweep fits (`None`: the table's own).
-fn sweep_spacings(a: &Args) -> Vec<Option<f64>> {
-    if a.incoming_res.is_empty() {
-        vec![None]
-    } else {
-        a.incoming_res.iter().map(|r| Some(*r)).collect()
-    }
-}
-
-/// One (bytes, nrmse) curve per incoming spacing, and one for the joint mixtures.
-fn rate_distortion_curves(a: &Args, table: &Table, r: &SweepReport) -> Vec<figures::Curve> {
-    let mut curves: Vec<figures::Curve> = sweep_spacings(a)
-        .iter()
-        .map(|res| {
-            let want = res.unwrap_or(table.grid().res_deg());
-            figures::Curve {
-                name: format!("incoming nodes every {want} deg"),
-                points: r
-                    .sweep
-                    .iter()
-                    .filter(|v| v.incoming_res_deg == want)
-                    .map(|v| (v.bytes as f64, v.nrmse))
-                    .collect(),
-            }
-        })
-        .collect();
-    if !r.joint.is_empty() {
-        curves.push(figures::Curve {
-            name: "joint (t_i, t_o, dphi) mixture".into(),
-            points: r.joint.iter().map(|v| (v.bytes as f64, v.nrmse)).collect(),
-        });
-    }
-    curves
 }

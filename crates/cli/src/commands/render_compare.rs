@@ -1,12 +1,10 @@
 //! `filum render compare`: the paper's Figure 1, equal-quality renders of one scene with
 //! uniform sampling, the table's importance sampling and the mixture's, timed side by side.
 
-use super::check_output;
-use filum_core::{Error, Result, SamplerKind};
-use filum_render::compare::{compare, CompareOptions, Comparison};
-use filum_render::film::{srgb, Film};
-use filum_render::{BuildOptions, Scene, SceneFile};
-use filum_report::plot::{image_comparison, ImagePanel};
+use filum_core::Result;
+use filum_render::compare::CompareOptions;
+use filum_render::job::CompareJob;
+use filum_report::figures;
 use std::path::PathBuf;
 
 /// Arguments of `filum render compare`.
@@ -51,216 +49,76 @@ pub struct Args {
     pub json: bool,
 }
 
-fn tone(f: &Film) -> Vec<[u8; 3]> {
-    f.mean()
-        .iter()
-        .map(|p| [p.x, p.y, p.z].map(|v| (srgb(v) * 255.0 + 0.5) as u8))
-        .collect()
-}
-
-fn error_map(f: &Film, r: &Film) -> Vec<f64> {
-    filum_render::film::rel_mse_per_pixel(&f.mean(), &r.mean())
-}
-
-fn kb(b: usize) -> String {
-    if b >= 1 << 20 {
-        format!("{:.1} MB", b as f64 / (1u64 << 20) as f64)
-    } else {
-        format!("{:.1} KB", b as f64 / 1024.0)
-    }
-}
-
-/// The `--json` report of `filum render compare`.
-#[derive(Debug, serde::Serialize, serde::Deserialize)]
-pub struct Report {
-    /// The comparison's figures.
-    #[serde(flatten)]
-    pub comparison: filum_render::compare::Comparison,
-    /// The paper's Figure 1, as PNG.
-    pub figure: std::path::PathBuf,
-    /// Peak resident memory of the process, bytes (where the system says).
-    pub peak_memory_bytes: Option<u64>,
-}
+/// The library's names for this command's parameters, and the flags that give them.
+const FLAGS: &[(&str, &str)] = &[
+    ("output", "-o"),
+    ("table", "--table"),
+    ("model", "--model"),
+    ("target_rel_mse", "--target-rel-mse"),
+    ("max_seconds", "--max-seconds"),
+    ("reference_seconds", "--reference-seconds"),
+];
 
 /// Runs `filum render compare`.
 pub fn run(a: Args) -> Result<()> {
-    if a.output.exists() && !a.output.is_dir() {
-        return Err(Error::input(format!(
-            "-o {}: exists and is not a folder",
-            a.output.display()
-        )));
-    }
-    let size = a
-        .size
-        .as_deref()
-        .map(super::render::parse_size)
-        .transpose()?;
-    let opts = CompareOptions {
-        target_rel_mse: a.target_rel_mse,
-        max_seconds: a.max_seconds,
-        reference_seconds: a.reference_seconds,
-        mis: a.mis == super::render::Switch::On,
-        seed: a.seed,
-    };
-    for (name, v) in [
-        ("--target-rel-mse", a.target_rel_mse),
-        ("--max-seconds", a.max_seconds),
-        ("--reference-seconds", a.reference_seconds),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Error::input(format!("{name} {v}: must be > 0")));
-        }
-    }
-    let (file, src) = SceneFile::load(&a.scene)?;
-    let build = |p: &PathBuf| {
-        Scene::build(
-            &file,
-            &src,
-            &BuildOptions {
-                bcsdf: Some(p.clone()),
-                sampler: SamplerKind::Cdf,
-                size,
-            },
-        )
-    };
-    let (table, model) = (build(&a.table)?, build(&a.model)?);
-    if table.materials[0].bcsdf.kind() != "table" {
-        return Err(Error::input(format!(
-            "--table {}: is a {} BCSDF, not a table",
-            a.table.display(),
-            table.materials[0].bcsdf.kind()
-        )));
-    }
-    if model.materials[0].bcsdf.kind() != "gmm" {
-        return Err(Error::input(format!(
-            "--model {}: is a {} BCSDF, not a mixture model",
-            a.model.display(),
-            model.materials[0].bcsdf.kind()
-        )));
-    }
-    std::fs::create_dir_all(&a.output).map_err(|e| Error::io(&a.output, e))?;
-    let figure = a.output.join("figure1.png");
-    check_output(&figure)?;
-    let (tb, mb) = (
-        super::file_bytes(&a.table)? as usize,
-        super::file_bytes(&a.model)? as usize,
-    );
-    let quiet = a.quiet || a.json;
-    let (cmp, images) = compare(
-        &table,
-        &model,
-        tb,
-        mb,
-        &opts,
-        filum_core::interrupt::flag(),
-        &|what| {
-            if !quiet {
-                eprintln!("filum: rendering {what}");
-            }
+    let job = CompareJob {
+        scene: a.scene.clone(),
+        table: a.table.clone(),
+        model: a.model.clone(),
+        size: a
+            .size
+            .as_deref()
+            .map(super::render::parse_size)
+            .transpose()?,
+        options: CompareOptions {
+            target_rel_mse: a.target_rel_mse,
+            max_seconds: a.max_seconds,
+            reference_seconds: a.reference_seconds,
+            mis: a.mis == super::render::Switch::On,
+            seed: a.seed,
         },
-    )?;
-    if filum_core::interrupt::requested() {
-        return Err(Error::Interrupted(
-            "comparison stopped; nothing written".into(),
-        ));
-    }
-    write_outputs(&a, &cmp, &images)?;
-    if a.json {
-        super::print_report(&Report {
-            comparison: cmp,
-            figure,
-            peak_memory_bytes: filum_render::render::peak_memory_bytes(),
-        });
-    } else {
-        for s in &cmp.strategies {
-            println!(
-                "{:>8}: {}{:.1} s, {} spp, relMSE {:.4}, {}",
-                s.name,
-                if s.reached { "" } else { ">= " },
-                s.seconds,
-                s.spp,
-                s.rel_mse,
-                kb(s.bcsdf_bytes)
-            );
+        output: a.output.clone(),
+    };
+    let quiet = a.quiet || a.json;
+    let log = |what: &str| {
+        if !quiet {
+            eprintln!("filum: rendering {what}");
         }
-        let show = |name: &str, s: &Option<filum_render::compare::Speedup>| match s {
-            Some(x) => println!(
-                "{name}: {}{:.1}x",
-                if x.lower_bound { ">= " } else { "" },
-                x.value
-            ),
-            None => println!("{name}: not measured (the mixture missed the target)"),
-        };
-        show("speedup_gmm_vs_uniform", &cmp.speedup_gmm_vs_uniform);
-        show("speedup_gmm_vs_table", &cmp.speedup_gmm_vs_table);
+    };
+    let (r, images) = job
+        .run(&log, filum_core::interrupt::flag())
+        .map_err(|e| super::flag_error(e, FLAGS))?;
+    figures::figure1(&r.figure, &r.comparison, &images)?;
+    if a.json {
+        super::print_report(&r);
+        return Ok(());
+    }
+    let cmp = &r.comparison;
+    for s in &cmp.strategies {
         println!(
-            "model_rel_mse (mixture's image against the table's): {:.4}; figure {}",
-            cmp.model_rel_mse,
-            figure.display()
+            "{:>8}: {}{:.1} s, {} spp, relMSE {:.4}, {}",
+            s.name,
+            if s.reached { "" } else { ">= " },
+            s.seconds,
+            s.spp,
+            s.rel_mse,
+            figures::size_label(s.bcsdf_bytes)
         );
     }
-    Ok(())
-}
-
-fn write_outputs(
-    a: &Args,
-    cmp: &Comparison,
-    images: &filum_render::compare::CompareImages,
-) -> Result<()> {
-    let refs = [&images.reference, &images.model_reference];
-    let (w, h) = (images.reference.width, images.reference.height);
-    let mut panels = vec![ImagePanel {
-        title: "reference (table)".into(),
-        caption: vec![
-            format!(
-                "{:.0} s, {} spp",
-                cmp.references[0].seconds, cmp.references[0].spp
-            ),
-            format!("own relMSE {:.1e}", cmp.references[0].reference_rel_mse),
-        ],
-        size: (w, h),
-        rgb: tone(&images.reference),
-        error: None,
-    }];
-    for ((s, f), &r) in cmp
-        .strategies
-        .iter()
-        .zip(&images.strategies)
-        .zip(&images.reference_of)
-    {
-        panels.push(ImagePanel {
-            title: s.name.clone(),
-            caption: vec![
-                format!(
-                    "{}{:.1} s, {} spp",
-                    if s.reached { "" } else { ">= " },
-                    s.seconds,
-                    s.spp
-                ),
-                format!("relMSE {:.4}", s.rel_mse),
-                format!("BCSDF {}", kb(s.bcsdf_bytes)),
-            ],
-            size: (w, h),
-            rgb: tone(f),
-            error: Some(error_map(f, refs[r])),
-        });
-        f.write_exr(&a.output.join(format!("{}.exr", s.name)))?;
-    }
-    images
-        .reference
-        .write_exr(&a.output.join("reference_table.exr"))?;
-    images
-        .model_reference
-        .write_exr(&a.output.join("reference_gmm.exr"))?;
-    let fmt = |s: &Option<filum_render::compare::Speedup>| match s {
-        Some(x) => format!("{}{:.1}x", if x.lower_bound { ">=" } else { "" }, x.value),
-        None => "n/a".into(),
+    let show = |name: &str, s: &Option<filum_render::compare::Speedup>| match s {
+        Some(x) => println!(
+            "{name}: {}{:.1}x",
+            if x.lower_bound { ">= " } else { "" },
+            x.value
+        ),
+        None => println!("{name}: not measured (the mixture missed the target)"),
     };
-    let title = format!(
-        "equal quality (relMSE {}): gmm vs uniform {}, gmm vs table {}",
-        cmp.target_rel_mse,
-        fmt(&cmp.speedup_gmm_vs_uniform),
-        fmt(&cmp.speedup_gmm_vs_table)
+    show("speedup_gmm_vs_uniform", &cmp.speedup_gmm_vs_uniform);
+    show("speedup_gmm_vs_table", &cmp.speedup_gmm_vs_table);
+    println!(
+        "model_rel_mse (mixture's image against the table's): {:.4}; figure {}",
+        cmp.model_rel_mse,
+        r.figure.display()
     );
-    image_comparison(&a.output.join("figure1.png"), &title, &panels)
+    Ok(())
 }
