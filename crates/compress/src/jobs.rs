@@ -182,7 +182,7 @@ impl Sweep {
                 let opts = FitOptions {
                     components: k,
                     incoming_res: res,
-                    ..self.base.clone()
+                    ..self.base
                 };
                 step(SweepStep::Begin(nodes(table, &opts)));
                 let v = fit_file(table, path, &opts, None, None, self.edge_deg, progress)?;
