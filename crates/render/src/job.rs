@@ -255,7 +255,7 @@ impl RenderJob {
             seconds: self.seconds,
             seed: self.seed,
         };
-        let (film, report) = render(&scene, &opts, cancel, &|done, _| progress(done as u32))?;
+        let (film, report) = render(&scene, &opts, cancel, &|done, _| progress(done))?;
         self.write(&film, &outputs)?;
         let bcsdf: Vec<BcsdfFigures> = distinct_materials(&scene)
             .into_iter()
