@@ -75,6 +75,8 @@ fn every_commands_json_is_its_report_type() {
     check::<reports::Merge>(&["merge", &s0, &s1, "-o", &p("merged.filum")]);
     let v = check::<reports::Simulate>(&[&sim[..], &["--recolourable", "-o", &rec]].concat());
     assert_eq!(v["kind"], "recolourable");
+    let v = check::<reports::Info>(&["info", &rec]);
+    assert_eq!(v["kind"], "recolourable");
 
     // Depths of shade.
     let (sw, rf) = (p("sweep"), p("ref"));

@@ -124,3 +124,57 @@ pub fn export_json(path: &Path, model: &GmmModel) -> Result<()> {
     let text = serde_json::to_vec_pretty(&v).expect("model serialises");
     atomic_write(path, |w| w.write_all(&text))
 }
+
+/// What a model file holds (`filum info`).
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct ModelInfo {
+    /// Its kind and its source table's grid.
+    #[serde(flatten)]
+    pub grid: filum_core::info::FileGrid,
+    /// Bytes in memory.
+    pub memory_bytes: usize,
+    /// Components per node and channel.
+    pub components: usize,
+    /// The parameterisation.
+    pub param: crate::Param,
+    /// Spacing of the incoming nodes, degrees.
+    pub incoming_res_deg: f64,
+    /// Nodes stored.
+    pub stored_nodes: usize,
+    /// Whether the z mirror is exploited.
+    pub mirror: bool,
+    /// Whether the circular symmetry is exploited.
+    pub circular: bool,
+    /// Albedo statistics over the source grid's incoming cell centres.
+    pub albedo: filum_core::check::Stats,
+    /// The model's metadata.
+    pub metadata: crate::model::ModelMeta,
+}
+
+/// Reads the model at `path` and describes it: its own and its source table's grid, storage,
+/// albedo statistics over the source table's incoming cell centres.
+pub fn model_info(path: &Path) -> Result<ModelInfo> {
+    use filum_core::Bcsdf;
+    let m = read_model(path)?;
+    let meta = m.meta();
+    let res = meta.source["res_deg"]
+        .as_f64()
+        .unwrap_or(meta.incoming_res_deg);
+    let g = filum_core::Grid::from_res_deg(res)
+        .map_err(|e| Error::bad_file(path, format!("source res_deg: {e}")))?;
+    let albedo = filum_core::check::Stats::of(
+        (0..g.cells()).map(|k| m.albedo(g.cell_center(k / g.n_phi, k % g.n_phi)).mean() as f64),
+    );
+    Ok(ModelInfo {
+        grid: filum_core::info::FileGrid::of(path, "model", g, 3)?,
+        memory_bytes: m.memory_bytes(),
+        components: meta.components,
+        param: meta.param,
+        incoming_res_deg: meta.incoming_res_deg,
+        stored_nodes: meta.stored_nodes(),
+        mirror: meta.mirror,
+        circular: meta.circular,
+        albedo,
+        metadata: meta.clone(),
+    })
+}

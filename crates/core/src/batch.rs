@@ -9,6 +9,7 @@
 
 use crate::{Bcsdf, Dir, Error, Result, SampleError};
 use rayon::prelude::*;
+use std::path::Path;
 
 /// How far from 1 a direction's length may be: f32 inputs normalised in single precision are
 /// within 1e-7; anything further is a mistake (degrees passed as vectors, an unnormalised
@@ -161,6 +162,107 @@ pub fn albedo(b: &dyn Bcsdf, wi: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
         .map(|&i| Some(rgb64(b.albedo(checked(i)?))))
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| first_bad(&[(wi, "wi")]))
+}
+
+/// A query over rows of numbers: what each row holds and what comes out of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Query {
+    /// Rows `wi_x wi_y wi_z wo_x wo_y wo_z` in, rows `f_r f_g f_b pdf` out.
+    Eval,
+    /// Rows `wi_x wi_y wi_z u0 u1 u2` (uniform numbers in [0, 1)) in, rows
+    /// `wo_x wo_y wo_z weight_r weight_g weight_b pdf` out (zeros where nothing scatters).
+    Sample,
+    /// Rows `wi_x wi_y wi_z` in, rows `albedo_r albedo_g albedo_b` out.
+    Albedo,
+}
+
+impl Query {
+    /// Its name (`eval`, `sample`, `albedo`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Query::Eval => "eval",
+            Query::Sample => "sample",
+            Query::Albedo => "albedo",
+        }
+    }
+
+    /// Numbers per input row, and the names of the output's columns.
+    pub fn columns(self) -> (usize, &'static [&'static str]) {
+        match self {
+            Query::Eval => (6, &["f_r", "f_g", "f_b", "pdf"]),
+            Query::Sample => (
+                6,
+                &[
+                    "wo_x", "wo_y", "wo_z", "weight_r", "weight_g", "weight_b", "pdf",
+                ],
+            ),
+            Query::Albedo => (3, &["albedo_r", "albedo_g", "albedo_b"]),
+        }
+    }
+
+    /// Runs the query on `rows` (row-major, [`Query::columns`]' width each); returns the
+    /// output rows, row-major.
+    pub fn run(self, b: &dyn Bcsdf, rows: &[f64]) -> Result<Vec<f64>> {
+        let (width, _) = self.columns();
+        let triples = |first: usize| -> Vec<[f64; 3]> {
+            rows.chunks_exact(width)
+                .map(|r| [r[first], r[first + 1], r[first + 2]])
+                .collect()
+        };
+        let wi = triples(0);
+        Ok(match self {
+            // eval and pdf apart, not eval_pdf: the values are those of the separate calls
+            // (the Python package's `eval` and `pdf`), bit for bit.
+            Query::Eval => {
+                let wo = triples(3);
+                let (f, p) = (eval(b, &wi, &wo)?, pdf(b, &wi, &wo)?);
+                f.iter()
+                    .zip(&p)
+                    .flat_map(|(f, p)| [f[0], f[1], f[2], *p])
+                    .collect()
+            }
+            Query::Sample => sample(b, &wi, &triples(3))?
+                .iter()
+                .flat_map(|s| {
+                    [
+                        s.wo[0],
+                        s.wo[1],
+                        s.wo[2],
+                        s.weight[0],
+                        s.weight[1],
+                        s.weight[2],
+                        s.pdf,
+                    ]
+                })
+                .collect(),
+            Query::Albedo => albedo(b, &wi)?.concat(),
+        })
+    }
+}
+
+/// Input arrays larger than this are refused (about 40 million f64 rows of six).
+const MAX_INPUT_BYTES: u64 = 2 << 30;
+
+/// Runs `query` on the rows of the `.npy` array at `input` (f32 or f64, N x width) and writes
+/// the output rows as an f64 `.npy` array to `output`; returns the number of rows.
+pub fn query_npy(b: &dyn Bcsdf, query: Query, input: &Path, output: &Path) -> Result<usize> {
+    let (width, columns) = query.columns();
+    let bytes = crate::file::read_input(input, MAX_INPUT_BYTES, "direction array")?;
+    let (shape, rows) = crate::npy::read_f64(&bytes).map_err(|e| Error::bad_file(input, e))?;
+    if shape.len() != 2 || shape[1] != width {
+        return Err(Error::bad_file(
+            input,
+            format!("an array of shape {shape:?}; this query reads N x {width} rows"),
+        ));
+    }
+    let out = query.run(b, &rows)?;
+    let n = shape[0];
+    crate::file::atomic_write(output, |w| {
+        crate::npy::write_f64(w, &[n, columns.len()], &out)?;
+        std::io::Write::flush(w)
+    })?;
+    Ok(n)
 }
 
 #[cfg(test)]

@@ -18,6 +18,7 @@ pub mod compare;
 pub mod error;
 pub mod file;
 pub mod frame;
+pub mod info;
 pub mod interrupt;
 pub mod npy;
 pub mod output;

@@ -433,3 +433,40 @@ impl Recolourable {
         Ok(t)
     }
 }
+
+/// What a recolourable record holds (`filum info`).
+#[derive(Debug, Serialize, Deserialize)]
+pub struct RecordInfo {
+    /// Its kind and grid.
+    #[serde(flatten)]
+    pub grid: filum_core::info::FileGrid,
+    /// The fiber (its own absorption and dye are applied when recolouring).
+    pub fiber: Fiber,
+    /// Interior edges of the length bins, um.
+    pub length_edges_um: Vec<f64>,
+    /// Floats stored per cell pair.
+    pub floats_per_cell: usize,
+    /// Albedo statistics of the clear fiber (DoS 0, no absorption) over the incoming cells.
+    pub clear_albedo: filum_core::check::Stats,
+    /// The simulation's figures (noise of the clear table).
+    pub simulation: serde_json::Value,
+}
+
+/// Opens the record at `path` and describes it.
+pub fn record_info(path: &Path) -> Result<RecordInfo> {
+    let r = Recolourable::open(path)?;
+    let clear = r.table([0.0; 3], r.meta().record.source.clone())?;
+    Ok(RecordInfo {
+        grid: filum_core::info::FileGrid::of(
+            path,
+            "recolourable",
+            r.grid(),
+            r.meta().record.channels,
+        )?,
+        fiber: r.meta().fiber.clone(),
+        length_edges_um: r.meta().length_edges_um.clone(),
+        floats_per_cell: r.floats_per_cell(),
+        clear_albedo: filum_core::check::Stats::of(filum_core::check::albedo_mean_per_cell(&clear)),
+        simulation: r.meta().simulation.clone(),
+    })
+}

@@ -7,7 +7,7 @@ use crate::render::{render, RenderOptions};
 use crate::scene::Scene;
 use filum_core::Result;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -129,4 +129,104 @@ pub fn strategies(
         });
     }
     Ok(out)
+}
+
+/// The report of a render benchmark (`filum bench render`).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderBench {
+    /// The scene.
+    pub scene: String,
+    /// Its segments.
+    pub segments: usize,
+    /// Seconds to build its BVH.
+    pub bvh_build_seconds: f64,
+    /// The BVH's bytes.
+    pub bvh_bytes: usize,
+    /// Threads.
+    pub threads: usize,
+    /// Closest-hit throughput of camera rays.
+    pub camera_rays: RayFigures,
+    /// Closest-hit throughput of bounce rays.
+    pub bounce_rays: RayFigures,
+    /// Renders per BCSDF and strategy.
+    pub renders: Vec<BcsdfRenders>,
+}
+
+/// The renders with one BCSDF.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BcsdfRenders {
+    /// Its file.
+    pub bcsdf: String,
+    /// What it is.
+    pub kind: String,
+    /// One render per strategy.
+    pub strategies: Vec<StrategyFigures>,
+}
+
+/// Renders `scene` (a built-in name or a scene file) with each BCSDF file of `bcsdf` (none:
+/// the scene's own materials) and every strategy it can sample with, `spp` samples per pixel
+/// each, at `size` (none: the scene's); every file is opened before any work.
+pub fn run(
+    scene: &str,
+    bcsdf: &[std::path::PathBuf],
+    size: Option<(usize, usize)>,
+    spp: u32,
+) -> Result<RenderBench> {
+    use crate::{BuildOptions, SceneFile};
+    if spp == 0 {
+        return Err(filum_core::Error::input(
+            "spp = 0: ask for at least one sample per pixel",
+        ));
+    }
+    let (file, src) = SceneFile::load(scene)?;
+    let sets: Vec<Option<std::path::PathBuf>> = if bcsdf.is_empty() {
+        vec![None]
+    } else {
+        bcsdf.iter().cloned().map(Some).collect()
+    };
+    let mut scenes = Vec::new();
+    for b in &sets {
+        scenes.push(Scene::build(
+            &file,
+            &src,
+            &BuildOptions {
+                bcsdf: b.clone(),
+                size,
+                ..Default::default()
+            },
+        )?);
+    }
+    let (camera_rays, bounce_rays) = rays(&scenes[0]);
+    let mut renders = Vec::new();
+    for (b, scene) in sets.iter().zip(&scenes) {
+        let mut list = vec![(Strategy::Uniform, true)];
+        if scene
+            .materials
+            .iter()
+            .all(|m| m.bcsdf.bcsdf().flags().sampling)
+        {
+            list.push((Strategy::Bcsdf, false));
+            list.push((Strategy::Bcsdf, true));
+        }
+        renders.push(BcsdfRenders {
+            bcsdf: b
+                .as_ref()
+                .map_or_else(|| "scene materials".into(), |p| p.display().to_string()),
+            kind: scene.materials[0].bcsdf.kind().to_string(),
+            strategies: strategies(scene, &list, spp, 1)?,
+        });
+    }
+    let s = &scenes[0].stats;
+    Ok(RenderBench {
+        scene: src.name,
+        segments: s.segments,
+        bvh_build_seconds: s.bvh_build_seconds,
+        bvh_bytes: s.bvh_bytes,
+        threads: rayon::current_num_threads(),
+        camera_rays,
+        bounce_rays,
+        renders,
+    })
 }

@@ -203,6 +203,52 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     })
 }
 
+/// What a shard file holds (`filum info`).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShardInfo {
+    /// The file.
+    pub file: PathBuf,
+    /// `shard`.
+    pub kind: String,
+    /// What its merge makes: `table` or `recolourable`.
+    pub of: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Incoming cells `[start, end)` it holds.
+    pub cells: [usize; 2],
+    /// Incoming cells of the whole run.
+    pub total_cells: usize,
+    /// Bytes on disk.
+    pub bytes: u64,
+    /// Its cells' figures.
+    pub report: SimulationReport,
+    /// The whole run's table metadata.
+    pub metadata: TableMeta,
+}
+
+/// Reads the shard at `path` and describes it: its cells, its run, its report sums.
+pub fn shard_info(path: &Path) -> Result<ShardInfo> {
+    let (shard, part) = read_shard(path)?;
+    let g = shard.table.validate().map_err(Error::input)?;
+    Ok(ShardInfo {
+        file: path.to_path_buf(),
+        kind: "shard".into(),
+        of: if shard.extra.is_some() {
+            "recolourable"
+        } else {
+            "table"
+        }
+        .into(),
+        res_deg: g.res_deg(),
+        cells: [part.cells.start, part.cells.end],
+        total_cells: g.cells(),
+        bytes: filum_core::output::file_bytes(path)?,
+        report: part.sums.report(part.cells.len()),
+        metadata: shard.table,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

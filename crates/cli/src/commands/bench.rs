@@ -8,10 +8,10 @@
 use super::print_report;
 use crate::progress;
 use filum_core::{Error, Grid, Result};
+pub use filum_render::bench::RenderBench;
 use filum_report::plot;
 pub use filum_simulate::bench::SimBench;
 use filum_simulate::bench::{Hooks, Settings};
-use serde::{Deserialize, Serialize};
 
 /// Arguments of `filum bench`.
 #[derive(clap::Args, Debug)]
@@ -47,104 +47,6 @@ pub struct RenderArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The `--json` report of `filum bench render`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RenderBench {
-    /// The scene.
-    pub scene: String,
-    /// Its segments.
-    pub segments: usize,
-    /// Seconds to build its BVH.
-    pub bvh_build_seconds: f64,
-    /// The BVH's bytes.
-    pub bvh_bytes: usize,
-    /// Threads.
-    pub threads: usize,
-    /// Closest-hit throughput of camera rays.
-    pub camera_rays: filum_render::bench::RayFigures,
-    /// Closest-hit throughput of bounce rays.
-    pub bounce_rays: filum_render::bench::RayFigures,
-    /// Renders per BCSDF and strategy.
-    pub renders: Vec<BcsdfRenders>,
-}
-
-/// The renders with one BCSDF.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BcsdfRenders {
-    /// Its file.
-    pub bcsdf: String,
-    /// What it is.
-    pub kind: String,
-    /// One render per strategy.
-    pub strategies: Vec<filum_render::bench::StrategyFigures>,
-}
-
-fn render_bench(a: &RenderArgs) -> Result<RenderBench> {
-    use filum_render::{BuildOptions, Scene, SceneFile, Strategy};
-    if a.spp == 0 {
-        return Err(filum_core::Error::input(
-            "--spp 0: ask for at least one sample per pixel",
-        ));
-    }
-    let size = a
-        .size
-        .as_deref()
-        .map(super::render::parse_size)
-        .transpose()?;
-    let (file, src) = SceneFile::load(&a.scene)?;
-    let sets: Vec<Option<std::path::PathBuf>> = if a.bcsdf.is_empty() {
-        vec![None]
-    } else {
-        a.bcsdf.iter().cloned().map(Some).collect()
-    };
-    // Every file is opened before any work.
-    let mut scenes = Vec::new();
-    for b in &sets {
-        scenes.push(Scene::build(
-            &file,
-            &src,
-            &BuildOptions {
-                bcsdf: b.clone(),
-                size,
-                ..Default::default()
-            },
-        )?);
-    }
-    let (camera_rays, bounce_rays) = filum_render::bench::rays(&scenes[0]);
-    let mut renders = Vec::new();
-    for (b, scene) in sets.iter().zip(&scenes) {
-        let mut list = vec![(Strategy::Uniform, true)];
-        if scene
-            .materials
-            .iter()
-            .all(|m| m.bcsdf.bcsdf().flags().sampling)
-        {
-            list.push((Strategy::Bcsdf, false));
-            list.push((Strategy::Bcsdf, true));
-        }
-        renders.push(BcsdfRenders {
-            bcsdf: b
-                .as_ref()
-                .map_or_else(|| "scene materials".into(), |p| p.display().to_string()),
-            kind: scene.materials[0].bcsdf.kind().to_string(),
-            strategies: filum_render::bench::strategies(scene, &list, a.spp, 1)?,
-        });
-    }
-    let s = &scenes[0].stats;
-    Ok(RenderBench {
-        scene: src.name,
-        segments: s.segments,
-        bvh_build_seconds: s.bvh_build_seconds,
-        bvh_bytes: s.bvh_bytes,
-        threads: rayon::current_num_threads(),
-        camera_rays,
-        bounce_rays,
-        renders,
-    })
 }
 
 /// Arguments of `filum bench simulate`.
@@ -284,7 +186,13 @@ pub fn run(a: Args) -> Result<()> {
             Ok(())
         }
         What::Render(r) => {
-            let b = render_bench(&r)?;
+            let size = r
+                .size
+                .as_deref()
+                .map(super::render::parse_size)
+                .transpose()?;
+            let b = filum_render::bench::run(&r.scene, &r.bcsdf, size, r.spp)
+                .map_err(|e| super::flag_error(e, &[("spp", "--spp")]))?;
             if r.json {
                 print_report(&b);
             } else {
