@@ -44,9 +44,8 @@ pub struct RenderArgs {
     /// Image size WIDTHxHEIGHT (default: the scene's).
     #[arg(long)]
     pub size: Option<String>,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// Arguments of `filum bench simulate`.
@@ -80,9 +79,8 @@ pub struct SimArgs {
     /// Write the curve as a PNG here.
     #[arg(long)]
     pub plot: Option<std::path::PathBuf>,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// Checks every argument of `bench simulate` before any work, each under its own flag.
@@ -121,9 +119,9 @@ fn settings(a: &SimArgs) -> Result<Settings> {
 
 fn simulate(a: &SimArgs) -> Result<SimBench> {
     let s = settings(a)?;
-    let pb = progress::paths_bar(0, &s.fiber.name, a.json);
+    let pb = progress::paths_bar(0, &s.fiber.name, a.print.json);
     let log = |line: &str| {
-        if !a.json {
+        if !a.print.json {
             eprintln!("{line}");
         }
     };
@@ -169,7 +167,7 @@ pub fn run(a: Args) -> Result<()> {
     match a.what {
         What::Simulate(s) => {
             let v = simulate(&s)?;
-            if s.json {
+            if s.print.json {
                 print_report(&v);
             } else {
                 let c = &v.noise_curve;
@@ -193,7 +191,7 @@ pub fn run(a: Args) -> Result<()> {
                 .transpose()?;
             let b = filum_render::bench::run(&r.scene, &r.bcsdf, size, r.spp)
                 .map_err(|e| super::flag_error(e, &[("spp", "--spp")]))?;
-            if r.json {
+            if r.print.json {
                 print_report(&b);
             } else {
                 println!(

@@ -10,9 +10,8 @@ use std::path::PathBuf;
 pub struct Args {
     /// A table file.
     pub file: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum check`.
@@ -37,7 +36,7 @@ pub fn report(path: &std::path::Path) -> Result<Report> {
 /// Runs `filum check`.
 pub fn run(a: Args) -> Result<()> {
     let r = report(&a.file)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
         return Ok(());
     }

@@ -23,9 +23,8 @@ pub struct Args {
     /// Incoming theta values (degrees) for --plot.
     #[arg(long, value_delimiter = ',', default_value = "30,60,90")]
     pub theta_i: Vec<f64>,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum compare`.
@@ -94,7 +93,7 @@ pub fn run(a: Args) -> Result<()> {
         seconds: start.elapsed().as_secs_f64(),
         pictures,
     };
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

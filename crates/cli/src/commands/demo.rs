@@ -17,12 +17,8 @@ pub struct Args {
     /// Table resolution in degrees.
     #[arg(long, default_value_t = 5.0)]
     pub res: f64,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bars.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
     /// Samples per pixel of the cloth render.
     #[arg(long, default_value_t = 16)]
     pub render_spp: u32,
@@ -81,9 +77,9 @@ impl Args {
 /// Runs the demo and writes its page.
 pub fn demo(a: &Args) -> Result<Report> {
     let o = a.options()?;
-    let pb = crate::progress::bar(o.render_spp as u64, "spp", a.quiet || a.json);
+    let pb = crate::progress::bar(o.render_spp as u64, "spp", a.print.hide_progress());
     let log = |line: &str| {
-        if !a.json {
+        if !a.print.json {
             println!("{line}");
         }
     };
@@ -101,7 +97,7 @@ pub fn demo(a: &Args) -> Result<Report> {
 /// Runs `filum demo`.
 pub fn run(a: Args) -> Result<()> {
     let r = demo(&a)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

@@ -40,11 +40,11 @@ pub enum Sub {
 /// Runs `filum dos ...`.
 pub fn run(c: Cmd) -> Result<()> {
     match c.command {
-        Sub::Sweep(a) => output(&sweep_cmd(&a)?, a.json, summary_sweep),
-        Sub::Interpolate(a) => output(&interpolate(&a)?, a.json, summary_interpolate),
-        Sub::Study(a) => output(&study_cmd(&a)?, a.json, summary_study),
-        Sub::Recolour(a) => output(&recolour(&a)?, a.json, summary_recolour),
-        Sub::Family(a) => output(&family(&a)?, a.json, summary_family),
+        Sub::Sweep(a) => output(&sweep_cmd(&a)?, a.print.json, summary_sweep),
+        Sub::Interpolate(a) => output(&interpolate(&a)?, a.print.json, summary_interpolate),
+        Sub::Study(a) => output(&study_cmd(&a)?, a.print.json, summary_study),
+        Sub::Recolour(a) => output(&recolour(&a)?, a.print.json, summary_recolour),
+        Sub::Family(a) => output(&family(&a)?, a.print.json, summary_family),
     }
 }
 
@@ -117,12 +117,8 @@ pub struct SweepArgs {
     /// Output folder (created if missing): one table per DoS and manifest.json.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 fn parse_dos_range(s: &str) -> std::result::Result<(f64, f64), String> {
@@ -177,7 +173,7 @@ fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
         &format!("a {} degree simulation", a.res),
         "use a coarser --res",
     )?;
-    let pb = progress::paths_bar(total, &job.fiber.name, a.quiet || a.json);
+    let pb = progress::paths_bar(total, &job.fiber.name, a.print.hide_progress());
     let r = job
         .run(&|n| pb.inc(n), Some(filum_core::interrupt::flag()))
         .map_err(fl)?;
@@ -222,9 +218,8 @@ pub struct InterpolateArgs {
     /// Output file (a table for table anchors, a model for model anchors).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 fn interpolate(a: &InterpolateArgs) -> Result<InterpolateReport> {
@@ -271,9 +266,8 @@ pub struct StudyArgs {
     /// Write the figure's two plots (per-DoS error, mean by middle anchor) into this folder.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
@@ -360,9 +354,8 @@ pub struct RecolourArgs {
     /// Output table.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 fn recolour(a: &RecolourArgs) -> Result<RecolourReport> {
@@ -399,12 +392,8 @@ pub struct FamilyArgs {
     /// Output folder: one model per anchor and family.json.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 fn family(a: &FamilyArgs) -> Result<FamilyReport> {
@@ -415,7 +404,7 @@ fn family(a: &FamilyArgs) -> Result<FamilyReport> {
         components: a.components,
         output: a.output.clone(),
     };
-    let pb = progress::bar(a.anchors.len() as u64, "anchors", a.quiet || a.json);
+    let pb = progress::bar(a.anchors.len() as u64, "anchors", a.print.hide_progress());
     let r = job.run(&|_| pb.inc(1)).map_err(fl)?;
     pb.finish_and_clear();
     Ok(r)

@@ -37,9 +37,8 @@ pub struct Args {
     /// Output .npy file (f64, one row per input row; columns listed in the JSON report).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum eval`.
@@ -83,7 +82,7 @@ pub fn run(a: Args) -> Result<()> {
         rows: n,
         columns: columns.iter().map(|c| c.to_string()).collect(),
     };
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

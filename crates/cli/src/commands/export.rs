@@ -13,9 +13,8 @@ pub struct Args {
     /// Output JSON file.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object (what was written) on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum export`.
@@ -40,7 +39,7 @@ pub fn run(a: Args) -> Result<()> {
         components: m.components().len(),
         bytes: super::file_bytes(&a.output)?,
     };
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

@@ -14,9 +14,8 @@ pub struct Args {
     /// starting point for a custom fiber.
     #[arg(long)]
     pub toml: bool,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// A fiber's figures (the `--json` report of `filum fibers NAME`).
@@ -91,7 +90,7 @@ pub fn run(a: Args) -> Result<()> {
                     Ok(src) => print!("{src}"),
                     Err(_) => print!("{}", f.to_toml()),
                 }
-            } else if a.json {
+            } else if a.print.json {
                 print_report(&summary(&f)?);
             } else {
                 let s = summary(&f)?;
@@ -116,7 +115,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => {
             let all = fiber::presets();
-            if a.json {
+            if a.print.json {
                 let fibers = all.iter().map(summary).collect::<Result<Vec<_>>>()?;
                 print_report(&List { fibers });
             } else {

@@ -77,12 +77,8 @@ pub struct Args {
     /// (circular fibers only) and put them on the same curve.
     #[arg(long, value_delimiter = ',')]
     pub joint: Vec<usize>,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 fn options(a: &Args, k: usize, res: Option<f64>) -> FitOptions {
@@ -154,7 +150,7 @@ fn check_args(a: &Args) -> Result<()> {
 pub fn run(a: Args) -> Result<()> {
     check_args(&a)?;
     let table = file::open_table_checked(&a.table)?;
-    let quiet = a.quiet || a.json;
+    let quiet = a.print.hide_progress();
     if let (false, Some(out)) = (a.sweep, a.output.as_deref()) {
         let opts = options(&a, a.components[0], a.incoming_res.first().copied());
         let pb = progress::bar(jobs::nodes(&table, &opts) as u64, "fit", quiet);
@@ -169,7 +165,7 @@ pub fn run(a: Args) -> Result<()> {
         )
         .map_err(|e| super::flag_error(e, FLAGS))?;
         pb.finish_and_clear();
-        if a.json {
+        if a.print.json {
             print_report(&r);
         } else {
             println!(
@@ -202,7 +198,7 @@ pub fn run(a: Args) -> Result<()> {
             pb.set_length(nodes as u64);
             pb.set_position(0);
         }
-        SweepStep::Fit(v) if !a.json => pb.suspend(|| {
+        SweepStep::Fit(v) if !a.print.json => pb.suspend(|| {
             println!(
                 "K {:>3}  incoming {:>4} deg: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
                 v.components,
@@ -213,7 +209,7 @@ pub fn run(a: Args) -> Result<()> {
                 v.seconds
             )
         }),
-        SweepStep::Joint(v) if !a.json => pb.suspend(|| {
+        SweepStep::Joint(v) if !a.print.json => pb.suspend(|| {
             println!(
                 "joint K {:>3}: {:>9} bytes, nrmse {:.4}, edge {}, fit {:.1} s",
                 v.joint_components,
@@ -236,11 +232,11 @@ pub fn run(a: Args) -> Result<()> {
             .map(|(name, points)| figures::Curve { name, points })
             .collect();
         figures::rate_distortion(p, &curves)?;
-        if !a.json {
+        if !a.print.json {
             println!("plot: {}", p.display());
         }
     }
-    if a.json {
+    if a.print.json {
         print_report(&r);
     }
     Ok(())

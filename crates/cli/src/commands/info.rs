@@ -14,9 +14,8 @@ use std::path::PathBuf;
 pub struct Args {
     /// A table, model or shard file.
     pub file: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum info`: a table's, a model's or a shard's figures.
@@ -46,7 +45,7 @@ pub fn info(path: &std::path::Path) -> Result<Report> {
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {
     let r = info(&a.file)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
         return Ok(());
     }

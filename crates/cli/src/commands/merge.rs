@@ -16,9 +16,8 @@ pub struct Args {
     /// Output file: a table, or a recolourable record for shards of `simulate --recolourable`.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum merge`.
@@ -73,7 +72,7 @@ pub fn run(a: Args) -> Result<()> {
         simulation,
         albedo,
     };
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         let albedo = r

@@ -23,6 +23,32 @@ pub mod tabulate;
 
 use filum_core::{Error, Result};
 
+/// `--json` and `--quiet`: how a command with progress prints.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Print {
+    /// Print one JSON object with every figure on stdout (and no progress).
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl Print {
+    /// Whether progress stays hidden (`--quiet`, or `--json`, whose stdout is for scripts).
+    pub fn hide_progress(self) -> bool {
+        self.quiet || self.json
+    }
+}
+
+/// `--json`: how a command without progress prints.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Json {
+    /// Print one JSON object with every figure on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// Prints a command's typed report as one JSON object on stdout.
 pub fn print_report<T: serde::Serialize>(r: &T) {
     println!(

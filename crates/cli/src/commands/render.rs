@@ -99,12 +99,13 @@ pub struct Args {
     /// NAME.png.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print one JSON object on stdout.
+    /// Print one JSON object with every figure on stdout (and no progress).
     #[arg(long)]
     pub json: bool,
+    /// No progress bar. (Not flattened from `Print`: clap tells a present `Option<Args>`
+    /// from an absent one only by its own arguments.)
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Parses WIDTHxHEIGHT.

@@ -41,12 +41,8 @@ pub struct Args {
     /// Folder for the figure (`figure1.png`) and the images (EXR).
     #[arg(short, long, default_value = "render-compare")]
     pub output: PathBuf,
-    /// No progress messages.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 /// The library's names for this command's parameters, and the flags that give them.
@@ -79,7 +75,7 @@ pub fn run(a: Args) -> Result<()> {
         },
         output: a.output.clone(),
     };
-    let quiet = a.quiet || a.json;
+    let quiet = a.print.hide_progress();
     let log = |what: &str| {
         if !quiet {
             eprintln!("filum: rendering {what}");
@@ -89,7 +85,7 @@ pub fn run(a: Args) -> Result<()> {
         .run(&log, filum_core::interrupt::flag())
         .map_err(|e| super::flag_error(e, FLAGS))?;
     figures::figure1(&r.figure, &r.comparison, &images)?;
-    if a.json {
+    if a.print.json {
         super::print_report(&r);
         return Ok(());
     }

@@ -17,9 +17,8 @@ pub struct Args {
     /// The report folder (created if missing): index.html, img/, data.json.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with what was written on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// Writes the page.
@@ -31,7 +30,7 @@ pub fn report(a: &Args) -> Result<PageReport> {
 /// Runs `filum report`.
 pub fn run(a: Args) -> Result<()> {
     let r = report(&a)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

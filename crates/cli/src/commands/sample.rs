@@ -49,9 +49,8 @@ pub struct Args {
     /// Output .npy file: N x 4 f32 columns theta, phi (radians), pdf (1/sr), weight (mean of channels).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// The `--json` report of `filum sample`.
@@ -114,7 +113,7 @@ pub fn run(a: Args) -> Result<()> {
         albedo: b.albedo(wi).mean() as f64,
         columns: ["theta", "phi", "pdf", "weight"].map(String::from).to_vec(),
     };
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(

@@ -11,9 +11,8 @@ pub struct Args {
     /// Print the scene as TOML, a starting point for your own.
     #[arg(long)]
     pub toml: bool,
-    /// Print one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// A built-in scene in the list.
@@ -50,7 +49,7 @@ pub struct Summary {
 pub fn run(a: Args) -> Result<()> {
     match &a.name {
         None => {
-            if a.json {
+            if a.print.json {
                 let scenes = BUILTIN
                     .iter()
                     .map(|(n, d, _)| Entry {
@@ -76,7 +75,7 @@ pub fn run(a: Args) -> Result<()> {
                             .map_err(|e| filum_core::Error::input(e.to_string()))?
                     ),
                 }
-            } else if a.json {
+            } else if a.print.json {
                 super::print_report(&Summary {
                     name: src.name.clone(),
                     segments_estimate: scene.segment_estimate(),

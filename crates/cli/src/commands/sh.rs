@@ -20,12 +20,8 @@ pub struct Args {
     /// Write the error-against-levels plot here (PNG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Print JSON on stdout: one object for one table, `{"tables": [...]}` for several.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 /// The `--json` report of `filum sh` for one table: its analysis and where it came from.
@@ -78,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let mut results = Vec::new();
     for f in &a.files {
-        results.push(analyse(f, a.max_level, a.quiet || a.json)?);
+        results.push(analyse(f, a.max_level, a.print.hide_progress())?);
     }
     if let Some(p) = &a.plot {
         let curves: Vec<(String, &ShAnalysis)> = results
@@ -87,7 +83,7 @@ pub fn run(a: Args) -> Result<()> {
             .collect();
         figures::sh_levels(&curves, p)?;
     }
-    if a.json {
+    if a.print.json {
         match results.as_slice() {
             [one] => print_report(one),
             _ => print_report(&List { tables: results }),

@@ -65,12 +65,8 @@ pub struct Args {
     /// Output file (a table, a shard with --cells/--shard, or a recolourable record).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 /// `--symmetry`.
@@ -170,7 +166,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
     let fl = |e| super::flag_error(e, FLAGS);
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     let fib = fiber::load(&a.fiber)?;
-    let bar = progress::paths_bar(0, &fib.name, a.quiet || a.json);
+    let bar = progress::paths_bar(0, &fib.name, a.print.hide_progress());
     let mut start = |msg: &str, paths: u64| {
         bar.set_length(paths);
         bar.set_position(0);
@@ -246,7 +242,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
 /// Runs `filum simulate`.
 pub fn run(a: Args) -> Result<()> {
     let r = simulate(&a)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
         return Ok(());
     }

@@ -39,9 +39,8 @@ pub struct Args {
     /// Logarithmic colour scale (log10 of f, four decades below the maximum).
     #[arg(long)]
     pub log: bool,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::Json,
 }
 
 /// Draws the picture; returns its figures.
@@ -62,7 +61,7 @@ pub fn slice(a: &Args) -> Result<SliceFigure> {
 pub fn run(a: Args) -> Result<()> {
     super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
     let f = slice(&a)?;
-    if a.json {
+    if a.print.json {
         print_report(&f);
     } else {
         println!(

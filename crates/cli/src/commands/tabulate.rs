@@ -58,12 +58,8 @@ pub struct Args {
     /// Output table file.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout.
-    #[arg(long)]
-    pub json: bool,
-    /// No progress bar.
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 /// The `--json` report of `filum tabulate`.
@@ -110,7 +106,7 @@ pub fn tabulate(a: &Args) -> Result<Report> {
         h_points: a.h_points,
     };
     let start = std::time::Instant::now();
-    let pb = progress::bar(grid.n_theta as u64, "tabulate", a.quiet || a.json);
+    let pb = progress::bar(grid.n_theta as u64, "tabulate", a.print.hide_progress());
     let table = tabulate_chiang(&fiber, grid, q, &|n| pb.inc(n as u64))?;
     pb.finish_and_clear();
     file::write_table(&a.output, &table)?;
@@ -131,7 +127,7 @@ pub fn tabulate(a: &Args) -> Result<Report> {
 /// Runs `filum tabulate`.
 pub fn run(a: Args) -> Result<()> {
     let r = tabulate(&a)?;
-    if a.json {
+    if a.print.json {
         print_report(&r);
     } else {
         println!(
