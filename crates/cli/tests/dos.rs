@@ -265,7 +265,21 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         ]),
         "--dos -1",
     );
-    expect_input_error(&filum(&["info", &d("r.rcl")]), "filum dos recolour");
+    // `info` describes a record: its fiber, bins, and the clear fiber's albedo, which keeps
+    // the books of a white furnace: without absorption only paths stopped at the event cap
+    // lose energy, so albedo + energy_lost = 1.
+    let info = json(&filum(&["info", &d("r.rcl"), "--json"]));
+    assert_eq!(info["kind"], "recolourable");
+    assert_eq!(info["length_edges_um"].as_array().unwrap().len() + 1, 4);
+    let (mean, lost) = (
+        info["clear_albedo"]["mean"].as_f64().unwrap(),
+        info["simulation"]["energy_lost"].as_f64().unwrap(),
+    );
+    assert!((mean + lost - 1.0).abs() < 1e-5, "{info}");
+    assert!(
+        info["clear_albedo"]["min"].as_f64().unwrap() > 0.99,
+        "{info}"
+    );
     expect_input_error(
         &filum(&[
             "simulate",
