@@ -43,6 +43,8 @@ pub mod reports {
         RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
     };
     pub use filum_render::job::{CompareReport as RenderCompare, Report as Render};
+    pub use filum_report::dataset::DatasetStudy;
+    pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
 }
 
 use clap::{CommandFactory, Parser, Subcommand};
@@ -92,6 +94,8 @@ enum Command {
     Scenes(commands::scenes::Args),
     /// New depths of shade: sweeps, interpolation, the error study, recolouring a record.
     Dos(commands::dos::Cmd),
+    /// Reference tables traced to a target noise, with a manifest; and their study.
+    Dataset(commands::dataset::Cmd),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
     /// One static HTML page (no server, no network) from what `filum demo` wrote.
@@ -120,6 +124,7 @@ impl Cli {
             Command::Render(a) => commands::render::run_cmd(a),
             Command::Scenes(a) => commands::scenes::run(a),
             Command::Dos(a) => commands::dos::run(a),
+            Command::Dataset(a) => commands::dataset::run(a),
             Command::Bench(a) => commands::bench::run(a),
         }
     }

@@ -138,6 +138,30 @@ fn every_commands_json_is_its_report_type() {
         &fam,
     ]);
 
+    // A dataset of two independent tables, and its study.
+    let ds = p("ds");
+    let made = check::<reports::DatasetMake>(&[
+        "dataset",
+        "make",
+        "--fibers",
+        "polyester",
+        "--dos",
+        "1",
+        "--seeds",
+        "1,2",
+        "--res",
+        "30",
+        "--target-noise",
+        "0.2",
+        "--samples",
+        "200",
+        "-o",
+        &ds,
+    ]);
+    assert_eq!(made["tables"].as_array().unwrap().len(), 2);
+    let s = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
+    assert!(s["fibers"][0]["fits"][0]["nrmse_independent"].is_number());
+
     // Rendering and the benches.
     check::<reports::Render>(&[
         "render",

@@ -11,6 +11,7 @@
 //! - [`job`]: `filum simulate` as one call, a fiber into a table or shard on disk;
 //! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
+//! - [`dataset`]: reference tables traced to a target noise, with a manifest (sha256);
 //! - [`bench`]: the transport's measured speed and time to a target noise;
 //! - [`chiang_bcsdf`]: the analytic fiber behind the `Bcsdf` interface, for renderers;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
@@ -24,6 +25,7 @@ pub mod bench;
 pub mod chiang;
 pub mod chiang_bcsdf;
 pub mod cross_section;
+pub mod dataset;
 pub mod fiber;
 pub mod goniometer;
 pub mod interface;

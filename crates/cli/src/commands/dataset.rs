@@ -1,0 +1,224 @@
+//! `filum dataset`: reference tables traced to a target noise with a manifest (`make`), and
+//! their study: SH levels and mixture sizes against an independent table (`study`). Libraries:
+//! `filum_simulate::dataset`, `filum_report::dataset`.
+
+use super::print_report;
+use crate::progress;
+use filum_core::Result;
+use filum_report::dataset::DatasetStudy;
+use filum_simulate::dataset::{DatasetHooks, DatasetJob, DatasetManifest};
+use filum_simulate::job::Hooks;
+use std::path::PathBuf;
+
+/// `filum dataset` and its subcommands.
+#[derive(clap::Args, Debug)]
+pub struct Cmd {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Sub,
+}
+
+/// Subcommands of `filum dataset`.
+#[derive(clap::Subcommand, Debug)]
+pub enum Sub {
+    /// Simulate every fiber at every DoS and seed to a target noise, with a manifest (sha256);
+    /// run again to resume.
+    Make(MakeArgs),
+    /// SH levels and mixture sizes of a dataset's tables, against an independent seed.
+    Study(StudyArgs),
+}
+
+/// Arguments of `filum dataset make`.
+#[derive(clap::Args, Debug)]
+pub struct MakeArgs {
+    /// Fibers: preset names or description files, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "cotton,silk,polyester")]
+    pub fibers: Vec<String>,
+    /// Depths of shade, % owf, comma-separated (every fiber at each).
+    #[arg(long, value_delimiter = ',', default_value = "0,1")]
+    pub dos: Vec<f64>,
+    /// Seeds, comma-separated: two seeds make independent tables of each fiber and DoS.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub seeds: Vec<u64>,
+    /// Cell size in degrees (must divide 180).
+    #[arg(long, default_value_t = 2.0)]
+    pub res: f64,
+    /// The split_half_nrmse every table is traced to.
+    #[arg(long, default_value_t = 0.05)]
+    pub target_noise: f64,
+    /// Paths per incoming cell of each table's first round.
+    #[arg(long, default_value_t = 1000)]
+    pub samples: u64,
+    /// Per table: stop before a round that would end after this many seconds.
+    #[arg(long)]
+    pub max_seconds: Option<f64>,
+    /// Exploit each fiber's exact symmetries.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub symmetry: super::simulate::SymmetryArg,
+    /// Output folder: the tables and manifest.json.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub print: super::Print,
+}
+
+/// Arguments of `filum dataset study`.
+#[derive(clap::Args, Debug)]
+pub struct StudyArgs {
+    /// A dataset's folder (`filum dataset make -o DIR`).
+    pub dir: PathBuf,
+    /// Mixture sizes (components per node), comma-separated.
+    #[arg(long, short = 'k', value_delimiter = ',', default_value = "4,8,16,32")]
+    pub components: Vec<usize>,
+    /// Write the two plots (SH error against levels, mixture error against bytes) here.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub print: super::Print,
+}
+
+/// The library's names for these commands' parameters, and the flags that give them.
+const FLAGS: &[(&str, &str)] = &[
+    ("output", "-o"),
+    ("res", "--res"),
+    ("samples", "--samples"),
+    ("target_noise", "--target-noise"),
+    ("max_seconds", "--max-seconds"),
+    ("dos", "--dos"),
+];
+
+/// Runs `filum dataset ...`.
+pub fn run(c: Cmd) -> Result<()> {
+    match c.command {
+        Sub::Make(a) => {
+            let m = make(&a)?;
+            if a.print.json {
+                print_report(&m);
+            } else {
+                for e in &m.tables {
+                    println!(
+                        "{:>32}: split_half_nrmse {:.4}{}, {} paths/cell, {:.0} s, sha256 {}",
+                        e.file,
+                        e.split_half_nrmse,
+                        if e.reached { "" } else { " (time cap)" },
+                        e.samples_per_cell,
+                        e.seconds,
+                        &e.sha256[..16]
+                    );
+                }
+            }
+            Ok(())
+        }
+        Sub::Study(a) => {
+            let s = study(&a)?;
+            if a.print.json {
+                print_report(&s);
+            } else {
+                summary(&s);
+            }
+            Ok(())
+        }
+    }
+}
+
+fn make(a: &MakeArgs) -> Result<DatasetManifest> {
+    let job = DatasetJob {
+        fibers: a
+            .fibers
+            .iter()
+            .map(|f| filum_simulate::fiber::load(f))
+            .collect::<Result<_>>()?,
+        dos: a.dos.clone(),
+        seeds: a.seeds.clone(),
+        res_deg: a.res,
+        target_noise: a.target_noise,
+        samples: a.samples,
+        max_seconds: a.max_seconds,
+        symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
+        output: a.output.clone(),
+    };
+    job.check().map_err(|e| super::flag_error(e, FLAGS))?;
+    let grid = filum_simulate::job::grid(a.res).map_err(|e| super::flag_error(e, FLAGS))?;
+    super::check_memory(
+        filum_simulate::job::simulation_bytes(grid.cells(), grid),
+        &format!("a {} degree simulation", a.res),
+        "use a coarser --res",
+    )?;
+    let quiet = a.print.hide_progress();
+    let bar = progress::paths_bar(0, "", quiet);
+    let mut start = |msg: &str, paths: u64| {
+        bar.set_length(paths);
+        bar.set_position(0);
+        bar.set_message(msg.to_string());
+    };
+    let mut entry = |i: usize, n: usize, name: &str, skipped: bool| {
+        if !quiet {
+            bar.suspend(|| {
+                eprintln!(
+                    "filum: [{}/{n}] {name}{}",
+                    i + 1,
+                    if skipped { ": on disk, skipped" } else { "" }
+                )
+            });
+        }
+    };
+    let paths = |n| bar.inc(n);
+    let m = job
+        .run(DatasetHooks {
+            entry: &mut entry,
+            simulation: Hooks {
+                start: &mut start,
+                paths: &paths,
+                cancel: Some(filum_core::interrupt::flag()),
+            },
+        })
+        .map_err(|e| super::flag_error(e, FLAGS))?;
+    bar.finish_and_clear();
+    Ok(m)
+}
+
+fn study(a: &StudyArgs) -> Result<DatasetStudy> {
+    if let Some(p) = &a.plot {
+        std::fs::create_dir_all(p).map_err(|e| filum_core::Error::io(p, e))?;
+    }
+    let quiet = a.print.hide_progress();
+    let log = |line: &str| {
+        if !quiet {
+            eprintln!("filum: {line}");
+        }
+    };
+    filum_report::dataset::study(&a.dir, &a.components, a.plot.as_deref(), &log)
+}
+
+fn summary(s: &DatasetStudy) {
+    let show = |v: Option<f64>| v.map_or("n/a".into(), |e| format!("{e:.4}"));
+    let lv = |v: Option<usize>, max: usize| v.map_or(format!("> {max}"), |l| l.to_string());
+    for f in &s.fibers {
+        println!(
+            "{} DoS {} (noise {:.4}): SH levels {} for nrmse 0.1, {} for 0.05; between seeds {}",
+            f.fiber,
+            f.dos,
+            f.split_half_nrmse,
+            lv(f.sh_levels_for_0_1, f.max_level),
+            lv(f.sh_levels_for_0_05, f.max_level),
+            f.tables_nrmse
+                .map_or("n/a (one seed)".into(), |e| format!("{e:.4}"))
+        );
+        for x in &f.fits {
+            println!(
+                "  K {:>2}: {:>8} bytes, nrmse {:.4} own, {} independent, {} noiseless (est.), \
+                 {:.1} s",
+                x.components,
+                x.bytes,
+                x.nrmse_own,
+                show(x.nrmse_independent),
+                show(x.nrmse_noiseless_estimate),
+                x.seconds
+            );
+        }
+    }
+    if !s.plots.is_empty() {
+        let p: Vec<String> = s.plots.iter().map(|p| p.display().to_string()).collect();
+        println!("plots: {}", p.join(", "));
+    }
+}

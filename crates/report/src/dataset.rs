@@ -1,0 +1,251 @@
+//! The study of a set of reference tables (`filum dataset study`): per fiber and DoS, the SH
+//! levels its table needs, and mixtures of growing size measured against the table they were
+//! fitted to and against an independent table of the same fiber (another seed).
+//!
+//! The second figure is the honest one. A mixture fitted to a noisy table approaches the noise
+//! as well as the fiber; against an independent table its error cannot fall below that table's
+//! own noise. Two independent tables differ by `tables_nrmse`, about the split-half noise
+//! (`sqrt(2)` times one table's own noise `e`, docs/conventions.md), so `e^2 ~ tables_nrmse^2 /
+//! 2`; the model's error against the noiseless table is then estimated, since its misfit and the
+//! independent table's noise are uncorrelated, as `sqrt(nrmse_independent^2 - e^2)`. Where the
+//! own and independent curves part, more components fit noise, not the fiber.
+
+use crate::figures;
+use filum_analyse::analyse_table;
+use filum_compress::{fit_table, FitOptions};
+use filum_core::{compare, file, Interp, Result, SamplerKind, TabulatedBcsdf};
+use filum_simulate::dataset::{open_manifest, verify, DatasetEntry};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One mixture size on one table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitFigures {
+    /// Components per node.
+    pub components: usize,
+    /// Bytes of the model file.
+    pub bytes: usize,
+    /// nrmse against the table it was fitted to.
+    pub nrmse_own: f64,
+    /// nrmse against the independent table (another seed), if the dataset has one.
+    pub nrmse_independent: Option<f64>,
+    /// The error against the noiseless table this implies (module doc), if there is one.
+    pub nrmse_noiseless_estimate: Option<f64>,
+    /// Seconds of the fit.
+    pub seconds: f64,
+}
+
+/// One fiber at one DoS.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiberStudy {
+    /// The fiber's name.
+    pub fiber: String,
+    /// Depth of shade, % owf.
+    pub dos: f64,
+    /// The table studied (the lowest seed's).
+    pub table: String,
+    /// Its split-half noise.
+    pub split_half_nrmse: f64,
+    /// The independent table (the next seed's), if any.
+    pub independent: Option<String>,
+    /// nrmse between the two tables: the floor of any error measured against the second.
+    pub tables_nrmse: Option<f64>,
+    /// Highest SH level analysed (limited by the grid).
+    pub max_level: usize,
+    /// Fewest SH levels reaching nrmse 0.1 (`None`: not within `max_level`).
+    pub sh_levels_for_0_1: Option<usize>,
+    /// Fewest SH levels reaching nrmse 0.05.
+    pub sh_levels_for_0_05: Option<usize>,
+    /// nrmse of the SH truncation at each level 1..=max_level.
+    pub sh_nrmse: Vec<f64>,
+    /// The mixtures.
+    pub fits: Vec<FitFigures>,
+}
+
+/// The report of `filum dataset study`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetStudy {
+    /// The dataset's folder.
+    pub dir: PathBuf,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// The target noise of its tables.
+    pub target_noise: f64,
+    /// Per fiber and DoS.
+    pub fibers: Vec<FiberStudy>,
+    /// The plots written: SH error against levels, mixture error against bytes.
+    pub plots: Vec<PathBuf>,
+}
+
+/// Studies the dataset in `dir` with mixtures of `components` (each per node), writing the two
+/// plots into `plots` (a folder) if given; `log` is told of each step. The files are checked
+/// against the manifest's sha256 first.
+pub fn study(
+    dir: &Path,
+    components: &[usize],
+    plots: Option<&Path>,
+    log: &dyn Fn(&str),
+) -> Result<DatasetStudy> {
+    let m = open_manifest(dir)?;
+    let bad = verify(dir, &m)?;
+    if let Some(b) = bad.first() {
+        return Err(filum_core::Error::bad_file(
+            &dir.join(filum_simulate::dataset::MANIFEST),
+            format!(
+                "{b} ({} of {} files); make them again with `filum dataset make`",
+                bad.len(),
+                m.tables.len()
+            ),
+        ));
+    }
+    // (fiber, dos) groups in manifest order, seeds ascending.
+    let mut groups: Vec<Vec<&DatasetEntry>> = Vec::new();
+    for e in &m.tables {
+        match groups
+            .iter_mut()
+            .find(|g| g[0].fiber == e.fiber && g[0].dos == e.dos)
+        {
+            Some(g) => g.push(e),
+            None => groups.push(vec![e]),
+        }
+    }
+    let mut fibers = Vec::new();
+    for g in &mut groups {
+        g.sort_by_key(|e| e.seed);
+        fibers.push(study_fiber(dir, g, components, m.res_deg, log)?);
+    }
+    let mut written = Vec::new();
+    if let Some(p) = plots {
+        written = plot(p, &fibers)?;
+    }
+    Ok(DatasetStudy {
+        dir: dir.to_path_buf(),
+        res_deg: m.res_deg,
+        target_noise: m.target_noise,
+        fibers,
+        plots: written,
+    })
+}
+
+fn study_fiber(
+    dir: &Path,
+    g: &[&DatasetEntry],
+    components: &[usize],
+    res_deg: f64,
+    log: &dyn Fn(&str),
+) -> Result<FiberStudy> {
+    let (e, other) = (g[0], g.get(1));
+    let table = file::open_table_checked(&dir.join(&e.file))?;
+    let independent = other
+        .map(|o| file::open_table_checked(&dir.join(&o.file)))
+        .transpose()?;
+    let max_level = ((180.0 / res_deg).round() as usize).min(30);
+    log(&format!("{}: SH spectrum to level {max_level}", e.file));
+    let sh = analyse_table(&table, max_level, &|_| {})?;
+    // The second table as a BCSDF read at cell centres (nearest: its own cell values); the
+    // file is memory-mapped, so opening it twice costs no copy.
+    let tables_nrmse = match other {
+        Some(o) => {
+            let t = file::open_table(&dir.join(&o.file))?;
+            let b = TabulatedBcsdf::new(t, SamplerKind::Cdf, Interp::Nearest)?;
+            Some(compare::compare(&table, &b, 10.0).nrmse)
+        }
+        None => None,
+    };
+    let mut fits = Vec::new();
+    for &k in components {
+        log(&format!("{}: mixture of {k} components per node", e.file));
+        let opts = FitOptions {
+            components: k,
+            ..Default::default()
+        };
+        let (model, r) = fit_table(&table, &opts, &|_| {})?;
+        let nrmse_independent = independent
+            .as_ref()
+            .map(|t| compare::compare(t, &model, 10.0).nrmse);
+        fits.push(FitFigures {
+            components: k,
+            bytes: filum_compress::file::to_bytes(&model).len(),
+            nrmse_own: compare::compare(&table, &model, 10.0).nrmse,
+            nrmse_independent,
+            nrmse_noiseless_estimate: nrmse_independent
+                .zip(tables_nrmse)
+                .map(|(m, t)| (m * m - t * t / 2.0).max(0.0).sqrt()),
+            seconds: r.seconds,
+        });
+    }
+    let level = |k: &str| sh.levels_for_nrmse.get(k).copied().flatten();
+    Ok(FiberStudy {
+        fiber: e.fiber.clone(),
+        dos: e.dos,
+        table: e.file.clone(),
+        split_half_nrmse: e.split_half_nrmse,
+        independent: other.map(|o| o.file.clone()),
+        tables_nrmse,
+        max_level,
+        sh_levels_for_0_1: level("0.1"),
+        sh_levels_for_0_05: level("0.05"),
+        sh_nrmse: sh.nrmse.clone(),
+        fits,
+    })
+}
+
+/// The SH curves of every fiber and DoS, and each one's mixture error against bytes (against
+/// its own table and against the independent one).
+fn plot(dir: &Path, fibers: &[FiberStudy]) -> Result<Vec<PathBuf>> {
+    let name = |f: &FiberStudy| format!("{} DoS {}", f.fiber, f.dos);
+    let series: Vec<crate::plot::Series> = fibers
+        .iter()
+        .map(|f| crate::plot::Series {
+            name: name(f),
+            points: f
+                .sh_nrmse
+                .iter()
+                .enumerate()
+                .map(|(l, &e)| ((l + 1) as f64, e))
+                .collect(),
+        })
+        .collect();
+    let sh = dir.join("dataset_sh_levels.png");
+    crate::plot::log_curves(
+        &sh,
+        "SH truncation error of the reference tables",
+        "SH levels L (L^2 coefficients)",
+        "nrmse",
+        &series,
+        &[0.1, 0.05],
+        false,
+    )?;
+    let mut curves = Vec::new();
+    for f in fibers {
+        let pts = |own: bool| -> Vec<(f64, f64)> {
+            f.fits
+                .iter()
+                .filter_map(|x| {
+                    let e = if own {
+                        Some(x.nrmse_own)
+                    } else {
+                        x.nrmse_independent
+                    };
+                    e.map(|e| (x.bytes as f64, e))
+                })
+                .collect()
+        };
+        curves.push(figures::Curve {
+            name: format!("{}: own table", name(f)),
+            points: pts(true),
+        });
+        if f.independent.is_some() {
+            curves.push(figures::Curve {
+                name: format!("{}: independent table", name(f)),
+                points: pts(false),
+            });
+        }
+    }
+    let fits = dir.join("dataset_mixtures.png");
+    figures::rate_distortion(&fits, &curves)?;
+    Ok(vec![sh, fits])
+}

@@ -1,0 +1,420 @@
+//! Reference tables: a set of simulated tables, each traced to a target noise, with a
+//! manifest that says what each file is and how to check it (`filum dataset make`).
+//!
+//! An entry is a (fiber, DoS, seed). Two seeds of the same fiber and DoS are independent
+//! simulations: the second is the yardstick of anything fitted to the first (fitting a table's
+//! noise is not accuracy; `filum dataset study`). Each table goes to its own file as soon as it
+//! is done and the manifest is rewritten after it, so an interrupted run loses only the table
+//! in progress, and running the same command again skips the entries already on disk (their
+//! size and sha256 match the manifest). Tables are too big for version control; the manifest
+//! and the command are what a project keeps.
+
+use crate::fiber::Fiber;
+use crate::goniometer::Estimator;
+use crate::job::{Cells, Hooks, Job};
+use filum_core::{file, output, Error, Result};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// The file that describes a dataset's folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// A set of reference tables to make.
+#[derive(Debug, Clone)]
+pub struct DatasetJob {
+    /// The fibers.
+    pub fibers: Vec<Fiber>,
+    /// Depths of shade, % owf (every fiber at each).
+    pub dos: Vec<f64>,
+    /// Seeds (every fiber and DoS with each: two seeds give independent tables).
+    pub seeds: Vec<u64>,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// The split-half noise every table is traced to.
+    pub target_noise: f64,
+    /// Paths per incoming cell of each table's first round.
+    pub samples: u64,
+    /// Per table: stop before a round that would end later than this.
+    pub max_seconds: Option<f64>,
+    /// Exploit the fibers' exact symmetries.
+    pub symmetry: bool,
+    /// The folder written.
+    pub output: PathBuf,
+}
+
+/// One table of a dataset.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DatasetEntry {
+    /// File name, relative to the folder.
+    pub file: String,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Depth of shade, % owf.
+    pub dos: f64,
+    /// Seed.
+    pub seed: u64,
+    /// The table's split-half noise.
+    pub split_half_nrmse: f64,
+    /// Whether it reached the target (else the time cap stopped it).
+    pub reached: bool,
+    /// Paths per incoming cell.
+    pub samples_per_cell: u64,
+    /// Paths traced.
+    pub paths: u64,
+    /// Seconds of its simulation.
+    pub seconds: f64,
+    /// Threads it ran on.
+    pub threads: usize,
+    /// Bytes of the file.
+    pub bytes: u64,
+    /// SHA-256 of the file, hex.
+    pub sha256: String,
+}
+
+/// What a dataset's folder holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DatasetManifest {
+    /// Always `"filum dataset"`.
+    pub kind: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// The target noise.
+    pub target_noise: f64,
+    /// Whether the fibers' symmetries were exploited.
+    pub symmetry: bool,
+    /// The fibers, in full.
+    pub fibers: Vec<Fiber>,
+    /// The tables made so far.
+    pub tables: Vec<DatasetEntry>,
+}
+
+/// The file name of a (fiber, DoS, seed).
+pub fn entry_file(fiber: &str, dos: f64, seed: u64) -> String {
+    format!("{fiber}_dos{dos}_seed{seed}.filum")
+}
+
+/// SHA-256 of a file, hex.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// Reads a dataset's manifest.
+pub fn open_manifest(dir: &Path) -> Result<DatasetManifest> {
+    let path = dir.join(MANIFEST);
+    let text = file::read_input(&path, 64 << 20, "dataset manifest")?;
+    let m: DatasetManifest =
+        serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e))?;
+    if m.kind != "filum dataset" {
+        return Err(Error::bad_file(
+            &path,
+            format!("kind {:?}: not a dataset manifest", m.kind),
+        ));
+    }
+    Ok(m)
+}
+
+/// Checks a dataset's files against its manifest (size and sha256); returns the mismatches.
+pub fn verify(dir: &Path, m: &DatasetManifest) -> Result<Vec<String>> {
+    let mut bad = Vec::new();
+    for e in &m.tables {
+        let p = dir.join(&e.file);
+        if !p.is_file() {
+            bad.push(format!("{}: missing", e.file));
+        } else if output::file_bytes(&p)? != e.bytes || sha256_file(&p)? != e.sha256 {
+            bad.push(format!(
+                "{}: differs from the manifest (size or sha256)",
+                e.file
+            ));
+        }
+    }
+    Ok(bad)
+}
+
+/// What [`DatasetJob::run`] tells its caller: an entry begins (its index among all entries,
+/// their count, its file), then the simulation's own hooks.
+pub struct DatasetHooks<'a> {
+    /// An entry begins (index, count, file name); `skipped` when it is already on disk.
+    pub entry: &'a mut dyn FnMut(usize, usize, &str, bool),
+    /// The simulation of the entry in progress.
+    pub simulation: Hooks<'a>,
+}
+
+impl DatasetJob {
+    /// Every (fiber, DoS, seed) of the job, in the order they are made.
+    pub fn entries(&self) -> Vec<(usize, f64, u64)> {
+        let mut v = Vec::new();
+        for (f, _) in self.fibers.iter().enumerate() {
+            for &d in &self.dos {
+                for &s in &self.seeds {
+                    v.push((f, d, s));
+                }
+            }
+        }
+        v
+    }
+
+    /// Every check that needs no tracing.
+    pub fn check(&self) -> Result<()> {
+        if self.fibers.is_empty() || self.dos.is_empty() || self.seeds.is_empty() {
+            return Err(Error::input(
+                "fibers, dos, seeds: a dataset needs at least one of each",
+            ));
+        }
+        if self.output.is_file() {
+            return Err(Error::input(format!(
+                "output = {}: is a file; a dataset is a folder",
+                self.output.display()
+            )));
+        }
+        // A folder not yet made is made by `run` where its parent can take it.
+        let probe_dir = if self.output.is_dir() {
+            self.output.clone()
+        } else {
+            output::check_file("output", &self.output)?;
+            match self.output.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            }
+        };
+        let mut seen = std::collections::BTreeSet::new();
+        for (f, d, s) in self.entries() {
+            let name = entry_file(&self.fibers[f].name, d, s);
+            if !seen.insert(name.clone()) {
+                return Err(Error::input(format!(
+                    "fibers, dos, seeds: {name} is asked for twice"
+                )));
+            }
+            let mut job = self.table_job(f, d, s);
+            job.output = probe_dir.join(&name);
+            job.check()?;
+        }
+        Ok(())
+    }
+
+    fn table_job(&self, f: usize, dos: f64, seed: u64) -> Job {
+        Job {
+            fiber: self.fibers[f].clone(),
+            dos,
+            res_deg: self.res_deg,
+            samples: self.samples,
+            seed,
+            cells: Cells::All,
+            symmetry: self.symmetry,
+            estimator: Estimator::Bin,
+            target_noise: Some(self.target_noise),
+            max_seconds: self.max_seconds,
+            output: self
+                .output
+                .join(entry_file(&self.fibers[f].name, dos, seed)),
+        }
+    }
+
+    /// The manifest already in the folder, if it is this job's (same grid, target, symmetry
+    /// and fibers); its entries whose files still match are kept.
+    fn resume(&self) -> Result<Vec<DatasetEntry>> {
+        if !self.output.join(MANIFEST).exists() {
+            return Ok(Vec::new());
+        }
+        let m = open_manifest(&self.output)?;
+        let same_fibers = self.fibers.iter().all(|f| {
+            m.fibers.iter().all(|g| {
+                g.name != f.name || serde_json::to_value(g).ok() == serde_json::to_value(f).ok()
+            })
+        });
+        if m.res_deg != self.res_deg
+            || m.target_noise != self.target_noise
+            || m.symmetry != self.symmetry
+            || !same_fibers
+        {
+            return Err(Error::input(format!(
+                "output = {}: holds a dataset of other settings (res, target noise, symmetry or \
+                 fibers); choose another folder or remove it",
+                self.output.display()
+            )));
+        }
+        let bad = verify(&self.output, &m)?;
+        Ok(m.tables
+            .into_iter()
+            .filter(|e| !bad.iter().any(|b| b.starts_with(&format!("{}:", e.file))))
+            .collect())
+    }
+
+    fn write_manifest(&self, tables: &[DatasetEntry]) -> Result<DatasetManifest> {
+        let m = DatasetManifest {
+            kind: "filum dataset".into(),
+            res_deg: self.res_deg,
+            target_noise: self.target_noise,
+            symmetry: self.symmetry,
+            fibers: self.fibers.clone(),
+            tables: tables.to_vec(),
+        };
+        let json = serde_json::to_vec_pretty(&m).expect("a manifest serialises");
+        file::atomic_write(&self.output.join(MANIFEST), |w| {
+            std::io::Write::write_all(w, &json)
+        })?;
+        Ok(m)
+    }
+
+    /// Makes every table not yet on disk, rewriting the manifest after each.
+    pub fn run(&self, hooks: DatasetHooks) -> Result<DatasetManifest> {
+        self.check()?;
+        std::fs::create_dir_all(&self.output).map_err(|e| Error::io(&self.output, e))?;
+        let mut done = self.resume()?;
+        let entries = self.entries();
+        let start = hooks.simulation.start;
+        let (paths, cancel) = (hooks.simulation.paths, hooks.simulation.cancel);
+        for (i, &(f, d, s)) in entries.iter().enumerate() {
+            let name = entry_file(&self.fibers[f].name, d, s);
+            let have = done.iter().any(|e| e.file == name);
+            (hooks.entry)(i, entries.len(), &name, have);
+            if have {
+                continue;
+            }
+            let job = self.table_job(f, d, s);
+            let r = job.run(Hooks {
+                start: &mut *start,
+                paths,
+                cancel,
+            })?;
+            done.push(DatasetEntry {
+                file: name.clone(),
+                fiber: r.fiber,
+                dos: d,
+                seed: s,
+                split_half_nrmse: r.simulation.split_half_nrmse,
+                reached: r.reached.unwrap_or(false),
+                samples_per_cell: r.samples.unwrap_or(self.samples),
+                paths: r.simulation.paths,
+                seconds: r.simulation.seconds,
+                threads: r.threads,
+                bytes: r.bytes,
+                sha256: sha256_file(&job.output)?,
+            });
+            self.write_manifest(&done)?;
+        }
+        // The manifest lists the entries in the job's order whatever order they were made in.
+        done.sort_by_key(|e| {
+            entries
+                .iter()
+                .position(|&(f, d, s)| entry_file(&self.fibers[f].name, d, s) == e.file)
+                .unwrap_or(usize::MAX)
+        });
+        self.write_manifest(&done)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job(dir: &Path) -> DatasetJob {
+        DatasetJob {
+            fibers: vec![crate::fiber::load("polyester").unwrap()],
+            dos: vec![0.0, 1.0],
+            seeds: vec![1, 2],
+            res_deg: 30.0,
+            target_noise: 0.2,
+            samples: 200,
+            max_seconds: None,
+            symmetry: true,
+            output: dir.to_path_buf(),
+        }
+    }
+
+    fn quiet_hooks<'a>(
+        start: &'a mut dyn FnMut(&str, u64),
+        entry: &'a mut dyn FnMut(usize, usize, &str, bool),
+    ) -> DatasetHooks<'a> {
+        DatasetHooks {
+            entry,
+            simulation: Hooks {
+                start,
+                paths: &|_| {},
+                cancel: None,
+            },
+        }
+    }
+
+    #[test]
+    fn a_dataset_reaches_its_target_and_resumes_without_retracing() {
+        let dir = tempfile::tempdir().unwrap();
+        let j = job(dir.path());
+        let (mut start, mut entry) = (
+            |_: &str, _: u64| {},
+            |_: usize, _: usize, _: &str, _: bool| {},
+        );
+        let m = j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        assert_eq!(m.tables.len(), 4);
+        for e in &m.tables {
+            assert!(e.reached && e.split_half_nrmse <= 0.2, "{e:?}");
+            let t = file::open_table_checked(&dir.path().join(&e.file)).unwrap();
+            assert_eq!(t.meta().depth_of_shade, Some(e.dos));
+            assert_eq!(t.meta().seed, Some(e.seed));
+        }
+        // Two seeds are independent simulations: their tables differ.
+        assert_ne!(m.tables[0].sha256, m.tables[1].sha256);
+        assert!(verify(dir.path(), &m).unwrap().is_empty());
+        // Again: every entry is skipped, the manifest is the same.
+        let mut skipped = 0;
+        let mut entry = |_: usize, _: usize, _: &str, s: bool| skipped += s as usize;
+        let again = j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        assert_eq!(skipped, 4);
+        assert_eq!(again.tables, m.tables);
+        // A damaged file is found by its hash and made again.
+        let victim = dir.path().join(&m.tables[2].file);
+        let mut bytes = std::fs::read(&victim).unwrap();
+        let n = bytes.len();
+        bytes[n / 2] ^= 1;
+        std::fs::write(&victim, bytes).unwrap();
+        assert_eq!(verify(dir.path(), &m).unwrap().len(), 1);
+        let mut skipped = 0;
+        let mut entry = |_: usize, _: usize, _: &str, s: bool| skipped += s as usize;
+        let fixed = j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        assert_eq!(skipped, 3);
+        let hashes = |m: &DatasetManifest| {
+            m.tables
+                .iter()
+                .map(|e| e.sha256.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            hashes(&fixed),
+            hashes(&m),
+            "the same seed makes the same table"
+        );
+    }
+
+    #[test]
+    fn a_folder_of_other_settings_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut j = job(dir.path());
+        j.dos = vec![0.0];
+        j.seeds = vec![1];
+        let (mut start, mut entry) = (
+            |_: &str, _: u64| {},
+            |_: usize, _: usize, _: &str, _: bool| {},
+        );
+        j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        j.target_noise = 0.1;
+        let e = j
+            .run(quiet_hooks(&mut start, &mut entry))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("other settings"), "{e}");
+        j.seeds = vec![1, 1];
+        let e = j.check().unwrap_err().to_string();
+        assert!(e.contains("asked for twice"), "{e}");
+    }
+}
