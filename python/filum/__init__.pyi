@@ -43,5 +43,6 @@ bench: _Command
 render: _Command
 scenes: _Command
 dos: _Command
+dataset: _Command
 demo: _Command
 report: _Command
