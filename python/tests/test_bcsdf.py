@@ -171,16 +171,26 @@ def test_bad_input_raises_the_documented_exception_with_the_cli_message(files, t
 
 def test_ctrl_c_stops_a_command_and_leaves_no_file(tmp_path):
     import _thread
+    import signal
     import threading
     import time
 
+    # A process started in the background by a non-interactive shell (`cmd &`, as CI scripts
+    # and nohup do) inherits SIGINT ignored; Python then installs no handler, and
+    # interrupt_main() does nothing, so the command would run to its end. Ctrl-C's handler is
+    # put back for the test, as an interactive session has it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+
     out = tmp_path / "long.filum"
-    timer = threading.Timer(1.0, _thread.interrupt_main)
-    timer.start()
-    t0 = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        filum.simulate(fiber="cotton", res=10, samples=10_000_000, output=out)
-    assert time.monotonic() - t0 < 30
+    try:
+        timer = threading.Timer(1.0, _thread.interrupt_main)
+        timer.start()
+        t0 = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            filum.simulate(fiber="cotton", res=10, samples=10_000_000, output=out)
+        assert time.monotonic() - t0 < 30
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [], "no temporary file is left behind"
     # The next command runs normally.
