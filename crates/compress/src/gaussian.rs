@@ -315,7 +315,7 @@ impl Prepared {
         let u = (self.mean[0] + self.sd_u * norm_inv_cdf(p)).clamp(lo, hi);
         let phi =
             self.mean[1] + self.slope * (u - self.mean[0]) + self.cond.sd * norm_inv_cdf(v[1]);
-        [u, phi.rem_euclid(TAU)]
+        [u, filum_core::frame::wrap_phi(phi)]
     }
 }
 

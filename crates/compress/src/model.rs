@@ -25,6 +25,7 @@
 //! `wo` is rotated by `phi_ref - phi_i`.
 
 use crate::gaussian::{Gauss2, Param, Prepared};
+use filum_core::frame::wrap_phi;
 use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -97,6 +98,84 @@ impl ModelMeta {
     }
 }
 
+/// Ascending node positions, and the linear interpolation between them: in O(1) where they
+/// are evenly spaced (as every fit lays them out), by binary search otherwise.
+#[derive(Debug, Clone)]
+struct NodeAxis {
+    values: Vec<f64>,
+    start: f64,
+    /// `1 / spacing`, or 0 where the nodes are not evenly spaced.
+    inv_step: f64,
+    /// Whether the spacing also holds across 2 pi (periodic azimuth nodes).
+    even_turn: bool,
+}
+
+impl NodeAxis {
+    fn new(values: &[f64]) -> NodeAxis {
+        let n = values.len();
+        let step = if n > 1 {
+            (values[n - 1] - values[0]) / (n - 1) as f64
+        } else {
+            0.0
+        };
+        let even = step > 0.0
+            && values
+                .iter()
+                .enumerate()
+                .all(|(i, v)| (v - (values[0] + i as f64 * step)).abs() <= 1e-9);
+        NodeAxis {
+            values: values.to_vec(),
+            start: values[0],
+            inv_step: if even { 1.0 / step } else { 0.0 },
+            even_turn: even && (step * n as f64 - 2.0 * PI).abs() <= 1e-9,
+        }
+    }
+
+    /// The two nodes around `x` and the weight of the second, clamped to the end nodes.
+    #[inline]
+    fn bracket(&self, x: f64) -> ([usize; 2], f64) {
+        let v = &self.values;
+        let last = v.len() - 1;
+        if x <= v[0] {
+            return ([0, 0], 0.0);
+        }
+        if x >= v[last] {
+            return ([last, last], 0.0);
+        }
+        let i = if self.inv_step > 0.0 {
+            (((x - self.start) * self.inv_step) as usize).min(last - 1)
+        } else {
+            v.partition_point(|&n| n <= x) - 1
+        };
+        let f = ((x - v[i]) / (v[i + 1] - v[i])).clamp(0.0, 1.0);
+        ([i, i + 1], f)
+    }
+
+    /// The two nodes around the azimuth `p` in [0, 2 pi) (periodic: past the last node comes
+    /// the first) and the weight of the second.
+    #[inline]
+    fn bracket_periodic(&self, p: f64) -> ([usize; 2], f64) {
+        let v = &self.values;
+        let n = v.len();
+        if self.even_turn {
+            let x = (p - self.start) * self.inv_step;
+            let x = if x < 0.0 { x + n as f64 } else { x };
+            let j = (x as usize).min(n - 1);
+            return ([j, (j + 1) % n], (x - j as f64).clamp(0.0, 1.0));
+        }
+        // The last node at or below p (or the last node, wrapping).
+        let j = v.partition_point(|&x| x <= p);
+        let (j0, j1) = if j == 0 || j == n {
+            (n - 1, 0)
+        } else {
+            (j - 1, j)
+        };
+        let span = wrap_phi(v[j1] - v[j0]);
+        let off = wrap_phi(p - v[j0]);
+        ([j0, j1], if span > 0.0 { off / span } else { 0.0 })
+    }
+}
+
 /// One node's share of an incoming direction: which stored node, whether it is read through
 /// the z-mirror, the rotation to its azimuth, the two specular-cone positions of the theta
 /// warp (query and node), and its blend weight.
@@ -156,26 +235,50 @@ const LANES: usize = 8;
 /// saturating, and their range checks keep the loop from vectorising.
 const ROUND_MAGIC: f32 = 12_582_912.0;
 
-/// `e^x` in f32 for x <= 0 (to 2e-7 relative): `x log2(e) = n + r` with n the nearest integer,
-/// `2^n` assembled in the exponent bits, `e^(r ln 2)` by a degree-6 polynomial. Written out
-/// because `f32::exp` is a library call per lane; branch-free so that the loop vectorises.
+/// Below this `fast_exp` returns 0: e^-60 = 9e-27 of a lobe's peak is far below f32's
+/// resolution of any sum it joins, and the flush keeps every product normal. Without it the
+/// lanes far from their lobe (most of them) produce subnormal floats, and each arithmetic
+/// operation on a subnormal takes a microcode assist of about 100 cycles on x86.
+const EXP_FLUSH: f32 = -60.0;
+
+/// `e^x` in f32 for x <= 0 (to 2e-7 relative, 0 below [`EXP_FLUSH`]): `x log2(e) = n + r`
+/// with n the nearest integer, `2^n` assembled in the exponent bits, `e^(r ln 2)` by a
+/// degree-6 polynomial. Written out because `f32::exp` is a library call per lane;
+/// branch-free (the flush is a select) so that the loop vectorises.
 #[inline(always)]
-fn fast_exp(x: f32) -> f32 {
-    let t = x.max(-87.0) * std::f32::consts::LOG2_E;
+fn fast_exp<const FMA: bool>(x: f32) -> f32 {
+    let keep = x >= EXP_FLUSH;
+    let t = x.max(EXP_FLUSH) * std::f32::consts::LOG2_E;
     let y = t + ROUND_MAGIC;
     let n = y - ROUND_MAGIC;
     let r = (t - n) * std::f32::consts::LN_2;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // Horner from the top: 1/720, 1/120, ..., 1.
+    let mut p = 1.0 / 720.0;
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = madd::<FMA>(p, r, c);
+    }
     // The integer n sits in y's low mantissa bits (offset by the magic's own bits).
     let bits = (y
         .to_bits()
         .wrapping_sub(ROUND_MAGIC.to_bits())
         .wrapping_add(127))
         << 23;
-    p * f32::from_bits(bits)
+    if keep {
+        p * f32::from_bits(bits)
+    } else {
+        0.0
+    }
+}
+
+/// `a b + c`: fused (one instruction, one rounding) in the pass compiled for FMA, two
+/// operations elsewhere, where `mul_add` would be a library call.
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
 }
 
 /// Whether the processor has AVX2 and FMA (detected once).
@@ -191,9 +294,12 @@ fn has_avx2() -> bool {
 struct Block {
     mu_u: [f32; LANES],
     mu_p: [f32; LANES],
-    ivu: [f32; LANES],
-    slope: [f32; LANES],
-    ivp: [f32; LANES],
+    /// `-inv_var_u / 2`.
+    hu: [f32; LANES],
+    /// `-slope`.
+    nslope: [f32; LANES],
+    /// `-inv_var_phi / 2`.
+    hp: [f32; LANES],
     norm: [f32; LANES],
     a: [[f32; LANES]; 3],
     pw: [f32; LANES],
@@ -213,8 +319,8 @@ impl Soa {
         let bpn = k.div_ceil(LANES);
         let mut blocks = vec![
             Block {
-                ivu: [1.0; LANES],
-                ivp: [1.0; LANES],
+                hu: [-0.5; LANES],
+                hp: [-0.5; LANES],
                 ..Default::default()
             };
             nodes * bpn
@@ -227,9 +333,9 @@ impl Soa {
                 let (mean, ivu, slope, ivp, norm) = prepared[src].fast_params();
                 b.mu_u[l] = mean[0] as f32;
                 b.mu_p[l] = mean[1] as f32;
-                b.ivu[l] = ivu as f32;
-                b.slope[l] = slope as f32;
-                b.ivp[l] = ivp as f32;
+                b.hu[l] = (-0.5 * ivu) as f32;
+                b.nslope[l] = -slope as f32;
+                b.hp[l] = (-0.5 * ivp) as f32;
                 b.norm[l] = norm as f32;
                 for c in 0..3 {
                     b.a[c][l] = comps[src].a[c];
@@ -257,40 +363,41 @@ impl Soa {
                 return unsafe { self.eval_avx2(items) };
             }
         }
-        self.eval_generic(items)
+        self.eval_generic::<{ cfg!(target_feature = "fma") }>(items)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn eval_avx2(&self, items: &[Item]) -> ([f32; 3], f32) {
-        self.eval_generic(items)
+        self.eval_generic::<true>(items)
     }
 
     #[inline(always)]
-    fn eval_generic(&self, items: &[Item]) -> ([f32; 3], f32) {
+    fn eval_generic<const FMA: bool>(&self, items: &[Item]) -> ([f32; 3], f32) {
         const TAU: f32 = std::f32::consts::TAU;
         let mut acc = [[0.0f32; LANES]; 4];
         for it in items {
-            let (u, p) = (it.x[0] as f32, it.x[1] as f32);
+            let [u, p] = it.x;
             let blocks =
                 &self.blocks[it.node * self.blocks_per_node..(it.node + 1) * self.blocks_per_node];
             for b in blocks {
                 for l in 0..LANES {
                     let du = u - b.mu_u[l];
-                    let eu = -0.5 * du * du * b.ivu[l];
-                    let d = p - b.mu_p[l] - b.slope[l] * du;
+                    let eu = b.hu[l] * du * du;
+                    let d = madd::<FMA>(b.nslope[l], du, p - b.mu_p[l]);
                     // Wrap to about [-pi, pi]: subtract the nearest multiple of 2 pi.
-                    let k = (d * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
-                    let d = d - TAU * k;
+                    let k = madd::<FMA>(d, 1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC;
+                    let d = madd::<FMA>(-TAU, k, d);
                     // The second-nearest image, on the other side.
                     let d2 = d - TAU.copysign(d);
-                    let h = -0.5 * b.ivp[l];
-                    let dens = b.norm[l] * (fast_exp(eu + h * d * d) + fast_exp(eu + h * d2 * d2));
+                    let e1 = madd::<FMA>(b.hp[l] * d, d, eu);
+                    let e2 = madd::<FMA>(b.hp[l] * d2, d2, eu);
+                    let dens = b.norm[l] * (fast_exp::<FMA>(e1) + fast_exp::<FMA>(e2));
                     let df = dens * it.sf;
-                    acc[0][l] += b.a[0][l] * df;
-                    acc[1][l] += b.a[1][l] * df;
-                    acc[2][l] += b.a[2][l] * df;
-                    acc[3][l] += b.pw[l] * dens * it.sp;
+                    acc[0][l] = madd::<FMA>(b.a[0][l], df, acc[0][l]);
+                    acc[1][l] = madd::<FMA>(b.a[1][l], df, acc[1][l]);
+                    acc[2][l] = madd::<FMA>(b.a[2][l], df, acc[2][l]);
+                    acc[3][l] = madd::<FMA>(b.pw[l], dens * it.sp, acc[3][l]);
                 }
             }
         }
@@ -303,7 +410,7 @@ impl Soa {
 #[derive(Clone, Copy)]
 struct Item {
     node: usize,
-    x: [f64; 2],
+    x: [f32; 2],
     sf: f32,
     sp: f32,
 }
@@ -320,6 +427,9 @@ pub struct GmmModel {
     node_mean: Vec<f64>,
     soa: Option<Soa>,
     width: filum_core::WidthProfile,
+    /// Node rows and columns, for the taps of an incoming direction.
+    theta_axis: NodeAxis,
+    phi_axis: NodeAxis,
 }
 
 impl std::fmt::Debug for GmmModel {
@@ -409,6 +519,8 @@ impl GmmModel {
             filum_core::WidthProfile::from_cells(cells).map_err(|e| format!("source.{e}"))?;
         Ok(GmmModel {
             width,
+            theta_axis: NodeAxis::new(&meta.node_theta),
+            phi_axis: NodeAxis::new(&meta.node_phi),
             meta,
             comps,
             prepared,
@@ -446,57 +558,35 @@ impl GmmModel {
     }
 
     fn taps(&self, wi: Dir, out: &mut [Tap; 4]) -> usize {
-        let nt = &self.meta.node_theta;
-        let (rows, rw): ([usize; 2], [f64; 2]) = {
-            let t = wi.theta;
-            if t <= nt[0] {
-                ([0, 0], [1.0, 0.0])
-            } else if t >= nt[nt.len() - 1] {
-                ([nt.len() - 1, 0], [1.0, 0.0])
-            } else {
-                let i = nt.partition_point(|&x| x <= t) - 1;
-                let f = (t - nt[i]) / (nt[i + 1] - nt[i]);
-                ([i, i + 1], [1.0 - f, f])
-            }
-        };
-        let np = &self.meta.node_phi;
-        let (cols, cw): ([usize; 2], [f64; 2]) = if self.meta.circular {
-            ([0, 0], [1.0, 0.0])
+        let (rows, fr) = self.theta_axis.bracket(wi.theta);
+        let (cols, fc) = if self.meta.circular {
+            ([0, 0], 0.0)
         } else {
-            let n = np.len();
-            let p = wi.phi;
-            // Periodic neighbours: the last node below p (or the last node, wrapping).
-            let j = np.partition_point(|&x| x <= p);
-            let (j0, j1) = if j == 0 || j == n {
-                (n - 1, 0)
-            } else {
-                (j - 1, j)
-            };
-            let span = (np[j1] - np[j0]).rem_euclid(2.0 * PI);
-            let off = (p - np[j0]).rem_euclid(2.0 * PI);
-            let f = if span > 0.0 { off / span } else { 0.0 };
-            ([j0, j1], [1.0 - f, f])
+            self.phi_axis.bracket_periodic(wi.phi)
         };
-        let ncol = np.len();
+        let (nt, np) = (&self.meta.node_theta, &self.meta.node_phi);
         let mut count = 0;
-        for a in 0..2 {
-            if rw[a] == 0.0 {
-                continue;
-            }
+        let mut push = |a: usize, c: usize, b: f64| {
             let (row, flip) = self.logical_row(rows[a]);
-            for c in 0..2 {
-                if cw[c] == 0.0 {
-                    continue;
+            out[count] = Tap {
+                node: row * np.len() + cols[c],
+                flip,
+                rot: np[cols[c]] - wi.phi,
+                cone_q: PI - wi.theta,
+                cone_n: PI - nt[rows[a]],
+                b,
+            };
+            count += 1;
+        };
+        // Bilinear weights; a weight of 0 (an end node, or exactly on a node) is no tap.
+        for (a, wa) in [(0, 1.0 - fr), (1, fr)] {
+            if wa > 0.0 {
+                if 1.0 - fc > 0.0 {
+                    push(a, 0, wa * (1.0 - fc));
                 }
-                out[count] = Tap {
-                    node: row * ncol + cols[c],
-                    flip,
-                    rot: np[cols[c]] - wi.phi,
-                    cone_q: PI - wi.theta,
-                    cone_n: PI - nt[rows[a]],
-                    b: rw[a] * cw[c],
-                };
-                count += 1;
+                if fc > 0.0 {
+                    push(a, 1, wa * fc);
+                }
             }
         }
         count
@@ -528,10 +618,11 @@ impl GmmModel {
     /// `(f per channel, pdf)` at `wo` for the taps of `wi`.
     fn eval_pdf_taps(&self, taps: &[Tap], wo: Dir) -> (Rgb, f64) {
         let k = self.meta.components;
-        let inv_sin_o = 1.0 / wo.theta.sin().max(1e-12);
         let beta_sum: f64 = taps.iter().map(|t| t.b * self.node_mean[t.node]).sum();
         let inv_beta = if beta_sum > 0.0 { 1.0 / beta_sum } else { 0.0 };
         if let Some(soa) = &self.soa {
+            // The pass is in f32: so is the sine (the f64 one is a slower library call).
+            let inv_sin_o = 1.0 / (wo.theta as f32).sin().max(1e-12) as f64;
             // All taps in one vectorised pass: per tap, its node, the point, and the scales of
             // its f and pdf contributions.
             let mut items = [Item {
@@ -544,7 +635,7 @@ impl GmmModel {
                 let (x, factor) = self.coords(t, wo, inv_sin_o);
                 *it = Item {
                     node: t.node,
-                    x,
+                    x: [x[0] as f32, x[1] as f32],
                     sf: (t.b * factor) as f32,
                     sp: (t.b * self.node_mean[t.node] * factor * inv_beta) as f32,
                 };
@@ -552,6 +643,7 @@ impl GmmModel {
             let (f, p) = soa.eval(&items[..taps.len()]);
             return (Rgb(f), p as f64);
         }
+        let inv_sin_o = 1.0 / wo.theta.sin().max(1e-12);
         let mut f = [0.0f64; 3];
         let mut pdf = 0.0;
         for t in taps {
@@ -671,11 +763,47 @@ impl Bcsdf for GmmModel {
 
 #[cfg(test)]
 mod tests {
-    use super::fast_exp;
+    #[test]
+    fn even_node_lookup_agrees_with_the_search() {
+        use super::NodeAxis;
+        use std::f64::consts::PI;
+        // Cell centres of 2-degree rows, and of 60 azimuth columns over the whole turn.
+        let rows: Vec<f64> = (0..90).map(|i| (i as f64 + 0.5) * PI / 90.0).collect();
+        let cols: Vec<f64> = (0..60).map(|i| (i as f64 + 0.5) * PI / 30.0).collect();
+        for (nodes, periodic) in [(rows, false), (cols, true)] {
+            let even = NodeAxis::new(&nodes);
+            assert!(even.inv_step > 0.0 && even.even_turn == periodic);
+            let mut search = even.clone();
+            search.inv_step = 0.0;
+            search.even_turn = false;
+            for i in 0..=20_000 {
+                let x = i as f64 * 2.0 * PI / 20_000.0 * if periodic { 1.0 } else { 0.5 };
+                let x = x.min(2.0 * PI - 1e-12);
+                let (a, b) = if periodic {
+                    (even.bracket_periodic(x), search.bracket_periodic(x))
+                } else {
+                    (even.bracket(x), search.bracket(x))
+                };
+                // Same interpolation (on a node either neighbour may take it, weight 0 or 1).
+                let value = |((n, f), v): (([usize; 2], f64), &[f64])| {
+                    let d = (v[n[1]] - v[n[0]]).rem_euclid(2.0 * PI);
+                    v[n[0]] + f * if n[0] == n[1] { 0.0 } else { d }
+                };
+                let (va, vb) = (value((a, &nodes)), value((b, &nodes)));
+                let gap = (va - vb).rem_euclid(2.0 * PI);
+                assert!(gap.min(2.0 * PI - gap) < 1e-9, "x = {x}: {a:?} vs {b:?}");
+            }
+        }
+    }
 
     #[test]
     fn fast_exp_is_accurate() {
-        let mut x = -87.0f32;
+        check_fast_exp(super::fast_exp::<true>);
+        check_fast_exp(super::fast_exp::<false>);
+    }
+
+    fn check_fast_exp(fast_exp: fn(f32) -> f32) {
+        let mut x = super::EXP_FLUSH;
         while x <= 0.0 {
             let (got, want) = (fast_exp(x) as f64, (x as f64).exp());
             // The f32 product x log2(e) carries a relative error of |x| eps.
@@ -685,6 +813,9 @@ mod tests {
             );
             x += 0.013;
         }
-        assert!(fast_exp(-1e9) >= 0.0 && fast_exp(-1e9) < 1e-37);
+        assert_eq!(fast_exp(super::EXP_FLUSH - 1e-3), 0.0);
+        assert_eq!(fast_exp(-1e9), 0.0);
+        // Never subnormal: the smallest value it returns is e^EXP_FLUSH.
+        assert!(fast_exp(super::EXP_FLUSH) >= f32::MIN_POSITIVE * 1e10);
     }
 }

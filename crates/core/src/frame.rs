@@ -18,8 +18,20 @@ pub struct Dir {
 }
 
 /// Wraps an angle into [0, 2 pi).
+#[inline]
 pub fn wrap_phi(p: f64) -> f64 {
-    let w = p.rem_euclid(TAU);
+    // Nearly every caller is within a turn of the range: one compare and one add, exactly
+    // what `rem_euclid` gives there (Sterbenz: `p - TAU` is exact for p in [TAU, 2 TAU]).
+    // `rem_euclid` itself goes through a bit-serial `fmod` of a few hundred cycles.
+    let w = if (0.0..TAU).contains(&p) {
+        return p;
+    } else if (-TAU..0.0).contains(&p) {
+        p + TAU
+    } else if (TAU..2.0 * TAU).contains(&p) {
+        p - TAU
+    } else {
+        p.rem_euclid(TAU)
+    };
     // rem_euclid can return exactly TAU for tiny negative inputs.
     if w >= TAU {
         0.0
@@ -265,6 +277,33 @@ impl Grid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_phi_equals_rem_euclid() {
+        let mut ps = vec![
+            0.0,
+            -0.0,
+            TAU,
+            -TAU,
+            2.0 * TAU,
+            -1e-300,
+            -1e-17,
+            1e-300,
+            1e300,
+            -1e300,
+            3.0,
+        ];
+        ps.extend((-4000..4000).map(|i| i as f64 * 0.00731 + 1e-9 * i as f64));
+        ps.extend([TAU.next_up(), TAU.next_down(), (2.0 * TAU).next_down()]);
+        for p in ps {
+            let want = p.rem_euclid(TAU);
+            let want = if want >= TAU { 0.0 } else { want };
+            let got = wrap_phi(p);
+            // Equal as numbers (rem_euclid gives -0 for -TAU, the fast path +0).
+            assert!(got == want, "wrap_phi({p:e}) = {got:e}, want {want:e}");
+            assert!((0.0..TAU).contains(&got));
+        }
+    }
 
     #[test]
     fn direction_round_trip() {

@@ -166,7 +166,13 @@ impl TabulatedBcsdf {
 
     fn phi_taps(&self, p: f64) -> (usize, usize, f64) {
         let n = self.grid.n_phi;
-        let x = (p / self.grid.dphi() - 0.5).rem_euclid(n as f64);
+        let x = p / self.grid.dphi() - 0.5;
+        // For p in [0, 2 pi) only the first half cell wraps: an add, not `rem_euclid`'s fmod.
+        let x = if (-(n as f64)..0.0).contains(&x) {
+            x + n as f64
+        } else {
+            x.rem_euclid(n as f64)
+        };
         let j = (x as usize).min(n - 1);
         (j, (j + 1) % n, x - j as f64)
     }
