@@ -299,6 +299,8 @@ fn render_compare_reports_consistent_ratios_and_writes_the_figure() {
             "reached",
             "bcsdf_bytes",
             "ns_per_path",
+            "ns_per_bounce",
+            "bounces_per_path",
         ] {
             assert!(!x[key].is_null(), "strategy missing {key}: {x}");
         }

@@ -37,6 +37,8 @@ pub struct StrategyFigures {
     pub mrays_per_s: f64,
     /// Nanoseconds per camera path (all threads together).
     pub ns_per_path: f64,
+    /// Nanoseconds per scattering event, the path's rays included (all threads together).
+    pub ns_per_bounce: f64,
 }
 
 /// Closest-hit throughput for every pixel's central camera ray, then for one ray leaving
@@ -126,6 +128,7 @@ pub fn strategies(
             rays: r.rays,
             mrays_per_s: r.mrays_per_s,
             ns_per_path: r.seconds * 1e9 / paths.max(1.0),
+            ns_per_bounce: r.ns_per_bounce,
         });
     }
     Ok(out)

@@ -74,6 +74,11 @@ pub struct StrategyResult {
     pub bcsdf_bytes: usize,
     /// Wall-clock nanoseconds per scattering path (all threads together).
     pub ns_per_path: f64,
+    /// Wall-clock nanoseconds per scattering event (a path's rays included), all threads
+    /// together.
+    pub ns_per_bounce: f64,
+    /// Mean scattering events per path.
+    pub bounces_per_path: f64,
 }
 
 /// A reference image's figures.
@@ -224,6 +229,8 @@ pub fn compare(
             reached: last <= opts.target_rel_mse,
             bcsdf_bytes: bytes,
             ns_per_path: rep.seconds * 1e9 / paths.max(1.0),
+            ns_per_bounce: rep.ns_per_bounce,
+            bounces_per_path: rep.bounces as f64 / paths.max(1.0),
         });
         films.push(film);
         reference_of.push(r);

@@ -78,6 +78,8 @@ const OWN_FIBER_SKIP: u32 = 2;
 pub struct Counters {
     /// Rays traced (camera, bounce, shadow and pass-through).
     pub rays: u64,
+    /// Scattering events shaded (each one light sample and one BCSDF sample).
+    pub bounces: u64,
 }
 
 /// The key of the segment a ray leaves from ([`crate::geometry::Segment::key`]).
@@ -245,6 +247,7 @@ pub fn radiance(
         if bounces > set.max_depth {
             return l;
         }
+        c.bounces += 1;
         let p = s.axis_point(h.v);
         let here: Origin = s.key;
         // A dyed material shades with its family's BCSDF at this point's DoS.

@@ -39,6 +39,12 @@ pub struct RenderReport {
     pub spp: u32,
     /// Rays traced: camera, bounce, shadow, pass-through.
     pub rays: u64,
+    /// Scattering events shaded (each a light sample and a BCSDF sample or uniform
+    /// direction, with their evaluations).
+    pub bounces: u64,
+    /// Wall-clock nanoseconds per scattering event, all threads together: a path's time
+    /// (its rays included) over its bounces.
+    pub ns_per_bounce: f64,
     /// Millions of rays per second, all threads.
     pub mrays_per_s: f64,
     /// Wall-clock nanoseconds per ray (all threads together): the inverse of the throughput.
@@ -99,6 +105,7 @@ pub fn render_until(
     let (w, h) = (cam.width, cam.height);
     let mut film = Film::new(w, h);
     let rays = AtomicU64::new(0);
+    let bounces = AtomicU64::new(0);
     let target = opts.spp.unwrap_or(u32::MAX);
     let t0 = Instant::now();
     let mut sum = vec![DVec3::ZERO; w * h];
@@ -153,6 +160,7 @@ pub fn render_until(
                     row2[x] = s2;
                 }
                 rays.fetch_add(c.rays, Ordering::Relaxed);
+                bounces.fetch_add(c.bounces, Ordering::Relaxed);
             });
         if aborted.load(Ordering::Relaxed) {
             interrupted = true;
@@ -169,6 +177,7 @@ pub fn render_until(
     }
     let seconds = (t0.elapsed() - outside).as_secs_f64();
     let rays = rays.load(Ordering::Relaxed);
+    let bounces = bounces.load(Ordering::Relaxed);
     let mean = film.mean();
     let mut m = [0.0f64; 3];
     for p in &mean {
@@ -180,6 +189,8 @@ pub fn render_until(
         seconds,
         spp: film.spp,
         rays,
+        bounces,
+        ns_per_bounce: seconds * 1e9 / (bounces.max(1) as f64),
         mrays_per_s: rays as f64 / seconds.max(1e-9) / 1e6,
         ns_per_ray: seconds * 1e9 / (rays.max(1) as f64),
         threads: rayon::current_num_threads(),

@@ -207,8 +207,8 @@ pub fn run(a: Args) -> Result<()> {
                 for r in &b.renders {
                     for s in &r.strategies {
                         println!(
-                            "  {:>10} {:>10}: {:.2} s, {:.2} Mrays/s with shading, {:.0} ns per path",
-                            r.kind, s.name, s.seconds, s.mrays_per_s, s.ns_per_path
+                            "  {:>10} {:>10}: {:.2} s, {:.2} Mrays/s with shading, {:.0} ns per path, {:.0} per bounce",
+                            r.kind, s.name, s.seconds, s.mrays_per_s, s.ns_per_path, s.ns_per_bounce
                         );
                     }
                 }

@@ -92,13 +92,15 @@ pub fn run(a: Args) -> Result<()> {
     let cmp = &r.comparison;
     for s in &cmp.strategies {
         println!(
-            "{:>8}: {}{:.1} s, {} spp, relMSE {:.4}, {}",
+            "{:>8}: {}{:.1} s, {} spp, relMSE {:.4}, {}, {:.0} ns per bounce ({:.1} per path)",
             s.name,
             if s.reached { "" } else { ">= " },
             s.seconds,
             s.spp,
             s.rel_mse,
-            figures::size_label(s.bcsdf_bytes)
+            figures::size_label(s.bcsdf_bytes),
+            s.ns_per_bounce,
+            s.bounces_per_path
         );
     }
     let show = |name: &str, s: &Option<filum_render::compare::Speedup>| match s {
