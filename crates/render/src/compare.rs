@@ -146,6 +146,20 @@ pub fn own_rel_mse(f: &Film) -> f64 {
     s / (3 * m.len().max(1)) as f64
 }
 
+/// The most samples per pixel the next pass of a strategy may take, from its relMSE `e`
+/// after `spp` samples: an unbiased image's error falls as `1 / spp`, so about
+/// `spp (e / target - 1)` more reach the target; the pass takes half of that (at least one),
+/// so that the time to the target is measured within about a pass of one sample rather than
+/// the schedule's 16.
+fn next_pass(spp: u32, e: f64, target: f64) -> u32 {
+    let more = spp as f64 * (e / target - 1.0);
+    if more.is_finite() {
+        (more / 2.0).clamp(1.0, u32::MAX as f64) as u32
+    } else {
+        u32::MAX
+    }
+}
+
 fn settings(strategy: Strategy, mis: bool) -> Settings {
     Settings {
         strategy,
@@ -174,7 +188,7 @@ pub fn compare(
             seconds: Some(opts.reference_seconds),
             seed,
         };
-        let (film, r) = render_until(scene, &o, stop, &mut |_| true)?;
+        let (film, r) = render_until(scene, &o, stop, &mut |_| Some(u32::MAX))?;
         let own = own_rel_mse(&film);
         Ok((
             film,
@@ -218,7 +232,7 @@ pub fn compare(
         let mut last = f64::INFINITY;
         let (film, rep) = render_until(scene, &o, stop, &mut |f| {
             last = rel_mse(&f.mean(), &refs[r]);
-            last > opts.target_rel_mse
+            (last > opts.target_rel_mse).then(|| next_pass(f.spp, last, opts.target_rel_mse))
         })?;
         let paths = (scene.camera.width * scene.camera.height) as f64 * rep.spp as f64;
         results.push(StrategyResult {
@@ -260,4 +274,26 @@ pub fn compare(
             model_reference: ref_m,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_pass;
+
+    #[test]
+    fn passes_shrink_as_the_error_nears_its_target() {
+        // Twice the target after 32 spp: 32 more expected, a pass of half of them.
+        assert_eq!(next_pass(32, 0.04, 0.02), 16);
+        // Just above it: one sample at a time.
+        assert_eq!(next_pass(60, 0.0201, 0.02), 1);
+        // An error that says nothing (infinite) leaves the schedule alone.
+        assert_eq!(next_pass(4, f64::INFINITY, 0.02), u32::MAX);
+        // Simulated 1/spp decay from 16 spp at twice the target: stops within 2 spp of the
+        // 32 spp where the error crosses it.
+        let (mut spp, e) = (16u32, |n: u32| 0.04 * 16.0 / n as f64);
+        while e(spp) > 0.02 {
+            spp += next_pass(spp, e(spp), 0.02).min(16);
+        }
+        assert!((32..=34).contains(&spp), "{spp}");
+    }
 }

@@ -73,18 +73,19 @@ pub fn render(
 ) -> Result<(Film, RenderReport)> {
     render_until(scene, opts, stop, &mut |film| {
         progress(film.spp, opts.spp.unwrap_or(0));
-        true
+        Some(u32::MAX)
     })
 }
 
-/// Like [`render`], with `after_pass(film)` called after every completed pass: returning
-/// false ends the render there (a target error reached, say). The time it takes is not
-/// counted in the report's `seconds`.
+/// Like [`render`], with `after_pass(film)` called after every completed pass: `None` ends
+/// the render there (a target error reached, say), `Some(n)` goes on with at most `n` samples
+/// per pixel in the next pass (so that a caller near its target can stop within a sample of
+/// it). The time it takes is not counted in the report's `seconds`.
 pub fn render_until(
     scene: &Scene,
     opts: &RenderOptions,
     stop: &AtomicBool,
-    after_pass: &mut dyn FnMut(&Film) -> bool,
+    after_pass: &mut dyn FnMut(&Film) -> Option<u32>,
 ) -> Result<(Film, RenderReport)> {
     if opts.spp.is_none() && opts.seconds.is_none() {
         return Err(Error::input(
@@ -116,6 +117,7 @@ pub fn render_until(
     // Passes of one sample per pixel at first, doubling up to 16 so that progress and the
     // time budget stay responsive while per-pass overhead stays small.
     let mut per_pass = 1u32;
+    let mut cap = u32::MAX;
     while film.spp < target {
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
@@ -126,7 +128,7 @@ pub fn render_until(
                 break;
             }
         }
-        let n = per_pass.min(target - film.spp);
+        let n = per_pass.min(target - film.spp).min(cap.max(1));
         let first = film.spp;
         let aborted = AtomicBool::new(false);
         sum.par_chunks_mut(w)
@@ -169,10 +171,11 @@ pub fn render_until(
         film.add_pass(&sum, &sum2, n);
         per_pass = (per_pass * 2).min(16);
         let t_cb = Instant::now();
-        let go_on = after_pass(&film);
+        let next = after_pass(&film);
         outside += t_cb.elapsed();
-        if !go_on {
-            break;
+        match next {
+            Some(c) => cap = c,
+            None => break,
         }
     }
     let seconds = (t0.elapsed() - outside).as_secs_f64();
