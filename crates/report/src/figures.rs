@@ -264,12 +264,16 @@ pub fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// A byte count as the figures print it (`84.0 KB`, `4.8 MB`).
+/// A byte count as the figures print it, in decimal units (`89.0 KB`, `4.8 MB`, `3.15 GB`).
 pub fn size_label(b: usize) -> String {
-    if b >= 1 << 20 {
-        format!("{:.1} MB", b as f64 / (1u64 << 20) as f64)
+    // Decimal units, as the reports' byte counts and the docs quote them.
+    let b = b as f64;
+    if b >= 1e9 {
+        format!("{:.2} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
     } else {
-        format!("{:.1} KB", b as f64 / 1024.0)
+        format!("{:.1} KB", b / 1e3)
     }
 }
 
@@ -336,4 +340,14 @@ pub fn figure1(
         fmt(&cmp.speedup_gmm_vs_table)
     );
     plot::image_comparison(path, &title, &panels)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sizes_are_labelled_in_decimal_units() {
+        assert_eq!(super::size_label(89_037), "89.0 KB");
+        assert_eq!(super::size_label(4_800_000), "4.8 MB");
+        assert_eq!(super::size_label(3_149_284_597), "3.15 GB");
+    }
 }
