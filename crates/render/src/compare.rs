@@ -1,6 +1,8 @@
 //! Equal-quality comparison of sampling strategies (the paper's Figure 1): a converged
 //! reference, then each strategy rendered until its relMSE against the reference reaches a
-//! target (or a time cap), and the ratios of the times at equal quality.
+//! target (or a time cap), and the ratios of the times at equal quality. The strategies
+//! take turns, a pass each, so that a change in the machine's load weighs on all of them
+//! alike; each one's time is the sum of its own passes.
 //!
 //! Each representation is compared with its *own* reference: the table's strategies
 //! (uniform, the table's importance sampling) with a long render of the table, the mixture's
@@ -12,7 +14,7 @@
 
 use crate::film::{rel_mse, rel_weight, Film};
 use crate::integrator::{Settings, Strategy};
-use crate::render::{render_until, RenderOptions};
+use crate::render::{render_until, Progressive, RenderOptions};
 use crate::scene::Scene;
 use filum_core::{Error, Result};
 use glam::DVec3;
@@ -114,7 +116,7 @@ pub struct Comparison {
     pub references: Vec<ReferenceResult>,
     /// relMSE of the mixture's reference against the table's: the model's own error.
     pub model_rel_mse: f64,
-    /// The strategies in the order rendered.
+    /// The strategies: uniform, table, gmm (rendered in turns, a pass each).
     pub strategies: Vec<StrategyResult>,
     /// Uniform sampling's time over the mixture's (null if the mixture missed the target).
     pub speedup_gmm_vs_uniform: Option<Speedup>,
@@ -168,6 +170,17 @@ fn settings(strategy: Strategy, mis: bool) -> Settings {
     }
 }
 
+/// A strategy being rendered: its name, which reference it is measured against, its
+/// BCSDF's bytes, its render, its last relMSE, and whether it has stopped.
+struct Run<'a> {
+    name: &'static str,
+    r: usize,
+    bytes: usize,
+    render: Progressive<'a>,
+    last: f64,
+    ended: bool,
+}
+
 /// Runs the comparison: `table` and `model` are the same scene built with the table and with
 /// its mixture; `progress(what)` is told each stage as it starts.
 pub fn compare(
@@ -218,36 +231,63 @@ pub fn compare(
         ("gmm", model, Strategy::Bcsdf, 1, model_bytes),
     ];
     let refs: [Vec<DVec3>; 2] = [ref_t.mean(), ref_m.mean()];
-    let mut results = Vec::new();
-    let mut films = Vec::new();
-    let mut reference_of = Vec::new();
+    // The strategies take turns, a pass each, so that the machine's load (shared machines
+    // drift by 2x over minutes) weighs on all of them alike; each one's time is the sum of
+    // its own passes.
+    let mut live = Vec::new();
     for (name, scene, strategy, r, bytes) in runs {
-        progress(name);
         let o = RenderOptions {
             settings: settings(strategy, opts.mis),
             spp: None,
             seconds: Some(opts.max_seconds),
             seed: opts.seed,
         };
-        let mut last = f64::INFINITY;
-        let (film, rep) = render_until(scene, &o, stop, &mut |f| {
-            last = rel_mse(&f.mean(), &refs[r]);
-            (last > opts.target_rel_mse).then(|| next_pass(f.spp, last, opts.target_rel_mse))
-        })?;
-        let paths = (scene.camera.width * scene.camera.height) as f64 * rep.spp as f64;
+        live.push(Run {
+            name,
+            r,
+            bytes,
+            render: Progressive::new(scene, o)?,
+            last: f64::INFINITY,
+            ended: false,
+        });
+    }
+    progress("uniform, table and gmm, a pass each in turn");
+    while live.iter().any(|l| !l.ended) {
+        for l in live.iter_mut().filter(|l| !l.ended) {
+            if !l.render.pass(stop) {
+                l.ended = true;
+                continue;
+            }
+            l.last = rel_mse(&l.render.film().mean(), &refs[l.r]);
+            if l.last > opts.target_rel_mse {
+                let f = l.render.film();
+                l.render
+                    .cap_next_pass(next_pass(f.spp, l.last, opts.target_rel_mse));
+            } else {
+                l.ended = true;
+            }
+        }
+    }
+    let mut results = Vec::new();
+    let mut films = Vec::new();
+    let mut reference_of = Vec::new();
+    for l in live {
+        let paths = (l.render.film().width * l.render.film().height) as f64;
+        let (film, rep) = l.render.finish();
+        let paths = paths * rep.spp as f64;
         results.push(StrategyResult {
-            name: name.into(),
+            name: l.name.into(),
             seconds: rep.seconds,
             spp: rep.spp,
-            rel_mse: last,
-            reached: last <= opts.target_rel_mse,
-            bcsdf_bytes: bytes,
+            rel_mse: l.last,
+            reached: l.last <= opts.target_rel_mse,
+            bcsdf_bytes: l.bytes,
             ns_per_path: rep.seconds * 1e9 / paths.max(1.0),
             ns_per_bounce: rep.ns_per_bounce,
             bounces_per_path: rep.bounces as f64 / paths.max(1.0),
         });
         films.push(film);
-        reference_of.push(r);
+        reference_of.push(l.r);
     }
     let gmm = &results[2];
     let ratio = |k: usize| {

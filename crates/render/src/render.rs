@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What to render.
 #[derive(Debug, Clone, Copy)]
@@ -87,52 +87,115 @@ pub fn render_until(
     stop: &AtomicBool,
     after_pass: &mut dyn FnMut(&Film) -> Option<u32>,
 ) -> Result<(Film, RenderReport)> {
-    if opts.spp.is_none() && opts.seconds.is_none() {
-        return Err(Error::input(
-            "give a number of samples per pixel or a time budget",
-        ));
-    }
-    if opts.settings.strategy == Strategy::Bcsdf {
-        for m in &scene.materials {
-            if !m.bcsdf.bcsdf().flags().sampling {
-                return Err(Error::input(format!(
-                    "{}: this representation cannot be sampled; render it with uniform sampling",
-                    m.origin
-                )));
-            }
+    let mut r = Progressive::new(scene, *opts)?;
+    while r.pass(stop) {
+        match after_pass(r.film()) {
+            Some(c) => r.cap_next_pass(c),
+            None => break,
         }
     }
-    let cam = scene.camera;
-    let (w, h) = (cam.width, cam.height);
-    let mut film = Film::new(w, h);
-    let rays = AtomicU64::new(0);
-    let bounces = AtomicU64::new(0);
-    let target = opts.spp.unwrap_or(u32::MAX);
-    let t0 = Instant::now();
-    let mut sum = vec![DVec3::ZERO; w * h];
-    let mut sum2 = vec![DVec3::ZERO; w * h];
-    let mut interrupted = false;
-    // Time spent in `after_pass`, taken out of the render's time.
-    let mut outside = std::time::Duration::ZERO;
-    // Passes of one sample per pixel at first, doubling up to 16 so that progress and the
-    // time budget stay responsive while per-pass overhead stays small.
-    let mut per_pass = 1u32;
-    let mut cap = u32::MAX;
-    while film.spp < target {
+    Ok(r.finish())
+}
+
+/// A render advanced one pass at a time by its caller, so that several renders can take
+/// turns on the machine (`render compare` interleaves its strategies this way: a change of
+/// the machine's load during the comparison then falls on all of them alike). Its time is
+/// the sum of its own passes.
+pub struct Progressive<'a> {
+    scene: &'a Scene,
+    opts: RenderOptions,
+    film: Film,
+    sum: Vec<DVec3>,
+    sum2: Vec<DVec3>,
+    rays: u64,
+    bounces: u64,
+    elapsed: Duration,
+    per_pass: u32,
+    cap: u32,
+    interrupted: bool,
+}
+
+impl<'a> Progressive<'a> {
+    /// A render of `scene` with no sample yet; refuses options without an end, and importance
+    /// sampling of a representation that cannot be sampled.
+    pub fn new(scene: &'a Scene, opts: RenderOptions) -> Result<Self> {
+        if opts.spp.is_none() && opts.seconds.is_none() {
+            return Err(Error::input(
+                "give a number of samples per pixel or a time budget",
+            ));
+        }
+        if opts.settings.strategy == Strategy::Bcsdf {
+            for m in &scene.materials {
+                if !m.bcsdf.bcsdf().flags().sampling {
+                    return Err(Error::input(format!(
+                        "{}: this representation cannot be sampled; render it with uniform sampling",
+                        m.origin
+                    )));
+                }
+            }
+        }
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        Ok(Progressive {
+            scene,
+            opts,
+            film: Film::new(w, h),
+            sum: vec![DVec3::ZERO; w * h],
+            sum2: vec![DVec3::ZERO; w * h],
+            rays: 0,
+            bounces: 0,
+            elapsed: Duration::ZERO,
+            // Passes of one sample per pixel at first, doubling up to 16 so that progress and
+            // the time budget stay responsive while per-pass overhead stays small.
+            per_pass: 1,
+            cap: u32::MAX,
+            interrupted: false,
+        })
+    }
+
+    /// The image of the completed passes.
+    pub fn film(&self) -> &Film {
+        &self.film
+    }
+
+    /// Seconds spent in this render's passes.
+    pub fn seconds(&self) -> f64 {
+        self.elapsed.as_secs_f64()
+    }
+
+    /// The next pass takes at most `n` samples per pixel (at least one).
+    pub fn cap_next_pass(&mut self, n: u32) {
+        self.cap = n.max(1);
+    }
+
+    /// Whether the spp target or the time budget is reached, or a stop ended the render.
+    pub fn done(&self) -> bool {
+        self.interrupted
+            || self.film.spp >= self.opts.spp.unwrap_or(u32::MAX)
+            || self.opts.seconds.is_some_and(|s| self.seconds() >= s)
+    }
+
+    /// Renders one more pass unless the render is [`done`](Self::done); false when no pass was
+    /// added (done, or `stop` set, which drops the pass whole).
+    pub fn pass(&mut self, stop: &AtomicBool) -> bool {
         if stop.load(Ordering::Relaxed) {
-            interrupted = true;
-            break;
+            self.interrupted = true;
         }
-        if let Some(s) = opts.seconds {
-            if (t0.elapsed() - outside).as_secs_f64() >= s {
-                break;
-            }
+        if self.done() {
+            return false;
         }
-        let n = per_pass.min(target - film.spp).min(cap.max(1));
-        let first = film.spp;
+        let target = self.opts.spp.unwrap_or(u32::MAX);
+        let n = self.per_pass.min(target - self.film.spp).min(self.cap);
+        let first = self.film.spp;
+        let (scene, opts) = (self.scene, &self.opts);
+        let cam = scene.camera;
+        let w = cam.width;
+        let rays = AtomicU64::new(0);
+        let bounces = AtomicU64::new(0);
         let aborted = AtomicBool::new(false);
-        sum.par_chunks_mut(w)
-            .zip(sum2.par_chunks_mut(w))
+        let t0 = Instant::now();
+        self.sum
+            .par_chunks_mut(w)
+            .zip(self.sum2.par_chunks_mut(w))
             .enumerate()
             .for_each(|(y, (row, row2))| {
                 if stop.load(Ordering::Relaxed) {
@@ -164,46 +227,47 @@ pub fn render_until(
                 rays.fetch_add(c.rays, Ordering::Relaxed);
                 bounces.fetch_add(c.bounces, Ordering::Relaxed);
             });
+        self.elapsed += t0.elapsed();
         if aborted.load(Ordering::Relaxed) {
-            interrupted = true;
-            break;
+            self.interrupted = true;
+            return false;
         }
-        film.add_pass(&sum, &sum2, n);
-        per_pass = (per_pass * 2).min(16);
-        let t_cb = Instant::now();
-        let next = after_pass(&film);
-        outside += t_cb.elapsed();
-        match next {
-            Some(c) => cap = c,
-            None => break,
-        }
+        self.film.add_pass(&self.sum, &self.sum2, n);
+        self.rays += rays.load(Ordering::Relaxed);
+        self.bounces += bounces.load(Ordering::Relaxed);
+        self.per_pass = (self.per_pass * 2).min(16);
+        self.cap = u32::MAX;
+        true
     }
-    let seconds = (t0.elapsed() - outside).as_secs_f64();
-    let rays = rays.load(Ordering::Relaxed);
-    let bounces = bounces.load(Ordering::Relaxed);
-    let mean = film.mean();
-    let mut m = [0.0f64; 3];
-    for p in &mean {
-        for c in 0..3 {
-            m[c] += p[c] / mean.len() as f64;
+
+    /// The image and the report of what it cost.
+    pub fn finish(self) -> (Film, RenderReport) {
+        let seconds = self.seconds();
+        let (rays, bounces) = (self.rays, self.bounces);
+        let mean = self.film.mean();
+        let mut m = [0.0f64; 3];
+        for p in &mean {
+            for c in 0..3 {
+                m[c] += p[c] / mean.len() as f64;
+            }
         }
+        let report = RenderReport {
+            seconds,
+            spp: self.film.spp,
+            rays,
+            bounces,
+            ns_per_bounce: seconds * 1e9 / (bounces.max(1) as f64),
+            mrays_per_s: rays as f64 / seconds.max(1e-9) / 1e6,
+            ns_per_ray: seconds * 1e9 / (rays.max(1) as f64),
+            threads: rayon::current_num_threads(),
+            interrupted: self.interrupted,
+            mean_radiance: m,
+            strategy: self.opts.settings.strategy,
+            mis: self.opts.settings.mis,
+            seed: self.opts.seed,
+        };
+        (self.film, report)
     }
-    let report = RenderReport {
-        seconds,
-        spp: film.spp,
-        rays,
-        bounces,
-        ns_per_bounce: seconds * 1e9 / (bounces.max(1) as f64),
-        mrays_per_s: rays as f64 / seconds.max(1e-9) / 1e6,
-        ns_per_ray: seconds * 1e9 / (rays.max(1) as f64),
-        threads: rayon::current_num_threads(),
-        interrupted,
-        mean_radiance: m,
-        strategy: opts.settings.strategy,
-        mis: opts.settings.mis,
-        seed: opts.seed,
-    };
-    Ok((film, report))
 }
 
 /// A well-mixed seed for one sample (SplitMix64 of the three indices).
