@@ -39,6 +39,13 @@
 //! heuristic (Veach 1997); with MIS off, emitters are found only by the sampled directions.
 //! Both estimate the same integral. After three bounces paths continue with probability
 //! `min(0.95, max_c beta_c)` (Russian roulette, unbiased).
+//!
+//! Shadow rays are most of a bounce's cost in a cloth, and two more roulettes keep them
+//! cheap, both unbiased: a light sample whose weighted BCSDF value is below `F_SHADOW`
+//! traces its ray with probability `value / F_SHADOW` (a mixture's tails are never exactly 0,
+//! a table's empty cells are), and a ray whose transmittance has fallen below `SHADOW_RR`
+//! plays for each further crossing. Emitters are opaque to other lights' samples, as they
+//! are to rays.
 
 use crate::light::{uniform_sphere, Light};
 use crate::scene::Scene;
@@ -70,6 +77,12 @@ pub struct Settings {
 }
 
 const RR_DEPTH: u32 = 3;
+/// Below this transmittance a shadow ray plays Russian roulette at each further crossing.
+const SHADOW_RR: f64 = 0.1;
+/// A light sample whose BCSDF value times MIS weight is below this (per steradian: a tenth
+/// of a lossless fiber that scatters uniformly, `1 / 4 pi`) traces its shadow ray with
+/// probability `value / F_SHADOW` and is weighted by its inverse (Russian roulette, unbiased).
+const F_SHADOW: f64 = 0.1 / (4.0 * PI);
 /// Neighbouring segments of its own fiber that a ray leaving a fiber ignores.
 const OWN_FIBER_SKIP: u32 = 2;
 
@@ -117,7 +130,8 @@ fn hit_area_light(lights: &[Light], o: DVec3, d: DVec3, t_max: f64) -> Option<(u
 
 /// Fraction of light that reaches `o + dist d` from `o` through the fibers' proxies: the
 /// product of `1 - w(p) / max w` over every fiber crossed (order does not matter, so one
-/// traversal visits them all and stops at the first opaque one). A fiber crossed where two
+/// traversal visits them all and stops at the first opaque one; below [`SHADOW_RR`] Russian
+/// roulette decides whether it goes on, unbiased). A fiber crossed where two
 /// of its pieces overlap (at a joint) counts once: hits within two pieces of one already
 /// counted are skipped, as are the pieces next to the ray's origin.
 fn transmittance(
@@ -126,6 +140,7 @@ fn transmittance(
     d: DVec3,
     dist: f64,
     from: Origin,
+    rng: &mut impl Rng,
     c: &mut Counters,
 ) -> f64 {
     c.rays += 1;
@@ -158,6 +173,16 @@ fn transmittance(
                 (b.projected_width(wl.phi) / b.max_projected_width()).min(1.0)
             };
             tr *= 1.0 - keep;
+            if tr > 0.0 && tr < SHADOW_RR {
+                // Russian roulette on what is left: go on with probability tr / SHADOW_RR,
+                // carrying SHADOW_RR, so the expectation stays tr and a shadow ray deep in a
+                // yarn ends after a few crossings instead of visiting every fiber to the light.
+                tr = if rng.random::<f64>() * SHADOW_RR < tr {
+                    SHADOW_RR
+                } else {
+                    0.0
+                };
+            }
             if n_seen < seen.len() {
                 seen[n_seen] = s.key;
                 n_seen += 1;
@@ -265,11 +290,25 @@ pub fn radiance(
                     Strategy::Bcsdf => b.eval_pdf(wo, wl),
                 };
                 let f = rgb(f);
-                if f != DVec3::ZERO && ls.pdf > 0.0 {
-                    let tr = transmittance(scene, p, ls.wi, ls.dist, here, c);
+                let pl = ls.pdf / n_lights;
+                let w = if pl > 0.0 { power(pl, pdf_b) } else { 0.0 };
+                // Russian roulette before the shadow ray, on the weighted value of the BCSDF:
+                // f is per steradian of a normalised scatterer, so F_SHADOW is a fixed
+                // fraction of a lossless uniform one. A smooth representation is never exactly
+                // 0 (a mixture's tails), and without this every light sample in its tails
+                // would pay a shadow ray through the cloth for almost nothing.
+                let q = (f.max_element() * w / F_SHADOW).min(1.0);
+                // Another emitter in front of the sampled one hides it (the environment
+                // behind a sphere light, say): emitters are opaque, as a ray that hits one
+                // ends there.
+                let hidden = || {
+                    hit_area_light(&scene.lights, p, ls.wi, ls.dist * (1.0 - 1e-9))
+                        .is_some_and(|(j, _, _)| j != k)
+                };
+                if q > 0.0 && (q >= 1.0 || rng.random::<f64>() < q) && !hidden() {
+                    let tr = transmittance(scene, p, ls.wi, ls.dist, here, rng, c);
                     if tr > 0.0 {
-                        let pl = ls.pdf / n_lights;
-                        l += beta * f * rgb(ls.radiance) * (tr * power(pl, pdf_b) / pl);
+                        l += beta * f * rgb(ls.radiance) * (tr * w / (pl * q));
                     }
                 }
             }

@@ -259,7 +259,9 @@ fn white_furnace_for_a_flat_fiber_seen_through_its_round_proxy() {
             (Strategy::Bcsdf, false),
             (Strategy::Bcsdf, true),
         ] {
-            let film = run(&scene, strategy, mis, 32);
+            // 128 spp: shadow rays through flat fibers end by Russian roulette, whose rare
+            // survivors make 32 samples too few for a pixel's own variance estimate.
+            let film = run(&scene, strategy, mis, 128);
             assert_furnace(&film, &format!("{name}, {strategy:?}, mis {mis}"));
         }
     }
@@ -361,6 +363,9 @@ fn assert_same_image(a: &filum_render::film::Film, b: &filum_render::film::Film,
     z2.sort_by(f64::total_cmp);
     let median = z2[z2.len() / 2];
     let extreme = z2.iter().filter(|&&v| v > 16.0).count() as f64 / z2.len() as f64;
+    let n = z2.len() as f64;
+    let z_mean = (da / n) / (var_sum.sqrt() / n);
+    eprintln!("{what}: z_mean {z_mean:.2} median z^2 {median:.3} beyond 4 sigma {extreme:.4}");
     assert!(
         median > 0.25 && median < 0.8,
         "{what}: median z^2 = {median:.3} (0.455 expected)"
@@ -370,8 +375,6 @@ fn assert_same_image(a: &filum_render::film::Film, b: &filum_render::film::Film,
         "{what}: {:.1}% of pixels beyond 4 standard errors",
         100.0 * extreme
     );
-    let n = z2.len() as f64;
-    let z_mean = (da / n) / (var_sum.sqrt() / n);
     assert!(
         z_mean.abs() < 5.0,
         "{what}: image means differ by {z_mean:.1} standard errors"
@@ -388,22 +391,59 @@ fn strategies_converge_to_the_same_image() {
     let text = scene_text(PATCH, LIT, (20, 14));
     for path in [&tpath, &mpath] {
         let scene = build(&text, path);
-        let reference = run(&scene, Strategy::Uniform, true, 256);
+        // The reference samples the BCSDF without light sampling: it finds the sphere light
+        // only by its sampled directions, so none of the light-sampling code (shadow rays,
+        // their Russian roulette, MIS weights) is in it, and it is checked against them.
+        // Uniform sampling's rare large samples (a direction in a peaked lobe) make its
+        // mean and its variance estimate fall short at a few hundred spp: it gets more.
+        let reference = run(&scene, Strategy::Bcsdf, false, 2048);
         for (strategy, mis, spp) in [
-            (Strategy::Uniform, false, 256),
-            (Strategy::Bcsdf, false, 128),
-            (Strategy::Bcsdf, true, 128),
+            (Strategy::Uniform, false, 2048),
+            (Strategy::Uniform, true, 2048),
+            (Strategy::Bcsdf, true, 512),
         ] {
             let film = run(&scene, strategy, mis, spp);
             assert_same_image(
                 &reference,
                 &film,
                 &format!(
-                    "{}: {strategy:?} mis {mis} vs uniform with MIS",
+                    "{}: {strategy:?} mis {mis} vs BCSDF sampling without MIS",
                     path.display()
                 ),
             );
         }
+    }
+}
+
+/// A black sphere light between the fiber and a sixth of the sky.
+const SHADE: &str = r#"
+[[light]]
+kind = "environment"
+radiance = [1.0, 1.0, 1.0]
+[[light]]
+kind = "sphere"
+center = [0.0, 300.0, 500.0]
+radius = 400.0
+radiance = [0.0, 0.0, 0.0]
+"#;
+
+#[test]
+fn an_emitter_hides_what_lies_behind_it_from_light_sampling() {
+    // A ray that hits an emitter ends there, so a light sample of the environment behind a
+    // (here black) sphere light must be blocked by it: light sampling with MIS must agree
+    // with BCSDF sampling alone, which meets only the emitter.
+    let dir = tempfile::tempdir().unwrap();
+    let tpath = dir.path().join("lossless.filum");
+    write_table(&tpath, &lossless_table(10.0)).unwrap();
+    let scene = build(&scene_text(FIBER, SHADE, (24, 16)), &tpath);
+    let reference = run(&scene, Strategy::Bcsdf, false, 1024);
+    for strategy in [Strategy::Bcsdf, Strategy::Uniform] {
+        let film = run(&scene, strategy, true, 512);
+        assert_same_image(
+            &reference,
+            &film,
+            &format!("{strategy:?} with MIS vs BCSDF sampling alone"),
+        );
     }
 }
 
