@@ -31,5 +31,5 @@ pub mod weave;
 pub mod yarn;
 
 pub use integrator::{Settings, Strategy};
-pub use render::{render, render_until, RenderOptions, RenderReport};
+pub use render::{render, render_until, Progressive, RenderOptions, RenderReport};
 pub use scene::{BuildOptions, Scene, SceneFile};
