@@ -231,9 +231,7 @@ pub fn compare(
         ("gmm", model, Strategy::Bcsdf, 1, model_bytes),
     ];
     let refs: [Vec<DVec3>; 2] = [ref_t.mean(), ref_m.mean()];
-    // The strategies take turns, a pass each, so that the machine's load (shared machines
-    // drift by 2x over minutes) weighs on all of them alike; each one's time is the sum of
-    // its own passes.
+    // Turns of a pass each (module doc): shared machines drift by 2x over minutes.
     let mut live = Vec::new();
     for (name, scene, strategy, r, bytes) in runs {
         let o = RenderOptions {
@@ -272,9 +270,8 @@ pub fn compare(
     let mut films = Vec::new();
     let mut reference_of = Vec::new();
     for l in live {
-        let paths = (l.render.film().width * l.render.film().height) as f64;
         let (film, rep) = l.render.finish();
-        let paths = paths * rep.spp as f64;
+        let paths = (film.width * film.height) as f64 * rep.spp as f64;
         results.push(StrategyResult {
             name: l.name.into(),
             seconds: rep.seconds,

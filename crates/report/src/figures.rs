@@ -266,7 +266,6 @@ pub fn file_name(p: &Path) -> String {
 
 /// A byte count as the figures print it, in decimal units (`89.0 KB`, `4.8 MB`, `3.15 GB`).
 pub fn size_label(b: usize) -> String {
-    // Decimal units, as the reports' byte counts and the docs quote them.
     let b = b as f64;
     if b >= 1e9 {
         format!("{:.2} GB", b / 1e9)
