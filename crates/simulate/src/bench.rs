@@ -234,8 +234,12 @@ pub struct TimeToNoise {
     pub splat: EstimatorCost,
     /// Binning.
     pub bin: EstimatorCost,
+    /// Exit splitting.
+    pub split: EstimatorCost,
     /// Splatting's time over binning's.
     pub splat_over_bin_time: f64,
+    /// Splitting's time over binning's.
+    pub split_over_bin_time: f64,
 }
 
 /// One point of the noise curve.
@@ -301,12 +305,15 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
             };
             Ok((c, t))
         };
-        let ((splat, ts), (bin, tb)) = (cost(Estimator::Splat)?, cost(Estimator::Bin)?);
+        let (splat, ts) = cost(Estimator::Splat)?;
+        let (bin, tb) = cost(Estimator::Bin)?;
+        let (split, tp) = cost(Estimator::Split)?;
         (hooks.log)(&format!(
-            "{:22} to noise {target} at {} deg: splat {ts:8.0} s, bin {tb:8.0} s (ratio {:.2})",
+            "{:22} to noise {target} at {} deg: splat {ts:8.0} s, bin {tb:8.0} s, split {tp:8.0} s (splat/bin {:.2}, split/bin {:.2})",
             f.name,
             grid.res_deg(),
-            ts / tb
+            ts / tb,
+            tp / tb
         ));
         out.push(TimeToNoise {
             fiber: f.name.clone(),
@@ -314,7 +321,9 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
             samples,
             splat,
             bin,
+            split,
             splat_over_bin_time: ts / tb,
+            split_over_bin_time: tp / tb,
         });
     }
     Ok(out)

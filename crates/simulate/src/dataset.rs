@@ -10,7 +10,6 @@
 //! and the command are what a project keeps.
 
 use crate::fiber::Fiber;
-use crate::goniometer::Estimator;
 use crate::job::{Cells, Hooks, Job};
 use filum_core::{file, output, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -212,7 +211,7 @@ impl DatasetJob {
             seed,
             cells: Cells::All,
             symmetry: self.symmetry,
-            estimator: Estimator::Bin,
+            estimator: None,
             target_noise: Some(self.target_noise),
             max_seconds: self.max_seconds,
             output: self

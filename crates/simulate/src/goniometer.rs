@@ -143,14 +143,34 @@ pub enum Estimator {
     /// Rough exits through the convex hull add their lobe's expectation to every cell it
     /// covers (next-event splatting, [`crate::splat`]); other exits are binned.
     Splat,
+    /// Interfaces through which leaving is final are split into several walks, each copy
+    /// into the air binned (exit splitting, [`crate::split`]); other exits are binned.
+    Split,
 }
 
 impl Estimator {
+    /// The estimator measured faster to a given noise for this fiber on this grid
+    /// (`filum bench simulate`, docs/simulate.md): [`Estimator::Split`] where the rough
+    /// lobes span at least a cell, `alpha (180 / pi) / res_deg * hull_fraction >= 1` (the
+    /// hull fraction: the share of the outline where leaving is final, where splitting
+    /// acts), [`Estimator::Bin`] otherwise. Splatting is never preferred: at the presets'
+    /// roughness it is 2-12x slower.
+    pub fn preferred(cs: &CrossSection, optics: &Optics, grid: Grid) -> Estimator {
+        let splits = optics.tilt == 0.0 && optics.multiple_scattering;
+        let cells = optics.alpha.to_degrees() / grid.res_deg() * cs.hull_fraction();
+        if splits && cells >= 1.0 {
+            Estimator::Split
+        } else {
+            Estimator::Bin
+        }
+    }
+
     /// The name used on the command line and in metadata.
     pub fn name(self) -> &'static str {
         match self {
             Estimator::Bin => "bin",
             Estimator::Splat => "splat",
+            Estimator::Split => "split",
         }
     }
 }
@@ -599,6 +619,72 @@ impl ExitSink for CellSink<'_> {
     }
 }
 
+/// Walks into which [`Estimator::Split`] splits an interface through which leaving is final.
+/// Time to a given noise against binning's, at 2 degrees (`filum bench simulate
+/// --noise-samples 20000` for cotton; 20,000 paths on 16 incoming cells for a rough ellipse,
+/// alpha 0.3), for 4, 6, 8 and 12 walks: cotton 0.75, 0.72, 0.68, 0.84; the ellipse 0.69,
+/// 0.66, 0.58 and (16) 0.58. More walks pay only for wider lobes; 6 is near the best for both.
+pub const SPLIT_WALKS: u32 = 6;
+
+/// The goniometer's [`ExitSink`] for splitting: one path's split copies binned into its
+/// half's accumulator.
+struct SplitSink<'a> {
+    grid: Grid,
+    record: &'a Record<'a>,
+    buf: &'a mut [f64],
+    seen: &'a mut [bool],
+    touched: &'a mut Vec<u32>,
+    walks: u32,
+}
+
+impl ExitSink for SplitSink<'_> {
+    fn enabled(&self) -> bool {
+        false
+    }
+    fn takes(&self, _: &crate::microsurface::Vertex) -> bool {
+        false
+    }
+    fn splat(&mut self, _: &Lobe) {}
+    fn splits(&self) -> u32 {
+        self.walks
+    }
+    fn exit(&mut self, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
+        bin_exit(
+            self.grid,
+            self.record,
+            self.buf,
+            self.seen,
+            self.touched,
+            wo,
+            weight,
+            length,
+        );
+    }
+}
+
+/// Adds one exit along `wo` to its outgoing cell of a half's accumulator `buf`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn bin_exit(
+    grid: Grid,
+    record: &Record,
+    buf: &mut [f64],
+    seen: &mut [bool],
+    touched: &mut Vec<u32>,
+    wo: glam::DVec3,
+    weight: &[f64; 3],
+    length: f64,
+) {
+    let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
+    let oc = to * grid.n_phi + po;
+    if !seen[oc] {
+        seen[oc] = true;
+        touched.push(oc as u32);
+    }
+    let nc = record.channels();
+    record.deposit(&mut buf[oc * nc..oc * nc + nc], weight, length);
+}
+
 /// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
 /// cell and channel); returns the fractions lost, missed and lost to microfacets.
 fn trace_cell(
@@ -642,27 +728,42 @@ fn trace_cell(
                 };
                 trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
             }
+            Estimator::Split => {
+                let mut sink = SplitSink {
+                    grid,
+                    record: &setup.record,
+                    buf: if s % 2 == 0 {
+                        &mut acc.even
+                    } else {
+                        &mut acc.odd
+                    },
+                    seen: &mut acc.seen,
+                    touched: &mut acc.touched,
+                    walks: SPLIT_WALKS,
+                };
+                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
+            }
         };
         mf += (loss[0] + loss[1] + loss[2]) / 3.0;
         match end {
             PathEnd::Exit {
                 wo, weight, length, ..
             } => {
-                let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
-                let oc = to * grid.n_phi + po;
-                if !acc.seen[oc] {
-                    acc.seen[oc] = true;
-                    acc.touched.push(oc as u32);
-                }
                 let buf = if s % 2 == 0 {
                     &mut acc.even
                 } else {
                     &mut acc.odd
                 };
-                let nc = setup.record.channels();
-                setup
-                    .record
-                    .deposit(&mut buf[oc * nc..oc * nc + nc], &weight, length);
+                bin_exit(
+                    grid,
+                    &setup.record,
+                    buf,
+                    &mut acc.seen,
+                    &mut acc.touched,
+                    wo,
+                    &weight,
+                    length,
+                );
             }
             PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
             PathEnd::Missed => missed += 1,
@@ -744,6 +845,44 @@ mod tests {
     use super::*;
     use crate::cross_section::shapes;
     use filum_core::check;
+
+    #[test]
+    fn the_preferred_estimator_follows_the_measurements() {
+        // docs/simulate.md: splitting is faster to a given noise for cotton at 2 and 4 degrees
+        // and a rough ellipse (alpha 0.3) at 2 and 10; binning for polyester, nylon, viscose
+        // and wool at 2 degrees, silk even.
+        let grid = |r| Grid::from_res_deg(r).unwrap();
+        let want = [
+            ("cotton", 2.0, Estimator::Split),
+            ("cotton", 4.0, Estimator::Split),
+            ("polyester", 2.0, Estimator::Bin),
+            ("nylon", 2.0, Estimator::Bin),
+            ("viscose", 2.0, Estimator::Bin),
+            ("wool", 2.0, Estimator::Bin),
+        ];
+        for (name, res, e) in want {
+            let f = crate::fiber::preset(name).unwrap();
+            let (cs, optics) = f.build(0.0).unwrap();
+            eprintln!("{name}: hull fraction {:.3}", cs.hull_fraction());
+            assert_eq!(
+                Estimator::preferred(&cs, &optics, grid(res)),
+                e,
+                "{name} at {res}"
+            );
+        }
+        let cs = CrossSection::new(shapes::ellipse(14.0, 10.0, 256), vec![]).unwrap();
+        assert_eq!(cs.hull_fraction(), 1.0);
+        let rough = Optics {
+            alpha: 0.3,
+            ..Optics::smooth(1.5, [0.01, 0.02, 0.04])
+        };
+        for res in [2.0, 10.0] {
+            assert_eq!(
+                Estimator::preferred(&cs, &rough, grid(res)),
+                Estimator::Split
+            );
+        }
+    }
 
     fn source() -> Source {
         Source {

@@ -102,8 +102,9 @@ pub struct Job {
     pub cells: Cells,
     /// Exploit the fiber's exact symmetries.
     pub symmetry: bool,
-    /// How exits reach the table.
-    pub estimator: Estimator,
+    /// How exits reach the table; `None`: the one measured faster for this fiber and grid
+    /// ([`Estimator::preferred`]).
+    pub estimator: Option<Estimator>,
     /// Trace in rounds until the split-half noise is at or below this (whole tables only).
     pub target_noise: Option<f64>,
     /// With a target: stop before a round that would end later than this.
@@ -207,6 +208,9 @@ impl Job {
             "use a coarser res, or split the work into shards",
         )?;
         let (cs, optics) = self.fiber.build(self.dos)?;
+        let estimator = self
+            .estimator
+            .unwrap_or_else(|| Estimator::preferred(&cs, &optics, grid));
         let symmetry = if self.symmetry {
             FiberSymmetry::detect(&cs, &optics)
         } else {
@@ -220,14 +224,14 @@ impl Job {
             seed: self.seed,
             symmetry,
             record: Record::Rgb,
-            estimator: self.estimator,
+            estimator,
         };
         let source = Source {
             kind: "simulated".into(),
             model: self.fiber.name.clone(),
             params: serde_json::json!({
                 "fiber": self.fiber, "dos": self.dos, "symmetry": symmetry,
-                "estimator": self.estimator,
+                "estimator": estimator,
             }),
         };
         let mut meta = setup.table_meta(source);
@@ -258,7 +262,7 @@ impl Job {
             seed: self.seed,
             cells: [cells.start, cells.end],
             symmetry,
-            estimator: self.estimator,
+            estimator,
             traced_cells: traced,
             threads,
             paths_per_s_per_thread: report.paths_per_s / threads as f64,

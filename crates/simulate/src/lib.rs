@@ -34,6 +34,7 @@ pub mod microsurface;
 pub mod rounds;
 pub mod shard;
 pub mod splat;
+pub mod split;
 pub mod symmetry;
 pub mod tabulate;
 pub mod transport;

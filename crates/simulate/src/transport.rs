@@ -108,6 +108,15 @@ pub trait ExitSink {
     fn takes(&self, first: &microsurface::Vertex) -> bool;
     /// Adds the lobe's expected contribution to the outgoing cells.
     fn splat(&mut self, lobe: &Lobe);
+    /// Into how many walks an interface through which leaving into the air is final is split
+    /// (exit splitting, [`crate::split`]); 0: none. A sink that splits receives every
+    /// copy that leaves through [`ExitSink::exit`].
+    fn splits(&self) -> u32 {
+        0
+    }
+    /// One copy of a split interface that left into the air along `wo` with `weight` (the
+    /// path's share), after `length` um inside the absorbing material.
+    fn exit(&mut self, _wo: DVec3, _weight: &[f64; 3], _length: f64) {}
 }
 
 /// The sink of plain binning: takes no lobe.
@@ -263,6 +272,11 @@ fn trace_inner(
 ) -> PathEnd {
     let splat_here =
         sink.enabled() && optics.alpha > 0.0 && optics.multiple_scattering && optics.tilt == 0.0;
+    let splits = if optics.tilt == 0.0 && (optics.alpha == 0.0 || optics.multiple_scattering) {
+        sink.splits()
+    } else {
+        0
+    };
     let mut d = -wi;
     let Some((mut o, eps)) = launch(cs, d, h) else {
         return PathEnd::Missed;
@@ -329,6 +343,7 @@ fn trace_inner(
             inside,
             extraordinary,
             splat: splat_here,
+            splits,
             length,
         };
         let scattered = match at_interface(&here, d, optics, u, &mut weight, mf_loss, sink) {
@@ -391,6 +406,8 @@ struct Interface<'a> {
     extraordinary: bool,
     /// Rough exits may be splatted by the sink.
     splat: bool,
+    /// Interfaces through which leaving is final are split into this many walks (0: none).
+    splits: u32,
     /// Path length inside so far (for the sink's attenuation).
     length: f64,
 }
@@ -429,6 +446,15 @@ fn at_interface(
             mf_loss,
         );
         Walked::On(on)
+    } else if at.splits > 0 && hit.boundary == 0 && hit.final_exit {
+        let arrival = crate::split::Arrival {
+            d,
+            n: n_geo,
+            eta_rel,
+            inside: at.inside,
+            length: at.length,
+        };
+        crate::split::split_scatter(&arrival, at.splits, optics, u, weight, mf_loss, sink)
     } else if at.splat && hit.boundary == 0 && hit.final_exit {
         splat_walk(
             d, n_geo, eta_rel, at.inside, optics, u, weight, at.length, sink,
@@ -444,7 +470,7 @@ fn at_interface(
 /// scattering whose masking `G1` is taken from `weight` into `mf_loss`. None: the energy left
 /// on the microsurface (a walk over its step limit, or a single-scattering direction on the
 /// wrong side), which the caller counts.
-fn scatter(
+pub(crate) fn scatter(
     d: DVec3,
     n: DVec3,
     eta_rel: f64,
@@ -494,9 +520,10 @@ fn scatter(
     Some((new_d, crosses))
 }
 
-/// What [`splat_walk`] did with the path.
-enum Walked {
-    /// Its sampled exit was already counted by the sink.
+/// What [`splat_walk`] or [`crate::split::split_scatter`] did with the path.
+pub(crate) enum Walked {
+    /// Its sampled exit was already counted by the sink (splatting), or nothing of it goes
+    /// on (splitting: every copy left or stayed on the microsurface).
     Splatted,
     /// It goes on (or leaves to be binned) as [`scatter`] would say.
     On(Option<(DVec3, bool)>),

@@ -40,11 +40,13 @@ pub struct Args {
     /// Faster by the orbit size; the table is then exactly symmetric.
     #[arg(long, value_enum, default_value = "none")]
     pub symmetry: SymmetryArg,
-    /// How exits reach the table: `bin` adds each exit to its one cell; `splat` integrates
-    /// each rough exit's lobe over the cells it covers (next-event splatting: the same
-    /// expectation, less noise per path, but 2-12x slower to a given noise for every preset,
-    /// measured by `filum bench simulate`; docs/simulate.md).
-    #[arg(long, value_enum, default_value = "bin")]
+    /// How exits reach the table (the same expectation, different noise per second, measured
+    /// by `filum bench simulate`; docs/simulate.md): `bin` adds each exit to its one cell;
+    /// `split` walks each rough interface where leaving is final several times and bins every
+    /// copy that leaves; `splat` integrates each rough exit's lobe over the cells it covers
+    /// (2-12x slower than binning for every preset); `auto` takes `split` where the rough
+    /// lobes span a cell or more (cotton at 2 and 4 degrees, rough custom fibers), else `bin`.
+    #[arg(long, value_enum, default_value = "auto")]
     pub estimator: EstimatorArg,
     /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
     /// is then the first round's paths per cell); the rounds are in `--json`.
@@ -81,19 +83,25 @@ pub enum SymmetryArg {
 /// `--estimator`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum EstimatorArg {
+    /// The one measured faster for the fiber and grid.
+    Auto,
     /// One exit, one cell.
     Bin,
     /// Next-event splatting of rough exits.
     Splat,
+    /// Exit splitting where leaving is final: several walks, each exit binned.
+    Split,
 }
 
 impl EstimatorArg {
-    /// The library's estimator.
-    pub fn estimator(self) -> Estimator {
-        match self {
+    /// The library's estimator (`None`: the preferred one).
+    pub fn estimator(self) -> Option<Estimator> {
+        Some(match self {
+            EstimatorArg::Auto => return None,
             EstimatorArg::Bin => Estimator::Bin,
             EstimatorArg::Splat => Estimator::Splat,
-        }
+            EstimatorArg::Split => Estimator::Split,
+        })
     }
 }
 

@@ -203,6 +203,27 @@ impl CrossSection {
         self.convex
     }
 
+    /// The share of the outer boundary's length on its convex hull (1 for a convex outline):
+    /// where a path leaving outwards is gone for good.
+    pub fn hull_fraction(&self) -> f64 {
+        if self.circle.is_some() {
+            return 1.0;
+        }
+        let (mut on, mut all) = (0.0, 0.0);
+        for e in self.grid.edges.iter().filter(|e| e.boundary == 0) {
+            let len = e.e[0].hypot(e.e[1]);
+            all += len;
+            if e.on_hull {
+                on += len;
+            }
+        }
+        if all > 0.0 {
+            on / all
+        } else {
+            0.0
+        }
+    }
+
     /// The outline's extent `[lo, hi]` across the unit 2D direction `dir`, measured along
     /// `(-dir.y, dir.x)`: the offsets a beam along `dir` can hit.
     pub fn extent(&self, dir: P2) -> (f64, f64) {

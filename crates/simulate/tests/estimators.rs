@@ -1,6 +1,6 @@
-//! Next-event splatting against binning: the same tables within the noise (round, concave
-//! with a lumen, trilobal; rough and smooth; clear and dyed), the white furnace per cell,
-//! reciprocity and the mirror within the noise, and thread independence.
+//! Next-event splatting and exit splitting against binning: the same tables within the noise
+//! (round, concave with a lumen, trilobal; rough and smooth; clear and dyed), the white
+//! furnace per cell, reciprocity and the mirror within the noise, and thread independence.
 
 use filum_core::{check, compare, Grid, Source, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
@@ -56,7 +56,17 @@ fn fibers() -> Vec<(&'static str, CrossSection)> {
 
 #[test]
 fn splat_and_bin_agree_within_the_noise() {
+    agree_with_binning(Estimator::Splat);
+}
+
+#[test]
+fn split_and_bin_agree_within_the_noise() {
+    agree_with_binning(Estimator::Split);
+}
+
+fn agree_with_binning(estimator: Estimator) {
     let grid = Grid::from_res_deg(30.0).unwrap();
+    let e = estimator.name();
     for (name, cs) in fibers() {
         for (alpha, sigma) in [(0.1, 0.0), (0.3, 0.03), (0.0, 0.03)] {
             let o = Optics {
@@ -64,8 +74,8 @@ fn splat_and_bin_agree_within_the_noise() {
                 ..Optics::smooth(1.55, [sigma, 2.0 * sigma, 4.0 * sigma])
             };
             let (b, rb) = run(&cs, &o, grid, 1500, 1, Estimator::Bin);
-            let (s, rs) = run(&cs, &o, grid, 1500, 2, Estimator::Splat);
-            if alpha == 0.0 {
+            let (s, rs) = run(&cs, &o, grid, 1500, 2, estimator);
+            if alpha == 0.0 && estimator == Estimator::Splat {
                 // Delta lobes are binned: splatting changes nothing but the seed.
                 let (s1, _) = run(&cs, &o, grid, 1500, 1, Estimator::Splat);
                 assert_eq!(b.values(), s1.values(), "{name}: smooth tables differ");
@@ -75,12 +85,12 @@ fn splat_and_bin_agree_within_the_noise() {
             // two independent tables carries both.
             let noise = ((rb.split_half_nrmse.powi(2) + rs.split_half_nrmse.powi(2)) / 2.0).sqrt();
             eprintln!(
-                "{name} alpha {alpha} sigma {sigma}: nrmse {d:.4}, noise bin {:.4} splat {:.4}",
+                "{name} alpha {alpha} sigma {sigma}: nrmse {d:.4}, noise bin {:.4} {e} {:.4}",
                 rb.split_half_nrmse, rs.split_half_nrmse
             );
             assert!(
                 d <= 1.5 * noise,
-                "{name} alpha {alpha} sigma {sigma}: splat vs bin {d} against noise {noise}"
+                "{name} alpha {alpha} sigma {sigma}: {e} vs bin {d} against noise {noise}"
             );
         }
     }
@@ -88,6 +98,17 @@ fn splat_and_bin_agree_within_the_noise() {
 
 #[test]
 fn splatted_white_furnace_keeps_every_cell() {
+    white_furnace_keeps_every_cell(Estimator::Splat, 0.015);
+}
+
+#[test]
+fn split_white_furnace_keeps_every_cell() {
+    // A split path still carries its whole weight or nothing on: only the exits' directions
+    // are spread, so a cell's total has binning's noise.
+    white_furnace_keeps_every_cell(Estimator::Split, 0.015);
+}
+
+fn white_furnace_keeps_every_cell(estimator: Estimator, tolerance: f64) {
     // Incoming cells from the pole to the equator on a 10-degree grid, where the lobes of
     // alpha 0.3 span several cells: every path's energy is in the table in expectation, each
     // incoming cell's albedo with the losses is 1 within its noise, and their mean within 2e-3.
@@ -119,7 +140,7 @@ fn splatted_white_furnace_keeps_every_cell() {
                 seed,
                 symmetry: FiberSymmetry::none(),
                 record: Record::Rgb,
-                estimator: Estimator::Splat,
+                estimator,
             };
             let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
             let albedo: f64 = (0..grid.cells())
@@ -134,7 +155,7 @@ fn splatted_white_furnace_keeps_every_cell() {
             // might take, not the one it takes: a path's total varies (sd about 0.6 here),
             // so a cell's sum has the noise 0.6 / sqrt(paths) = 0.004 that binning lacks.
             assert!(
-                (total - 1.0).abs() < 0.015,
+                (total - 1.0).abs() < tolerance,
                 "{name}, incoming cell {k}: albedo {albedo} + losses = {total}"
             );
             total - 1.0
@@ -148,6 +169,15 @@ fn splatted_white_furnace_keeps_every_cell() {
 
 #[test]
 fn splatted_tables_are_reciprocal_mirror_symmetric_and_thread_independent() {
+    symmetric_and_thread_independent(Estimator::Splat);
+}
+
+#[test]
+fn split_tables_are_reciprocal_mirror_symmetric_and_thread_independent() {
+    symmetric_and_thread_independent(Estimator::Split);
+}
+
+fn symmetric_and_thread_independent(estimator: Estimator) {
     let grid = Grid::from_res_deg(20.0).unwrap();
     let cs = CrossSection::new(shapes::ellipse(24.0, 16.0, 128), vec![]).unwrap();
     let o = Optics {
@@ -160,8 +190,8 @@ fn splatted_tables_are_reciprocal_mirror_symmetric_and_thread_independent() {
             .build()
             .unwrap()
     };
-    let (t1, r1) = pool(1).install(|| run(&cs, &o, grid, 1500, 9, Estimator::Splat));
-    let (t2, _) = pool(2).install(|| run(&cs, &o, grid, 1500, 9, Estimator::Splat));
+    let (t1, r1) = pool(1).install(|| run(&cs, &o, grid, 1500, 9, estimator));
+    let (t2, _) = pool(2).install(|| run(&cs, &o, grid, 1500, 9, estimator));
     assert_eq!(
         t1.values(),
         t2.values(),
@@ -169,7 +199,10 @@ fn splatted_tables_are_reciprocal_mirror_symmetric_and_thread_independent() {
     );
     let noise = r1.split_half_nrmse;
     let (m, rec) = (check::mirror_nrmse(&t1), check::reciprocity_nrmse(&t1));
-    eprintln!("splat: split_half {noise:.4}, mirror {m:.4}, reciprocity {rec:.4}");
+    eprintln!(
+        "{}: split_half {noise:.4}, mirror {m:.4}, reciprocity {rec:.4}",
+        estimator.name()
+    );
     assert!(m < 1.5 * noise, "mirror_nrmse {m} vs noise {noise}");
     assert!(
         rec < 1.5 * noise,
