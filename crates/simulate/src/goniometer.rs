@@ -10,7 +10,9 @@
 //! exactly the table of the whole run. Even and odd paths also fill two half tables, whose
 //! difference gives `split_half_nrmse`, the table's own noise. With [`Estimator::Splat`] the
 //! exits of rough outer interfaces are integrated over the cells their lobes cover
-//! ([`crate::splat`]) instead of binned: the same expectation, less noise per path.
+//! ([`crate::splat`]) instead of binned: the same expectation, less noise per path. With
+//! [`Estimator::Split`] such interfaces are walked several times and every copy that leaves is
+//! binned ([`crate::split`]); [`Estimator::preferred`] picks the faster of split and bin.
 
 use crate::cross_section::CrossSection;
 use crate::splat::{self, Region, SplatGrid};
@@ -150,15 +152,14 @@ pub enum Estimator {
 
 impl Estimator {
     /// The estimator measured faster to a given noise for this fiber on this grid
-    /// (`filum bench simulate`, docs/simulate.md): [`Estimator::Split`] where the rough
-    /// lobes span at least a cell, `alpha (180 / pi) / res_deg * hull_fraction >= 1` (the
-    /// hull fraction: the share of the outline where leaving is final, where splitting
-    /// acts), [`Estimator::Bin`] otherwise. Splatting is never preferred: at the presets'
-    /// roughness it is 2-12x slower.
+    /// (`filum bench simulate` and whole tables, docs/simulate.md): [`Estimator::Split`]
+    /// where a rough lobe spans at least 0.6 cells where splitting acts
+    /// ([`split_lobe_cells`]: at 2 degrees cotton's 2.1 and silk's 0.65 gain 1.2x on the whole
+    /// table, polyester_delustered's 0.86 a little), else [`Estimator::Bin`] (polyester's
+    /// 0.57 breaks even, nylon's 0.41 and viscose's 0.08 lose a little).
+    /// Splatting is never preferred: at the presets' roughness it is 2-12x slower.
     pub fn preferred(cs: &CrossSection, optics: &Optics, grid: Grid) -> Estimator {
-        let splits = optics.tilt == 0.0 && optics.multiple_scattering;
-        let cells = optics.alpha.to_degrees() / grid.res_deg() * cs.hull_fraction();
-        if splits && cells >= 1.0 {
+        if split_lobe_cells(cs, optics, grid) >= 0.6 {
             Estimator::Split
         } else {
             Estimator::Bin
@@ -619,12 +620,27 @@ impl ExitSink for CellSink<'_> {
     }
 }
 
-/// Walks into which [`Estimator::Split`] splits an interface through which leaving is final.
-/// Time to a given noise against binning's, at 2 degrees (`filum bench simulate
-/// --noise-samples 20000` for cotton; 20,000 paths on 16 incoming cells for a rough ellipse,
-/// alpha 0.3), for 4, 6, 8 and 12 walks: cotton 0.75, 0.72, 0.68, 0.84; the ellipse 0.69,
-/// 0.66, 0.58 and (16) 0.58. More walks pay only for wider lobes; 6 is near the best for both.
-pub const SPLIT_WALKS: u32 = 6;
+/// How many cells a rough lobe of this fiber spans on this grid, counted where splitting acts:
+/// `alpha (180 / pi) / res_deg * hull_fraction` (the hull fraction: the share of the outer
+/// outline where leaving is final). 0 for a smooth fiber, one with scales, or
+/// single-scattering interfaces.
+pub fn split_lobe_cells(cs: &CrossSection, optics: &Optics, grid: Grid) -> f64 {
+    if optics.tilt != 0.0 || !optics.multiple_scattering {
+        return 0.0;
+    }
+    optics.alpha.to_degrees() / grid.res_deg() * cs.hull_fraction()
+}
+
+/// Walks into which [`Estimator::Split`] splits an interface through which leaving is final:
+/// one more than [`split_lobe_cells`], rounded, 2 to 8. Measured (docs/simulate.md): the
+/// whole cotton table at 2 degrees (2.1 cells) reaches a given noise fastest with 3 walks
+/// (1.2x binning; 2 walks 1.1x, 4 1.1x, 6 1.0x), a rough ellipse at alpha 0.3 (8.6 cells)
+/// with 8 (1.7x; 4 walks 1.4x).
+pub fn split_walks(cs: &CrossSection, optics: &Optics, grid: Grid) -> u32 {
+    (split_lobe_cells(cs, optics, grid) + 1.0)
+        .round()
+        .clamp(2.0, 8.0) as u32
+}
 
 /// The goniometer's [`ExitSink`] for splitting: one path's split copies binned into its
 /// half's accumulator.
@@ -698,6 +714,7 @@ fn trace_cell(
     let (ti, pi) = (k / grid.n_phi, k % grid.n_phi);
     let mut rng = cell_rng(setup.seed, k);
     let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
+    let walks = split_walks(setup.cs, setup.optics, grid);
     for s in 0..setup.samples {
         // An interrupted cell is thrown away: stop it early.
         if s % 4096 == 4095 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -739,7 +756,7 @@ fn trace_cell(
                     },
                     seen: &mut acc.seen,
                     touched: &mut acc.touched,
-                    walks: SPLIT_WALKS,
+                    walks,
                 };
                 trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
             }
@@ -848,13 +865,14 @@ mod tests {
 
     #[test]
     fn the_preferred_estimator_follows_the_measurements() {
-        // docs/simulate.md: splitting is faster to a given noise for cotton at 2 and 4 degrees
-        // and a rough ellipse (alpha 0.3) at 2 and 10; binning for polyester, nylon, viscose
-        // and wool at 2 degrees, silk even.
+        // docs/simulate.md: splitting is faster to a given noise for cotton at 2 and 4 degrees,
+        // silk at 2 and a rough ellipse (alpha 0.3) at 2 and 10; binning for polyester,
+        // nylon, viscose and wool at 2 degrees.
         let grid = |r| Grid::from_res_deg(r).unwrap();
         let want = [
             ("cotton", 2.0, Estimator::Split),
             ("cotton", 4.0, Estimator::Split),
+            ("silk", 2.0, Estimator::Split),
             ("polyester", 2.0, Estimator::Bin),
             ("nylon", 2.0, Estimator::Bin),
             ("viscose", 2.0, Estimator::Bin),
@@ -882,6 +900,10 @@ mod tests {
                 Estimator::Split
             );
         }
+        // The walks measured best: 3 for cotton at 2 degrees, 8 for the rough ellipse.
+        let (cotton, cotton_optics) = crate::fiber::preset("cotton").unwrap().build(1.0).unwrap();
+        assert_eq!(split_walks(&cotton, &cotton_optics, grid(2.0)), 3);
+        assert_eq!(split_walks(&cs, &rough, grid(2.0)), 8);
     }
 
     fn source() -> Source {

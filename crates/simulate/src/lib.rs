@@ -8,11 +8,12 @@
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
+//! - [`split`]: exit splitting, rough interfaces where leaving is final walked several times;
 //! - [`job`]: `filum simulate` as one call, a fiber into a table or shard on disk;
 //! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
 //! - [`dataset`]: reference tables traced to a target noise, with a manifest (sha256);
-//! - [`bench`]: the transport's measured speed and time to a target noise;
+//! - [`bench`](mod@bench): the transport's measured speed and time to a target noise;
 //! - [`chiang_bcsdf`]: the analytic fiber behind the `Bcsdf` interface, for renderers;
 //! - [`chiang`], [`tabulate`]: the analytic reference fiber of Chiang et al. 2016 tabulated by
 //!   quadrature (for tests and for the later stages before simulated tables exist).

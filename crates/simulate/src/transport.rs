@@ -45,7 +45,9 @@ pub enum PathEnd {
     Absorbed,
     /// It left into the air through a rough outer interface whose walk's expected exits the
     /// [`ExitSink`] had already received (next-event splatting, [`crate::splat`]): counted
-    /// there, not again.
+    /// there, not again. Also the end of a path split at such an interface
+    /// ([`crate::split`]) when no copy goes on: the sink has its copies into the air, and the
+    /// staying ones' roulette carries the rest.
     Splatted,
     /// Still inside after the event limit; its weight is the lost energy.
     Lost {
