@@ -580,13 +580,40 @@ struct Acc {
     region: Region,
 }
 
-/// The goniometer's [`ExitSink`]: one path's splats into its half's accumulator.
-struct CellSink<'a> {
-    sg: &'a SplatGrid,
+/// One path's half of an incoming cell's accumulator: weights per outgoing cell and channel,
+/// and which cells were reached.
+struct HalfBins<'a> {
     record: &'a Record<'a>,
     buf: &'a mut [f64],
     seen: &'a mut [bool],
     touched: &'a mut Vec<u32>,
+}
+
+impl HalfBins<'_> {
+    /// Adds `weight` (in-material `length`) to outgoing cell `oc`.
+    #[inline]
+    fn add(&mut self, oc: usize, weight: &[f64; 3], length: f64) {
+        if !self.seen[oc] {
+            self.seen[oc] = true;
+            self.touched.push(oc as u32);
+        }
+        let nc = self.record.channels();
+        self.record
+            .deposit(&mut self.buf[oc * nc..oc * nc + nc], weight, length);
+    }
+
+    /// Adds an exit along `wo` to its outgoing cell.
+    #[inline]
+    fn bin(&mut self, grid: Grid, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
+        let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
+        self.add(to * grid.n_phi + po, weight, length);
+    }
+}
+
+/// The goniometer's [`ExitSink`] for splatting: one path's splats into its half.
+struct CellSink<'a> {
+    sg: &'a SplatGrid,
+    bins: HalfBins<'a>,
     region: &'a mut Region,
 }
 
@@ -600,22 +627,11 @@ impl ExitSink for CellSink<'_> {
     }
 
     fn splat(&mut self, lobe: &Lobe) {
-        let nc = self.record.channels();
-        let (buf, seen, touched, record) = (
-            &mut *self.buf,
-            &mut *self.seen,
-            &mut *self.touched,
-            self.record,
-        );
+        let bins = &mut self.bins;
         splat::splat(self.sg, lobe, self.region, |oc, x| {
-            if !seen[oc] {
-                seen[oc] = true;
-                touched.push(oc as u32);
-            }
             // The accumulator holds weights (divided by samples * Omega later): the cell's
             // integral of the density is the expected weight fraction landing there.
-            let w = lobe.weight.map(|v| v * x);
-            record.deposit(&mut buf[oc * nc..oc * nc + nc], &w, lobe.length);
+            bins.add(oc, &lobe.weight.map(|v| v * x), lobe.length);
         })
     }
 }
@@ -642,14 +658,10 @@ pub fn split_walks(cs: &CrossSection, optics: &Optics, grid: Grid) -> u32 {
         .clamp(2.0, 8.0) as u32
 }
 
-/// The goniometer's [`ExitSink`] for splitting: one path's split copies binned into its
-/// half's accumulator.
+/// The goniometer's [`ExitSink`] for splitting: one path's split copies binned into its half.
 struct SplitSink<'a> {
     grid: Grid,
-    record: &'a Record<'a>,
-    buf: &'a mut [f64],
-    seen: &'a mut [bool],
-    touched: &'a mut Vec<u32>,
+    bins: HalfBins<'a>,
     walks: u32,
 }
 
@@ -665,40 +677,8 @@ impl ExitSink for SplitSink<'_> {
         self.walks
     }
     fn exit(&mut self, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
-        bin_exit(
-            self.grid,
-            self.record,
-            self.buf,
-            self.seen,
-            self.touched,
-            wo,
-            weight,
-            length,
-        );
+        self.bins.bin(self.grid, wo, weight, length);
     }
-}
-
-/// Adds one exit along `wo` to its outgoing cell of a half's accumulator `buf`.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn bin_exit(
-    grid: Grid,
-    record: &Record,
-    buf: &mut [f64],
-    seen: &mut [bool],
-    touched: &mut Vec<u32>,
-    wo: glam::DVec3,
-    weight: &[f64; 3],
-    length: f64,
-) {
-    let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
-    let oc = to * grid.n_phi + po;
-    if !seen[oc] {
-        seen[oc] = true;
-        touched.push(oc as u32);
-    }
-    let nc = record.channels();
-    record.deposit(&mut buf[oc * nc..oc * nc + nc], weight, length);
 }
 
 /// Traces the paths of incoming cell `k` into the even/odd accumulators (weights per outgoing
@@ -726,62 +706,41 @@ fn trace_cell(
         let s2 = (v.x * v.x + v.y * v.y).sqrt().max(1e-300);
         let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
         let h = lo + (hi - lo) * rng.random::<f64>();
+        let mut bins = HalfBins {
+            record: &setup.record,
+            buf: if s % 2 == 0 {
+                &mut acc.even
+            } else {
+                &mut acc.odd
+            },
+            seen: &mut acc.seen,
+            touched: &mut acc.touched,
+        };
+        let path = || rng.random();
         let (end, loss) = match setup.estimator {
-            Estimator::Bin => {
-                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut NoSplat)
-            }
+            Estimator::Bin => trace_with(setup.cs, setup.optics, v, h, path, &mut NoSplat),
             Estimator::Splat => {
                 let mut sink = CellSink {
                     sg,
-                    record: &setup.record,
-                    buf: if s % 2 == 0 {
-                        &mut acc.even
-                    } else {
-                        &mut acc.odd
-                    },
-                    seen: &mut acc.seen,
-                    touched: &mut acc.touched,
+                    bins,
                     region: &mut acc.region,
                 };
-                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
+                let r = trace_with(setup.cs, setup.optics, v, h, path, &mut sink);
+                bins = sink.bins;
+                r
             }
             Estimator::Split => {
-                let mut sink = SplitSink {
-                    grid,
-                    record: &setup.record,
-                    buf: if s % 2 == 0 {
-                        &mut acc.even
-                    } else {
-                        &mut acc.odd
-                    },
-                    seen: &mut acc.seen,
-                    touched: &mut acc.touched,
-                    walks,
-                };
-                trace_with(setup.cs, setup.optics, v, h, || rng.random(), &mut sink)
+                let mut sink = SplitSink { grid, bins, walks };
+                let r = trace_with(setup.cs, setup.optics, v, h, path, &mut sink);
+                bins = sink.bins;
+                r
             }
         };
         mf += (loss[0] + loss[1] + loss[2]) / 3.0;
         match end {
             PathEnd::Exit {
                 wo, weight, length, ..
-            } => {
-                let buf = if s % 2 == 0 {
-                    &mut acc.even
-                } else {
-                    &mut acc.odd
-                };
-                bin_exit(
-                    grid,
-                    &setup.record,
-                    buf,
-                    &mut acc.seen,
-                    &mut acc.touched,
-                    wo,
-                    &weight,
-                    length,
-                );
-            }
+            } => bins.bin(grid, wo, &weight, length),
             PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
             PathEnd::Missed => missed += 1,
             PathEnd::MicrofacetLost { .. } | PathEnd::Absorbed | PathEnd::Splatted => {}

@@ -74,26 +74,20 @@ pub(crate) fn split_scatter(
     mf_loss: &mut [f64; 3],
     sink: &mut impl ExitSink,
 ) -> Walked {
-    let Arrival {
-        d,
-        n,
-        eta_rel,
-        inside,
-        length,
-    } = *at;
     if optics.alpha == 0.0 {
         return split_smooth(at, u, weight, sink);
     }
+    let (d, n) = (at.d, at.n);
     let (t1, t2) = tangent_frame(n);
     let wi_l = DVec3::new(-d.dot(t1), -d.dot(t2), -d.dot(n));
     // The walk's upper side is the one the path arrives from: the air's when it enters.
-    let air_upper = !inside;
+    let air_upper = !at.inside;
     let share = weight.map(|w| w / m as f64);
     let mut staying = 0u32;
     let mut chosen = DVec3::ZERO;
     let mut chosen_upper = false;
     for _ in 0..m {
-        let Some((w, upper)) = microsurface::walk(wi_l, optics.alpha, 1.0 / eta_rel, &mut *u)
+        let Some((w, upper)) = microsurface::walk(wi_l, optics.alpha, 1.0 / at.eta_rel, &mut *u)
         else {
             for c in 0..3 {
                 mf_loss[c] += share[c];
@@ -101,7 +95,7 @@ pub(crate) fn split_scatter(
             continue;
         };
         if upper == air_upper {
-            sink.exit(w.x * t1 + w.y * t2 + w.z * n, &share, length);
+            sink.exit(w.x * t1 + w.y * t2 + w.z * n, &share, at.length);
         } else {
             // Reservoir sampling: each staying copy is kept with probability 1 / staying.
             staying += 1;
