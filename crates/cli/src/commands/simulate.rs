@@ -270,12 +270,13 @@ pub fn run(a: Args) -> Result<()> {
         )
         }
         Report::Table(v) => println!(
-            "wrote {} {} ({} bytes): {} paths in {:.1} s ({:.2} M/s), albedo mean {:.4} \
+            "wrote {} {} ({} bytes): {} paths ({}) in {:.1} s ({:.2} M/s), albedo mean {:.4} \
              [{:.4}, {:.4}], microfacet_loss {:.4}, energy_lost {:.1e}, split_half_nrmse {:.4}",
             v.kind,
             v.output.display(),
             v.bytes,
             v.simulation.paths,
+            v.estimator.name(),
             v.simulation.seconds,
             v.simulation.paths_per_s / 1e6,
             v.albedo.mean,
