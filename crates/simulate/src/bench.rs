@@ -172,7 +172,7 @@ pub struct SimBench {
     pub presets: Vec<PresetSpeed>,
     /// The cost of rough interfaces.
     pub interfaces: Vec<InterfaceCost>,
-    /// Time to a target noise by splatting and binning, per preset.
+    /// Time to a target noise by splatting, binning and splitting, per preset.
     pub time_to_noise: Vec<TimeToNoise>,
     /// Noise against time of one fiber.
     pub noise_curve: NoiseCurve,
@@ -278,8 +278,8 @@ pub struct NoiseCurve {
     pub seconds_for_target: f64,
 }
 
-/// Time to a table noise of `target` for every preset at `grid`, by splatting and by
-/// binning, extrapolated from six incoming cells (noise^2 x paths is constant): the whole
+/// Time to a table noise of `target` for every preset at `grid`, by splatting, by
+/// binning and by splitting, extrapolated from six incoming cells (noise^2 x paths is constant): the whole
 /// table without symmetry takes `cells / 6` times their seconds, times `(noise / target)^2`.
 fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result<Vec<TimeToNoise>> {
     use Estimator;

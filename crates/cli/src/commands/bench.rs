@@ -73,7 +73,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0.05)]
     pub target: f64,
     /// Paths per incoming cell of the time-to-noise runs (every preset at `--res`, six
-    /// incoming cells from the pole to the equator, `splat` and `bin` side by side).
+    /// incoming cells from the pole to the equator, `splat`, `bin` and `split` side by side).
     #[arg(long, default_value_t = 4000)]
     pub noise_samples: u64,
     /// Write the curve as a PNG here.
