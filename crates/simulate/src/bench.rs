@@ -278,9 +278,10 @@ pub struct NoiseCurve {
     pub seconds_for_target: f64,
 }
 
-/// Time to a table noise of `target` for every preset at `grid`, by splatting, by
-/// binning and by splitting, extrapolated from six incoming cells (noise^2 x paths is constant): the whole
-/// table without symmetry takes `cells / 6` times their seconds, times `(noise / target)^2`.
+/// Time to a table noise of `target` for every preset at `grid`, by splatting, by binning
+/// and by splitting, extrapolated from six incoming cells (noise^2 x paths is constant): the
+/// whole table without symmetry takes `cells / 6` times their seconds, times
+/// `(noise / target)^2`.
 fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result<Vec<TimeToNoise>> {
     use Estimator;
     let cells: Vec<usize> = (0..6)
