@@ -96,10 +96,28 @@ fn shards_merge_into_the_whole_run() {
         "3",
     ];
     let whole = p("whole");
+    // Shards are forward-only (their reciprocal estimates would come from other shards), so
+    // the whole run they reproduce bit for bit is one without reciprocity.
     json(&filum(
-        &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
+        &[
+            &["simulate"][..],
+            &common,
+            &["--reciprocity", "off", "-o", &whole, "--json"],
+        ]
+        .concat(),
     ));
     let shards = simulate_shards(&common, 3, dir.path(), "shard");
+    expect_input_error(
+        &filum(
+            &[
+                &["simulate"][..],
+                &common,
+                &["--shard", "0/3", "--reciprocity", "on", "-o", &p("r")],
+            ]
+            .concat(),
+        ),
+        "--reciprocity on: a shard",
+    );
     // A shard is not a table, but `info` describes it.
     expect_input_error(&filum(&["check", &shards[0]]), "filum merge");
     let i = json(&filum(&["info", &shards[1], "--json"]));

@@ -39,6 +39,7 @@ fn main() -> filum_core::Result<()> {
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
+            reciprocal: false,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None)?;
         let source = filum_core::Source {

@@ -142,6 +142,7 @@ impl RecordJob {
             symmetry: sym,
             record: Record::Rgb,
             estimator: Estimator::Bin,
+            reciprocal: false,
         };
         let traced = probe.traced_cells(cells.clone());
         (hooks.start)(&self.fiber.name, traced as u64 * self.samples);

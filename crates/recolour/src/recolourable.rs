@@ -202,6 +202,7 @@ pub fn simulate_with(
         symmetry,
         record: Record::LengthBins(edges),
         estimator: filum_simulate::goniometer::Estimator::Bin,
+        reciprocal: false,
     };
     let source = Source {
         kind: "recolourable".into(),

@@ -90,6 +90,7 @@ fn setup<'a>(
         },
         record: Record::Rgb,
         estimator: filum_simulate::goniometer::Estimator::Bin,
+        reciprocal: false,
     }
 }
 

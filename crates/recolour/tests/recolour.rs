@@ -159,6 +159,7 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
+            reciprocal: false,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
         let source = filum_core::Source {

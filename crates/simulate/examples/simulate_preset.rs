@@ -23,6 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             symmetry: FiberSymmetry::none(),
             record: filum_simulate::goniometer::Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
+            reciprocal: false,
         };
         let source = Source {
             kind: "simulated".into(),

@@ -114,6 +114,7 @@ fn bench_setup<'a>(
         symmetry: FiberSymmetry::none(),
         record: Record::Rgb,
         estimator,
+        reciprocal: false,
     }
 }
 
@@ -410,6 +411,7 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
             symmetry,
             record: Record::Rgb,
             estimator: Estimator::Bin,
+            reciprocal: false,
         };
         let traced = setup.traced_cells(0..grid.cells());
         (hooks.begin)(n * traced as u64);

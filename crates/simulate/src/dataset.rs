@@ -212,6 +212,7 @@ impl DatasetJob {
             cells: Cells::All,
             symmetry: self.symmetry,
             estimator: None,
+            reciprocity: None,
             target_noise: Some(self.target_noise),
             max_seconds: self.max_seconds,
             output: self

@@ -15,6 +15,7 @@
 //! binned ([`crate::split`]); [`Estimator::preferred`] picks the faster of split and bin.
 
 use crate::cross_section::CrossSection;
+use crate::reciprocity::{self, Pairing};
 use crate::splat::{self, Region, SplatGrid};
 use crate::symmetry::{CellMap, FiberSymmetry};
 use crate::transport::{trace_with, ExitSink, Lobe, NoSplat, Optics, PathEnd};
@@ -134,6 +135,10 @@ pub struct Setup<'a> {
     pub record: Record<'a>,
     /// How exits reach the table.
     pub estimator: Estimator,
+    /// Also bin every exit as the reciprocal estimate of the entry with its directions
+    /// swapped, and store each entry's fixed-weight mean of its two estimates
+    /// ([`crate::reciprocity`]); whole tables with binned or split exits only.
+    pub reciprocal: bool,
 }
 
 /// How the paths' exits reach the table (the same expectation; different noise and cost).
@@ -255,6 +260,12 @@ impl Setup<'_> {
         {
             return Err(Error::input("eta must be > 1 and sigma_a finite and >= 0"));
         }
+        if self.reciprocal && self.estimator == Estimator::Splat {
+            return Err(Error::input(
+                "reciprocity = on: reciprocal estimates need binned or split exits, not splatted \
+                 lobes (a lobe's integral over a cell has no single exit direction)",
+            ));
+        }
         if let Record::LengthBins(edges) = self.record {
             if o.sigma_a != [0.0; 3] {
                 return Err(Error::input(format!(
@@ -315,6 +326,15 @@ pub fn simulate_cells(
             grid.cells()
         )));
     }
+    if setup.reciprocal && cells != (0..grid.cells()) {
+        return Err(Error::input(format!(
+            "incoming cells {}..{} with reciprocity: a cell's reciprocal estimates come from \
+             every other cell, so they need the whole table (0..{}) in one run",
+            cells.start,
+            cells.end,
+            grid.cells()
+        )));
+    }
     let start = std::time::Instant::now();
     let nc = setup.record.channels();
     let n = grid.cells() * nc;
@@ -322,9 +342,13 @@ pub fn simulate_cells(
     let mut values = vec![0.0f32; cells.len() * n];
     // Per-thread accumulators, reused cell after cell; only the outgoing cells a path reached
     // are visited and reset, so a cell costs O(samples), not O(cells).
+    let rec_n = if setup.reciprocal { n } else { 0 };
     let new_acc = || Acc {
         even: vec![0.0; n],
         odd: vec![0.0; n],
+        rec_even: vec![0.0; rec_n],
+        rec_odd: vec![0.0; rec_n],
+        dense: std::array::from_fn(|_| vec![0.0; rec_n]),
         seen: vec![false; grid.cells()],
         touched: Vec::new(),
         region: Region::default(),
@@ -338,7 +362,7 @@ pub fn simulate_cells(
         progress(1);
         s
     };
-    let (per, traced): (Vec<[f64; 5]>, usize) = if !setup.symmetry.any() {
+    let (per, traced): (Vec<[f64; 5]>, usize) = if !setup.symmetry.any() && !setup.reciprocal {
         let per = values
             .par_chunks_mut(n)
             .enumerate()
@@ -349,30 +373,35 @@ pub fn simulate_cells(
         let maps = setup.symmetry.representatives(grid, cells.clone());
         let reps = FiberSymmetry::traced(&maps);
         let group = setup.symmetry.group(grid);
-        let done: Vec<(Vec<f32>, [f64; 5])> = reps
-            .par_iter()
-            .map_init(new_acc, |acc, &r| {
-                // The maps that fix r (the z-mirror on the middle row, a mirror through r's
-                // azimuth): r's own slice is averaged over them.
-                let stab: Vec<CellMap> = group
-                    .iter()
-                    .filter(|g| g.apply(grid, r) == r)
-                    .copied()
-                    .collect();
-                if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                    let rep = trace_self_symmetric(setup, r, acc, &sg, &stab, cancel);
-                    progress(1);
-                    rep
-                } else {
-                    let mut slice = vec![0.0f32; n];
-                    let s = one(acc, r, &mut slice);
-                    if stab.len() > 1 {
-                        average_over(&mut slice, &stab, grid, nc);
+        let done: Vec<(Vec<f32>, [f64; 5])> = if setup.reciprocal {
+            let Some(done) = trace_reciprocal(setup, &reps, &group, &sg, new_acc, progress, cancel)
+            else {
+                return Err(Error::Interrupted(
+                    "the simulation was stopped before it finished".into(),
+                ));
+            };
+            done
+        } else {
+            reps.par_iter()
+                .map_init(new_acc, |acc, &r| {
+                    // The maps that fix r (the z-mirror on the middle row, a mirror through r's
+                    // azimuth): r's own slice is averaged over them.
+                    let stab = stabilizer(&group, grid, r);
+                    if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                        let rep = trace_self_symmetric(setup, r, acc, &sg, &stab, cancel);
+                        progress(1);
+                        rep
+                    } else {
+                        let mut slice = vec![0.0f32; n];
+                        let s = one(acc, r, &mut slice);
+                        if stab.len() > 1 {
+                            average_over(&mut slice, &stab, grid, nc);
+                        }
+                        (slice, s)
                     }
-                    (slice, s)
-                }
-            })
-            .collect();
+                })
+                .collect()
+        };
         let per = values
             .par_chunks_mut(n)
             .zip(maps.par_iter())
@@ -401,6 +430,171 @@ pub fn simulate_cells(
         values,
         sums,
     })
+}
+
+/// The maps of `group` that fix cell `r` (the z-mirror on the middle row, a mirror through
+/// `r`'s azimuth): `r`'s own slice is averaged over them.
+fn stabilizer(group: &[CellMap], grid: Grid, r: usize) -> Vec<CellMap> {
+    group
+        .iter()
+        .filter(|g| g.apply(grid, r) == r)
+        .copied()
+        .collect()
+}
+
+/// Traces the representatives `reps` of a whole table with reciprocal estimates
+/// ([`crate::reciprocity`]) and returns each one's slice, every entry the fixed-weight mean of
+/// its forward and reciprocal estimates, with its sums; `None` when cancelled.
+fn trace_reciprocal(
+    setup: &Setup,
+    reps: &[usize],
+    group: &[CellMap],
+    sg: &SplatGrid,
+    new_acc: impl Fn() -> Acc + Send + Sync,
+    progress: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Option<Vec<(Vec<f32>, [f64; 5])>> {
+    let grid = setup.grid;
+    let nc = setup.record.channels();
+    let pairing = Pairing::new(setup.cs, grid, setup.symmetry);
+    let stopped = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let traced: Vec<(Vec<f32>, Vec<f32>, [f64; 5])> = reps
+        .par_iter()
+        .map_init(new_acc, |acc, &r| {
+            if stopped() {
+                return (Vec::new(), Vec::new(), [0.0; 5]);
+            }
+            let stab = stabilizer(group, grid, r);
+            let t = trace_both(setup, r, acc, sg, &pairing, &stab, cancel);
+            progress(1);
+            t
+        })
+        .collect();
+    if stopped() {
+        return None;
+    }
+    let mut slot = vec![usize::MAX; grid.cells()];
+    for (j, &r) in reps.iter().enumerate() {
+        slot[r] = j;
+    }
+    let mut forward = Vec::with_capacity(reps.len());
+    let mut recip = Vec::with_capacity(reps.len());
+    let mut sums = Vec::with_capacity(reps.len());
+    for (f, r, s) in traced {
+        forward.push(f);
+        recip.push(r);
+        sums.push(s);
+    }
+    forward
+        .par_iter_mut()
+        .zip(sums.par_iter_mut())
+        .zip(reps.par_iter())
+        .for_each(|((f, s), &r)| {
+            let mut energy = 0.0;
+            for x in 0..grid.cells() {
+                let l = pairing.forward_weight(r, x);
+                let v = &mut f[nc * x..nc * x + nc];
+                if l < 1.0 {
+                    let (q, y) = pairing.partner(r, x);
+                    let back = &recip[slot[q]][nc * y..nc * y + nc];
+                    for (a, b) in v.iter_mut().zip(back) {
+                        *a = (l * *a as f64 + (1.0 - l) * *b as f64) as f32;
+                    }
+                }
+                let c = v.iter().map(|a| *a as f64);
+                energy += cell_noise(&setup.record, sg.omega[x / grid.n_phi], c.clone(), c).1;
+            }
+            // The mean of the halves' squares is c^2 + d^2 / 4 (module docs).
+            s[1] = energy * sg.omega[r / grid.n_phi] + s[0] / 4.0;
+        });
+    Some(forward.into_iter().zip(sums).collect())
+}
+
+/// Traces cell `k` of a reciprocal run: its forward slice and its column of reciprocal
+/// estimates (both averaged over the maps `stab` that fix `k`), and its sums, whose `diff2`
+/// is the weighted one of [`crate::reciprocity`] and whose `full2` is left to the caller.
+fn trace_both(
+    setup: &Setup,
+    k: usize,
+    acc: &mut Acc,
+    sg: &SplatGrid,
+    pairing: &Pairing,
+    stab: &[CellMap],
+    cancel: Option<&AtomicBool>,
+) -> (Vec<f32>, Vec<f32>, [f64; 5]) {
+    let grid = setup.grid;
+    let nc = setup.record.channels();
+    let s = trace_cell(setup, k, acc, sg, cancel);
+    let samples = setup.samples;
+    let (ne, no) = (samples.div_ceil(2) as f64, (samples / 2) as f64);
+    // Forward even and odd, reciprocal even and odd, normalised like the table.
+    let [fe, fo, re, ro] = &mut acc.dense;
+    for &oc in &acc.touched {
+        let oc = oc as usize;
+        let om = sg.omega[oc / grid.n_phi];
+        for o in nc * oc..nc * oc + nc {
+            fe[o] = std::mem::take(&mut acc.even[o]) / (ne * om);
+            fo[o] = std::mem::take(&mut acc.odd[o]) / (no * om);
+            re[o] = std::mem::take(&mut acc.rec_even[o]) / (ne * om);
+            ro[o] = std::mem::take(&mut acc.rec_odd[o]) / (no * om);
+        }
+        acc.seen[oc] = false;
+    }
+    acc.touched.clear();
+    if stab.len() > 1 {
+        for v in [&mut *fe, &mut *fo, &mut *re, &mut *ro] {
+            let avg = averaged(|i| v[i], v.len(), stab, grid, nc);
+            v.copy_from_slice(&avg);
+        }
+    }
+    let mut diff2 = 0.0;
+    for o in 0..grid.cells() {
+        let om = sg.omega[o / grid.n_phi];
+        let r = nc * o..nc * o + nc;
+        let lf = pairing.forward_weight(k, o);
+        let lr = 1.0 - pairing.forward_weight(o, k);
+        let (e, h) = (r.clone().map(|i| lf * fe[i]), r.clone().map(|i| lf * fo[i]));
+        diff2 += cell_noise(&setup.record, om, e, h).0;
+        if lr > 0.0 {
+            let (e, h) = (r.clone().map(|i| lr * re[i]), r.clone().map(|i| lr * ro[i]));
+            diff2 += cell_noise(&setup.record, om, e, h).0;
+        }
+    }
+    let mean = |e: &mut Vec<f64>, h: &mut Vec<f64>| -> Vec<f32> {
+        let m = e
+            .iter()
+            .zip(h.iter())
+            .map(|(a, b)| ((ne * a + no * b) / samples as f64) as f32)
+            .collect();
+        e.fill(0.0);
+        h.fill(0.0);
+        m
+    };
+    let (forward, recip) = (mean(fe, fo), mean(re, ro));
+    let w = sg.omega[k / grid.n_phi];
+    (forward, recip, [diff2 * w, 0.0, s[0], s[1], s[2]])
+}
+
+/// The average over the maps `stab` of a slice of `len` values whose entry `i` is `get(i)`.
+fn averaged(
+    get: impl Fn(usize) -> f64,
+    len: usize,
+    stab: &[CellMap],
+    grid: Grid,
+    nc: usize,
+) -> Vec<f64> {
+    let mut avg = vec![0.0f64; len];
+    for g in stab {
+        for o in 0..grid.cells() {
+            let src = g.apply(grid, o);
+            for c in 0..nc {
+                avg[nc * o + c] += get(nc * src + c);
+            }
+        }
+    }
+    let m = stab.len() as f64;
+    avg.iter_mut().for_each(|a| *a /= m);
+    avg
 }
 
 /// Traces representative `r`, which the maps `stab` (more than the identity) leave in place,
@@ -460,17 +654,9 @@ fn trace_self_symmetric(
 
 /// Replaces `slice` by its average over the maps `stab` of the outgoing cells.
 fn average_over(slice: &mut [f32], stab: &[CellMap], grid: Grid, nc: usize) {
-    let mut avg = vec![0.0f64; slice.len()];
-    for g in stab {
-        for o in 0..grid.cells() {
-            let src = g.apply(grid, o);
-            for c in 0..nc {
-                avg[nc * o + c] += slice[nc * src + c] as f64;
-            }
-        }
-    }
+    let avg = averaged(|i| slice[i] as f64, slice.len(), stab, grid, nc);
     for (v, a) in slice.iter_mut().zip(&avg) {
-        *v = (*a / stab.len() as f64) as f32;
+        *v = *a as f32;
     }
 }
 
@@ -575,6 +761,11 @@ fn cell_noise(
 struct Acc {
     even: Vec<f64>,
     odd: Vec<f64>,
+    /// The reciprocal estimates' halves (empty unless the setup is reciprocal).
+    rec_even: Vec<f64>,
+    rec_odd: Vec<f64>,
+    /// A reciprocal cell's four normalised halves, dense (empty unless reciprocal).
+    dense: [Vec<f64>; 4],
     seen: Vec<bool>,
     touched: Vec<u32>,
     region: Region,
@@ -587,6 +778,17 @@ struct HalfBins<'a> {
     buf: &'a mut [f64],
     seen: &'a mut [bool],
     touched: &'a mut Vec<u32>,
+    rec: Option<RecBins<'a>>,
+}
+
+/// One path's half of the reciprocal estimates ([`crate::reciprocity`]): the exit into cell
+/// `I` also estimates the entry `[I, O]` of the path's incoming cell `O`, with its weight times
+/// `A(w_s) / A(w_e)`. Indexed by the exit cell, like the forward half.
+struct RecBins<'a> {
+    buf: &'a mut [f64],
+    cs: &'a CrossSection,
+    /// `A(w_s)` of the path's start.
+    area_start: f64,
 }
 
 impl HalfBins<'_> {
@@ -606,7 +808,22 @@ impl HalfBins<'_> {
     #[inline]
     fn bin(&mut self, grid: Grid, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
         let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
-        self.add(to * grid.n_phi + po, weight, length);
+        let oc = to * grid.n_phi + po;
+        self.add(oc, weight, length);
+        // A polar exit row's reciprocal estimates have weight 0 (unbounded variance).
+        if let Some(r) = self
+            .rec
+            .as_mut()
+            .filter(|_| to != 0 && to + 1 != grid.n_theta)
+        {
+            let ratio = r.area_start / reciprocity::projected_area(r.cs, wo).max(1e-300);
+            let nc = self.record.channels();
+            self.record.deposit(
+                &mut r.buf[oc * nc..oc * nc + nc],
+                &weight.map(|w| w * ratio),
+                length,
+            );
+        }
     }
 }
 
@@ -706,15 +923,21 @@ fn trace_cell(
         let s2 = (v.x * v.x + v.y * v.y).sqrt().max(1e-300);
         let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
         let h = lo + (hi - lo) * rng.random::<f64>();
+        let even = s % 2 == 0;
         let mut bins = HalfBins {
             record: &setup.record,
-            buf: if s % 2 == 0 {
-                &mut acc.even
-            } else {
-                &mut acc.odd
-            },
+            buf: if even { &mut acc.even } else { &mut acc.odd },
             seen: &mut acc.seen,
             touched: &mut acc.touched,
+            rec: setup.reciprocal.then(|| RecBins {
+                buf: if even {
+                    &mut acc.rec_even
+                } else {
+                    &mut acc.rec_odd
+                },
+                cs: setup.cs,
+                area_start: (hi - lo) * s2,
+            }),
         };
         let path = || rng.random();
         let (end, loss) = match setup.estimator {
@@ -811,6 +1034,7 @@ pub fn simulate(
         symmetry: FiberSymmetry::none(),
         record: Record::Rgb,
         estimator: Estimator::Bin,
+        reciprocal: false,
     };
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
@@ -992,6 +1216,7 @@ mod tests {
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
             estimator: Estimator::Bin,
+            reciprocal: false,
         };
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
@@ -1055,6 +1280,7 @@ mod tests {
                 symmetry: FiberSymmetry::detect(&cs, &o),
                 record: Record::Rgb,
                 estimator: Estimator::Bin,
+                reciprocal: false,
             };
             let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
             assemble(setup.table_meta(source()), vec![part]).unwrap()
@@ -1095,6 +1321,7 @@ mod tests {
                 symmetry: FiberSymmetry::none(),
                 record: Record::Rgb,
                 estimator: Estimator::Bin,
+                reciprocal: false,
             };
             let sym = Setup {
                 symmetry: FiberSymmetry::detect(&cs, &o),

@@ -4,10 +4,12 @@
 //! The checks come first and name the parameter they are about (`samples = 1: ...`), so that
 //! hours of tracing never end in an unwritable output or a machine out of memory.
 
+use crate::cross_section::CrossSection;
 use crate::goniometer::SimulationReport;
 use crate::goniometer::{assemble, simulate_cells, Estimator, Part, Record, Setup};
 use crate::rounds::{self, Round};
 use crate::symmetry::FiberSymmetry;
+use crate::transport::Optics;
 use crate::{fiber::Fiber, shard};
 use filum_core::{check, file, output, Error, Grid, Result, Source};
 use serde::{Deserialize, Serialize};
@@ -105,6 +107,11 @@ pub struct Job {
     /// How exits reach the table; `None`: the one measured faster for this fiber and grid
     /// ([`Estimator::preferred`]).
     pub estimator: Option<Estimator>,
+    /// Combine each entry's forward estimate with the reciprocal one made by the paths of the
+    /// swapped cell ([`crate::reciprocity`]); `None`: wherever that applies, a whole table
+    /// with binned or split exits (a shard cannot: its reciprocal estimates come from other
+    /// shards).
+    pub reciprocity: Option<bool>,
     /// Trace in rounds until the split-half noise is at or below this (whole tables only).
     pub target_noise: Option<f64>,
     /// With a target: stop before a round that would end later than this.
@@ -136,6 +143,8 @@ pub struct TableRun {
     pub symmetry: FiberSymmetry,
     /// How exits reach the table.
     pub estimator: Estimator,
+    /// Whether each entry is the mean of its forward and reciprocal estimates.
+    pub reciprocal: bool,
     /// Incoming cells traced (the others are symmetric copies).
     pub traced_cells: usize,
     /// Threads.
@@ -177,6 +186,14 @@ impl Job {
         let grid = grid(self.res_deg)?;
         check_samples(self.samples)?;
         let cells = self.cells.on(grid)?;
+        if self.reciprocity == Some(true) && cells.len() != grid.cells() {
+            return Err(Error::input(format!(
+                "reciprocity = on: a shard (incoming cells {}..{}) cannot make reciprocal \
+                 estimates, which come from every other cell; trace the whole table in one run \
+                 or leave reciprocity off",
+                cells.start, cells.end
+            )));
+        }
         if let Some(t) = self.target_noise {
             if cells.len() != grid.cells() {
                 return Err(Error::input(format!(
@@ -189,17 +206,72 @@ impl Job {
         Ok((grid, cells))
     }
 
-    /// Memory the run holds (its part of the table and the noise accumulators).
+    /// Memory the run holds: its part of the table (f32; twice with rounds, the mean of the
+    /// earlier ones and the new one), the traced slices kept until they are copied (with
+    /// symmetries or reciprocity), the reciprocal columns, and each thread's accumulators.
     pub fn memory_bytes(&self) -> Result<u128> {
-        let grid = grid(self.res_deg)?;
-        Ok(simulation_bytes(self.cells.on(grid)?.len(), grid))
+        let (grid, cells) = self.check()?;
+        let (cs, optics) = self.fiber.build(self.dos)?;
+        let (_, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
+        let setup = self.setup(&cs, &optics, grid, symmetry, Estimator::Bin, reciprocal);
+        let slice = grid.cells() as u128 * 3 * 4;
+        let traced = setup.traced_cells(cells.clone()) as u128;
+        let kept = u128::from(symmetry.any() || reciprocal) + u128::from(reciprocal);
+        let part = cells.len() as u128 * slice * (1 + u128::from(self.target_noise.is_some()));
+        let threads =
+            rayon::current_num_threads() as u128 * slice * 2 * (2 + 6 * u128::from(reciprocal));
+        Ok(part + traced * slice * kept + threads)
+    }
+
+    /// The estimator, the symmetries and whether the run is reciprocal.
+    fn choices(
+        &self,
+        cs: &CrossSection,
+        optics: &Optics,
+        grid: Grid,
+        cells: &Range<usize>,
+    ) -> (Estimator, FiberSymmetry, bool) {
+        let estimator = self
+            .estimator
+            .unwrap_or_else(|| Estimator::preferred(cs, optics, grid));
+        let symmetry = if self.symmetry {
+            FiberSymmetry::detect(cs, optics)
+        } else {
+            FiberSymmetry::none()
+        };
+        let reciprocal = self
+            .reciprocity
+            .unwrap_or(cells.len() == grid.cells() && estimator != Estimator::Splat);
+        (estimator, symmetry, reciprocal)
+    }
+
+    fn setup<'a>(
+        &self,
+        cs: &'a CrossSection,
+        optics: &'a Optics,
+        grid: Grid,
+        symmetry: FiberSymmetry,
+        estimator: Estimator,
+        reciprocal: bool,
+    ) -> Setup<'a> {
+        Setup {
+            cs,
+            optics,
+            grid,
+            samples: self.samples,
+            seed: self.seed,
+            symmetry,
+            record: Record::Rgb,
+            estimator,
+            reciprocal,
+        }
     }
 
     /// Traces and writes the table (or the shard); returns the figures.
     pub fn run(&self, hooks: Hooks) -> Result<TableRun> {
         let (grid, cells) = self.check()?;
         output::check_memory(
-            simulation_bytes(cells.len(), grid),
+            self.memory_bytes()?,
             &format!(
                 "a {} degree simulation of {} incoming cells",
                 self.res_deg,
@@ -208,30 +280,14 @@ impl Job {
             "use a coarser res, or split the work into shards",
         )?;
         let (cs, optics) = self.fiber.build(self.dos)?;
-        let estimator = self
-            .estimator
-            .unwrap_or_else(|| Estimator::preferred(&cs, &optics, grid));
-        let symmetry = if self.symmetry {
-            FiberSymmetry::detect(&cs, &optics)
-        } else {
-            FiberSymmetry::none()
-        };
-        let setup = Setup {
-            cs: &cs,
-            optics: &optics,
-            grid,
-            samples: self.samples,
-            seed: self.seed,
-            symmetry,
-            record: Record::Rgb,
-            estimator,
-        };
+        let (estimator, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
+        let setup = self.setup(&cs, &optics, grid, symmetry, estimator, reciprocal);
         let source = Source {
             kind: "simulated".into(),
             model: self.fiber.name.clone(),
             params: serde_json::json!({
                 "fiber": self.fiber, "dos": self.dos, "symmetry": symmetry,
-                "estimator": estimator,
+                "estimator": estimator, "reciprocal": reciprocal,
             }),
         };
         let mut meta = setup.table_meta(source);
@@ -263,6 +319,7 @@ impl Job {
             cells: [cells.start, cells.end],
             symmetry,
             estimator,
+            reciprocal,
             traced_cells: traced,
             threads,
             paths_per_s_per_thread: report.paths_per_s / threads as f64,

@@ -9,6 +9,7 @@
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
 //! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
 //! - [`split`]: exit splitting, rough interfaces where leaving is final walked several times;
+//! - [`reciprocity`]: every path also estimates the entry with its directions swapped;
 //! - [`job`]: `filum simulate` as one call, a fiber into a table or shard on disk;
 //! - [`rounds`]: tracing in rounds until a table reaches a target noise;
 //! - [`shard`]: a simulation split into ranges of incoming cells, and their merge;
@@ -32,6 +33,7 @@ pub mod goniometer;
 pub mod interface;
 pub mod job;
 pub mod microsurface;
+pub mod reciprocity;
 pub mod rounds;
 pub mod shard;
 pub mod splat;

@@ -275,6 +275,7 @@ mod tests {
             symmetry: crate::symmetry::FiberSymmetry::none(),
             record: crate::goniometer::Record::Rgb,
             estimator: crate::goniometer::Estimator::Bin,
+            reciprocal: false,
         };
         let source = Source {
             kind: "simulated".into(),

@@ -26,6 +26,7 @@ fn run(
         symmetry: FiberSymmetry::none(),
         record: Record::Rgb,
         estimator,
+        reciprocal: false,
     };
     let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
     let source = Source {
@@ -141,6 +142,7 @@ fn white_furnace_keeps_every_cell(estimator: Estimator, tolerance: f64) {
                 symmetry: FiberSymmetry::none(),
                 record: Record::Rgb,
                 estimator,
+                reciprocal: false,
             };
             let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
             let albedo: f64 = (0..grid.cells())

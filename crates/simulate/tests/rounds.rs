@@ -25,6 +25,7 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
         symmetry: FiberSymmetry::none(),
         record: Record::Rgb,
         estimator: Estimator::Bin,
+        reciprocal: false,
     };
     let target = 0.06;
     let mut asked = Vec::new();

@@ -48,6 +48,13 @@ pub struct Args {
     /// lobes span a cell or more (cotton at 2 and 4 degrees, rough custom fibers), else `bin`.
     #[arg(long, value_enum, default_value = "auto")]
     pub estimator: EstimatorArg,
+    /// Also let every path estimate the entry with its two directions swapped (Helmholtz
+    /// reciprocity), and store each entry's fixed-weight mean of its two estimates: up to
+    /// half the variance at no extra tracing (docs/simulate.md). `auto`: on for a whole table
+    /// with binned or split exits (a shard cannot: its reciprocal estimates come from other
+    /// shards, so merged shards are forward-only tables).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub reciprocity: Switch,
     /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
@@ -78,6 +85,28 @@ pub enum SymmetryArg {
     None,
     /// Every symmetry the fiber has.
     Auto,
+}
+
+/// An option that is on, off, or left to filum's choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Switch {
+    /// Wherever it applies.
+    Auto,
+    /// Always (an error where it cannot apply).
+    On,
+    /// Never.
+    Off,
+}
+
+impl Switch {
+    /// The library's choice: `None` for `auto`.
+    pub fn choice(self) -> Option<bool> {
+        match self {
+            Switch::Auto => None,
+            Switch::On => Some(true),
+            Switch::Off => Some(false),
+        }
+    }
 }
 
 /// `--estimator`.
@@ -157,6 +186,7 @@ const FLAGS: &[(&str, &str)] = &[
     ("target_noise", "--target-noise"),
     ("max_seconds", "--max-seconds"),
     ("length_bins", "--length-bins"),
+    ("reciprocity", "--reciprocity"),
 ];
 
 impl Args {
@@ -198,6 +228,12 @@ pub fn simulate(a: &Args) -> Result<Report> {
             length_bins: a.length_bins,
             output: a.output.clone(),
         };
+        if a.reciprocity == Switch::On {
+            return Err(Error::input(
+                "--reciprocity on: a recolourable record is traced forward only (leave \
+                 --reciprocity at auto or off)",
+            ));
+        }
         if a.dos != 0.0 {
             return Err(Error::input(format!(
                 "--dos {}: a recolourable record is of the clear fiber; give the DoS to `filum dos \
@@ -227,6 +263,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
             cells: a.cells(),
             symmetry: a.symmetry == SymmetryArg::Auto,
             estimator: a.estimator.estimator(),
+            reciprocity: a.reciprocity.choice(),
             target_noise: a.target_noise,
             max_seconds: a.max_seconds,
             output: a.output.clone(),
@@ -270,13 +307,14 @@ pub fn run(a: Args) -> Result<()> {
         )
         }
         Report::Table(v) => println!(
-            "wrote {} {} ({} bytes): {} paths ({}) in {:.1} s ({:.2} M/s), albedo mean {:.4} \
+            "wrote {} {} ({} bytes): {} paths ({}{}) in {:.1} s ({:.2} M/s), albedo mean {:.4} \
              [{:.4}, {:.4}], microfacet_loss {:.4}, energy_lost {:.1e}, split_half_nrmse {:.4}",
             v.kind,
             v.output.display(),
             v.bytes,
             v.simulation.paths,
             v.estimator.name(),
+            if v.reciprocal { ", reciprocal" } else { "" },
             v.simulation.seconds,
             v.simulation.paths_per_s / 1e6,
             v.albedo.mean,
