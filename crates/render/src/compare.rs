@@ -193,27 +193,11 @@ pub fn compare(
     progress: &dyn Fn(&str),
 ) -> Result<(Comparison, CompareImages)> {
     opts.check()?;
-    let reference = |scene: &Scene, name: &str, seed: u64| -> Result<(Film, ReferenceResult)> {
-        progress(&format!("reference ({name})"));
-        let o = RenderOptions {
-            settings: settings(Strategy::Bcsdf, true),
-            spp: None,
-            seconds: Some(opts.reference_seconds),
-            seed,
-        };
-        let (film, r) = render_until(scene, &o, stop, &mut |_| Some(u32::MAX))?;
-        let own = own_rel_mse(&film);
-        Ok((
-            film,
-            ReferenceResult {
-                name: name.into(),
-                seconds: r.seconds,
-                spp: r.spp,
-                reference_rel_mse: own,
-            },
-        ))
-    };
     let seed_ref = opts.seed.wrapping_add(0x5eed_0000_0000);
+    let reference = |scene, name: &str, seed| {
+        progress(&format!("reference ({name})"));
+        render_reference(scene, name, seed, opts, stop)
+    };
     let (ref_t, rr_t) = reference(table, "table", seed_ref)?;
     let (ref_m, rr_m) = reference(model, "gmm", seed_ref.wrapping_add(1))?;
     let floor = rr_t.reference_rel_mse.max(rr_m.reference_rel_mse);
@@ -250,22 +234,7 @@ pub fn compare(
         });
     }
     progress("uniform, table and gmm, a pass each in turn");
-    while live.iter().any(|l| !l.ended) {
-        for l in live.iter_mut().filter(|l| !l.ended) {
-            if !l.render.pass(stop) {
-                l.ended = true;
-                continue;
-            }
-            l.last = rel_mse(&l.render.film().mean(), &refs[l.r]);
-            if l.last > opts.target_rel_mse {
-                let f = l.render.film();
-                l.render
-                    .cap_next_pass(next_pass(f.spp, l.last, opts.target_rel_mse));
-            } else {
-                l.ended = true;
-            }
-        }
-    }
+    take_turns(&mut live, &refs, opts.target_rel_mse, stop);
     let mut results = Vec::new();
     let mut films = Vec::new();
     let mut reference_of = Vec::new();
@@ -311,6 +280,53 @@ pub fn compare(
             model_reference: ref_m,
         },
     ))
+}
+
+/// Renders a reference of `scene`: BCSDF sampling with MIS for `opts.reference_seconds`.
+fn render_reference(
+    scene: &Scene,
+    name: &str,
+    seed: u64,
+    opts: &CompareOptions,
+    stop: &AtomicBool,
+) -> Result<(Film, ReferenceResult)> {
+    let o = RenderOptions {
+        settings: settings(Strategy::Bcsdf, true),
+        spp: None,
+        seconds: Some(opts.reference_seconds),
+        seed,
+    };
+    let (film, r) = render_until(scene, &o, stop, &mut |_| Some(u32::MAX))?;
+    let own = own_rel_mse(&film);
+    Ok((
+        film,
+        ReferenceResult {
+            name: name.into(),
+            seconds: r.seconds,
+            spp: r.spp,
+            reference_rel_mse: own,
+        },
+    ))
+}
+
+/// Renders the strategies a pass each in turn until each reaches `target` against its
+/// reference (`refs[run.r]`), its time runs out or `stop` is set.
+fn take_turns(live: &mut [Run], refs: &[Vec<DVec3>; 2], target: f64, stop: &AtomicBool) {
+    while live.iter().any(|l| !l.ended) {
+        for l in live.iter_mut().filter(|l| !l.ended) {
+            if !l.render.pass(stop) {
+                l.ended = true;
+                continue;
+            }
+            l.last = rel_mse(&l.render.film().mean(), &refs[l.r]);
+            if l.last > target {
+                let f = l.render.film();
+                l.render.cap_next_pass(next_pass(f.spp, l.last, target));
+            } else {
+                l.ended = true;
+            }
+        }
+    }
 }
 
 #[cfg(test)]

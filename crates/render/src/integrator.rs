@@ -49,7 +49,7 @@
 
 use crate::light::{uniform_sphere, Light};
 use crate::scene::Scene;
-use filum_core::{Bcsdf, Dir};
+use filum_core::{Bcsdf, Dir, Frame};
 use glam::DVec3;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -282,47 +282,10 @@ pub fn radiance(
             None => material.bcsdf.bcsdf(),
         };
         if set.mis && !scene.lights.is_empty() {
-            let k = ((rng.random::<f64>() * n_lights) as usize).min(scene.lights.len() - 1);
-            if let Some(ls) = scene.lights[k].sample(p, [rng.random(), rng.random()]) {
-                let wl = Dir::from_vec(frame.to_local(ls.wi));
-                let (f, pdf_b) = match set.strategy {
-                    Strategy::Uniform => (b.eval(wo, wl), 1.0 / (4.0 * PI)),
-                    Strategy::Bcsdf => b.eval_pdf(wo, wl),
-                };
-                let f = rgb(f);
-                let pl = ls.pdf / n_lights;
-                let w = if pl > 0.0 { power(pl, pdf_b) } else { 0.0 };
-                // Russian roulette before the shadow ray, on the weighted value of the BCSDF:
-                // f is per steradian of a normalised scatterer, so F_SHADOW is a fixed
-                // fraction of a lossless uniform one. A smooth representation is never exactly
-                // 0 (a mixture's tails), and without this every light sample in its tails
-                // would pay a shadow ray through the cloth for almost nothing.
-                let q = (f.max_element() * w / F_SHADOW).min(1.0);
-                // Another emitter in front of the sampled one hides it (the environment
-                // behind a sphere light, say): emitters are opaque, as a ray that hits one
-                // ends there.
-                let hidden = || {
-                    hit_area_light(&scene.lights, p, ls.wi, ls.dist * (1.0 - 1e-9))
-                        .is_some_and(|(j, _, _)| j != k)
-                };
-                if q > 0.0 && (q >= 1.0 || rng.random::<f64>() < q) && !hidden() {
-                    let tr = transmittance(scene, p, ls.wi, ls.dist, here, rng, c);
-                    if tr > 0.0 {
-                        l += beta * f * rgb(ls.radiance) * (tr * w / (pl * q));
-                    }
-                }
-            }
+            l += beta * light_sample(scene, b, &frame, wo, p, here, set, rng, c);
         }
-        let (wi, weight, pdf) = match set.strategy {
-            Strategy::Uniform => {
-                let v = uniform_sphere([rng.random(), rng.random()]);
-                let w = Dir::from_vec(v);
-                (v, rgb(b.eval(wo, w)) * (4.0 * PI), 1.0 / (4.0 * PI))
-            }
-            Strategy::Bcsdf => match b.sample(wo, [rng.random(), rng.random(), rng.random()]) {
-                Ok(smp) => (smp.wo.to_vec(), rgb(smp.weight), smp.pdf),
-                Err(_) => return l,
-            },
+        let Some((wi, weight, pdf)) = sample_direction(b, wo, set.strategy, rng) else {
+            return l;
         };
         beta *= weight;
         if beta.max_element() <= 0.0 || !beta.is_finite() {
@@ -339,5 +302,74 @@ pub fn radiance(
         o = p;
         from = Some(here);
         last = Some((pdf, p));
+    }
+}
+
+/// One light sample at fiber point `p` (segment `here`, local `frame`, viewer direction `wo`)
+/// with its MIS weight: its contribution to the radiance before the path's throughput.
+#[allow(clippy::too_many_arguments)]
+fn light_sample(
+    scene: &Scene,
+    b: &dyn Bcsdf,
+    frame: &Frame,
+    wo: Dir,
+    p: DVec3,
+    here: Origin,
+    set: &Settings,
+    rng: &mut impl Rng,
+    c: &mut Counters,
+) -> DVec3 {
+    let n_lights = scene.lights.len() as f64;
+    let k = ((rng.random::<f64>() * n_lights) as usize).min(scene.lights.len() - 1);
+    if let Some(ls) = scene.lights[k].sample(p, [rng.random(), rng.random()]) {
+        let wl = Dir::from_vec(frame.to_local(ls.wi));
+        let (f, pdf_b) = match set.strategy {
+            Strategy::Uniform => (b.eval(wo, wl), 1.0 / (4.0 * PI)),
+            Strategy::Bcsdf => b.eval_pdf(wo, wl),
+        };
+        let f = rgb(f);
+        let pl = ls.pdf / n_lights;
+        let w = if pl > 0.0 { power(pl, pdf_b) } else { 0.0 };
+        // Russian roulette before the shadow ray, on the weighted value of the BCSDF:
+        // f is per steradian of a normalised scatterer, so F_SHADOW is a fixed
+        // fraction of a lossless uniform one. A smooth representation is never exactly
+        // 0 (a mixture's tails), and without this every light sample in its tails
+        // would pay a shadow ray through the cloth for almost nothing.
+        let q = (f.max_element() * w / F_SHADOW).min(1.0);
+        // Another emitter in front of the sampled one hides it (the environment
+        // behind a sphere light, say): emitters are opaque, as a ray that hits one
+        // ends there.
+        let hidden = || {
+            hit_area_light(&scene.lights, p, ls.wi, ls.dist * (1.0 - 1e-9))
+                .is_some_and(|(j, _, _)| j != k)
+        };
+        if q > 0.0 && (q >= 1.0 || rng.random::<f64>() < q) && !hidden() {
+            let tr = transmittance(scene, p, ls.wi, ls.dist, here, rng, c);
+            if tr > 0.0 {
+                return f * rgb(ls.radiance) * (tr * w / (pl * q));
+            }
+        }
+    }
+    DVec3::ZERO
+}
+
+/// The next direction from a fiber, sampled by `strategy`: the direction, the throughput
+/// weight `f / pdf` per channel, and its density; `None` where the BCSDF has none.
+fn sample_direction(
+    b: &dyn Bcsdf,
+    wo: Dir,
+    strategy: Strategy,
+    rng: &mut impl Rng,
+) -> Option<(DVec3, DVec3, f64)> {
+    match strategy {
+        Strategy::Uniform => {
+            let v = uniform_sphere([rng.random(), rng.random()]);
+            let w = Dir::from_vec(v);
+            Some((v, rgb(b.eval(wo, w)) * (4.0 * PI), 1.0 / (4.0 * PI)))
+        }
+        Strategy::Bcsdf => b
+            .sample(wo, [rng.random(), rng.random(), rng.random()])
+            .ok()
+            .map(|smp| (smp.wo.to_vec(), rgb(smp.weight), smp.pdf)),
     }
 }

@@ -318,23 +318,7 @@ pub fn simulate_cells(
 ) -> Result<Part> {
     setup.check()?;
     let grid = setup.grid;
-    if cells.start > cells.end || cells.end > grid.cells() {
-        return Err(Error::input(format!(
-            "incoming cells {}..{}: the grid has incoming cells 0..{}",
-            cells.start,
-            cells.end,
-            grid.cells()
-        )));
-    }
-    if setup.reciprocal && cells != (0..grid.cells()) {
-        return Err(Error::input(format!(
-            "incoming cells {}..{} with reciprocity: a cell's reciprocal estimates come from \
-             every other cell, so they need the whole table (0..{}) in one run",
-            cells.start,
-            cells.end,
-            grid.cells()
-        )));
-    }
+    check_cells(setup, &cells)?;
     let start = std::time::Instant::now();
     let nc = setup.record.channels();
     let n = grid.cells() * nc;
@@ -384,8 +368,6 @@ pub fn simulate_cells(
         } else {
             reps.par_iter()
                 .map_init(new_acc, |acc, &r| {
-                    // The maps that fix r (the z-mirror on the middle row, a mirror through r's
-                    // azimuth): r's own slice is averaged over them.
                     let stab = stabilizer(&group, grid, r);
                     if stab.len() > 1 && !cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                         let rep = trace_self_symmetric(setup, r, acc, &sg, &stab, cancel);
@@ -402,20 +384,7 @@ pub fn simulate_cells(
                 })
                 .collect()
         };
-        let per = values
-            .par_chunks_mut(n)
-            .zip(maps.par_iter())
-            .map(|(out, (r, h))| {
-                let (slice, s) = &done[reps.binary_search(r).expect("a traced representative")];
-                // f(h r, o) = f(r, h^-1 o).
-                let inv = h.inverse();
-                for o in 0..grid.cells() {
-                    let src = inv.apply(grid, o);
-                    out[nc * o..nc * o + nc].copy_from_slice(&slice[nc * src..nc * src + nc]);
-                }
-                *s
-            })
-            .collect();
+        let per = copy_representatives(&mut values, &maps, &reps, &done, grid, nc);
         (per, reps.len())
     };
     if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
@@ -430,6 +399,54 @@ pub fn simulate_cells(
         values,
         sums,
     })
+}
+
+/// Refuses cells outside the grid, and a reciprocal run of less than the whole table.
+fn check_cells(setup: &Setup, cells: &Range<usize>) -> Result<()> {
+    let grid = setup.grid;
+    if cells.start > cells.end || cells.end > grid.cells() {
+        return Err(Error::input(format!(
+            "incoming cells {}..{}: the grid has incoming cells 0..{}",
+            cells.start,
+            cells.end,
+            grid.cells()
+        )));
+    }
+    if setup.reciprocal && *cells != (0..grid.cells()) {
+        return Err(Error::input(format!(
+            "incoming cells {}..{} with reciprocity: a cell's reciprocal estimates come from \
+             every other cell, so they need the whole table (0..{}) in one run",
+            cells.start,
+            cells.end,
+            grid.cells()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes every cell's slice, the slice of its representative moved, `f(h r, o) = f(r, h^-1
+/// o)`, into `values` (the cells of `maps`, in order); returns each cell's sums.
+fn copy_representatives(
+    values: &mut [f32],
+    maps: &[(usize, CellMap)],
+    reps: &[usize],
+    done: &[(Vec<f32>, [f64; 5])],
+    grid: Grid,
+    nc: usize,
+) -> Vec<[f64; 5]> {
+    values
+        .par_chunks_mut(grid.cells() * nc)
+        .zip(maps.par_iter())
+        .map(|(out, (r, h))| {
+            let (slice, s) = &done[reps.binary_search(r).expect("a traced representative")];
+            let inv = h.inverse();
+            for o in 0..grid.cells() {
+                let src = inv.apply(grid, o);
+                out[nc * o..nc * o + nc].copy_from_slice(&slice[nc * src..nc * src + nc]);
+            }
+            *s
+        })
+        .collect()
 }
 
 /// The maps of `group` that fix cell `r` (the z-mirror on the middle row, a mirror through
