@@ -70,6 +70,13 @@ pub struct DatasetEntry {
     pub bytes: u64,
     /// SHA-256 of the file, hex.
     pub sha256: String,
+    /// How its exits reached the table (absent in manifests before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<crate::goniometer::Estimator>,
+    /// Whether each entry is the mean of its forward and reciprocal estimates (absent in
+    /// manifests before reciprocity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reciprocal: Option<bool>,
 }
 
 /// What a dataset's folder holds.
@@ -267,6 +274,15 @@ impl DatasetJob {
         Ok(m)
     }
 
+    /// Memory the largest of its tables' runs holds ([`Job::memory_bytes`]).
+    pub fn memory_bytes(&self) -> Result<u128> {
+        let mut most = 0;
+        for (f, d, s) in self.entries() {
+            most = most.max(self.table_job(f, d, s).memory_bytes()?);
+        }
+        Ok(most)
+    }
+
     /// Makes every table not yet on disk, rewriting the manifest after each.
     pub fn run(&self, hooks: DatasetHooks) -> Result<DatasetManifest> {
         self.check()?;
@@ -301,6 +317,8 @@ impl DatasetJob {
                 threads: r.threads,
                 bytes: r.bytes,
                 sha256: sha256_file(&job.output)?,
+                estimator: Some(r.estimator),
+                reciprocal: Some(r.reciprocal),
             });
             self.write_manifest(&done)?;
         }

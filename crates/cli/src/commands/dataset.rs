@@ -77,16 +77,6 @@ pub struct StudyArgs {
     pub print: super::Print,
 }
 
-/// The library's names for these commands' parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("output", "-o"),
-    ("res", "--res"),
-    ("samples", "--samples"),
-    ("target_noise", "--target-noise"),
-    ("max_seconds", "--max-seconds"),
-    ("dos", "--dos"),
-];
-
 /// Runs `filum dataset ...`.
 pub fn run(c: Cmd) -> Result<()> {
     match c.command {
@@ -137,10 +127,11 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
         symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
         output: a.output.clone(),
     };
-    job.check().map_err(|e| super::flag_error(e, FLAGS))?;
-    let grid = filum_simulate::job::grid(a.res).map_err(|e| super::flag_error(e, FLAGS))?;
+    job.check()
+        .map_err(|e| super::flag_error(e, &["dataset", "make"]))?;
     super::check_memory(
-        filum_simulate::job::simulation_bytes(grid.cells(), grid),
+        job.memory_bytes()
+            .map_err(|e| super::flag_error(e, &["dataset", "make"]))?,
         &format!("a {} degree simulation", a.res),
         "use a coarser --res",
     )?;
@@ -172,7 +163,7 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
                 cancel: Some(filum_core::interrupt::flag()),
             },
         })
-        .map_err(|e| super::flag_error(e, FLAGS))?;
+        .map_err(|e| super::flag_error(e, &["dataset", "make"]))?;
     bar.finish_and_clear();
     Ok(m)
 }
