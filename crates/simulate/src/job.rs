@@ -210,7 +210,8 @@ impl Job {
     /// earlier ones and the new one), the traced slices kept until they are copied (with
     /// symmetries or reciprocity), the reciprocal columns, and each thread's accumulators.
     pub fn memory_bytes(&self) -> Result<u128> {
-        let (grid, cells) = self.check()?;
+        let grid = grid(self.res_deg)?;
+        let cells = self.cells.on(grid)?;
         let (cs, optics) = self.fiber.build(self.dos)?;
         let (_, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
         let setup = self.setup(&cs, &optics, grid, symmetry, Estimator::Bin, reciprocal);

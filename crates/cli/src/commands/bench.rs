@@ -98,17 +98,8 @@ fn settings(a: &SimArgs) -> Result<Settings> {
         target: a.target,
         noise_samples: a.noise_samples,
     };
-    s.check().map_err(|e| {
-        super::flag_error(
-            e,
-            &[
-                ("speed_samples", "--speed-samples"),
-                ("noise_samples", "--noise-samples"),
-                ("samples", "--samples"),
-                ("target", "--target"),
-            ],
-        )
-    })?;
+    s.check()
+        .map_err(|e| super::flag_error(e, &["bench", "simulate"]))?;
     super::check_memory(
         filum_simulate::job::simulation_bytes(grid.cells(), grid),
         &format!("a {} degree noise curve", a.res),
@@ -190,7 +181,7 @@ pub fn run(a: Args) -> Result<()> {
                 .map(super::render::parse_size)
                 .transpose()?;
             let b = filum_render::bench::run(&r.scene, &r.bcsdf, size, r.spp)
-                .map_err(|e| super::flag_error(e, &[("spp", "--spp")]))?;
+                .map_err(|e| super::flag_error(e, &["bench", "render"]))?;
             if r.print.json {
                 print_report(&b);
             } else {

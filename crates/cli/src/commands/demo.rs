@@ -60,16 +60,7 @@ impl Args {
                 ..DemoOptions::new(self.out.clone())
             }
         };
-        o.check().map_err(|e| {
-            super::flag_error(
-                e,
-                &[
-                    ("res", "--res"),
-                    ("render_spp", "--render-spp"),
-                    ("out", "--out"),
-                ],
-            )
-        })?;
+        o.check().map_err(|e| super::flag_error(e, &["demo"]))?;
         Ok(o)
     }
 }

@@ -133,23 +133,9 @@ fn parse_dos_range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((num(a)?, num(b)?))
 }
 
-/// The library's names for these commands' parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("output", "-o"),
-    ("fiber", "--fiber"),
-    ("dos_range", "--dos-range"),
-    ("res", "--res"),
-    ("samples", "--samples"),
-    ("reference", "--reference"),
-    ("dos", "--dos"),
-    ("space", "--space"),
-    ("epsilon[0]", "--epsilon[0]"),
-    ("components", "--components"),
-    ("anchors", "--anchors"),
-];
-
-fn fl(e: Error) -> Error {
-    super::flag_error(e, FLAGS)
+/// Retells a library error with the flags of `filum dos SUB`.
+fn fl(sub: &'static str) -> impl Fn(Error) -> Error {
+    move |e| super::flag_error(e, &["dos", sub])
 }
 
 fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
@@ -167,16 +153,16 @@ fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
         symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
         output: a.output.clone(),
     };
-    let total = job.paths().map_err(fl)?;
+    let total = job.paths().map_err(fl("sweep"))?;
     super::check_memory(
-        job.memory_bytes().map_err(fl)?,
+        job.memory_bytes().map_err(fl("sweep"))?,
         &format!("a {} degree simulation", a.res),
         "use a coarser --res",
     )?;
     let pb = progress::paths_bar(total, &job.fiber.name, a.print.hide_progress());
     let r = job
         .run(&|n| pb.inc(n), Some(filum_core::interrupt::flag()))
-        .map_err(fl)?;
+        .map_err(fl("sweep"))?;
     pb.finish_and_clear();
     Ok(r)
 }
@@ -230,7 +216,7 @@ fn interpolate(a: &InterpolateArgs) -> Result<InterpolateReport> {
         a.extrapolate,
         &a.output,
     )
-    .map_err(fl)
+    .map_err(fl("interpolate"))
 }
 
 fn summary_interpolate(v: &InterpolateReport) {
@@ -286,7 +272,7 @@ fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
         family: a.family.clone(),
         fresh_fits: a.fresh_fits,
     };
-    let (mut r, s) = job.run().map_err(fl)?;
+    let (mut r, s) = job.run().map_err(fl("study"))?;
     if let Some(dir) = &a.plot {
         r.plots = Some(filum_report::figures::dos_study(dir, &r.fiber, &s)?);
     }
@@ -359,7 +345,7 @@ pub struct RecolourArgs {
 }
 
 fn recolour(a: &RecolourArgs) -> Result<RecolourReport> {
-    jobs::recolour_file(&a.record, a.dos, a.epsilon, &a.output).map_err(fl)
+    jobs::recolour_file(&a.record, a.dos, a.epsilon, &a.output).map_err(fl("recolour"))
 }
 
 fn summary_recolour(v: &RecolourReport) {
@@ -405,7 +391,7 @@ fn family(a: &FamilyArgs) -> Result<FamilyReport> {
         output: a.output.clone(),
     };
     let pb = progress::bar(a.anchors.len() as u64, "anchors", a.print.hide_progress());
-    let r = job.run(&|_| pb.inc(1)).map_err(fl)?;
+    let r = job.run(&|_| pb.inc(1)).map_err(fl("family"))?;
     pb.finish_and_clear();
     Ok(r)
 }

@@ -103,12 +103,6 @@ fn options(a: &Args, k: usize, res: Option<f64>) -> FitOptions {
     }
 }
 
-/// The library's names for this command's parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("incoming_res", "--incoming-res"),
-    ("components", "--components"),
-];
-
 /// Checks every argument before the work.
 fn check_args(a: &Args) -> Result<()> {
     super::check_edge_deg(a.edge_deg)?;
@@ -163,7 +157,7 @@ pub fn run(a: Args) -> Result<()> {
             a.edge_deg,
             &|n| pb.inc(n as u64),
         )
-        .map_err(|e| super::flag_error(e, FLAGS))?;
+        .map_err(|e| super::flag_error(e, &["fit"]))?;
         pb.finish_and_clear();
         if a.print.json {
             print_report(&r);
@@ -223,7 +217,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let r = sweep
         .run(&table, &a.table, &mut step, &|n| pb.inc(n as u64))
-        .map_err(|e| super::flag_error(e, FLAGS))?;
+        .map_err(|e| super::flag_error(e, &["fit"]))?;
     pb.finish_and_clear();
     if let Some(p) = &a.plot {
         let curves: Vec<figures::Curve> = sweep

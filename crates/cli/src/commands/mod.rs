@@ -98,16 +98,39 @@ pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
 
 /// Refuses an output file (`-o`) that cannot be written, before long work, not after it.
 pub fn check_output(path: &std::path::Path) -> Result<()> {
-    filum_core::output::check_file("output", path).map_err(|e| flag_error(e, &[("output", "-o")]))
+    filum_core::output::check_file("output", path)
+        .map_err(|e| retell(e, |p| (p == "output").then(|| "--output".to_string())))
 }
 
-/// A library error whose message starts with a parameter name (`eta = 0.9: ...`), retold with
-/// the command's flag for it (`--eta 0.9: ...`); other errors pass unchanged.
-pub fn flag_error(e: filum_core::Error, flags: &[(&str, &str)]) -> filum_core::Error {
-    if let filum_core::Error::Input(msg) = &e {
-        for (param, flag) in flags {
-            if let Some(rest) = msg.strip_prefix(&format!("{param} = ")) {
-                return filum_core::Error::input(format!("{flag} {rest}"));
+/// A library error whose message starts with a parameter name (`eta = 0.9: ...`,
+/// `epsilon[0] = ...`), retold with the flag that gives it to the command at `path`
+/// (`--eta 0.9: ...`): the flag is looked up in the command's own grammar (the argument whose
+/// id is the parameter's name), so the two cannot drift apart. Other errors, and parameters the
+/// command has no flag for, pass unchanged.
+pub fn flag_error(e: Error, path: &[&str]) -> Error {
+    retell(e, |param| {
+        let cmd = crate::command_at(path)?;
+        let arg = cmd.get_arguments().find(|a| a.get_id() == param)?;
+        match (arg.get_long(), arg.get_short()) {
+            (Some(l), _) => Some(format!("--{l}")),
+            (None, Some(c)) => Some(format!("-{c}")),
+            (None, None) => None,
+        }
+    })
+}
+
+/// `e` with its leading `param = ` (or `param[i] = `) replaced by `flag ` (`flag[i] `) where
+/// `flag_of(param)` names one.
+fn retell(e: Error, flag_of: impl Fn(&str) -> Option<String>) -> Error {
+    if let Error::Input(msg) = &e {
+        if let Some((lhs, rest)) = msg.split_once(" = ") {
+            let base = lhs.split('[').next().unwrap_or(lhs);
+            let is_name = !base.is_empty()
+                && base
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+            if let Some(flag) = is_name.then(|| flag_of(base)).flatten() {
+                return Error::input(format!("{flag}{} {rest}", &lhs[base.len()..]));
             }
         }
     }
@@ -121,8 +144,9 @@ pub fn refuse_clobber(
     outputs: &[(&str, &std::path::Path)],
 ) -> Result<()> {
     filum_core::output::refuse_clobber(inputs, outputs).map_err(|e| {
-        let same: Vec<(&str, &str)> = outputs.iter().map(|(f, _)| (*f, *f)).collect();
-        flag_error(e, &same)
+        retell(e, |p| {
+            outputs.iter().any(|(f, _)| *f == p).then(|| p.to_string())
+        })
     })
 }
 
@@ -147,4 +171,45 @@ pub fn show_band(v: Option<f64>) -> String {
         || "n/a (no reference energy in the band)".into(),
         |x| format!("{x:.4}"),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn retold(msg: &str, path: &[&str]) -> String {
+        flag_error(Error::input(msg), path).to_string()
+    }
+
+    #[test]
+    fn library_parameters_are_retold_with_the_commands_own_flags() {
+        assert_eq!(
+            retold("samples = 1: too few", &["simulate"]),
+            "--samples 1: too few"
+        );
+        assert_eq!(retold("output = t: no", &["simulate"]), "--output t: no");
+        assert_eq!(
+            retold("target_noise = 2: no", &["simulate"]),
+            "--target-noise 2: no"
+        );
+        // An index stays with its flag; a renamed flag is found by its id.
+        assert_eq!(
+            retold("epsilon[0] = -1: no", &["dos", "recolour"]),
+            "--epsilon[0] -1: no"
+        );
+        assert_eq!(
+            retold("alpha_deg = 99: no", &["tabulate"]),
+            "--alpha 99: no"
+        );
+        // A parameter the command has no flag for, or gives by position, is left as it is.
+        assert_eq!(retold("eta = 0.5: no", &["simulate"]), "eta = 0.5: no");
+        assert_eq!(
+            retold("anchors = a, b: no", &["dos", "interpolate"]),
+            "anchors = a, b: no"
+        );
+        assert_eq!(
+            retold("no parameter here", &["simulate"]),
+            "no parameter here"
+        );
+    }
 }

@@ -116,20 +116,9 @@ pub fn parse_size(s: &str) -> Result<(usize, usize)> {
         w.trim().parse().map_err(|_| bad())?,
         h.trim().parse().map_err(|_| bad())?,
     );
-    job::check_size((w, h)).map_err(|e| super::flag_error(e, &[("size", "--size")]))?;
+    job::check_size((w, h)).map_err(|e| super::flag_error(e, &["render"]))?;
     Ok((w, h))
 }
-
-/// The library's names for this command's parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("output", "-o"),
-    ("spp", "--spp"),
-    ("seconds", "--seconds"),
-    ("max_depth", "--max-depth"),
-    ("exposure", "--exposure"),
-    ("sampler", "--sampler"),
-    ("size", "--size"),
-];
 
 /// Runs `filum render`.
 pub fn run(a: Args) -> Result<()> {
@@ -151,7 +140,7 @@ pub fn run(a: Args) -> Result<()> {
         exposure: a.exposure,
         output: a.output.clone(),
     };
-    job.check().map_err(|e| super::flag_error(e, FLAGS))?;
+    job.check().map_err(|e| super::flag_error(e, &["render"]))?;
     let quiet = a.quiet || a.json;
     let pb = match a.spp {
         Some(n) if a.seconds.is_none() => progress::bar(n as u64, "spp", quiet),
@@ -172,7 +161,7 @@ pub fn run(a: Args) -> Result<()> {
             },
             filum_core::interrupt::flag(),
         )
-        .map_err(|e| super::flag_error(e, FLAGS))?;
+        .map_err(|e| super::flag_error(e, &["render"]))?;
     pb.finish_and_clear();
     if a.json {
         super::print_report(&out);

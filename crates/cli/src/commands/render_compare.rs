@@ -45,16 +45,6 @@ pub struct Args {
     pub print: super::Print,
 }
 
-/// The library's names for this command's parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("output", "-o"),
-    ("table", "--table"),
-    ("model", "--model"),
-    ("target_rel_mse", "--target-rel-mse"),
-    ("max_seconds", "--max-seconds"),
-    ("reference_seconds", "--reference-seconds"),
-];
-
 /// Runs `filum render compare`.
 pub fn run(a: Args) -> Result<()> {
     let job = CompareJob {
@@ -83,7 +73,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let (r, images) = job
         .run(&log, filum_core::interrupt::flag())
-        .map_err(|e| super::flag_error(e, FLAGS))?;
+        .map_err(|e| super::flag_error(e, &["render", "compare"]))?;
     figures::figure1(&r.figure, &r.comparison, &images)?;
     if a.print.json {
         super::print_report(&r);

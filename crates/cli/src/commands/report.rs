@@ -23,8 +23,7 @@ pub struct Args {
 
 /// Writes the page.
 pub fn report(a: &Args) -> Result<PageReport> {
-    page::write(&a.from, &a.output)
-        .map_err(|e| super::flag_error(e, &[("from", "--from"), ("output", "-o")]))
+    page::write(&a.from, &a.output).map_err(|e| super::flag_error(e, &["report"]))
 }
 
 /// Runs `filum report`.

@@ -52,7 +52,7 @@ pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<
     let pb = progress::bar(t.grid().n_theta as u64, "sh", quiet);
     let analysis =
         analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(
-            |e| match super::flag_error(e, &[("max_level", "--max-level")]) {
+            |e| match super::flag_error(e, &["sh"]) {
                 Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
                 e => e,
             },

@@ -175,20 +175,6 @@ pub enum Report {
     Recolourable(RecordRun),
 }
 
-/// The library's names for this command's parameters, and the flags that give them.
-const FLAGS: &[(&str, &str)] = &[
-    ("output", "-o"),
-    ("dos", "--dos"),
-    ("res", "--res"),
-    ("samples", "--samples"),
-    ("cells", "--cells"),
-    ("shard", "--shard"),
-    ("target_noise", "--target-noise"),
-    ("max_seconds", "--max-seconds"),
-    ("length_bins", "--length-bins"),
-    ("reciprocity", "--reciprocity"),
-];
-
 impl Args {
     fn cells(&self) -> Cells {
         match (&self.cells, self.shard) {
@@ -201,7 +187,7 @@ impl Args {
 
 /// Simulates and writes; returns the figures.
 pub fn simulate(a: &Args) -> Result<Report> {
-    let fl = |e| super::flag_error(e, FLAGS);
+    let fl = |e| super::flag_error(e, &["simulate"]);
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     let fib = fiber::load(&a.fiber)?;
     let bar = progress::paths_bar(0, &fib.name, a.print.hide_progress());

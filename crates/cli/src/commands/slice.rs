@@ -54,7 +54,7 @@ pub fn slice(a: &Args) -> Result<SliceFigure> {
         Channel::B => Some(2),
     };
     figures::slice(&t, wi, pick, a.log, &a.file, &a.output)
-        .map_err(|e| super::flag_error(e, &[("channel", "--channel")]))
+        .map_err(|e| super::flag_error(e, &["slice"]))
 }
 
 /// Runs `filum slice`.

@@ -6,14 +6,6 @@ use filum_core::{check, file, Error, Grid, Result};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
 use serde::{Deserialize, Serialize};
 
-/// The library's parameter names and this command's flags for them.
-const CHIANG_FLAGS: &[(&str, &str)] = &[
-    ("eta", "--eta"),
-    ("beta_m", "--beta-m"),
-    ("beta_n", "--beta-n"),
-    ("alpha_deg", "--alpha"),
-    ("sigma_a", "--sigma-a"),
-];
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -41,8 +33,8 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub beta_n: f64,
     /// Cuticle scale tilt, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub alpha: f64,
+    #[arg(long = "alpha", default_value_t = 0.0, allow_hyphen_values = true)]
+    pub alpha_deg: f64,
     /// Absorption per unit fiber radius (pbrt convention): "r,g,b" or one value.
     #[arg(long, allow_hyphen_values = true, default_value = "0", value_parser = parse_rgb)]
     pub sigma_a: [f64; 3],
@@ -96,10 +88,10 @@ pub fn tabulate(a: &Args) -> Result<Report> {
         eta: a.eta,
         beta_m: a.beta_m,
         beta_n: a.beta_n,
-        alpha_deg: a.alpha,
+        alpha_deg: a.alpha_deg,
         sigma_a: a.sigma_a,
     };
-    let fiber = ChiangFiber::new(params).map_err(|e| super::flag_error(e, CHIANG_FLAGS))?;
+    let fiber = ChiangFiber::new(params).map_err(|e| super::flag_error(e, &["tabulate"]))?;
     let q = Quadrature {
         theta_points: a.theta_points,
         phi_points: a.phi_points,
