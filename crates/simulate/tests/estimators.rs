@@ -2,9 +2,12 @@
 //! (round, concave with a lumen, trilobal; rough and smooth; clear and dyed), the white
 //! furnace per cell, reciprocity and the mirror within the noise, and thread independence.
 
-use filum_core::{check, compare, Grid, Source, Table};
+mod common;
+
+use common::{fibers, whole_table};
+use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
-use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
+use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 use rayon::prelude::*;
@@ -28,31 +31,7 @@ fn run(
         estimator,
         reciprocal: false,
     };
-    let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
-    let source = Source {
-        kind: "simulated".into(),
-        model: "test".into(),
-        params: serde_json::Value::Null,
-    };
-    assemble(setup.table_meta(source), vec![part]).unwrap()
-}
-
-fn fibers() -> Vec<(&'static str, CrossSection)> {
-    vec![
-        ("circle", CrossSection::circle(20.0).unwrap()),
-        (
-            "kidney+lumen",
-            CrossSection::new(
-                shapes::kidney(24.0, 14.0, 0.3, 128),
-                vec![shapes::ellipse(8.0, 2.0, 32)],
-            )
-            .unwrap(),
-        ),
-        (
-            "trilobal",
-            CrossSection::new(shapes::trilobal(12.0, 0.3, 128), vec![]).unwrap(),
-        ),
-    ]
+    whole_table(&setup)
 }
 
 #[test]

@@ -4,11 +4,12 @@
 //! the white furnace, less noise than forward tables, thread independence, and the runs that
 //! cannot be reciprocal refused.
 
-use filum_core::{check, compare, Grid, Source, Table};
+mod common;
+
+use common::{fibers, whole_table};
+use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
-use filum_simulate::goniometer::{
-    assemble, simulate_cells, Estimator, Record, Setup, SimulationReport,
-};
+use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup, SimulationReport};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 
@@ -41,33 +42,8 @@ impl Run<'_> {
     }
 
     fn table(&self, seed: u64, reciprocal: bool) -> (Table, SimulationReport) {
-        let setup = self.setup(seed, reciprocal);
-        let part = simulate_cells(&setup, 0..self.grid.cells(), &|_| {}, None).unwrap();
-        let source = Source {
-            kind: "simulated".into(),
-            model: "test".into(),
-            params: serde_json::Value::Null,
-        };
-        assemble(setup.table_meta(source), vec![part]).unwrap()
+        whole_table(&self.setup(seed, reciprocal))
     }
-}
-
-fn fibers() -> Vec<(&'static str, CrossSection)> {
-    vec![
-        ("circle", CrossSection::circle(20.0).unwrap()),
-        (
-            "kidney+lumen",
-            CrossSection::new(
-                shapes::kidney(24.0, 14.0, 0.3, 128),
-                vec![shapes::ellipse(8.0, 2.0, 32)],
-            )
-            .unwrap(),
-        ),
-        (
-            "trilobal",
-            CrossSection::new(shapes::trilobal(12.0, 0.3, 128), vec![]).unwrap(),
-        ),
-    ]
 }
 
 #[test]
