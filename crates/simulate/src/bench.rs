@@ -271,6 +271,12 @@ pub struct NoiseCurve {
     pub points: Vec<CurvePoint>,
     /// The symmetries used.
     pub symmetry: FiberSymmetry,
+    /// How exits reached the tables: the estimator `filum simulate` prefers for the fiber and
+    /// grid ([`Estimator::preferred`]).
+    pub estimator: Estimator,
+    /// Whether each entry was the mean of its forward and reciprocal estimates (as in `filum
+    /// simulate`'s whole tables).
+    pub reciprocal: bool,
     /// The target noise.
     pub target_nrmse: f64,
     /// Paths per cell it needs (extrapolated).
@@ -389,9 +395,10 @@ fn interface_costs(s: &Settings, hooks: &Hooks) -> Result<Vec<InterfaceCost>> {
     Ok(out)
 }
 
-/// Noise against time of the settings' fiber at its grid for growing sample counts,
-/// extrapolated to the target from the largest run (noise^2 * samples is constant for a Monte
-/// Carlo mean).
+/// Noise against time of the settings' fiber at its grid for growing sample counts, traced
+/// as `filum simulate` traces a whole table by default (its preferred estimator, reciprocal
+/// estimates), extrapolated to the target from the largest run (noise^2 * samples is constant
+/// for a Monte Carlo mean).
 fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
     let (f, grid) = (&s.fiber, s.grid);
     let (cs, optics) = f.build(0.0)?;
@@ -400,6 +407,7 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
     } else {
         FiberSymmetry::none()
     };
+    let estimator = Estimator::preferred(&cs, &optics, grid);
     let mut points = Vec::new();
     for &n in &s.samples {
         let setup = Setup {
@@ -410,8 +418,8 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
             seed: 1,
             symmetry,
             record: Record::Rgb,
-            estimator: Estimator::Bin,
-            reciprocal: false,
+            estimator,
+            reciprocal: true,
         };
         let traced = setup.traced_cells(0..grid.cells());
         (hooks.begin)(n * traced as u64);
@@ -439,6 +447,8 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
         fiber: f.name.clone(),
         res_deg: grid.res_deg(),
         symmetry,
+        estimator,
+        reciprocal: true,
         target_nrmse: s.target,
         samples_for_target: need.ceil(),
         seconds_for_target: last.seconds * need / last.samples as f64,

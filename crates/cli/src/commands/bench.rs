@@ -163,8 +163,10 @@ pub fn run(a: Args) -> Result<()> {
             } else {
                 let c = &v.noise_curve;
                 println!(
-                    "{}: split_half_nrmse {} needs about {} paths per cell, {:.0} s ({:.2} h) on {} threads",
+                    "{} ({}{}): split_half_nrmse {} needs about {} paths per cell, {:.0} s ({:.2} h) on {} threads",
                     c.fiber,
+                    c.estimator.name(),
+                    if c.reciprocal { ", reciprocal" } else { "" },
                     s.target,
                     c.samples_for_target,
                     c.seconds_for_target,
