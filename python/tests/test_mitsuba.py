@@ -28,10 +28,11 @@ VARIANTS = ["scalar_rgb", "llvm_ad_rgb"]
 @pytest.fixture(scope="module")
 def lossless(tmp_path_factory):
     """Bright polyester without dye: round and clear, so every path leaves with all its
-    energy (the table's albedo is 1 in every incoming cell)."""
+    energy, and a forward-only table (no reciprocal estimates, which are exact only in
+    expectation) has albedo 1 in every incoming cell."""
     d = tmp_path_factory.mktemp("mitsuba")
     t = d / "polyester.filum"
-    filum.simulate(fiber="polyester", res=30, samples=4000, output=t)
+    filum.simulate(fiber="polyester", res=30, samples=4000, reciprocity="off", output=t)
     assert abs(filum.check(t)["albedo"]["min"] - 1) < 1e-3
     return t
 
