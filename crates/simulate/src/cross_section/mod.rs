@@ -48,8 +48,8 @@ pub struct CrossSection {
     d_ref: f64,
     /// The outer outline's convex hull, counter-clockwise, for the support function.
     hull: Vec<P2>,
-    /// Outward normal angle of hull edge k (from vertex k to k + 1), ascending from the
-    /// smallest, with `hull_first` the index of the edge that comes first.
+    /// Outward normal angle of hull edge k (from vertex k to k + 1) as a [`pseudo_angle`],
+    /// ascending from the smallest, with `hull_first` the index of the edge that comes first.
     hull_angles: Vec<f64>,
     hull_first: usize,
 }
@@ -117,6 +117,22 @@ impl Outline {
     }
 }
 
+/// A monotone stand-in for the angle of `v` in `[0, 2 pi)`, in `[0, 4)`: the position along
+/// the unit diamond `|x| + |y| = 1`. It orders directions exactly as their angles do, which is
+/// all the support function's binary search needs, without an arctangent per path and exit.
+fn pseudo_angle(v: P2) -> f64 {
+    let l = v[0].abs() + v[1].abs();
+    if l == 0.0 {
+        return 0.0;
+    }
+    let p = v[0] / l;
+    if v[1] >= 0.0 {
+        1.0 - p
+    } else {
+        3.0 + p
+    }
+}
+
 impl CrossSection {
     /// A cross-section, checked (see the module docs); holes are made clockwise-agnostic.
     pub fn new(outer: Outline, inner: Vec<Outline>) -> Result<Self> {
@@ -158,7 +174,7 @@ impl CrossSection {
         let raw: Vec<f64> = (0..m)
             .map(|k| {
                 let (p, q) = (hull[k], hull[(k + 1) % m]);
-                (-(q[0] - p[0])).atan2(q[1] - p[1]).rem_euclid(TAU)
+                pseudo_angle([q[1] - p[1], -(q[0] - p[0])])
             })
             .collect();
         let hull_first = (0..m)
@@ -238,7 +254,7 @@ impl CrossSection {
     /// two edges' outward normals bracket `u`, found by binary search (O(log n), not a loop
     /// over every vertex for every path).
     pub fn support(&self, u: P2) -> f64 {
-        let a = u[1].atan2(u[0]).rem_euclid(TAU);
+        let a = pseudo_angle(u);
         let m = self.hull.len();
         // First edge (in angle order) whose normal angle is >= a; its start vertex is extreme.
         let i = self.hull_angles.partition_point(|x| *x < a) % m;
@@ -490,9 +506,24 @@ mod tests {
             shapes::serrated(14.0, 0.06, 24, 512),
         ] {
             let cs = CrossSection::new(o.clone(), vec![]).unwrap();
-            for k in 0..5000 {
-                let a = TAU * k as f64 / 5000.0 + 1e-4;
-                let u = [a.cos(), a.sin()];
+            // Every angle, and the seams of the pseudo-angle (the axes, both signs of zero).
+            let seams = [
+                [1.0, 0.0],
+                [1.0, -0.0],
+                [1.0, -1e-300],
+                [0.0, 1.0],
+                [-1.0, 0.0],
+            ]
+            .into_iter()
+            .chain([[-1.0, -0.0], [0.0, -1.0], [-0.0, -1.0]]);
+            for u in (0..5000)
+                .map(|k| {
+                    let a = TAU * k as f64 / 5000.0 + 1e-4;
+                    [a.cos(), a.sin()]
+                })
+                .chain(seams)
+            {
+                let a = u[1].atan2(u[0]);
                 let brute = o
                     .points
                     .iter()
