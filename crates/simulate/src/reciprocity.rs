@@ -27,8 +27,10 @@
 //! variance is about `f / (n Omega_O)` forward and `f rho / (n Omega_I)` reciprocal, with
 //! `rho = A_O / A_I`, so the forward estimate gets `P_O / (P_I + P_O)` with `P = Omega A`, a
 //! cell's solid angle times its projected area (at its centre: the weights only need to be
-//! fixed, not exact). Where the two variances match this halves the entry's variance, and it
-//! never does worse than the better of the two by more than their balance allows.
+//! fixed, not exact). Where that model holds, the mean's variance is `V_f V_r / (V_f + V_r)`:
+//! below the smaller of the two, half of it where they are equal. Where it does not hold, the
+//! mean can be noisier than the better estimate alone; over the test cases
+//! (`tests/reciprocity.rs`) the tables' variance is 0.66x the forward tables'.
 //!
 //! Two kinds of entries keep their forward estimate alone (weight 1):
 //! - `I` in a polar row (the first or last): there `A(w_e) -> 0` inside the cell and the
