@@ -186,6 +186,18 @@ fn recolourable_shards_merge_into_the_whole_record() {
         &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
     ));
     assert_eq!(w["kind"], "recolourable");
+    // Records are traced forward-only: asking for reciprocal estimates is refused.
+    expect_input_error(
+        &filum(
+            &[
+                &["simulate"][..],
+                &common,
+                &["--reciprocity", "on", "-o", &p("r.rcl")],
+            ]
+            .concat(),
+        ),
+        "--reciprocity on: a recolourable record",
+    );
     let shards = simulate_shards(&common, 2, dir.path(), "recolourable shard");
     let i = json(&filum(&["info", &shards[0], "--json"]));
     assert_eq!(
