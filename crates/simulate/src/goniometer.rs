@@ -13,6 +13,9 @@
 //! ([`crate::splat`]) instead of binned: the same expectation, less noise per path. With
 //! [`Estimator::Split`] such interfaces are walked several times and every copy that leaves is
 //! binned ([`crate::split`]); [`Estimator::preferred`] picks the faster of split and bin.
+//! With [`Setup::reciprocal`], every exit of a whole table also estimates the entry with its
+//! directions swapped, and each entry is the fixed-weight mean of its two estimates
+//! ([`crate::reciprocity`]).
 
 use crate::cross_section::CrossSection;
 use crate::reciprocity::{self, Pairing};
