@@ -58,7 +58,7 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "--json",
     ]));
     assert_eq!(rec["floats_per_cell"], 9);
-    std::fs::create_dir(d("plots")).unwrap();
+    // The plots' folder is created if missing (the recipe in docs/recolour.md relies on it).
     let st = json(&filum(&[
         "dos",
         "study",
@@ -66,9 +66,10 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "--recolourable",
         &d("r.rcl"),
         "--plot",
-        &d("plots"),
+        &d("plots/study"),
         "--json",
     ]));
+    assert!(std::path::Path::new(&d("plots/study")).is_dir());
     for key in [
         "dos",
         "nrmse",
@@ -80,7 +81,7 @@ fn sweep_study_interpolate_and_recolour_work_together() {
     }
     assert_eq!(st["nrmse"].as_object().unwrap().len(), 2);
     assert!(st["recolourable"]["mean_nrmse"].as_f64().unwrap() > 0.0);
-    assert!(std::path::Path::new(&d("plots/dos_study_mean.png")).is_file());
+    assert!(std::path::Path::new(&d("plots/study/dos_study_mean.png")).is_file());
 
     // Interpolation at an anchor's DoS gives that anchor's values; out of range is refused.
     let a: Vec<String> = (0..4)
@@ -267,7 +268,8 @@ fn sweep_study_interpolate_and_recolour_work_together() {
     );
     // `info` describes a record: its fiber, bins, and the clear fiber's albedo, which keeps
     // the books of a white furnace: without absorption only paths stopped at the event cap
-    // lose energy, so albedo + energy_lost = 1.
+    // lose energy, so albedo + energy_lost = 1. The record took reciprocal estimates (the
+    // default), so that holds in expectation: on the mean within the noise, each cell near 1.
     let info = json(&filum(&["info", &d("r.rcl"), "--json"]));
     assert_eq!(info["kind"], "recolourable");
     assert_eq!(info["length_edges_um"].as_array().unwrap().len() + 1, 4);
@@ -275,11 +277,12 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         info["clear_albedo"]["mean"].as_f64().unwrap(),
         info["simulation"]["energy_lost"].as_f64().unwrap(),
     );
-    assert!((mean + lost - 1.0).abs() < 1e-5, "{info}");
-    assert!(
-        info["clear_albedo"]["min"].as_f64().unwrap() > 0.99,
-        "{info}"
+    assert!((mean + lost - 1.0).abs() < 2e-3, "{info}");
+    let (min, max) = (
+        info["clear_albedo"]["min"].as_f64().unwrap(),
+        info["clear_albedo"]["max"].as_f64().unwrap(),
     );
+    assert!(min > 0.9 && max < 1.1, "{info}");
     expect_input_error(
         &filum(&[
             "simulate",

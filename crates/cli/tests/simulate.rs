@@ -181,22 +181,39 @@ fn recolourable_shards_merge_into_the_whole_record() {
         "5",
         "--recolourable",
     ];
-    let whole = p("whole.rcl");
-    let w = json(&filum(
-        &[&["simulate"][..], &common, &["-o", &whole, "--json"]].concat(),
+    // A whole record takes reciprocal estimates by default, as a table does; shards cannot
+    // (their reciprocal estimates would come from the other shards), so merged shards are the
+    // whole record traced with --reciprocity off.
+    let reciprocal = json(&filum(
+        &[&["simulate"][..], &common, &["-o", &p("r.rcl"), "--json"]].concat(),
     ));
-    assert_eq!(w["kind"], "recolourable");
-    // Records are traced forward-only: asking for reciprocal estimates is refused.
+    assert_eq!(
+        (&reciprocal["kind"], &reciprocal["reciprocal"]),
+        (&"recolourable".into(), &true.into())
+    );
     expect_input_error(
         &filum(
             &[
                 &["simulate"][..],
                 &common,
-                &["--reciprocity", "on", "-o", &p("r.rcl")],
+                &["--reciprocity", "on", "--shard", "0/2", "-o", &p("s.rcl")],
             ]
             .concat(),
         ),
-        "--reciprocity on: a recolourable record",
+        "--reciprocity on: a shard",
+    );
+    let whole = p("whole.rcl");
+    let w = json(&filum(
+        &[
+            &["simulate"][..],
+            &common,
+            &["--reciprocity", "off", "-o", &whole, "--json"],
+        ]
+        .concat(),
+    ));
+    assert_eq!(
+        (&w["kind"], &w["reciprocal"]),
+        (&"recolourable".into(), &false.into())
     );
     let shards = simulate_shards(&common, 2, dir.path(), "recolourable shard");
     let i = json(&filum(&["info", &shards[0], "--json"]));

@@ -22,13 +22,7 @@ fn main() -> filum_core::Result<()> {
     let t0 = std::time::Instant::now();
     let (rec, report) = recolourable::simulate(
         &fiber,
-        &Settings {
-            grid,
-            samples,
-            seed: 11,
-            symmetry: true,
-            bins,
-        },
+        &Settings::preferred(&fiber, grid, samples, 11, true, bins)?,
         &|_| {},
         None,
     )?;
@@ -39,12 +33,7 @@ fn main() -> filum_core::Result<()> {
         t0.elapsed().as_secs_f64(),
         report.split_half_nrmse
     );
-    let s = sweep::Settings {
-        grid,
-        samples,
-        seed: 1,
-        symmetry: true,
-    };
+    let s = sweep::Settings::preferred(&fiber, grid, samples, 1, true)?;
     for dos in [0.0, 0.3, 1.0, 3.0, 8.0] {
         let (brute, r) = sweep::simulate_at(&fiber, dos, &s, &|_| {}, None)?;
         let t1 = std::time::Instant::now();

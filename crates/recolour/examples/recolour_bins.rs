@@ -55,6 +55,8 @@ fn main() -> filum_core::Result<()> {
         seed: 3,
         symmetry: false,
         bins: 0,
+        estimator: filum_simulate::goniometer::Estimator::Bin,
+        reciprocal: false,
     };
     print!("{:>5} {:>7}", "bins", "floats");
     for d in dos_list {

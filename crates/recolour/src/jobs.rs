@@ -14,9 +14,10 @@ use crate::recolourable::{self, Recolourable, Settings};
 use crate::{study, sweep};
 use filum_compress::fit::FitOptions;
 use filum_core::{check, file, output, Error, Grid, Result};
+use filum_simulate::cross_section::CrossSection;
 use filum_simulate::fiber::Fiber;
 use filum_simulate::goniometer::{Estimator, Record, Setup, SimulationReport};
-use filum_simulate::job::{check_samples, grid, Cells, Hooks};
+use filum_simulate::job::{check_reciprocity, check_samples, exits, grid, run_bytes, Cells, Hooks};
 use filum_simulate::symmetry::FiberSymmetry;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -41,6 +42,11 @@ pub struct RecordJob {
     pub symmetry: bool,
     /// Length bins of the record.
     pub length_bins: usize,
+    /// How exits reach the record (`None`: the one measured faster, as for a table).
+    pub estimator: Option<Estimator>,
+    /// Combine each entry's forward and reciprocal estimates (`None`: wherever that applies,
+    /// a whole record with binned or split exits).
+    pub reciprocity: Option<bool>,
     /// The file written.
     pub output: PathBuf,
 }
@@ -64,6 +70,10 @@ pub struct RecordRun {
     pub cells: [usize; 2],
     /// The symmetries used.
     pub symmetry: FiberSymmetry,
+    /// How the exits reached the record.
+    pub estimator: Estimator,
+    /// Whether each entry is the mean of its forward and reciprocal estimates.
+    pub reciprocal: bool,
     /// Incoming cells traced.
     pub traced_cells: usize,
     /// Length bins.
@@ -94,17 +104,63 @@ impl RecordJob {
             )));
         }
         let cells = self.cells.on(grid)?;
+        check_reciprocity(self.reciprocity, grid, &cells)?;
         Ok((grid, cells))
     }
 
-    /// Memory the run holds.
+    /// The settings of the run over `cells` (the estimator and reciprocity resolved as for a
+    /// table, [`exits`]), with the clear fiber's cross-section and optics.
+    fn settings(
+        &self,
+        grid: Grid,
+        cells: &Range<usize>,
+    ) -> Result<(Settings, CrossSection, filum_simulate::transport::Optics)> {
+        let (cs, optics) = self.fiber.build(0.0)?;
+        let (estimator, reciprocal) =
+            exits(self.estimator, self.reciprocity, &cs, &optics, grid, cells);
+        let s = Settings {
+            grid,
+            samples: self.samples,
+            seed: self.seed,
+            symmetry: self.symmetry,
+            bins: self.length_bins,
+            estimator,
+            reciprocal,
+        };
+        Ok((s, cs, optics))
+    }
+
+    /// The goniometer's setup of the run (the record's channels, the settings' choices).
+    fn setup<'a>(
+        s: &Settings,
+        cs: &'a CrossSection,
+        optics: &'a filum_simulate::transport::Optics,
+        edges: &'a [f64],
+    ) -> Setup<'a> {
+        Setup {
+            cs,
+            optics,
+            grid: s.grid,
+            samples: s.samples,
+            seed: s.seed,
+            symmetry: if s.symmetry {
+                FiberSymmetry::detect(cs, optics)
+            } else {
+                FiberSymmetry::none()
+            },
+            record: Record::LengthBins(edges),
+            estimator: s.estimator,
+            reciprocal: s.reciprocal,
+        }
+    }
+
+    /// Memory the run holds ([`run_bytes`] with the record's channels).
     pub fn memory_bytes(&self) -> Result<u128> {
         let grid = grid(self.res_deg)?;
         let cells = self.cells.on(grid)?;
-        Ok(
-            recolourable::record_bytes(grid, self.length_bins) * cells.len() as u128
-                / grid.cells() as u128,
-        )
+        let (s, cs, optics) = self.settings(grid, &cells)?;
+        let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
+        Ok(run_bytes(&Self::setup(&s, &cs, &optics, &edges), &cells))
     }
 
     /// Traces and writes the record (or its shard); returns the figures.
@@ -119,32 +175,10 @@ impl RecordJob {
             ),
             "use a coarser res, fewer length_bins, or split the work into shards",
         )?;
-        let s = Settings {
-            grid,
-            samples: self.samples,
-            seed: self.seed,
-            symmetry: self.symmetry,
-            bins: self.length_bins,
-        };
-        let (cs, optics) = self.fiber.build(0.0)?;
-        let sym = if s.symmetry {
-            FiberSymmetry::detect(&cs, &optics)
-        } else {
-            FiberSymmetry::none()
-        };
-        // The table's setup with the record's symmetry tells how many cells are traced.
-        let probe = Setup {
-            cs: &cs,
-            optics: &optics,
-            grid,
-            samples: self.samples,
-            seed: self.seed,
-            symmetry: sym,
-            record: Record::Rgb,
-            estimator: Estimator::Bin,
-            reciprocal: false,
-        };
-        let traced = probe.traced_cells(cells.clone());
+        let (s, cs, optics) = self.settings(grid, &cells)?;
+        let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
+        let probe = Self::setup(&s, &cs, &optics, &edges);
+        let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
         (hooks.start)(&self.fiber.name, traced as u64 * self.samples);
         let samples = self.samples;
         let part = recolourable::simulate_part(
@@ -178,6 +212,8 @@ impl RecordJob {
             seed: self.seed,
             cells: [cells.start, cells.end],
             symmetry: sym,
+            estimator: s.estimator,
+            reciprocal: s.reciprocal,
             traced_cells: traced,
             length_bins: self.length_bins,
             length_edges_um: edges,
@@ -208,6 +244,11 @@ pub struct SweepJob {
     pub seed: u64,
     /// Exploit the fiber's exact symmetries.
     pub symmetry: bool,
+    /// How exits reach the tables (`None`: the one measured faster, as for a table).
+    pub estimator: Option<Estimator>,
+    /// Combine each entry's forward and reciprocal estimates (`None`: with binned or split
+    /// exits).
+    pub reciprocity: Option<bool>,
     /// The folder written.
     pub output: PathBuf,
 }
@@ -243,19 +284,32 @@ impl SweepJob {
         let g = grid(self.res_deg)?;
         check_samples(self.samples)?;
         output::check_new_folder("output", &self.output, sweep::MANIFEST, "a sweep")?;
+        let (cs, optics) = self.fiber.build(dos[0])?;
+        let (estimator, reciprocal) = exits(
+            self.estimator,
+            self.reciprocity,
+            &cs,
+            &optics,
+            g,
+            &(0..g.cells()),
+        );
         let settings = sweep::Settings {
             grid: g,
             samples: self.samples,
             seed: self.seed,
             symmetry: self.symmetry,
+            estimator,
+            reciprocal,
         };
         Ok((dos, settings))
     }
 
     /// Memory one table's simulation holds (the tables are simulated one after the other).
     pub fn memory_bytes(&self) -> Result<u128> {
-        let g = grid(self.res_deg)?;
-        Ok(filum_simulate::job::simulation_bytes(g.cells(), g))
+        let (dos, s) = self.check()?;
+        let (cs, optics) = self.fiber.build(dos[0])?;
+        let setup = sweep::setup(&s, &cs, &optics);
+        Ok(run_bytes(&setup, &(0..s.grid.cells())))
     }
 
     /// Paths the whole sweep traces (for a progress bar).

@@ -27,6 +27,13 @@
 //! never go negative or grow with absorption. The default of 4 bins makes 9 floats per cell,
 //! the storage of three RGB anchor tables; docs/recolour.md measures the error against bins.
 //!
+//! Every estimator of the goniometer deposits a record as it deposits a table, each exit with
+//! its length: a split copy with its own, a splatted lobe with the path's length so far. So do
+//! reciprocal estimates (`filum_simulate::reciprocity`): the reversed path crosses the same
+//! material, so it has the same `L`, and `f(wi, wo; sigma) A(wi) = f(wo, wi; sigma) A(wo)`
+//! holds at every `sigma`. Each entry's two estimates are combined with one weight for all its
+//! channels, which keeps every channel a sum over paths.
+//!
 //! Since one function `F(sigma)` per cell serves every channel, any dye spectrum works:
 //! `filum dos recolour --epsilon r,g,b` evaluates the fiber's own `sigma_a` plus another dye.
 
@@ -34,7 +41,9 @@ use crate::dos;
 use filum_core::file::{open_trailed, write_trailed, RECOLOURABLE_MAGIC};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{assemble, simulate_cells, Part, Record, Setup, SimulationReport};
+use filum_simulate::goniometer::{
+    assemble, simulate_cells, Estimator, Part, Record, Setup, SimulationReport,
+};
 use filum_simulate::shard::Merged;
 use filum_simulate::symmetry::FiberSymmetry;
 use rayon::prelude::*;
@@ -110,6 +119,36 @@ pub struct Settings {
     pub symmetry: bool,
     /// Number of length bins (besides the `L = 0` channel).
     pub bins: usize,
+    /// How exits reach the record.
+    pub estimator: Estimator,
+    /// Whether each entry also takes the estimate of the paths from its swapped cell.
+    pub reciprocal: bool,
+}
+
+impl Settings {
+    /// The settings with filum's own choices for `fiber` on `grid`: the estimator and the
+    /// reciprocity `filum simulate` takes for a whole table (`filum_simulate::job::exits`).
+    pub fn preferred(
+        fiber: &Fiber,
+        grid: Grid,
+        samples: u64,
+        seed: u64,
+        symmetry: bool,
+        bins: usize,
+    ) -> Result<Settings> {
+        let (cs, optics) = fiber.build(0.0)?;
+        let (estimator, reciprocal) =
+            filum_simulate::job::exits(None, None, &cs, &optics, grid, &(0..grid.cells()));
+        Ok(Settings {
+            grid,
+            samples,
+            seed,
+            symmetry,
+            bins,
+            estimator,
+            reciprocal,
+        })
+    }
 }
 
 /// Interior bin edges for `bins` bins over a fiber of reference diameter `d` (um): equal
@@ -127,13 +166,6 @@ pub fn default_edges(d: f64, bins: usize) -> Vec<f64> {
             (0..bins - 1).map(|i| d * r.powi(i as i32)).collect()
         }
     }
-}
-
-/// Bytes of a record of `bins` bins on `grid` in memory (f32 values) and during simulation
-/// (the two halves' f64 accumulators per channel and cell).
-pub fn record_bytes(grid: Grid, bins: usize) -> u128 {
-    let c = 1 + 2 * bins as u128;
-    grid.cells() as u128 * grid.cells() as u128 * c * (4 + 2 * 8)
 }
 
 /// Simulates the recolourable record of `fiber` (its absorption set to 0; cross-section,
@@ -201,13 +233,16 @@ pub fn simulate_with(
         seed: s.seed,
         symmetry,
         record: Record::LengthBins(edges),
-        estimator: filum_simulate::goniometer::Estimator::Bin,
-        reciprocal: false,
+        estimator: s.estimator,
+        reciprocal: s.reciprocal,
     };
     let source = Source {
         kind: "recolourable".into(),
         model: fiber.name.clone(),
-        params: serde_json::json!({ "fiber": fiber, "symmetry": symmetry }),
+        params: serde_json::json!({
+            "fiber": fiber, "symmetry": symmetry,
+            "estimator": s.estimator, "reciprocal": s.reciprocal,
+        }),
     };
     let part = simulate_cells(&setup, cells, progress, cancel)?;
     Ok(RecolourablePart {

@@ -8,11 +8,19 @@
 //! two independent simulations; the study (`crate::study`) still quotes each table's own noise
 //! (`split_half_nrmse`) as the floor below which its figures mean nothing. Independent seeds
 //! would add that noise to every figure of the study.
+//!
+//! Each table is traced as `filum simulate` traces a whole table by default (the estimator
+//! measured faster for the fiber and grid, with reciprocal estimates), so that a sweep and a
+//! recolourable record of the same settings have the same noise per path; a reciprocal table
+//! is still traced on the same paths at every DoS, and stays correlated the same way.
 
 use crate::dos::Spacing;
 use filum_core::{file, Error, Grid, Result, Source, Table};
 use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup, SimulationReport};
+use filum_simulate::goniometer::{
+    assemble, simulate_cells, Estimator, Record, Setup, SimulationReport,
+};
+use filum_simulate::job::exits;
 use filum_simulate::symmetry::FiberSymmetry;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -42,8 +50,19 @@ pub struct Manifest {
     pub seed: u64,
     /// Whether the fiber's symmetries were exploited.
     pub symmetry: bool,
+    /// How the exits reached the tables (manifests older than this field were binned).
+    #[serde(default = "binned")]
+    pub estimator: Estimator,
+    /// Whether each entry is the mean of its forward and reciprocal estimates (manifests
+    /// older than this field were forward only).
+    #[serde(default)]
+    pub reciprocal: bool,
     /// Each table's simulation figures.
     pub reports: Vec<SimulationReport>,
+}
+
+fn binned() -> Estimator {
+    Estimator::Bin
 }
 
 /// How to simulate each table of a sweep.
@@ -57,6 +76,34 @@ pub struct Settings {
     pub seed: u64,
     /// Exploit the fiber's exact symmetries.
     pub symmetry: bool,
+    /// How exits reach the tables.
+    pub estimator: Estimator,
+    /// Whether each entry also takes the estimate of the paths from its swapped cell
+    /// (Helmholtz reciprocity, `filum_simulate::reciprocity`).
+    pub reciprocal: bool,
+}
+
+impl Settings {
+    /// The settings with filum's own choices for `fiber` on `grid`: the estimator and the
+    /// reciprocity `filum simulate` takes for a whole table (`filum_simulate::job::exits`).
+    pub fn preferred(
+        fiber: &Fiber,
+        grid: Grid,
+        samples: u64,
+        seed: u64,
+        symmetry: bool,
+    ) -> Result<Settings> {
+        let (cs, optics) = fiber.build(0.0)?;
+        let (estimator, reciprocal) = exits(None, None, &cs, &optics, grid, &(0..grid.cells()));
+        Ok(Settings {
+            grid,
+            samples,
+            seed,
+            symmetry,
+            estimator,
+            reciprocal,
+        })
+    }
 }
 
 /// The table file name of sweep entry `i`.
@@ -71,8 +118,8 @@ pub fn paths(fiber: &Fiber, count: usize, s: &Settings) -> Result<u64> {
     Ok(setup.traced_cells(0..s.grid.cells()) as u64 * s.samples * count as u64)
 }
 
-/// The goniometer's setup of one sweep table (RGB record, the sweep's symmetry choice).
-fn setup<'a>(
+/// The goniometer's setup of one sweep table (RGB record, the sweep's choices).
+pub fn setup<'a>(
     s: &Settings,
     cs: &'a filum_simulate::cross_section::CrossSection,
     optics: &'a filum_simulate::transport::Optics,
@@ -89,8 +136,8 @@ fn setup<'a>(
             FiberSymmetry::none()
         },
         record: Record::Rgb,
-        estimator: filum_simulate::goniometer::Estimator::Bin,
-        reciprocal: false,
+        estimator: s.estimator,
+        reciprocal: s.reciprocal,
     }
 }
 
@@ -108,7 +155,10 @@ pub fn simulate_at(
     let source = Source {
         kind: "simulated".into(),
         model: fiber.name.clone(),
-        params: serde_json::json!({ "fiber": fiber, "dos": dos, "symmetry": symmetry }),
+        params: serde_json::json!({
+            "fiber": fiber, "dos": dos, "symmetry": symmetry,
+            "estimator": setup.estimator, "reciprocal": setup.reciprocal,
+        }),
     };
     let mut meta = setup.table_meta(source);
     meta.depth_of_shade = Some(dos);
@@ -154,6 +204,8 @@ pub fn run(
         samples: s.samples,
         seed: s.seed,
         symmetry: s.symmetry,
+        estimator: s.estimator,
+        reciprocal: s.reciprocal,
         reports,
     };
     let json = serde_json::to_vec_pretty(&m).expect("a manifest serialises");

@@ -10,15 +10,39 @@ use filum_recolour::interpolate::{blend_models, interpolate_tables, AnchorSet, S
 use filum_recolour::recolourable::{self, default_edges, simulate_with, Settings};
 use filum_recolour::sweep;
 use filum_simulate::fiber::{self, Fiber};
-use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup};
+use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
 use filum_simulate::symmetry::FiberSymmetry;
 
+/// A sweep's settings: binned exits (what filum takes at these coarse grids) with reciprocal
+/// estimates (its default for whole tables).
 fn settings(res: f64, samples: u64, seed: u64) -> sweep::Settings {
     sweep::Settings {
         grid: Grid::from_res_deg(res).unwrap(),
         samples,
         seed,
         symmetry: true,
+        estimator: Estimator::Bin,
+        reciprocal: true,
+    }
+}
+
+/// A record's settings with the estimator binned and the reciprocity given.
+fn record_settings(
+    res: f64,
+    samples: u64,
+    seed: u64,
+    symmetry: bool,
+    bins: usize,
+    reciprocal: bool,
+) -> Settings {
+    Settings {
+        grid: Grid::from_res_deg(res).unwrap(),
+        samples,
+        seed,
+        symmetry,
+        bins,
+        estimator: Estimator::Bin,
+        reciprocal,
     }
 }
 
@@ -91,20 +115,31 @@ fn anchor_sets_that_cannot_be_interpolated_are_refused() {
 #[test]
 fn recolouring_agrees_with_brute_force_at_unseen_dos_and_dyes() {
     // A clear round fiber and the kidney cotton with its lumen; DoS the record never saw, and
-    // a dye spectrum that is not the fiber's. The record and the brute-force tables are
-    // independent (other seeds), so their difference holds both noises.
-    for (name, samples) in [("polyester", 3000), ("cotton", 3000)] {
+    // a dye spectrum that is not the fiber's; records traced forward only and with reciprocal
+    // estimates. The record and the brute-force tables are independent (other seeds), so
+    // their difference holds both noises. On the kidney, whose swapped entries mostly lie in
+    // other orbits, reciprocal estimates must cut the record's variance (to about half).
+    let mut cotton_noise = Vec::new();
+    for (name, samples, reciprocal) in [
+        ("polyester", 3000, false),
+        ("cotton", 3000, false),
+        ("polyester", 3000, true),
+        ("cotton", 3000, true),
+    ] {
         let f = fiber::preset(name).unwrap();
-        let grid = Grid::from_res_deg(30.0).unwrap();
-        let rs = Settings {
-            grid,
-            samples: 3 * samples,
-            seed: 21,
-            symmetry: true,
-            bins: recolourable::DEFAULT_BINS,
-        };
+        let rs = record_settings(
+            30.0,
+            3 * samples,
+            21,
+            true,
+            recolourable::DEFAULT_BINS,
+            reciprocal,
+        );
         let (rec, report) = recolourable::simulate(&f, &rs, &|_| {}, None).unwrap();
         let rec_noise = report.split_half_nrmse / std::f64::consts::SQRT_2;
+        if name == "cotton" {
+            cotton_noise.push(rec_noise);
+        }
         let other_dye = [0.002, 0.03, 0.09];
         let redyed = Fiber {
             dye: Some(fiber::Dye {
@@ -123,17 +158,31 @@ fn recolouring_agrees_with_brute_force_at_unseen_dos_and_dyes() {
             let floor = (noise * noise + rec_noise * rec_noise).sqrt();
             assert!(
                 e < 1.5 * floor + 0.01,
-                "{name} DoS {dos} dye {eps:?}: nrmse {e:.4} vs the two tables' noise {floor:.4}"
+                "{name} (reciprocal {reciprocal}) DoS {dos} dye {eps:?}: nrmse {e:.4} vs the \
+                 two tables' noise {floor:.4}"
             );
         }
     }
+    let ratio = (cotton_noise[1] / cotton_noise[0]).powi(2);
+    assert!(
+        ratio < 0.8,
+        "cotton record: reciprocal variance {ratio:.3} x forward's"
+    );
 }
 
 #[test]
 fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
     // With roulette off, the dyed brute-force run and the clear record draw the same uniforms
     // and trace the same paths: what remains is the bins' Jensen gap, which shrinks with more
-    // bins (down to the open last bin's share), and vanishes without absorption.
+    // bins (down to the open last bin's share), and vanishes without absorption. Reciprocal
+    // estimates keep it so: the reversed path has the same length, and each entry's two
+    // estimates are combined with the same weights at every absorption.
+    for reciprocal in [false, true] {
+        shared_paths_case(reciprocal);
+    }
+}
+
+fn shared_paths_case(reciprocal: bool) {
     let f = fiber::preset("cotton").unwrap();
     let grid = Grid::from_res_deg(30.0).unwrap();
     let (cs, base) = f.build(0.0).unwrap();
@@ -141,13 +190,7 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
         roulette: false,
         ..base
     };
-    let s = Settings {
-        grid,
-        samples: 400,
-        seed: 3,
-        symmetry: false,
-        bins: 0,
-    };
+    let s = record_settings(30.0, 400, 3, false, 0, reciprocal);
     let dyed = |sigma_a: [f64; 3]| {
         let o = filum_simulate::transport::Optics { sigma_a, ..optics };
         let setup = Setup {
@@ -158,8 +201,8 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
             seed: 3,
             symmetry: FiberSymmetry::none(),
             record: Record::Rgb,
-            estimator: filum_simulate::goniometer::Estimator::Bin,
-            reciprocal: false,
+            estimator: Estimator::Bin,
+            reciprocal,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
         let source = filum_core::Source {
@@ -193,7 +236,10 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
             };
             let clear = rec.table([0.0; 3], source).unwrap();
             let at0 = table_nrmse(&dyed([0.0; 3]), &clear).unwrap();
-            assert!(at0 < 1e-5, "{bins} bins, clear: {at0}");
+            assert!(
+                at0 < 1e-5,
+                "{bins} bins, reciprocal {reciprocal}, clear: {at0}"
+            );
             let sigma = f.build(2.0).unwrap().1.sigma_a;
             table_nrmse(&dyed(sigma), &rec.at_dos(2.0, None).unwrap()).unwrap()
         })
@@ -201,29 +247,37 @@ fn on_shared_paths_recolouring_is_exact_up_to_its_length_bins() {
     // More bins never hurt; 4 bins are within 1% (docs/recolour.md: 0.3-0.5% on cotton).
     assert!(
         errs[0] > 3.0 * errs[1] && errs[2] <= errs[1] * 1.0001,
-        "{errs:?}"
+        "reciprocal {reciprocal}: {errs:?}"
     );
-    assert!(errs[1] < 0.01, "4 bins: {}", errs[1]);
+    assert!(
+        errs[1] < 0.01,
+        "reciprocal {reciprocal}, 4 bins: {}",
+        errs[1]
+    );
 }
 
 #[test]
 fn a_clear_fibers_record_passes_the_white_furnace_at_dos_0() {
+    // Forward only, every path leaves with its weight into its own row: albedo + losses is 1
+    // per incoming cell. With reciprocal estimates a row's entries also come from other
+    // rows' paths, so it is 1 in expectation: per cell within the noise, and on the mean.
     let f = fiber::preset("polyester").unwrap();
-    let grid = Grid::from_res_deg(30.0).unwrap();
-    let s = Settings {
-        grid,
-        samples: 2000,
-        seed: 4,
-        symmetry: true,
-        bins: recolourable::DEFAULT_BINS,
-    };
-    let (rec, report) = recolourable::simulate(&f, &s, &|_| {}, None).unwrap();
-    let t = rec.at_dos(0.0, None).unwrap();
-    let lost = report.energy_lost + report.microfacet_loss;
-    for (k, a) in check::albedo_mean_per_cell(&t).iter().enumerate() {
+    for (reciprocal, per_cell) in [(false, 2e-3), (true, 0.03)] {
+        let s = record_settings(30.0, 2000, 4, true, recolourable::DEFAULT_BINS, reciprocal);
+        let (rec, report) = recolourable::simulate(&f, &s, &|_| {}, None).unwrap();
+        let t = rec.at_dos(0.0, None).unwrap();
+        let lost = report.energy_lost + report.microfacet_loss;
+        let albedo = check::albedo_mean_per_cell(&t);
+        for (k, a) in albedo.iter().enumerate() {
+            assert!(
+                (a + lost - 1.0).abs() < per_cell,
+                "reciprocal {reciprocal}, incoming cell {k}: albedo {a}"
+            );
+        }
+        let mean = albedo.iter().sum::<f64>() / albedo.len() as f64;
         assert!(
-            (a + lost - 1.0).abs() < 2e-3,
-            "incoming cell {k}: albedo {a}"
+            (mean + lost - 1.0).abs() < 2e-3,
+            "reciprocal {reciprocal}: mean albedo {mean}"
         );
     }
 }
@@ -231,13 +285,7 @@ fn a_clear_fibers_record_passes_the_white_furnace_at_dos_0() {
 #[test]
 fn a_record_survives_its_file_and_refuses_bad_absorption() {
     let f = fiber::preset("polyester").unwrap();
-    let s = Settings {
-        grid: Grid::from_res_deg(45.0).unwrap(),
-        samples: 50,
-        seed: 4,
-        symmetry: false,
-        bins: 3,
-    };
+    let s = Settings::preferred(&f, Grid::from_res_deg(45.0).unwrap(), 50, 4, false, 3).unwrap();
     let (rec, _) = recolourable::simulate(&f, &s, &|_| {}, None).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("r.rcl");

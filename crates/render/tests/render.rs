@@ -469,13 +469,8 @@ fn small_family(dir: &Path) -> std::path::PathBuf {
     use filum_recolour::family::DosFamily;
     use filum_recolour::recolourable::{self, Settings};
     let fiber = filum_simulate::fiber::preset("polyester").unwrap();
-    let s = Settings {
-        grid: Grid::from_res_deg(20.0).unwrap(),
-        samples: 400,
-        seed: 2,
-        symmetry: true,
-        bins: 4,
-    };
+    let s =
+        Settings::preferred(&fiber, Grid::from_res_deg(20.0).unwrap(), 400, 2, true, 4).unwrap();
     let (rec, _) = recolourable::simulate(&fiber, &s, &|_| {}, None).unwrap();
     let opts = FitOptions {
         components: 3,

@@ -316,15 +316,17 @@ fn simulate_presets(o: &DemoOptions, hooks: &Hooks) -> Result<BTreeMap<String, S
         "== virtual goniometer: every preset at {} degrees, {PRESET_SAMPLES} paths per cell ==",
         o.sim_res
     ));
-    let settings = filum_recolour::sweep::Settings {
-        grid: Grid::from_res_deg(o.sim_res)?,
-        samples: PRESET_SAMPLES,
-        seed: 1,
-        symmetry: o.symmetry,
-    };
+    let grid = Grid::from_res_deg(o.sim_res)?;
     let mut out = BTreeMap::new();
     for (name, _) in filum_simulate::fiber::PRESETS {
         let fiber = filum_simulate::fiber::preset(name)?;
+        let settings = filum_recolour::sweep::Settings::preferred(
+            &fiber,
+            grid,
+            PRESET_SAMPLES,
+            1,
+            o.symmetry,
+        )?;
         let dos = if *name == "cotton" { 1.0 } else { 0.0 };
         let (table, simulation) =
             filum_recolour::sweep::simulate_at(&fiber, dos, &settings, &|_| {}, hooks.cancel)?;
@@ -512,19 +514,14 @@ fn recolour_study(o: &DemoOptions, hooks: &Hooks) -> Result<RecolourFigures> {
     let spacing = dos::Spacing::Geometric;
     let values = dos::dos_values(0.1, 5.0, 6, spacing)?;
     let dir = o.out.join("recolour");
-    let settings = |seed| sweep::Settings {
-        grid,
-        samples: 4000,
-        seed,
-        symmetry: true,
-    };
+    let settings = |seed| sweep::Settings::preferred(&fiber, grid, 4000, seed, true);
     log("== depths of shade: polyester, 6 DoS from 0.1 to 5 % owf, 10 degrees ==");
     let (sw, rf) = (dir.join("sweep"), dir.join("reference"));
     let m = sweep::run(
         &fiber,
         &values,
         spacing,
-        &settings(1),
+        &settings(1)?,
         &sw,
         &|_| {},
         hooks.cancel,
@@ -533,18 +530,19 @@ fn recolour_study(o: &DemoOptions, hooks: &Hooks) -> Result<RecolourFigures> {
         &fiber,
         &values,
         spacing,
-        &settings(2),
+        &settings(2)?,
         &rf,
         &|_| {},
         hooks.cancel,
     )?;
-    let rs = recolourable::Settings {
+    let rs = recolourable::Settings::preferred(
+        &fiber,
         grid,
-        samples: 12_000,
-        seed: 7,
-        symmetry: true,
-        bins: recolourable::DEFAULT_BINS,
-    };
+        12_000,
+        7,
+        true,
+        recolourable::DEFAULT_BINS,
+    )?;
     let (rec, _) = recolourable::simulate(&fiber, &rs, &|_| {}, hooks.cancel)?;
     let record = dir.join("polyester.rcl");
     rec.write(&record)?;

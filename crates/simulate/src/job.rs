@@ -72,6 +72,58 @@ pub fn simulation_bytes(run_cells: usize, grid: Grid) -> u128 {
     run_cells as u128 * grid.cells() as u128 * 3 * (4 + 2 * 8)
 }
 
+/// The estimator and the reciprocity a run of `cells` uses, from the caller's choices
+/// (`None`: filum's): the estimator measured faster for the fiber and grid
+/// ([`Estimator::preferred`]), and reciprocal estimates wherever they apply, a whole table
+/// with binned or split exits. A choice that cannot apply is refused later, by the
+/// goniometer's checks.
+pub fn exits(
+    estimator: Option<Estimator>,
+    reciprocity: Option<bool>,
+    cs: &CrossSection,
+    optics: &Optics,
+    grid: Grid,
+    cells: &Range<usize>,
+) -> (Estimator, bool) {
+    let estimator = estimator.unwrap_or_else(|| Estimator::preferred(cs, optics, grid));
+    let reciprocal =
+        reciprocity.unwrap_or(cells.len() == grid.cells() && estimator != Estimator::Splat);
+    (estimator, reciprocal)
+}
+
+/// Refuses `reciprocity = on` for a part of the table: its reciprocal estimates would come
+/// from the other parts.
+pub fn check_reciprocity(
+    reciprocity: Option<bool>,
+    grid: Grid,
+    cells: &Range<usize>,
+) -> Result<()> {
+    if reciprocity == Some(true) && cells.len() != grid.cells() {
+        return Err(Error::input(format!(
+            "reciprocity = on: a shard (incoming cells {}..{}) cannot make reciprocal \
+             estimates, which come from every other cell; trace the whole table in one run \
+             or leave reciprocity off",
+            cells.start, cells.end
+        )));
+    }
+    Ok(())
+}
+
+/// Memory a run of `setup` over `cells` holds: its part of the table (f32), the traced
+/// slices kept until they are copied (with symmetries or reciprocity) and the reciprocal
+/// columns, and each thread's accumulators (f64 halves, and with reciprocity the reciprocal
+/// halves and four dense working slices).
+pub fn run_bytes(setup: &Setup, cells: &Range<usize>) -> u128 {
+    let grid = setup.grid;
+    let slice = grid.cells() as u128 * setup.record.channels() as u128 * 4;
+    let traced = setup.traced_cells(cells.clone()) as u128;
+    let rec = u128::from(setup.reciprocal);
+    let kept = u128::from(setup.symmetry.any() || setup.reciprocal) + rec;
+    let part = cells.len() as u128 * slice;
+    let threads = rayon::current_num_threads() as u128 * slice * 2 * (2 + 6 * rec);
+    part + traced * slice * kept + threads
+}
+
 /// Refuses fewer than 2 paths per incoming cell (the split-half noise needs two halves).
 pub fn check_samples(samples: u64) -> Result<()> {
     if samples < 2 {
@@ -186,14 +238,7 @@ impl Job {
         let grid = grid(self.res_deg)?;
         check_samples(self.samples)?;
         let cells = self.cells.on(grid)?;
-        if self.reciprocity == Some(true) && cells.len() != grid.cells() {
-            return Err(Error::input(format!(
-                "reciprocity = on: a shard (incoming cells {}..{}) cannot make reciprocal \
-                 estimates, which come from every other cell; trace the whole table in one run \
-                 or leave reciprocity off",
-                cells.start, cells.end
-            )));
-        }
+        check_reciprocity(self.reciprocity, grid, &cells)?;
         if let Some(t) = self.target_noise {
             if cells.len() != grid.cells() {
                 return Err(Error::input(format!(
@@ -206,22 +251,20 @@ impl Job {
         Ok((grid, cells))
     }
 
-    /// Memory the run holds: its part of the table (f32; twice with rounds, the mean of the
-    /// earlier ones and the new one), the traced slices kept until they are copied (with
-    /// symmetries or reciprocity), the reciprocal columns, and each thread's accumulators.
+    /// Memory the run holds ([`run_bytes`]), with twice its part of the table with rounds
+    /// (the mean of the earlier ones and the new one).
     pub fn memory_bytes(&self) -> Result<u128> {
         let grid = grid(self.res_deg)?;
         let cells = self.cells.on(grid)?;
         let (cs, optics) = self.fiber.build(self.dos)?;
         let (_, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
         let setup = self.setup(&cs, &optics, grid, symmetry, Estimator::Bin, reciprocal);
-        let slice = grid.cells() as u128 * 3 * 4;
-        let traced = setup.traced_cells(cells.clone()) as u128;
-        let kept = u128::from(symmetry.any() || reciprocal) + u128::from(reciprocal);
-        let part = cells.len() as u128 * slice * (1 + u128::from(self.target_noise.is_some()));
-        let threads =
-            rayon::current_num_threads() as u128 * slice * 2 * (2 + 6 * u128::from(reciprocal));
-        Ok(part + traced * slice * kept + threads)
+        let extra_part = if self.target_noise.is_some() {
+            cells.len() as u128 * grid.cells() as u128 * 3 * 4
+        } else {
+            0
+        };
+        Ok(run_bytes(&setup, &cells) + extra_part)
     }
 
     /// The estimator, the symmetries and whether the run is reciprocal.
@@ -232,17 +275,13 @@ impl Job {
         grid: Grid,
         cells: &Range<usize>,
     ) -> (Estimator, FiberSymmetry, bool) {
-        let estimator = self
-            .estimator
-            .unwrap_or_else(|| Estimator::preferred(cs, optics, grid));
+        let (estimator, reciprocal) =
+            exits(self.estimator, self.reciprocity, cs, optics, grid, cells);
         let symmetry = if self.symmetry {
             FiberSymmetry::detect(cs, optics)
         } else {
             FiberSymmetry::none()
         };
-        let reciprocal = self
-            .reciprocity
-            .unwrap_or(cells.len() == grid.cells() && estimator != Estimator::Splat);
         (estimator, symmetry, reciprocal)
     }
 

@@ -114,6 +114,8 @@ pub struct SweepArgs {
     /// Exploit the fiber's exact symmetries (trace one incoming cell per orbit).
     #[arg(long, value_enum, default_value = "auto")]
     pub symmetry: super::simulate::SymmetryArg,
+    #[command(flatten)]
+    pub exits: super::simulate::Exits,
     /// Output folder (created if missing): one table per DoS and manifest.json.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -151,6 +153,8 @@ fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
         samples: a.samples,
         seed: a.seed,
         symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
+        estimator: a.exits.choices().0,
+        reciprocity: a.exits.choices().1,
         output: a.output.clone(),
     };
     let total = job.paths().map_err(fl("sweep"))?;
@@ -249,7 +253,8 @@ pub struct StudyArgs {
     /// report those fits' errors (the cost a family avoids).
     #[arg(long, requires = "family")]
     pub fresh_fits: bool,
-    /// Write the figure's two plots (per-DoS error, mean by middle anchor) into this folder.
+    /// Write the figure's two plots (per-DoS error, mean by middle anchor) into this folder
+    /// (created if missing).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     #[command(flatten)]
@@ -257,13 +262,11 @@ pub struct StudyArgs {
 }
 
 fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
-    if let Some(p) = &a.plot {
-        if !p.is_dir() {
-            return Err(Error::input(format!(
-                "--plot {}: not a folder (create it first)",
-                p.display()
-            )));
-        }
+    if let Some(p) = a.plot.as_ref().filter(|p| p.exists() && !p.is_dir()) {
+        return Err(Error::input(format!(
+            "--plot {}: is a file, not a folder for the plots",
+            p.display()
+        )));
     }
     let job = StudyJob {
         dir: a.dir.clone(),
@@ -274,6 +277,7 @@ fn study_cmd(a: &StudyArgs) -> Result<StudyReport> {
     };
     let (mut r, s) = job.run().map_err(fl("study"))?;
     if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         r.plots = Some(filum_report::figures::dos_study(dir, &r.fiber, &s)?);
     }
     Ok(r)

@@ -40,21 +40,8 @@ pub struct Args {
     /// Faster by the orbit size; the table is then exactly symmetric.
     #[arg(long, value_enum, default_value = "none")]
     pub symmetry: SymmetryArg,
-    /// How exits reach the table (the same expectation, different noise per second, measured
-    /// by `filum bench simulate`; docs/simulate.md): `bin` adds each exit to its one cell;
-    /// `split` walks each rough interface where leaving is final several times and bins every
-    /// copy that leaves; `splat` integrates each rough exit's lobe over the cells it covers
-    /// (2-12x slower than binning for every preset); `auto` takes `split` where the rough
-    /// lobes span a cell or more (cotton at 2 and 4 degrees, rough custom fibers), else `bin`.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub estimator: EstimatorArg,
-    /// Also let every path estimate the entry with its two directions swapped (Helmholtz
-    /// reciprocity), and store each entry's fixed-weight mean of its two estimates: up to
-    /// half the variance at no extra tracing (docs/simulate.md). `auto`: on for a whole table
-    /// with binned or split exits (a shard cannot: its reciprocal estimates come from other
-    /// shards, so merged shards are forward-only tables).
-    #[arg(long, value_enum, default_value = "auto")]
-    pub reciprocity: Switch,
+    #[command(flatten)]
+    pub exits: Exits,
     /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
@@ -76,6 +63,34 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub print: super::Print,
+}
+
+/// How a simulation's exits reach the table: `--estimator` and `--reciprocity` (shared by
+/// `filum simulate` and `filum dos sweep`).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Exits {
+    /// How exits reach the table (the same expectation, different noise per second, measured
+    /// by `filum bench simulate`; docs/simulate.md): `bin` adds each exit to its one cell;
+    /// `split` walks each rough interface where leaving is final several times and bins every
+    /// copy that leaves; `splat` integrates each rough exit's lobe over the cells it covers
+    /// (2-12x slower than binning for every preset); `auto` takes `split` where the rough
+    /// lobes span a cell or more (cotton at 2 and 4 degrees, rough custom fibers), else `bin`.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub estimator: EstimatorArg,
+    /// Also let every path estimate the entry with its two directions swapped (Helmholtz
+    /// reciprocity), and store each entry's fixed-weight mean of its two estimates: up to
+    /// half the variance at no extra tracing (docs/simulate.md). `auto`: on for a whole table
+    /// or record with binned or split exits (a shard cannot: its reciprocal estimates come
+    /// from other shards, so merged shards are forward-only tables).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub reciprocity: Switch,
+}
+
+impl Exits {
+    /// The library's choices (`None`: filum's).
+    pub fn choices(self) -> (Option<Estimator>, Option<bool>) {
+        (self.estimator.estimator(), self.reciprocity.choice())
+    }
 }
 
 /// `--symmetry`.
@@ -203,6 +218,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
         paths: &paths,
         cancel: Some(filum_core::interrupt::flag()),
     };
+    let (estimator, reciprocity) = a.exits.choices();
     let report = if a.recolourable {
         let job = RecordJob {
             fiber: fib,
@@ -212,14 +228,10 @@ pub fn simulate(a: &Args) -> Result<Report> {
             cells: a.cells(),
             symmetry: a.symmetry == SymmetryArg::Auto,
             length_bins: a.length_bins,
+            estimator,
+            reciprocity,
             output: a.output.clone(),
         };
-        if a.reciprocity == Switch::On {
-            return Err(Error::input(
-                "--reciprocity on: a recolourable record is traced forward only (leave \
-                 --reciprocity at auto or off)",
-            ));
-        }
         if a.dos != 0.0 {
             return Err(Error::input(format!(
                 "--dos {}: a recolourable record is of the clear fiber; give the DoS to `filum dos \
@@ -248,8 +260,8 @@ pub fn simulate(a: &Args) -> Result<Report> {
             seed: a.seed,
             cells: a.cells(),
             symmetry: a.symmetry == SymmetryArg::Auto,
-            estimator: a.estimator.estimator(),
-            reciprocity: a.reciprocity.choice(),
+            estimator,
+            reciprocity,
             target_noise: a.target_noise,
             max_seconds: a.max_seconds,
             output: a.output.clone(),
