@@ -61,6 +61,12 @@ pub struct CheckReport {
     pub furnace_by_theta_o: Vec<f64>,
     /// nrmse between the two sides of the reciprocity relation.
     pub reciprocity_nrmse: f64,
+    /// The table's metadata says it was simulated with reciprocal estimates (each entry the
+    /// mean of a forward estimate and one from the swapped cell's paths): its
+    /// `reciprocity_nrmse` is then lowered by construction and is no independent check of the
+    /// physics (simulate with reciprocity off for one).
+    #[serde(default)]
+    pub reciprocal_estimates: bool,
     /// nrmse between the table and its z-mirror image.
     pub mirror_nrmse: f64,
     /// nrmse between the table and its rotation about the axis (0 for circular fibers).
@@ -220,6 +226,7 @@ pub fn check(t: &Table) -> CheckReport {
         albedo_by_theta_i: row_means(t, &albedo),
         furnace_by_theta_o: row_means(t, &furnace),
         reciprocity_nrmse: reciprocity_nrmse(t),
+        reciprocal_estimates: t.meta().source.params["reciprocal"] == serde_json::Value::Bool(true),
         mirror_nrmse: mirror_nrmse(t),
         circular_nrmse: circular_nrmse(t),
         negative_cells: scan.negative_cells,
@@ -281,6 +288,24 @@ mod tests {
         let bad = reciprocity_nrmse(&reciprocal_table(true));
         assert!(good < 1e-6, "{good}");
         assert!(bad > 0.1, "{bad}");
+    }
+
+    #[test]
+    fn the_report_says_where_reciprocity_was_built_in() {
+        // Only a simulation whose metadata says so: other tables, and a `reciprocal` that is
+        // not `true`, leave the figure an independent check.
+        let t = reciprocal_table(false);
+        assert!(!check(&t).reciprocal_estimates);
+        for (params, built_in) in [
+            (serde_json::json!({ "reciprocal": true }), true),
+            (serde_json::json!({ "reciprocal": false }), false),
+            (serde_json::json!({ "reciprocal": "yes" }), false),
+        ] {
+            let mut meta = t.meta().clone();
+            meta.source.params = params;
+            let u = Table::new(meta, t.values().to_vec()).unwrap();
+            assert_eq!(check(&u).reciprocal_estimates, built_in);
+        }
     }
 
     #[test]

@@ -335,12 +335,17 @@ fn simulate_presets(o: &DemoOptions, hooks: &Hooks) -> Result<BTreeMap<String, S
         let check = check::check(&table);
         (hooks.log)(&format!(
             "  {name:22} dos {dos:3}: albedo {:.4} + microfacet_loss {:.4} + lost {:.1e}; \
-             split_half_nrmse {:.3}, reciprocity {:.3}, mirror {:.3}; {:.2} M paths/s",
+             split_half_nrmse {:.3}, reciprocity {:.3}{}, mirror {:.3}; {:.2} M paths/s",
             check.albedo.mean,
             simulation.microfacet_loss,
             simulation.energy_lost,
             simulation.split_half_nrmse,
             check.reciprocity_nrmse,
+            if check.reciprocal_estimates {
+                " (reciprocal estimates)"
+            } else {
+                ""
+            },
             check.mirror_nrmse,
             simulation.paths_per_s / 1e6,
         ));

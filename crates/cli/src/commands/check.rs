@@ -50,6 +50,12 @@ pub fn run(a: Args) -> Result<()> {
         "  reciprocity_nrmse {:.4}   mirror_nrmse {:.4}",
         c.reciprocity_nrmse, c.mirror_nrmse
     );
+    if c.reciprocal_estimates {
+        println!(
+            "  (simulated with reciprocal estimates: reciprocity_nrmse is lowered by \
+             construction; `filum simulate --reciprocity off` makes a table to check it on)"
+        );
+    }
     println!(
         "  negative_cells {}   nan_cells {}",
         c.negative_cells, c.nan_cells
