@@ -22,7 +22,10 @@ fn main() -> filum_core::Result<()> {
     let t0 = std::time::Instant::now();
     let (rec, report) = recolourable::simulate(
         &fiber,
-        &Settings::preferred(&fiber, grid, samples, 11, true, bins)?,
+        &Settings {
+            tracing: sweep::Settings::preferred(&fiber, grid, samples, 11, true)?,
+            bins,
+        },
         &|_| {},
         None,
     )?;

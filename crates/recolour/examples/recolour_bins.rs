@@ -50,13 +50,15 @@ fn main() -> filum_core::Result<()> {
         brute.push(assemble(setup.table_meta(source), vec![part])?.0);
     }
     let s = Settings {
-        grid,
-        samples,
-        seed: 3,
-        symmetry: false,
+        tracing: filum_simulate::job::Tracing {
+            grid,
+            samples,
+            seed: 3,
+            symmetry: false,
+            estimator: filum_simulate::goniometer::Estimator::Bin,
+            reciprocal: false,
+        },
         bins: 0,
-        estimator: filum_simulate::goniometer::Estimator::Bin,
-        reciprocal: false,
     };
     print!("{:>5} {:>7}", "bins", "floats");
     for d in dos_list {
@@ -88,7 +90,7 @@ fn main() -> filum_core::Result<()> {
             &optics,
             &edges,
             &s,
-            0..s.grid.cells(),
+            0..s.tracing.grid.cells(),
             &|_| {},
             None,
         )?

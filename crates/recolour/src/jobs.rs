@@ -16,8 +16,10 @@ use filum_compress::fit::FitOptions;
 use filum_core::{check, file, output, Error, Grid, Result};
 use filum_simulate::cross_section::CrossSection;
 use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{Estimator, Record, Setup, SimulationReport};
-use filum_simulate::job::{check_reciprocity, check_samples, exits, grid, run_bytes, Cells, Hooks};
+use filum_simulate::goniometer::{Estimator, Record, SimulationReport};
+use filum_simulate::job::{
+    check_reciprocity, check_samples, exits, grid, run_bytes, Cells, Hooks, Tracing,
+};
 use filum_simulate::symmetry::FiberSymmetry;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -119,39 +121,17 @@ impl RecordJob {
         let (estimator, reciprocal) =
             exits(self.estimator, self.reciprocity, &cs, &optics, grid, cells);
         let s = Settings {
-            grid,
-            samples: self.samples,
-            seed: self.seed,
-            symmetry: self.symmetry,
+            tracing: Tracing {
+                grid,
+                samples: self.samples,
+                seed: self.seed,
+                symmetry: self.symmetry,
+                estimator,
+                reciprocal,
+            },
             bins: self.length_bins,
-            estimator,
-            reciprocal,
         };
         Ok((s, cs, optics))
-    }
-
-    /// The goniometer's setup of the run (the record's channels, the settings' choices).
-    fn setup<'a>(
-        s: &Settings,
-        cs: &'a CrossSection,
-        optics: &'a filum_simulate::transport::Optics,
-        edges: &'a [f64],
-    ) -> Setup<'a> {
-        Setup {
-            cs,
-            optics,
-            grid: s.grid,
-            samples: s.samples,
-            seed: s.seed,
-            symmetry: if s.symmetry {
-                FiberSymmetry::detect(cs, optics)
-            } else {
-                FiberSymmetry::none()
-            },
-            record: Record::LengthBins(edges),
-            estimator: s.estimator,
-            reciprocal: s.reciprocal,
-        }
     }
 
     /// Memory the run holds ([`run_bytes`] with the record's channels).
@@ -160,7 +140,10 @@ impl RecordJob {
         let cells = self.cells.on(grid)?;
         let (s, cs, optics) = self.settings(grid, &cells)?;
         let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
-        Ok(run_bytes(&Self::setup(&s, &cs, &optics, &edges), &cells))
+        Ok(run_bytes(
+            &s.tracing.setup(&cs, &optics, Record::LengthBins(&edges)),
+            &cells,
+        ))
     }
 
     /// Traces and writes the record (or its shard); returns the figures.
@@ -177,7 +160,7 @@ impl RecordJob {
         )?;
         let (s, cs, optics) = self.settings(grid, &cells)?;
         let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
-        let probe = Self::setup(&s, &cs, &optics, &edges);
+        let probe = s.tracing.setup(&cs, &optics, Record::LengthBins(&edges));
         let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
         (hooks.start)(&self.fiber.name, traced as u64 * self.samples);
         let samples = self.samples;
@@ -212,8 +195,8 @@ impl RecordJob {
             seed: self.seed,
             cells: [cells.start, cells.end],
             symmetry: sym,
-            estimator: s.estimator,
-            reciprocal: s.reciprocal,
+            estimator: s.tracing.estimator,
+            reciprocal: s.tracing.reciprocal,
             traced_cells: traced,
             length_bins: self.length_bins,
             length_edges_um: edges,

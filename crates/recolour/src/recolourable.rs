@@ -41,11 +41,9 @@ use crate::dos;
 use filum_core::file::{open_trailed, write_trailed, RECOLOURABLE_MAGIC};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
 use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{
-    assemble, simulate_cells, Estimator, Part, Record, Setup, SimulationReport,
-};
+use filum_simulate::goniometer::{assemble, simulate_cells, Part, Record, SimulationReport};
+use filum_simulate::job::Tracing;
 use filum_simulate::shard::Merged;
-use filum_simulate::symmetry::FiberSymmetry;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -106,49 +104,14 @@ pub struct Recolourable {
     record: Table,
 }
 
-/// How to simulate a recolourable record.
+/// How to simulate a recolourable record: as a whole table is traced (`Tracing::preferred`
+/// takes filum's own choices), with length bins.
 #[derive(Debug, Clone)]
 pub struct Settings {
-    /// The grid.
-    pub grid: Grid,
-    /// Paths per incoming cell.
-    pub samples: u64,
-    /// Seed of every random choice.
-    pub seed: u64,
-    /// Exploit the fiber's exact symmetries.
-    pub symmetry: bool,
+    /// The grid, paths, seed and choices.
+    pub tracing: Tracing,
     /// Number of length bins (besides the `L = 0` channel).
     pub bins: usize,
-    /// How exits reach the record.
-    pub estimator: Estimator,
-    /// Whether each entry also takes the estimate of the paths from its swapped cell.
-    pub reciprocal: bool,
-}
-
-impl Settings {
-    /// The settings with filum's own choices for `fiber` on `grid`: the estimator and the
-    /// reciprocity `filum simulate` takes for a whole table (`filum_simulate::job::exits`).
-    pub fn preferred(
-        fiber: &Fiber,
-        grid: Grid,
-        samples: u64,
-        seed: u64,
-        symmetry: bool,
-        bins: usize,
-    ) -> Result<Settings> {
-        let (cs, optics) = fiber.build(0.0)?;
-        let (estimator, reciprocal) =
-            filum_simulate::job::exits(None, None, &cs, &optics, grid, &(0..grid.cells()));
-        Ok(Settings {
-            grid,
-            samples,
-            seed,
-            symmetry,
-            bins,
-            estimator,
-            reciprocal,
-        })
-    }
 }
 
 /// Interior bin edges for `bins` bins over a fiber of reference diameter `d` (um): equal
@@ -176,7 +139,7 @@ pub fn simulate(
     progress: &(dyn Fn(usize) + Sync),
     cancel: Option<&AtomicBool>,
 ) -> Result<(Recolourable, SimulationReport)> {
-    simulate_part(fiber, s, 0..s.grid.cells(), progress, cancel)?.into_record()
+    simulate_part(fiber, s, 0..s.tracing.grid.cells(), progress, cancel)?.into_record()
 }
 
 /// The record's part over incoming cells `cells` (flat `t_i * n_phi + p_i`): the whole record
@@ -220,28 +183,14 @@ pub fn simulate_with(
         sigma_a: [0.0; 3],
         ..*optics
     };
-    let symmetry = if s.symmetry {
-        FiberSymmetry::detect(cs, &optics)
-    } else {
-        FiberSymmetry::none()
-    };
-    let setup = Setup {
-        cs,
-        optics: &optics,
-        grid: s.grid,
-        samples: s.samples,
-        seed: s.seed,
-        symmetry,
-        record: Record::LengthBins(edges),
-        estimator: s.estimator,
-        reciprocal: s.reciprocal,
-    };
+    let setup = s.tracing.setup(cs, &optics, Record::LengthBins(edges));
+    let symmetry = setup.symmetry;
     let source = Source {
         kind: "recolourable".into(),
         model: fiber.name.clone(),
         params: serde_json::json!({
             "fiber": fiber, "symmetry": symmetry,
-            "estimator": s.estimator, "reciprocal": s.reciprocal,
+            "estimator": setup.estimator, "reciprocal": setup.reciprocal,
         }),
     };
     let part = simulate_cells(&setup, cells, progress, cancel)?;

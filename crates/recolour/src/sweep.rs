@@ -15,13 +15,12 @@
 //! is still traced on the same paths at every DoS, and stays correlated the same way.
 
 use crate::dos::Spacing;
-use filum_core::{file, Error, Grid, Result, Source, Table};
+use filum_core::{file, Error, Result, Source, Table};
 use filum_simulate::fiber::Fiber;
 use filum_simulate::goniometer::{
     assemble, simulate_cells, Estimator, Record, Setup, SimulationReport,
 };
-use filum_simulate::job::exits;
-use filum_simulate::symmetry::FiberSymmetry;
+use filum_simulate::job::Tracing;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -65,46 +64,8 @@ fn binned() -> Estimator {
     Estimator::Bin
 }
 
-/// How to simulate each table of a sweep.
-#[derive(Debug, Clone, Copy)]
-pub struct Settings {
-    /// The grid.
-    pub grid: Grid,
-    /// Paths per incoming cell.
-    pub samples: u64,
-    /// Seed (the same for every DoS).
-    pub seed: u64,
-    /// Exploit the fiber's exact symmetries.
-    pub symmetry: bool,
-    /// How exits reach the tables.
-    pub estimator: Estimator,
-    /// Whether each entry also takes the estimate of the paths from its swapped cell
-    /// (Helmholtz reciprocity, `filum_simulate::reciprocity`).
-    pub reciprocal: bool,
-}
-
-impl Settings {
-    /// The settings with filum's own choices for `fiber` on `grid`: the estimator and the
-    /// reciprocity `filum simulate` takes for a whole table (`filum_simulate::job::exits`).
-    pub fn preferred(
-        fiber: &Fiber,
-        grid: Grid,
-        samples: u64,
-        seed: u64,
-        symmetry: bool,
-    ) -> Result<Settings> {
-        let (cs, optics) = fiber.build(0.0)?;
-        let (estimator, reciprocal) = exits(None, None, &cs, &optics, grid, &(0..grid.cells()));
-        Ok(Settings {
-            grid,
-            samples,
-            seed,
-            symmetry,
-            estimator,
-            reciprocal,
-        })
-    }
-}
+/// How to simulate each table of a sweep (the seed is the same for every DoS).
+pub type Settings = Tracing;
 
 /// The table file name of sweep entry `i`.
 pub fn table_name(i: usize) -> String {
@@ -124,21 +85,7 @@ pub fn setup<'a>(
     cs: &'a filum_simulate::cross_section::CrossSection,
     optics: &'a filum_simulate::transport::Optics,
 ) -> Setup<'a> {
-    Setup {
-        cs,
-        optics,
-        grid: s.grid,
-        samples: s.samples,
-        seed: s.seed,
-        symmetry: if s.symmetry {
-            FiberSymmetry::detect(cs, optics)
-        } else {
-            FiberSymmetry::none()
-        },
-        record: Record::Rgb,
-        estimator: s.estimator,
-        reciprocal: s.reciprocal,
-    }
+    s.setup(cs, optics, Record::Rgb)
 }
 
 /// Simulates the table of `fiber` at depth of shade `dos` (what `filum simulate` does).

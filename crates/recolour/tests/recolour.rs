@@ -36,13 +36,12 @@ fn record_settings(
     reciprocal: bool,
 ) -> Settings {
     Settings {
-        grid: Grid::from_res_deg(res).unwrap(),
-        samples,
-        seed,
-        symmetry,
+        tracing: sweep::Settings {
+            reciprocal,
+            symmetry,
+            ..settings(res, samples, seed)
+        },
         bins,
-        estimator: Estimator::Bin,
-        reciprocal,
     }
 }
 
@@ -222,7 +221,7 @@ fn shared_paths_case(reciprocal: bool) {
                 &optics,
                 &edges,
                 &s,
-                0..s.grid.cells(),
+                0..s.tracing.grid.cells(),
                 &|_| {},
                 None,
             )
@@ -285,7 +284,11 @@ fn a_clear_fibers_record_passes_the_white_furnace_at_dos_0() {
 #[test]
 fn a_record_survives_its_file_and_refuses_bad_absorption() {
     let f = fiber::preset("polyester").unwrap();
-    let s = Settings::preferred(&f, Grid::from_res_deg(45.0).unwrap(), 50, 4, false, 3).unwrap();
+    let s = Settings {
+        tracing: sweep::Settings::preferred(&f, Grid::from_res_deg(45.0).unwrap(), 50, 4, false)
+            .unwrap(),
+        bins: 3,
+    };
     let (rec, _) = recolourable::simulate(&f, &s, &|_| {}, None).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("r.rcl");

@@ -469,8 +469,17 @@ fn small_family(dir: &Path) -> std::path::PathBuf {
     use filum_recolour::family::DosFamily;
     use filum_recolour::recolourable::{self, Settings};
     let fiber = filum_simulate::fiber::preset("polyester").unwrap();
-    let s =
-        Settings::preferred(&fiber, Grid::from_res_deg(20.0).unwrap(), 400, 2, true, 4).unwrap();
+    let s = Settings {
+        tracing: filum_simulate::job::Tracing::preferred(
+            &fiber,
+            Grid::from_res_deg(20.0).unwrap(),
+            400,
+            2,
+            true,
+        )
+        .unwrap(),
+        bins: 4,
+    };
     let (rec, _) = recolourable::simulate(&fiber, &s, &|_| {}, None).unwrap();
     let opts = FitOptions {
         components: 3,

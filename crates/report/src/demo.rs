@@ -540,14 +540,10 @@ fn recolour_study(o: &DemoOptions, hooks: &Hooks) -> Result<RecolourFigures> {
         &|_| {},
         hooks.cancel,
     )?;
-    let rs = recolourable::Settings::preferred(
-        &fiber,
-        grid,
-        12_000,
-        7,
-        true,
-        recolourable::DEFAULT_BINS,
-    )?;
+    let rs = recolourable::Settings {
+        tracing: sweep::Settings::preferred(&fiber, grid, 12_000, 7, true)?,
+        bins: recolourable::DEFAULT_BINS,
+    };
     let (rec, _) = recolourable::simulate(&fiber, &rs, &|_| {}, hooks.cancel)?;
     let record = dir.join("polyester.rcl");
     rec.write(&record)?;

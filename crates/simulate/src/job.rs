@@ -91,6 +91,73 @@ pub fn exits(
     (estimator, reciprocal)
 }
 
+/// How a whole table is traced, every choice resolved: the grid, the paths per incoming cell,
+/// the seed, whether the fiber's symmetries are used, the estimator and the reciprocity. What
+/// the recolouring stage's sweeps and records share with `filum simulate`.
+#[derive(Debug, Clone, Copy)]
+pub struct Tracing {
+    /// The grid.
+    pub grid: Grid,
+    /// Paths per incoming cell.
+    pub samples: u64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Exploit the fiber's exact symmetries.
+    pub symmetry: bool,
+    /// How exits reach the table.
+    pub estimator: Estimator,
+    /// Whether each entry also takes the estimate of the paths from its swapped cell
+    /// ([`crate::reciprocity`]).
+    pub reciprocal: bool,
+}
+
+impl Tracing {
+    /// filum's own choices for `fiber` on `grid` ([`exits`] for a whole table).
+    pub fn preferred(
+        fiber: &Fiber,
+        grid: Grid,
+        samples: u64,
+        seed: u64,
+        symmetry: bool,
+    ) -> Result<Tracing> {
+        let (cs, optics) = fiber.build(0.0)?;
+        let (estimator, reciprocal) = exits(None, None, &cs, &optics, grid, &(0..grid.cells()));
+        Ok(Tracing {
+            grid,
+            samples,
+            seed,
+            symmetry,
+            estimator,
+            reciprocal,
+        })
+    }
+
+    /// The goniometer's setup for the fiber's `cs` and `optics` (its symmetries detected on
+    /// them when asked for) with what each path deposits.
+    pub fn setup<'a>(
+        &self,
+        cs: &'a CrossSection,
+        optics: &'a Optics,
+        record: Record<'a>,
+    ) -> Setup<'a> {
+        Setup {
+            cs,
+            optics,
+            grid: self.grid,
+            samples: self.samples,
+            seed: self.seed,
+            symmetry: if self.symmetry {
+                FiberSymmetry::detect(cs, optics)
+            } else {
+                FiberSymmetry::none()
+            },
+            record,
+            estimator: self.estimator,
+            reciprocal: self.reciprocal,
+        }
+    }
+}
+
 /// Refuses `reciprocity = on` for a part of the table: its reciprocal estimates would come
 /// from the other parts.
 pub fn check_reciprocity(
