@@ -81,6 +81,24 @@ pub fn parse_rgb(s: &str) -> std::result::Result<[f64; 3], String> {
     }
 }
 
+/// `--theta-i` and `--phi-i`: one incoming direction, degrees.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct Incoming {
+    /// Incoming theta, degrees from the fiber axis.
+    #[arg(long)]
+    pub theta_i: f64,
+    /// Incoming phi, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub phi_i: f64,
+}
+
+impl Incoming {
+    /// The direction, checked ([`incoming_dir`]).
+    pub fn dir(self) -> Result<filum_core::Dir> {
+        incoming_dir(self.theta_i, self.phi_i)
+    }
+}
+
 /// Checks an incoming direction given in degrees.
 pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
     if !(0.0..=180.0).contains(&theta_deg) {

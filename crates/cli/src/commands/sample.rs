@@ -1,6 +1,6 @@
 //! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
 
-use super::{incoming_dir, print_report};
+use super::print_report;
 use filum_core::{file, npy, Error, Result, SamplerKind};
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -31,12 +31,8 @@ impl Sampler {
 pub struct Args {
     /// A table or model file.
     pub file: PathBuf,
-    /// Incoming theta, degrees from the fiber axis.
-    #[arg(long)]
-    pub theta_i: f64,
-    /// Incoming phi, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub phi_i: f64,
+    #[command(flatten)]
+    pub incoming: super::Incoming,
     /// Number of samples.
     #[arg(short, default_value_t = 10000)]
     pub n: usize,
@@ -74,7 +70,7 @@ pub struct Report {
 /// Runs `filum sample`.
 pub fn run(a: Args) -> Result<()> {
     super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
-    let wi = incoming_dir(a.theta_i, a.phi_i)?;
+    let wi = a.incoming.dir()?;
     if a.n == 0 {
         return Err(Error::input("-n 0: ask for at least one sample"));
     }

@@ -1,6 +1,6 @@
 //! `filum slice`: a false-colour picture of one outgoing slice.
 
-use super::{incoming_dir, print_report};
+use super::print_report;
 use filum_core::{file, Result};
 use filum_report::figures;
 pub use filum_report::figures::SliceFigure;
@@ -24,12 +24,8 @@ pub enum Channel {
 pub struct Args {
     /// A table file.
     pub file: PathBuf,
-    /// Incoming theta, degrees from the fiber axis.
-    #[arg(long)]
-    pub theta_i: f64,
-    /// Incoming phi, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub phi_i: f64,
+    #[command(flatten)]
+    pub incoming: super::Incoming,
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -45,7 +41,7 @@ pub struct Args {
 
 /// Draws the picture; returns its figures.
 pub fn slice(a: &Args) -> Result<SliceFigure> {
-    let wi = incoming_dir(a.theta_i, a.phi_i)?;
+    let wi = a.incoming.dir()?;
     let t = file::open_table(&a.file)?;
     let pick = match a.channel {
         Channel::Mean => None,
