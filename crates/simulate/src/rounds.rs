@@ -10,6 +10,8 @@
 //! after every round. The next round asks for the paths the Monte Carlo rate predicts
 //! (`N (e / target)^2` in all, `noise^2 x paths` being constant), at most as many as traced so
 //! far (so a poor early estimate costs at most a doubling) and at least the first round's.
+//! Under a time cap the round that would end after it is shortened to what fits in the time
+//! left, so the cap's time goes into paths rather than being left unused.
 
 use crate::goniometer::{simulate_cells, Part, PartSums, Setup};
 use filum_core::{Error, Result};
@@ -85,7 +87,8 @@ pub fn check_target(target: f64) -> Result<()> {
 
 /// Traces `setup` (its `samples` are the first round's paths per cell, `seed` round 0's) over
 /// every incoming cell in rounds until the mean's split-half noise is at or below `target`,
-/// or until the next round would end after `max_seconds`. `progress(round, samples)` is called
+/// or until `max_seconds`: a round that would end after it is shortened to the paths that fit
+/// ([`fit_in_time`]), and the run stops where too few would. `progress(round, samples)` is called
 /// before each round with its paths per cell; `cell` after each traced cell.
 pub fn simulate_to_noise(
     setup: &Setup,
@@ -158,12 +161,33 @@ pub fn simulate_to_noise(
         let want = (total as f64 * (e / target).powi(2)).ceil() as u64;
         next = want.saturating_sub(total).clamp(setup.samples, total);
         if let Some(m) = max_seconds {
-            let per_sample = start.elapsed().as_secs_f64() / total as f64;
-            if start.elapsed().as_secs_f64() + per_sample * next as f64 > m {
-                return finish(acc, rounds, false, e, start);
+            match fit_in_time(next, total, start.elapsed().as_secs_f64(), m, setup.samples) {
+                Some(n) => next = n,
+                None => return finish(acc, rounds, false, e, start),
             }
         }
     }
+}
+
+/// The next round's paths per cell under a time cap: `next` if the round ends before
+/// `max_seconds` at the rate so far (`elapsed` seconds for `total` paths per cell), else as
+/// many as fit in 90% of the time left (the rate varies by 10-20% on a shared machine), and
+/// `None` where that is under a quarter of the first round (`first`): a shorter round would
+/// spend its time on the per-cell work that does not grow with the paths.
+pub fn fit_in_time(
+    next: u64,
+    total: u64,
+    elapsed: f64,
+    max_seconds: f64,
+    first: u64,
+) -> Option<u64> {
+    let per_sample = elapsed / total.max(1) as f64;
+    if elapsed + per_sample * next as f64 <= max_seconds {
+        return Some(next);
+    }
+    let fit = (0.9 * (max_seconds - elapsed) / per_sample.max(1e-300)).floor();
+    let floor = (first / 4).max(2);
+    (fit >= floor as f64).then_some(fit as u64)
 }
 
 fn finish(
@@ -182,4 +206,22 @@ fn finish(
         ..part.sums
     };
     Ok((part, Outcome { rounds, reached }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fit_in_time;
+
+    #[test]
+    fn a_round_that_would_overrun_the_cap_is_shortened_to_what_fits() {
+        // 100 s for 10,000 paths per cell so far: 0.01 s per path per cell.
+        // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is.
+        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 250.0, 10_000), Some(10_000));
+        // Under a cap of 150 s, 90% of the 50 s left buys 4500 paths per cell.
+        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 150.0, 10_000), Some(4500));
+        // Under 110 s, 900 would fit: under a quarter of the first round, so the run stops.
+        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 110.0, 10_000), None);
+        // Past the cap nothing fits.
+        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 90.0, 10_000), None);
+    }
 }

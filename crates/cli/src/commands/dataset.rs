@@ -49,7 +49,8 @@ pub struct MakeArgs {
     /// Paths per incoming cell of each table's first round.
     #[arg(long, default_value_t = 1000)]
     pub samples: u64,
-    /// Per table: stop before a round that would end after this many seconds.
+    /// Per table: a time cap; the round that would end after it is shortened to fit, or left
+    /// out where under a quarter of the first round fits.
     #[arg(long)]
     pub max_seconds: Option<f64>,
     /// Exploit each fiber's exact symmetries.

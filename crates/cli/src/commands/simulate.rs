@@ -46,7 +46,8 @@ pub struct Args {
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
     pub target_noise: Option<f64>,
-    /// With --target-noise: stop before a round that would end after this many seconds.
+    /// With --target-noise: a time cap; the round that would end after it is shortened to the
+    /// paths that fit, or left out where under a quarter of the first round fits.
     #[arg(long, requires = "target_noise")]
     pub max_seconds: Option<f64>,
     /// Write a recolourable record of the clear fiber instead of a table: per cell, the
