@@ -216,9 +216,15 @@ mod tests {
     fn a_round_that_would_overrun_the_cap_is_shortened_to_what_fits() {
         // 100 s for 10,000 paths per cell so far: 0.01 s per path per cell.
         // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is.
-        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 250.0, 10_000), Some(10_000));
+        assert_eq!(
+            fit_in_time(10_000, 10_000, 100.0, 250.0, 10_000),
+            Some(10_000)
+        );
         // Under a cap of 150 s, 90% of the 50 s left buys 4500 paths per cell.
-        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 150.0, 10_000), Some(4500));
+        assert_eq!(
+            fit_in_time(10_000, 10_000, 100.0, 150.0, 10_000),
+            Some(4500)
+        );
         // Under 110 s, 900 would fit: under a quarter of the first round, so the run stops.
         assert_eq!(fit_in_time(10_000, 10_000, 100.0, 110.0, 10_000), None);
         // Past the cap nothing fits.
