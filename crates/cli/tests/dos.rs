@@ -249,7 +249,10 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "--json",
     ]));
     assert!(r["albedo"]["mean"].as_f64().unwrap() < 1.0);
-    json(&filum(&["check", &d("rc.filum"), "--json"]));
+    // A table recoloured from a reciprocal record is reciprocal by construction too, and
+    // `check` says so.
+    let c = json(&filum(&["check", &d("rc.filum"), "--json"]));
+    assert_eq!(c["reciprocal_estimates"], true);
     expect_input_error(
         &filum(&["dos", "recolour", &a[0], "--dos", "1", "-o", &d("t.filum")]),
         "not a recolourable record",

@@ -408,6 +408,13 @@ impl Recolourable {
         if let Some(e) = epsilon {
             params["epsilon"] = serde_json::json!(e);
         }
+        // How the record was traced holds for every table made from it (`filum check` reads
+        // `reciprocal` to tell whether reciprocity is built in).
+        for key in ["estimator", "reciprocal"] {
+            if let Some(v) = self.meta.record.source.params.get(key) {
+                params[key] = v.clone();
+            }
+        }
         let source = Source {
             kind: "recoloured".into(),
             model: self.meta.fiber.name.clone(),
