@@ -149,8 +149,11 @@ impl RecordJob {
     /// Traces and writes the record (or its shard); returns the figures.
     pub fn run(&self, hooks: Hooks) -> Result<RecordRun> {
         let (grid, cells) = self.check()?;
+        let (s, cs, optics) = self.settings(grid, &cells)?;
+        let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
+        let probe = s.tracing.setup(&cs, &optics, Record::LengthBins(&edges));
         output::check_memory(
-            self.memory_bytes()?,
+            run_bytes(&probe, &cells),
             &format!(
                 "a {} degree recolourable record of {} incoming cells",
                 self.res_deg,
@@ -158,9 +161,6 @@ impl RecordJob {
             ),
             "use a coarser res, fewer length_bins, or split the work into shards",
         )?;
-        let (s, cs, optics) = self.settings(grid, &cells)?;
-        let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
-        let probe = s.tracing.setup(&cs, &optics, Record::LengthBins(&edges));
         let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
         (hooks.start)(&self.fiber.name, traced as u64 * self.samples);
         let samples = self.samples;
@@ -290,9 +290,16 @@ impl SweepJob {
     /// Memory one table's simulation holds (the tables are simulated one after the other).
     pub fn memory_bytes(&self) -> Result<u128> {
         let (dos, s) = self.check()?;
+        self.table_bytes(&dos, &s)
+    }
+
+    /// [`Self::memory_bytes`] for checked DoS values and settings.
+    fn table_bytes(&self, dos: &[f64], s: &sweep::Settings) -> Result<u128> {
         let (cs, optics) = self.fiber.build(dos[0])?;
-        let setup = sweep::setup(&s, &cs, &optics);
-        Ok(run_bytes(&setup, &(0..s.grid.cells())))
+        Ok(run_bytes(
+            &sweep::setup(s, &cs, &optics),
+            &(0..s.grid.cells()),
+        ))
     }
 
     /// Paths the whole sweep traces (for a progress bar).
@@ -309,7 +316,7 @@ impl SweepJob {
     ) -> Result<SweepReport> {
         let (dos, settings) = self.check()?;
         output::check_memory(
-            self.memory_bytes()?,
+            self.table_bytes(&dos, &settings)?,
             &format!("a {} degree simulation", self.res_deg),
             "use a coarser res",
         )?;
