@@ -69,6 +69,19 @@ pub enum ShapeKind {
     Polygon,
 }
 
+/// Which normals paths scatter about on a boundary's polygon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalsKind {
+    /// The points sample a smooth curve: normals interpolated between the curve's normals at
+    /// the vertices ([`Outline::normals`]: a generated shape's exact ones, estimated from the
+    /// neighbours for `polygon`). The default of every generated shape.
+    Smooth,
+    /// Each edge is a flat facet with its own normal. The default of `polygon`, whose corners
+    /// may be real.
+    Facet,
+}
+
 /// One boundary: a generated shape or given points, then rotated and moved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -100,6 +113,9 @@ pub struct ShapeSpec {
     /// Vertices generated for a smooth shape (default 256; a circle outer boundary is exact).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertices: Option<usize>,
+    /// Smooth or facet normals (default: smooth for a generated shape, facet for `polygon`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normals: Option<NormalsKind>,
     /// Where the shape's centre goes, um.
     #[serde(
         default,
@@ -401,12 +417,21 @@ impl ShapeSpec {
             )));
         }
         let (sn, cs) = r.to_radians().sin_cos();
-        Ok(Outline::new(
-            o.points
-                .iter()
-                .map(|p| [c[0] + cs * p[0] - sn * p[1], c[1] + sn * p[0] + cs * p[1]])
-                .collect(),
-        ))
+        let turn = |p: &P2| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]];
+        let points = o.points.iter().map(|p| {
+            let q = turn(p);
+            [c[0] + q[0], c[1] + q[1]]
+        });
+        let facets = Outline::new(points.collect());
+        Ok(match (self.normals, &o.normals) {
+            (Some(NormalsKind::Facet), _) | (None, None) => facets,
+            (_, Some(normals)) => Outline::with_normals(
+                facets.points,
+                // Outline::new kept the generated order (counter-clockwise, a rotation keeps it).
+                normals.iter().map(turn).collect(),
+            ),
+            (Some(NormalsKind::Smooth), None) => facets.smoothed(),
+        })
     }
 
     /// Refuses a parameter the shape does not take.
@@ -719,6 +744,30 @@ mod tests {
     }
 
     const BASE: &str = "name = \"x\"\n[cross_section]\nshape = \"circle\"\ndiameter = 10.0\n";
+
+    #[test]
+    fn normals_default_by_shape_and_can_be_chosen() {
+        let smooth = |toml: &str| {
+            let f = Fiber::from_toml(toml, "f").unwrap();
+            f.cross_section
+                .outline("cross_section")
+                .unwrap()
+                .is_smooth()
+        };
+        let ellipse =
+            "name = \"x\"\n[cross_section]\nshape = \"ellipse\"\nwidth = 10\nheight = 8\n";
+        let square = "name = \"x\"\n[cross_section]\nshape = \"polygon\"\npoints = [[0,0],[10,0],[10,10],[0,10]]\n";
+        let optics = "[optics]\neta = 1.5\n";
+        assert!(smooth(&format!("{ellipse}{optics}")));
+        assert!(!smooth(&format!("{ellipse}normals = \"facet\"\n{optics}")));
+        assert!(!smooth(&format!("{square}{optics}")));
+        assert!(smooth(&format!("{square}normals = \"smooth\"\n{optics}")));
+        // The cross-section built keeps the choice, the lumen's too.
+        let cotton = preset("cotton").unwrap();
+        assert!(cotton.build_cross_section().unwrap().inner[0].is_smooth());
+        let e = err(&format!("{ellipse}normals = \"round\"\n{optics}"));
+        assert!(e.contains("normals") && e.contains("round"), "{e}");
+    }
 
     #[test]
     fn bad_optics_name_the_field() {

@@ -1121,6 +1121,82 @@ mod tests {
         Optics::smooth(1.55, [0.0, sigma, 2.0 * sigma])
     }
 
+    /// Perfectly smooth outlines with few vertices: facets send each one's share of a beam
+    /// into a single direction, interpolated normals spread it as the true curve does. With
+    /// smooth normals the coarse polygon's table must equal a fine (or exact) one's within
+    /// the noise, on a convex circle (every exit final) and on a kidney with a lumen (concave:
+    /// paths leave and re-enter, and meet the hole's normals from inside); with facet normals
+    /// it must not, so the test can tell the two apart.
+    #[test]
+    fn smooth_normals_remove_the_facet_error() {
+        use crate::cross_section::Outline;
+        let grid = Grid::from_res_deg(10.0).unwrap();
+        let o = optics(0.01);
+        let run = |cs: &CrossSection, paths, seed| {
+            simulate(cs, &o, grid, paths, seed, source(), &|_| {}).unwrap()
+        };
+        let facets = |o: Outline| Outline { normals: None, ..o };
+        let kidney = |n, lumen_n| {
+            (
+                shapes::kidney(24.0, 14.0, 0.3, n),
+                shapes::ellipse(6.0, 1.5, lumen_n),
+            )
+        };
+        let cases = [
+            (
+                "circle",
+                3000,
+                CrossSection::circle(20.0).unwrap(),
+                CrossSection::new(shapes::circle(20.0, 40), vec![]).unwrap(),
+                CrossSection::new(facets(shapes::circle(20.0, 40)), vec![]).unwrap(),
+            ),
+            {
+                let (fine, fine_lumen) = kidney(2048, 512);
+                let (coarse, lumen) = kidney(96, 48);
+                (
+                    "kidney with a lumen",
+                    8000,
+                    CrossSection::new(fine, vec![fine_lumen]).unwrap(),
+                    CrossSection::new(coarse.clone(), vec![lumen.clone()]).unwrap(),
+                    CrossSection::new(facets(coarse), vec![facets(lumen)]).unwrap(),
+                )
+            },
+        ];
+        for (name, paths, reference, smooth, facet) in cases {
+            let (t_ref, r_ref) = run(&reference, paths, 1);
+            let (t_smooth, r_smooth) = run(&smooth, paths, 2);
+            let (t_facet, r_facet) = run(&facet, paths, 2);
+            // A half table's noise is sqrt(2) times the whole one's, so the difference of two
+            // independent tables has the mean square of their split-half figures.
+            let noise = |a: f64, b: f64| ((a * a + b * b) / 2.0).sqrt();
+            let (n_smooth, n_facet) = (
+                noise(r_ref.split_half_nrmse, r_smooth.split_half_nrmse),
+                noise(r_ref.split_half_nrmse, r_facet.split_half_nrmse),
+            );
+            let d_smooth = filum_core::compare::table_nrmse(&t_ref, &t_smooth).unwrap();
+            let d_facet = filum_core::compare::table_nrmse(&t_ref, &t_facet).unwrap();
+            eprintln!(
+                "{name}: smooth normals {d_smooth:.4} (noise {n_smooth:.4}), facets \
+                 {d_facet:.4} (noise {n_facet:.4})"
+            );
+            // Measured: circle 0.997 and 2.34 times the noise, kidney 0.995 and 1.27.
+            assert!(
+                d_smooth < 1.1 * n_smooth,
+                "{name}: {d_smooth} vs {n_smooth}"
+            );
+            assert!(d_facet > 1.2 * n_facet, "{name}: {d_facet} vs {n_facet}");
+            // Every path still leaves with its whole weight.
+            for (t, r) in [(&t_smooth, &r_smooth), (&t_facet, &r_facet)] {
+                let a = t.albedo_per_cell();
+                let worst = (0..grid.cells()).map(|k| a[3 * k]).fold(1.0, f64::min);
+                assert!(
+                    worst > 0.97 && r.energy_lost < 1e-3,
+                    "{name}: {worst} {r:?}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn white_furnace_for_smooth_shapes() {
         let grid = Grid::from_res_deg(30.0).unwrap();

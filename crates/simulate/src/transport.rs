@@ -427,8 +427,17 @@ fn at_interface(
     sink: &mut impl ExitSink,
 ) -> Walked {
     let hit = at.hit;
-    // The geometric normal out of the material, turned to face the incoming path.
-    let n_out = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
+    let facet = DVec3::new(hit.facet[0], hit.facet[1], 0.0);
+    // The normal out of the material: a smooth outline's interpolated one, unless the path
+    // grazes the edge so closely (within the turn between the facet and that normal) that
+    // the two disagree on which side it comes from; the polygon's side is the true one for
+    // the path, so the facet scatters it then.
+    let n_smooth = DVec3::new(hit.normal[0], hit.normal[1], 0.0);
+    let n_out = if d.dot(n_smooth) * d.dot(facet) > 0.0 {
+        n_smooth
+    } else {
+        facet
+    };
     let sign = if d.dot(n_out) > 0.0 { -1.0 } else { 1.0 };
     let n_geo = sign * n_out;
     let eta_rel = if at.inside {
@@ -436,7 +445,7 @@ fn at_interface(
     } else {
         1.0 / optics.material_index(at.extraordinary, d, true)
     };
-    if hit.boundary == 0 && optics.tilt != 0.0 {
+    let walked = if hit.boundary == 0 && optics.tilt != 0.0 {
         let on = scales_walk(
             d,
             n_out,
@@ -463,6 +472,36 @@ fn at_interface(
         )
     } else {
         Walked::On(scatter(d, n_geo, eta_rel, optics, u, weight, mf_loss))
+    };
+    match walked {
+        Walked::On(Some((w, crosses))) => {
+            Walked::On(Some((on_its_side(w, crosses, d, facet), crosses)))
+        }
+        other => other,
+    }
+}
+
+/// A direction `w` scattered about a smooth outline's interpolated normal, kept on the side
+/// of the polygon's edge (normal `facet`) that the event says: the side of the arrival `d`
+/// for a reflection, the other for a refraction. Within the small turn between the two
+/// normals of grazing, a direction can fall on the wrong side of the flat edge, and would
+/// then travel through the material it was meant to leave (or the air it was meant to enter);
+/// it is mirrored in the edge's plane instead, which keeps its weight (the white furnace
+/// holds) and moves it by at most twice that turn. Directions from a facet or an exact circle
+/// are on their side already and come back unchanged.
+#[inline]
+fn on_its_side(w: DVec3, crosses: bool, d: DVec3, facet: DVec3) -> DVec3 {
+    let (arrival, leaving) = (d.dot(facet), w.dot(facet));
+    // A reflection leaves with the opposite sign of its arrival's, a refraction the same.
+    let wrong = if crosses {
+        leaving * arrival <= 0.0
+    } else {
+        leaving * arrival >= 0.0
+    };
+    if wrong && leaving != 0.0 {
+        w - 2.0 * leaving * facet
+    } else {
+        w
     }
 }
 

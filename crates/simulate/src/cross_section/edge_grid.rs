@@ -25,12 +25,19 @@ pub(super) struct Edge {
     pub(super) p: P2,
     /// q - p.
     pub(super) e: P2,
-    /// Unit normal out of the material.
+    /// Unit normal of the flat edge, out of the material.
     pub(super) normal: P2,
+    /// A smooth outline's normals out of the material at the edge's two vertices, between
+    /// which a hit's normal is interpolated; `None` for a facet.
+    pub(super) smooth: Option<(P2, P2)>,
     pub(super) boundary: usize,
     /// On the convex hull of the outer outline.
     pub(super) on_hull: bool,
 }
+
+/// An edge as read from its outline: its ends, its boundary and its vertex normals out of
+/// the material (smooth outlines).
+type RawEdge = (P2, P2, usize, Option<(P2, P2)>);
 
 impl EdgeGrid {
     /// `hull`: the outer outline's convex hull, counter-clockwise.
@@ -39,13 +46,29 @@ impl EdgeGrid {
         let hull_edges: std::collections::HashSet<_> = (0..hull.len())
             .map(|k| (key(hull[k]), key(hull[(k + 1) % hull.len()])))
             .collect();
-        let edges: Vec<(P2, P2, usize)> = boundaries
+        let edges: Vec<RawEdge> = boundaries
             .iter()
             .enumerate()
-            .flat_map(|(b, o)| o.edges().map(move |(p, q)| (p, q, b)))
+            .flat_map(|(b, o)| {
+                // Out of the material: a hole's normals point into the hole (`edge_normal`).
+                let flip = if b == 0 { 1.0 } else { -1.0 };
+                let normals: Option<Vec<P2>> = o.normals.as_ref().map(|v| {
+                    v.iter()
+                        .map(|v| {
+                            let l = flip * v[0].hypot(v[1]);
+                            [v[0] / l, v[1] / l]
+                        })
+                        .collect()
+                });
+                let n = o.points.len();
+                o.edges().enumerate().map(move |(i, (p, q))| {
+                    let smooth = normals.as_ref().map(|v| (v[i], v[(i + 1) % n]));
+                    (p, q, b, smooth)
+                })
+            })
             .collect();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for (p, q, _) in &edges {
+        for (p, q, _, _) in &edges {
             for v in [p, q] {
                 for a in 0..2 {
                     lo[a] = lo[a].min(v[a]);
@@ -60,7 +83,7 @@ impl EdgeGrid {
         let cell = (size + 2.0 * pad) / n as f64;
         let (nx, ny) = (n, n);
         let mut cells = vec![Vec::new(); nx * ny];
-        for (i, (p, q, _)) in edges.iter().enumerate() {
+        for (i, (p, q, _, _)) in edges.iter().enumerate() {
             let ix = |v: f64| (((v - lo[0]) / cell) as usize).min(nx - 1);
             let iy = |v: f64| (((v - lo[1]) / cell) as usize).min(ny - 1);
             for y in iy(p[1].min(q[1]))..=iy(p[1].max(q[1])) {
@@ -78,12 +101,13 @@ impl EdgeGrid {
         starts.push(items.len() as u32);
         let edges = edges
             .into_iter()
-            .map(|(p, q, b)| {
+            .map(|(p, q, b, smooth)| {
                 let e = sub(q, p);
                 Edge {
                     p,
                     e,
                     normal: edge_normal(e, b),
+                    smooth,
                     on_hull: b == 0 && hull_edges.contains(&(key(p), key(q))),
                     boundary: b,
                 }
@@ -114,25 +138,42 @@ pub(super) fn edge_normal(e: P2, b: usize) -> P2 {
     }
 }
 
-/// The crossing of ray `o + t dir` (`t > t_min`) with edge pq of boundary `b`.
+impl Edge {
+    /// The hit at distance `t` along a ray, at `s` in [0, 1] along the edge: the normal is the
+    /// facet's, or the vertex normals' linear blend, renormalised.
+    #[inline]
+    pub(super) fn hit(&self, t: f64, s: f64) -> Hit {
+        let normal = match self.smooth {
+            None => self.normal,
+            Some((a, b)) => {
+                let v = [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
+                let len = v[0].hypot(v[1]);
+                [v[0] / len, v[1] / len]
+            }
+        };
+        Hit {
+            t,
+            normal,
+            facet: self.normal,
+            boundary: self.boundary,
+            final_exit: self.on_hull,
+        }
+    }
+}
+
+/// The crossing of ray `o + t dir` (`t > t_min`) with an edge, by the same arithmetic as the
+/// grid's walk but with `final_exit` false (the brute-force reference).
 #[inline]
-pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, p: P2, q: P2, b: usize) -> Option<Hit> {
-    let e = sub(q, p);
-    let den = cross(dir, e);
+pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, edge: &Edge) -> Option<Hit> {
+    let den = cross(dir, edge.e);
     if den.abs() < 1e-300 {
         return None;
     }
-    let w = sub(p, o);
-    let t = cross(w, e) / den;
+    let w = sub(edge.p, o);
+    let t = cross(w, edge.e) / den;
     let s = cross(w, dir) / den;
-    if t > t_min && (0.0..=1.0).contains(&s) {
-        Some(Hit {
-            t,
-            normal: edge_normal(e, b),
-            boundary: b,
-            final_exit: false,
-        })
-    } else {
-        None
-    }
+    ((t > t_min) && (0.0..=1.0).contains(&s)).then(|| Hit {
+        final_exit: false,
+        ..edge.hit(t, s)
+    })
 }

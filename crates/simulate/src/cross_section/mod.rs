@@ -28,6 +28,14 @@ pub type P2 = [f64; 2];
 pub struct Outline {
     /// Vertices, counter-clockwise.
     pub points: Vec<P2>,
+    /// The outward unit normals of the smooth curve the points sample, at each vertex (every
+    /// generated shape has its curve's exact ones): paths scatter about normals interpolated
+    /// along each edge between its two vertices' normals, not about the flat facet's. A facet
+    /// turns a parallel beam into one direction, an error of up to half the angle between
+    /// neighbouring edges (0.7 degrees on a 256-gon circle) in every smooth reflection;
+    /// interpolated normals leave an error of the order of that angle squared. `None` for a
+    /// polygon whose corners are real.
+    pub normals: Option<Vec<P2>>,
 }
 
 /// A cross-section: an outer boundary and inner boundaries (holes).
@@ -59,8 +67,12 @@ pub struct CrossSection {
 pub struct Hit {
     /// Distance along the (unit) ray direction.
     pub t: f64,
-    /// Unit normal of the edge hit, pointing out of the fiber material.
+    /// Unit normal of the boundary where it is hit, pointing out of the fiber material: the
+    /// interpolated normal of a smooth outline ([`Outline::smooth`]), else the facet's.
     pub normal: P2,
+    /// Unit normal of the flat edge hit, out of the material: which side of the polygon a
+    /// direction lies on (equal to `normal` for a facet or an exact circle).
+    pub facet: P2,
     /// Which boundary: 0 the outer one, i + 1 the inner one i.
     pub boundary: usize,
     /// The edge lies on the outline's convex hull: a path leaving the material outwards here
@@ -75,7 +87,61 @@ impl Outline {
         if signed_area(&points) < 0.0 {
             points.reverse();
         }
-        Outline { points }
+        Outline {
+            points,
+            normals: None,
+        }
+    }
+
+    /// A polygon sampling a smooth curve, with the curve's outward unit normals at its
+    /// points (the two made counter-clockwise together).
+    pub fn with_normals(mut points: Vec<P2>, mut normals: Vec<P2>) -> Self {
+        if signed_area(&points) < 0.0 {
+            points.reverse();
+            normals.reverse();
+        }
+        Outline {
+            points,
+            normals: Some(normals),
+        }
+    }
+
+    /// The same outline, as sampling a smooth curve whose normals are estimated from the
+    /// points ([`Outline::vertex_normals`]): for given points of a smooth outline.
+    pub fn smoothed(self) -> Self {
+        let normals = Some(self.vertex_normals());
+        Outline { normals, ..self }
+    }
+
+    /// Whether paths scatter about interpolated normals (see [`Outline::normals`]).
+    pub fn is_smooth(&self) -> bool {
+        self.normals.is_some()
+    }
+
+    /// The outward unit normal of the smooth curve through the vertices, at each vertex: the
+    /// tangent of the parabola through the vertex and its two neighbours, `T = (h1 / h0) (p -
+    /// a) + (h0 / h1) (b - p)` with `h0 = |p - a|`, `h1 = |b - p|` (exact for a parabola,
+    /// second order in the spacing for any smooth curve, however unevenly sampled), turned to
+    /// the right as a counter-clockwise edge's outward normal is.
+    pub fn vertex_normals(&self) -> Vec<P2> {
+        let n = self.points.len();
+        (0..n)
+            .map(|i| {
+                let (a, p, b) = (
+                    self.points[(i + n - 1) % n],
+                    self.points[i],
+                    self.points[(i + 1) % n],
+                );
+                let (e0, e1) = (sub(p, a), sub(b, p));
+                let (h0, h1) = (e0[0].hypot(e0[1]), e1[0].hypot(e1[1]));
+                let t = [
+                    h1 / h0 * e0[0] + h0 / h1 * e1[0],
+                    h1 / h0 * e0[1] + h0 / h1 * e1[1],
+                ];
+                let len = t[0].hypot(t[1]);
+                [t[1] / len, -t[0] / len]
+            })
+            .collect()
     }
 
     /// Signed area (positive: counter-clockwise), um^2.
@@ -337,18 +403,8 @@ impl CrossSection {
             g.cell / dir[0].abs().max(1e-300),
             g.cell / dir[1].abs().max(1e-300),
         ];
-        let (mut best_t, mut best_e) = (f64::INFINITY, usize::MAX);
-        let found = |t: f64, e: usize| {
-            (e != usize::MAX).then(|| {
-                let ed = &g.edges[e];
-                Hit {
-                    t,
-                    normal: ed.normal,
-                    boundary: ed.boundary,
-                    final_exit: ed.on_hull,
-                }
-            })
-        };
+        let (mut best_t, mut best_s, mut best_e) = (f64::INFINITY, 0.0, usize::MAX);
+        let found = |t: f64, s: f64, e: usize| (e != usize::MAX).then(|| g.edges[e].hit(t, s));
         loop {
             let c = iy as usize * g.nx + ix as usize;
             for &i in &g.items[g.starts[c] as usize..g.starts[c + 1] as usize] {
@@ -364,12 +420,13 @@ impl CrossSection {
                 let s = cross(w, dir) * inv;
                 if t > t_min && t < best_t && (0.0..=1.0).contains(&s) {
                     best_t = t;
+                    best_s = s;
                     best_e = i as usize;
                 }
             }
             let t_exit = tx.min(ty);
             if best_t <= t_exit || t_exit > t1 {
-                return found(best_t, best_e);
+                return found(best_t, best_s, best_e);
             }
             if tx < ty {
                 ix += step[0];
@@ -379,7 +436,7 @@ impl CrossSection {
                 ty += delta[1];
             }
             if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
-                return found(best_t, best_e);
+                return found(best_t, best_s, best_e);
             }
         }
     }
@@ -387,12 +444,10 @@ impl CrossSection {
     /// [`Self::intersect`] by testing every edge (the reference the grid is tested against).
     pub fn intersect_brute(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
         let mut best: Option<Hit> = None;
-        for (b, outline) in std::iter::once(&self.outer).chain(&self.inner).enumerate() {
-            for (p, q) in outline.edges() {
-                if let Some(h) = edge_hit(o, dir, t_min, p, q, b) {
-                    if best.is_none_or(|x| h.t < x.t) {
-                        best = Some(h);
-                    }
+        for edge in &self.grid.edges {
+            if let Some(h) = edge_hit(o, dir, t_min, edge) {
+                if best.is_none_or(|x| h.t < x.t) {
+                    best = Some(h);
                 }
             }
         }
@@ -425,9 +480,11 @@ fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
     };
     let p = [o[0] + t * dir[0], o[1] + t * dir[1]];
     let len = (p[0] * p[0] + p[1] * p[1]).sqrt();
+    let normal = [p[0] / len, p[1] / len];
     Some(Hit {
         t,
-        normal: [p[0] / len, p[1] / len],
+        normal,
+        facet: normal,
         boundary: 0,
         final_exit: true,
     })
@@ -540,6 +597,62 @@ mod tests {
     }
 
     #[test]
+    fn smooth_normals_follow_the_curve() {
+        // Vertex normals of an unevenly sampled ellipse against the analytic ones: second
+        // order in the spacing (four times smaller for twice the vertices).
+        let err = |n: usize| {
+            let (a, b) = (15.0, 6.0);
+            let pts: Vec<P2> = (0..n)
+                .map(|k| {
+                    // Uneven: the parameter's steps vary by a factor of about 3.
+                    let u = TAU * k as f64 / n as f64;
+                    let t = u + 0.5 * u.sin();
+                    [a * t.cos(), b * t.sin()]
+                })
+                .collect();
+            let o = Outline::new(pts.clone()).smoothed();
+            o.vertex_normals()
+                .iter()
+                .zip(&pts)
+                .map(|(v, p)| {
+                    let exact = [p[0] / (a * a), p[1] / (b * b)];
+                    let l = exact[0].hypot(exact[1]);
+                    (v[0] * exact[1] / l - v[1] * exact[0] / l).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2) = (err(128), err(256));
+        assert!(e1 < 1e-2 && e2 < 0.3 * e1, "{e1} {e2}");
+        // Hits on a smooth 64-gon circle get the circle's normal at the hit point to within
+        // 1e-3 radians, where the facet is off by up to half its 5.6 degree turn.
+        let smooth = CrossSection::new(shapes::circle(20.0, 64), vec![]).unwrap();
+        let (mut worst_smooth, mut worst_facet) = (0.0f64, 0.0f64);
+        for k in 0..1000 {
+            let y = -9.9 + 19.8 * k as f64 / 999.0;
+            let h = smooth.intersect([-20.0, y], [1.0, 0.0], 0.0).unwrap();
+            let p = [-20.0 + h.t, y];
+            let r = p[0].hypot(p[1]);
+            let off = |n: P2| (n[0] * p[1] / r - n[1] * p[0] / r).abs();
+            worst_smooth = worst_smooth.max(off(h.normal));
+            worst_facet = worst_facet.max(off(h.facet));
+        }
+        assert!(
+            worst_smooth < 1e-3 && worst_facet > 0.04,
+            "{worst_smooth} {worst_facet}"
+        );
+        let facet = CrossSection::new(
+            Outline {
+                normals: None,
+                ..shapes::circle(20.0, 64)
+            },
+            vec![],
+        )
+        .unwrap();
+        let h = facet.intersect([-20.0, 1.0], [1.0, 0.0], 0.0).unwrap();
+        assert_eq!(h.normal, h.facet);
+    }
+
+    #[test]
     fn ellipse_projected_width_and_lumen() {
         let e = shapes::ellipse(30.0, 10.0, 720);
         assert!((e.projected_width(0.0) - 10.0).abs() < 1e-3); // seen along x: the y extent
@@ -559,6 +672,7 @@ mod tests {
     fn bad_outlines_are_refused_with_the_field_named() {
         let bow = Outline {
             points: vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]],
+            normals: None,
         };
         let e = CrossSection::new(bow, vec![]).unwrap_err().to_string();
         assert!(
@@ -567,6 +681,7 @@ mod tests {
         );
         let line = Outline {
             points: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+            normals: None,
         };
         assert!(CrossSection::new(line, vec![])
             .unwrap_err()
@@ -574,11 +689,35 @@ mod tests {
             .contains("no area"));
         let two = Outline {
             points: vec![[0.0, 0.0], [1.0, 0.0]],
+            normals: None,
         };
         assert!(CrossSection::new(two, vec![])
             .unwrap_err()
             .to_string()
             .contains("at least 3"));
+        // Smooth normals: one per point, finite and outward.
+        let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let diagonals = vec![[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+        assert!(CrossSection::new(
+            Outline::with_normals(square.clone(), diagonals.clone()),
+            vec![]
+        )
+        .is_ok());
+        let short = Outline::with_normals(square.clone(), diagonals[..3].to_vec());
+        let e = CrossSection::new(short, vec![]).unwrap_err().to_string();
+        assert!(e.contains("3 normals for 4 points"), "{e}");
+        let mut inward = diagonals.clone();
+        inward[2] = [-1.0, -1.0];
+        let e = CrossSection::new(Outline::with_normals(square.clone(), inward), vec![])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("normal 2 [-1.0, -1.0]") && e.contains("out of the outline"),
+            "{e}"
+        );
+        let mut nan = diagonals;
+        nan[0] = [f64::NAN, 1.0];
+        assert!(CrossSection::new(Outline::with_normals(square, nan), vec![]).is_err());
         let outside = shapes::circle(2.0, 16);
         let moved = Outline::new(outside.points.iter().map(|p| [p[0] + 30.0, p[1]]).collect());
         let e = CrossSection::new(shapes::circle(20.0, 64), vec![moved])

@@ -109,6 +109,31 @@ pub(super) fn check_outline(o: &Outline, name: &str) -> Result<()> {
             "{name}: the outline encloses no area"
         )));
     }
+    if let Some(normals) = &o.normals {
+        check_normals(&o.points, normals, name)?;
+    }
+    Ok(())
+}
+
+/// A smooth outline's vertex normals: one per point, finite, non-zero, and outward (on the
+/// outer side of both edges' mean direction at their vertex; points counter-clockwise).
+fn check_normals(points: &[P2], normals: &[P2], name: &str) -> Result<()> {
+    let n = points.len();
+    if normals.len() != n {
+        return Err(Error::input(format!(
+            "{name}: {} normals for {n} points",
+            normals.len()
+        )));
+    }
+    for (i, v) in normals.iter().enumerate() {
+        let chord = sub(points[(i + 1) % n], points[(i + n - 1) % n]);
+        let outward = v[0] * chord[1] - v[1] * chord[0];
+        if !(v[0].is_finite() && v[1].is_finite() && v[0].hypot(v[1]) > 0.0 && outward > 0.0) {
+            return Err(Error::input(format!(
+                "{name}: normal {i} {v:?} is not a finite direction out of the outline"
+            )));
+        }
+    }
     Ok(())
 }
 
