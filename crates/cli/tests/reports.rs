@@ -161,6 +161,24 @@ fn every_commands_json_is_its_report_type() {
     assert_eq!(made["tables"].as_array().unwrap().len(), 2);
     let s = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert!(s["fibers"][0]["fits"][0]["nrmse_independent"].is_number());
+    // SH levels beyond the default, and beyond the grid refused by the flag's name.
+    let s =
+        check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2", "--max-level", "4"]);
+    assert_eq!(s["fibers"][0]["max_level"], 4);
+    assert_eq!(s["fibers"][0]["sh_nrmse"].as_array().unwrap().len(), 4);
+    common::expect_input_error(
+        &filum(&[
+            "dataset",
+            "study",
+            &ds,
+            "-k",
+            "2",
+            "--max-level",
+            "7",
+            "--json",
+        ]),
+        "--max-level 7: a 30 degree grid supports 1 to 6 levels",
+    );
 
     // Rendering and the benches.
     check::<reports::Render>(&[

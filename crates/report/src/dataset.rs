@@ -80,12 +80,14 @@ pub struct DatasetStudy {
     pub plots: Vec<PathBuf>,
 }
 
-/// Studies the dataset in `dir` with mixtures of `components` (each per node), writing the two
-/// plots into `plots` (a folder) if given; `log` is told of each step. The files are checked
-/// against the manifest's sha256 first.
+/// Studies the dataset in `dir` with mixtures of `components` (each per node) and SH spectra
+/// to `max_level` levels (`None`: `min(180 / res, 30)`; at most the grid's `180 / res`),
+/// writing the two plots into `plots` (a folder) if given; `log` is told of each step. The
+/// files are checked against the manifest's sha256 first.
 pub fn study(
     dir: &Path,
     components: &[usize],
+    max_level: Option<usize>,
     plots: Option<&Path>,
     log: &dyn Fn(&str),
 ) -> Result<DatasetStudy> {
@@ -115,7 +117,7 @@ pub fn study(
     let mut fibers = Vec::new();
     for g in &mut groups {
         g.sort_by_key(|e| e.seed);
-        fibers.push(study_fiber(dir, g, components, m.res_deg, log)?);
+        fibers.push(study_fiber(dir, g, components, max_level, m.res_deg, log)?);
     }
     let mut written = Vec::new();
     if let Some(p) = plots {
@@ -134,6 +136,7 @@ fn study_fiber(
     dir: &Path,
     g: &[&DatasetEntry],
     components: &[usize],
+    max_level: Option<usize>,
     res_deg: f64,
     log: &dyn Fn(&str),
 ) -> Result<FiberStudy> {
@@ -142,7 +145,7 @@ fn study_fiber(
     let independent = other
         .map(|o| file::open_table_checked(&dir.join(&o.file)))
         .transpose()?;
-    let max_level = ((180.0 / res_deg).round() as usize).min(30);
+    let max_level = max_level.unwrap_or(((180.0 / res_deg).round() as usize).min(30));
     log(&format!("{}: SH spectrum to level {max_level}", e.file));
     let sh = analyse_table(&table, max_level, &|_| {})?;
     // The second table as a BCSDF read at cell centres (nearest: its own cell values); the

@@ -71,6 +71,9 @@ pub struct StudyArgs {
     /// Mixture sizes (components per node), comma-separated.
     #[arg(long, short = 'k', value_delimiter = ',', default_value = "4,8,16,32")]
     pub components: Vec<usize>,
+    /// SH levels of each spectrum, at most 180/res [default: the smaller of 180/res and 30].
+    #[arg(long)]
+    pub max_level: Option<usize>,
     /// Write the two plots (SH error against levels, mixture error against bytes) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -179,7 +182,8 @@ fn study(a: &StudyArgs) -> Result<DatasetStudy> {
             eprintln!("filum: {line}");
         }
     };
-    filum_report::dataset::study(&a.dir, &a.components, a.plot.as_deref(), &log)
+    filum_report::dataset::study(&a.dir, &a.components, a.max_level, a.plot.as_deref(), &log)
+        .map_err(|e| super::flag_error(e, &["dataset", "study"]))
 }
 
 fn summary(s: &DatasetStudy) {
