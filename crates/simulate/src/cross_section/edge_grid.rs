@@ -148,7 +148,13 @@ impl Edge {
             Some((a, b)) => {
                 let v = [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
                 let len = v[0].hypot(v[1]);
-                [v[0] / len, v[1] / len]
+                // Opposite vertex normals (a spike given smooth normals) blend to nothing
+                // halfway: the facet's is then the only normal there is.
+                if len > 1e-9 {
+                    [v[0] / len, v[1] / len]
+                } else {
+                    self.normal
+                }
             }
         };
         Hit {
