@@ -715,6 +715,12 @@ mod tests {
             e.contains("normal 2 [-1.0, -1.0]") && e.contains("out of the outline"),
             "{e}"
         );
+        // Vertex normals that cancel halfway along an edge (both outward, opposite): the hit
+        // there takes the facet's normal, not a NaN.
+        let cancel = vec![[-1.0, -1.0], [0.6, -0.8], [-0.6, 0.8], [-1.0, 1.0]];
+        let cs = CrossSection::new(Outline::with_normals(square.clone(), cancel), vec![]).unwrap();
+        let h = cs.intersect([3.0, 0.5], [-1.0, 0.0], 0.0).unwrap();
+        assert_eq!((h.normal, h.facet), ([1.0, 0.0], [1.0, 0.0]));
         let mut nan = diagonals;
         nan[0] = [f64::NAN, 1.0];
         assert!(CrossSection::new(Outline::with_normals(square, nan), vec![]).is_err());
