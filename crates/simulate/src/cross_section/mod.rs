@@ -4,7 +4,10 @@
 //! the projected width `D_proj(p)` they produce.
 //!
 //! Shapes are generated from parameters (circle, ellipse, kidney, rounded triangle, trilobal,
-//! serrated) or given as points, in micrometres. A description is checked before any work:
+//! serrated) or given as points, in micrometres. A polygon that samples a smooth curve (every
+//! generated one) carries the curve's normals at its vertices, and a hit's normal is
+//! interpolated between them, so the polygon's facets do not show in smooth reflections
+//! ([`Outline::normals`]). A description is checked before any work:
 //! at least three points, finite, a non-zero area, no self-intersection, inner boundaries
 //! inside the outer one and apart from each other.
 //!
