@@ -71,7 +71,7 @@ pub struct Hit {
     /// Distance along the (unit) ray direction.
     pub t: f64,
     /// Unit normal of the boundary where it is hit, pointing out of the fiber material: the
-    /// interpolated normal of a smooth outline ([`Outline::smooth`]), else the facet's.
+    /// interpolated normal of a smooth outline ([`Outline::normals`]), else the facet's.
     pub normal: P2,
     /// Unit normal of the flat edge hit, out of the material: which side of the polygon a
     /// direction lies on (equal to `normal` for a facet or an exact circle).
