@@ -171,8 +171,32 @@ fn work_that_cannot_fit_in_memory_is_refused_before_it_starts() {
             "-o",
             o,
         ]),
-        "--shard",
+        "use a coarser --res, or split the work into shards (--shard)",
     );
+    // The libraries' own memory checks, retold with each command's flags.
+    let record = [
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--res",
+        "1",
+        "--recolourable",
+        "-o",
+        o,
+    ];
+    expect_input_error(&filum(&record), "fewer --length-bins, or split");
+    let sweep = ["dos", "sweep", "--fiber", "cotton", "--res", "0.5", "-o", o];
+    // (Cotton: counting a circle's traced cells goes through its 4 n_phi symmetry maps for
+    // every cell, 20 s at 0.5 degrees.)
+    let out = filum(&sweep);
+    expect_input_error(&out, "needs about");
+    expect_input_error(&out, "use a coarser --res");
+    let dataset = [
+        "dataset", "make", "--fibers", "cotton", "--res", "0.5", "-o", o,
+    ];
+    let out = filum(&dataset);
+    expect_input_error(&out, "a 0.5 degree table needs about");
+    expect_input_error(&out, "use a coarser --res");
     expect_input_error(&filum(&["tabulate", "--res", "0.5", "-o", o]), "--res");
     // Refused at once, not after allocating.
     assert!(start.elapsed().as_secs() < 20);

@@ -159,7 +159,7 @@ impl RecordJob {
                 self.res_deg,
                 cells.len()
             ),
-            "use a coarser res, fewer length_bins, or split the work into shards",
+            "use a coarser `res`, fewer `length_bins`, or split the work into shards (`shard`)",
         )?;
         let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
         (hooks.start)(&self.fiber.name, traced as u64 * self.samples);
@@ -318,7 +318,7 @@ impl SweepJob {
         output::check_memory(
             self.table_bytes(&dos, &settings)?,
             &format!("a {} degree simulation", self.res_deg),
-            "use a coarser res",
+            "use a coarser `res`",
         )?;
         let m = sweep::run(
             &self.fiber,

@@ -286,6 +286,11 @@ impl DatasetJob {
     /// Makes every table not yet on disk, rewriting the manifest after each.
     pub fn run(&self, hooks: DatasetHooks) -> Result<DatasetManifest> {
         self.check()?;
+        output::check_memory(
+            self.memory_bytes()?,
+            &format!("a {} degree table", self.res_deg),
+            "use a coarser `res`",
+        )?;
         std::fs::create_dir_all(&self.output).map_err(|e| Error::io(&self.output, e))?;
         let mut done = self.resume()?;
         let entries = self.entries();

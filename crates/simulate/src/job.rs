@@ -384,7 +384,7 @@ impl Job {
                 self.res_deg,
                 cells.len()
             ),
-            "use a coarser res, or split the work into shards",
+            "use a coarser `res`, or split the work into shards (`shard`)",
         )?;
         let (cs, optics) = self.fiber.build(self.dos)?;
         let (estimator, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);

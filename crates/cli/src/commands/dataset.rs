@@ -133,12 +133,6 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
     };
     job.check()
         .map_err(|e| super::flag_error(e, &["dataset", "make"]))?;
-    super::check_memory(
-        job.memory_bytes()
-            .map_err(|e| super::flag_error(e, &["dataset", "make"]))?,
-        &format!("a {} degree simulation", a.res),
-        "use a coarser --res",
-    )?;
     let quiet = a.print.hide_progress();
     let bar = progress::paths_bar(0, "", quiet);
     let mut start = |msg: &str, paths: u64| {

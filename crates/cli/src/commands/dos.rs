@@ -158,11 +158,6 @@ fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
         output: a.output.clone(),
     };
     let total = job.paths().map_err(fl("sweep"))?;
-    super::check_memory(
-        job.memory_bytes().map_err(fl("sweep"))?,
-        &format!("a {} degree simulation", a.res),
-        "use a coarser --res",
-    )?;
     let pb = progress::paths_bar(total, &job.fiber.name, a.print.hide_progress());
     let r = job
         .run(&|n| pb.inc(n), Some(filum_core::interrupt::flag()))

@@ -137,22 +137,50 @@ pub fn flag_error(e: Error, path: &[&str]) -> Error {
     })
 }
 
-/// `e` with its leading `param = ` (or `param[i] = `) replaced by `flag ` (`flag[i] `) where
-/// `flag_of(param)` names one.
+/// `e` with its leading `param = ` (or `param[i] = `) replaced by `flag ` (`flag[i] `), and
+/// every parameter quoted in backticks further on (a hint: "use a coarser `res`") by its flag,
+/// where `flag_of(param)` names one.
 fn retell(e: Error, flag_of: impl Fn(&str) -> Option<String>) -> Error {
-    if let Error::Input(msg) = &e {
-        if let Some((lhs, rest)) = msg.split_once(" = ") {
-            let base = lhs.split('[').next().unwrap_or(lhs);
-            let is_name = !base.is_empty()
-                && base
-                    .chars()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-            if let Some(flag) = is_name.then(|| flag_of(base)).flatten() {
-                return Error::input(format!("{flag}{} {rest}", &lhs[base.len()..]));
-            }
+    let Error::Input(msg) = &e else {
+        return e;
+    };
+    let is_name = |s: &str| {
+        !s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+    };
+    let (mut out, mut rest) = (String::new(), msg.as_str());
+    if let Some((lhs, tail)) = msg.split_once(" = ") {
+        let base = lhs.split('[').next().unwrap_or(lhs);
+        if let Some(flag) = is_name(base).then(|| flag_of(base)).flatten() {
+            out = format!("{flag}{} ", &lhs[base.len()..]);
+            rest = tail;
         }
     }
-    e
+    // Backticked names: split on the ticks, so odd pieces are quoted (but for a last one
+    // whose tick is not closed).
+    let pieces: Vec<&str> = rest.split('`').collect();
+    for (i, piece) in pieces.iter().enumerate() {
+        let quoted = i % 2 == 1 && i + 1 < pieces.len();
+        match quoted.then(|| is_name(piece).then(|| flag_of(piece)).flatten()) {
+            Some(Some(flag)) => out.push_str(&flag),
+            Some(None) => {
+                out.push('`');
+                out.push_str(piece);
+                out.push('`');
+            }
+            None if i % 2 == 1 => {
+                out.push('`');
+                out.push_str(piece);
+            }
+            None => out.push_str(piece),
+        }
+    }
+    if out == *msg {
+        e
+    } else {
+        Error::input(out)
+    }
 }
 
 /// Refuses, before any work, an output that names one of the command's inputs or another of
@@ -228,6 +256,22 @@ mod tests {
         assert_eq!(
             retold("no parameter here", &["simulate"]),
             "no parameter here"
+        );
+        // Parameters quoted in a hint are retold too; other quoted words and an unclosed
+        // tick stay as they are.
+        assert_eq!(
+            retold(
+                "res = 0.5: too big: use a coarser `res` or `shard`; see `filum merge`",
+                &["simulate"]
+            ),
+            "--res 0.5: too big: use a coarser --res or --shard; see `filum merge`"
+        );
+        assert_eq!(
+            retold(
+                "needs 9 GB: fewer `length_bins`, `eta` or `res",
+                &["simulate"]
+            ),
+            "needs 9 GB: fewer --length-bins, `eta` or `res"
         );
     }
 }

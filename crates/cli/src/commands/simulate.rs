@@ -240,17 +240,6 @@ pub fn simulate(a: &Args) -> Result<Report> {
                 a.dos, a.dos
             )));
         }
-        let cells = job.check().map_err(fl)?.1;
-        super::check_memory(
-            job.memory_bytes().map_err(fl)?,
-            &format!(
-                "a {} degree recolourable record of {} incoming cells with {} length bins",
-                a.res,
-                cells.len(),
-                a.length_bins
-            ),
-            "use a coarser --res, fewer --length-bins, or split the work with --shard I/N",
-        )?;
         Report::Recolourable(job.run(hooks).map_err(fl)?)
     } else {
         let job = Job {
@@ -267,16 +256,6 @@ pub fn simulate(a: &Args) -> Result<Report> {
             max_seconds: a.max_seconds,
             output: a.output.clone(),
         };
-        let cells = job.check().map_err(fl)?.1;
-        super::check_memory(
-            job.memory_bytes().map_err(fl)?,
-            &format!(
-                "a {} degree simulation of {} incoming cells",
-                a.res,
-                cells.len()
-            ),
-            "use a coarser --res, or split the work with --shard I/N",
-        )?;
         Report::Table(job.run(hooks).map_err(fl)?)
     };
     bar.finish_and_clear();
