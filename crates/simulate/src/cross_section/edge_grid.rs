@@ -167,8 +167,8 @@ impl Edge {
     }
 }
 
-/// The crossing of ray `o + t dir` (`t > t_min`) with an edge, by the same arithmetic as the
-/// grid's walk but with `final_exit` false (the brute-force reference).
+/// The crossing of ray `o + t dir` (`t > t_min`) with an edge, for the brute-force reference
+/// that tests every edge (`final_exit` false: it does not know the hull).
 #[inline]
 pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, edge: &Edge) -> Option<Hit> {
     let den = cross(dir, edge.e);
