@@ -185,9 +185,18 @@ fn work_that_cannot_fit_in_memory_is_refused_before_it_starts() {
         o,
     ];
     expect_input_error(&filum(&record), "fewer --length-bins, or split");
-    let sweep = ["dos", "sweep", "--fiber", "cotton", "--res", "0.5", "-o", o];
-    // (Cotton: counting a circle's traced cells goes through its 4 n_phi symmetry maps for
-    // every cell, 20 s at 0.5 degrees.)
+    let sweep = [
+        "dos",
+        "sweep",
+        "--fiber",
+        "polyester",
+        "--res",
+        "0.5",
+        "-o",
+        o,
+    ];
+    // (A circle: its traced cells are counted at once, not by a search over its 4 n_phi maps,
+    // which took 20 s here.)
     let out = filum(&sweep);
     expect_input_error(&out, "needs about");
     expect_input_error(&out, "use a coarser --res");

@@ -140,6 +140,24 @@ impl FiberSymmetry {
         grid: Grid,
         cells: std::ops::Range<usize>,
     ) -> Vec<(usize, CellMap)> {
+        if self.circular {
+            return cells
+                .map(|k| {
+                    let g = self.circle_map_to_representative(grid, k);
+                    (g.apply(grid, k), g.inverse())
+                })
+                .collect();
+        }
+        self.representatives_by_search(grid, cells)
+    }
+
+    /// [`Self::representatives`] by trying every map of the group on every cell: `O(cells x
+    /// group)`, which for a circle's `4 n_phi` maps is 20 s at 0.5 degrees.
+    fn representatives_by_search(
+        &self,
+        grid: Grid,
+        cells: std::ops::Range<usize>,
+    ) -> Vec<(usize, CellMap)> {
         let group = self.group(grid);
         cells
             .map(|k| {
@@ -153,6 +171,33 @@ impl FiberSymmetry {
                 (r, g.inverse())
             })
             .collect()
+    }
+
+    /// For an exact circle, in O(1): the map the search over [`Self::group`] picks for cell
+    /// `(t, p)`, the first in the group's order that takes it to the smallest cell of its orbit
+    /// (row `min(t, n_t - 1 - t)` with the z-mirror, column 0). The group lists every map
+    /// without the row flip first, then with it; within each, for `c = 0, 1, ...`, the
+    /// rotation `j -> j + c` and then the mirror `j -> c - 1 - j`, which take `p` to 0 at
+    /// `c = n_p - p` and at `c = p + 1` (mod `n_p`): the smaller `c` comes first, the rotation
+    /// on a tie. The same choice keeps the tables bit-identical to the search's.
+    fn circle_map_to_representative(&self, grid: Grid, k: usize) -> CellMap {
+        let (t, p) = (k / grid.n_phi, (k % grid.n_phi) as i64);
+        let np = grid.n_phi as i64;
+        let zflip = self.z_mirror && grid.n_theta - 1 - t < t;
+        let (c_rot, c_mirror) = ((np - p) % np, (p + 1) % np);
+        if c_rot <= c_mirror {
+            CellMap {
+                zflip,
+                sigma: 1,
+                c: c_rot,
+            }
+        } else {
+            CellMap {
+                zflip,
+                sigma: -1,
+                c: c_mirror - 1,
+            }
+        }
     }
 
     /// The distinct representatives of `maps` (from [`Self::representatives`]), sorted: the
@@ -196,6 +241,27 @@ mod tests {
         let moved = shapes::kidney(20.0, 10.0, 0.3, 256);
         let moved = Outline::new(moved.points.iter().map(|p| [p[0] + 1.0, p[1]]).collect());
         assert!(!d(moved).mirror_y);
+    }
+
+    #[test]
+    fn a_circles_representatives_equal_the_search_over_its_group() {
+        for res in [2.0, 7.5, 30.0] {
+            let grid = Grid::from_res_deg(res).unwrap();
+            for z_mirror in [false, true] {
+                let s = FiberSymmetry {
+                    z_mirror,
+                    mirror_x: true,
+                    mirror_y: true,
+                    circular: true,
+                };
+                let all = 0..grid.cells();
+                assert_eq!(
+                    s.representatives(grid, all.clone()),
+                    s.representatives_by_search(grid, all),
+                    "res {res}, z-mirror {z_mirror}"
+                );
+            }
+        }
     }
 
     #[test]
