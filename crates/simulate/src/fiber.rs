@@ -418,19 +418,18 @@ impl ShapeSpec {
         }
         let (sn, cs) = r.to_radians().sin_cos();
         let turn = |p: &P2| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]];
-        let points = o.points.iter().map(|p| {
-            let q = turn(p);
-            [c[0] + q[0], c[1] + q[1]]
-        });
-        let facets = Outline::new(points.collect());
+        let points: Vec<P2> = o
+            .points
+            .iter()
+            .map(|p| {
+                let q = turn(p);
+                [c[0] + q[0], c[1] + q[1]]
+            })
+            .collect();
         Ok(match (self.normals, &o.normals) {
-            (Some(NormalsKind::Facet), _) | (None, None) => facets,
-            (_, Some(normals)) => Outline::with_normals(
-                facets.points,
-                // Outline::new kept the generated order (counter-clockwise, a rotation keeps it).
-                normals.iter().map(turn).collect(),
-            ),
-            (Some(NormalsKind::Smooth), None) => facets.smoothed(),
+            (Some(NormalsKind::Facet), _) | (None, None) => Outline::new(points),
+            (_, Some(normals)) => Outline::with_normals(points, normals.iter().map(turn).collect()),
+            (Some(NormalsKind::Smooth), None) => Outline::new(points).smoothed(),
         })
     }
 
