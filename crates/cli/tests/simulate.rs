@@ -58,6 +58,66 @@ fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
     assert_eq!(info["metadata"]["samples_per_cell"], 3000);
 }
 
+#[test]
+fn the_sampler_is_chosen_recorded_and_keeps_the_table() {
+    // Polyester at 10 degrees by both samplers: each is recorded in --json and in the table's
+    // metadata; the Sobol sampler (the default) has less noise, and the two tables agree
+    // within their combined noise.
+    let dir = tempfile::tempdir().unwrap();
+    let run = |sampler: Option<&str>| {
+        let t = dir.path().join(format!("{sampler:?}.table"));
+        let t = t.to_str().unwrap().to_string();
+        let mut args = vec![
+            "simulate",
+            "--fiber",
+            "polyester",
+            "--dos",
+            "1",
+            "--res",
+            "10",
+            "--samples",
+            "3000",
+        ];
+        if let Some(s) = sampler {
+            args.extend(["--sampler", s]);
+        }
+        args.extend(["-o", &t, "--json"]);
+        let v = json(&filum(&args));
+        let info = json(&filum(&["info", &t, "--json"]));
+        assert_eq!(
+            info["metadata"]["source"]["params"]["sampler"],
+            v["sampler"]
+        );
+        (t.clone(), v)
+    };
+    let (sobol, vs) = run(None);
+    let (random, vr) = run(Some("random"));
+    assert_eq!(vs["sampler"], "sobol");
+    assert_eq!(vr["sampler"], "random");
+    let noise = |v: &serde_json::Value| v["split_half_nrmse"].as_f64().unwrap();
+    eprintln!("noise sobol {:.4}, random {:.4}", noise(&vs), noise(&vr));
+    assert!(noise(&vs) < 0.9 * noise(&vr));
+    let c = json(&filum(&["compare", &random, &sobol, "--json"]));
+    let d = c["nrmse"].as_f64().unwrap();
+    let both = (noise(&vs).powi(2) + noise(&vr).powi(2)).sqrt() / std::f64::consts::SQRT_2;
+    assert!(
+        d < 1.3 * both,
+        "sobol vs random {d:.4}, combined noise {both:.4}"
+    );
+    expect_input_error(
+        &filum(&[
+            "simulate",
+            "--fiber",
+            "polyester",
+            "--sampler",
+            "halton",
+            "-o",
+            "x",
+        ]),
+        "halton",
+    );
+}
+
 /// Runs `filum simulate ARGS --shard i/n` for every i into `dir/s{i}`, checking each report's
 /// `kind`; returns the shard files in order.
 fn simulate_shards(args: &[&str], n: usize, dir: &std::path::Path, kind: &str) -> Vec<String> {

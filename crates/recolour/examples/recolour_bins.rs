@@ -12,6 +12,7 @@ use filum_core::compare::table_nrmse;
 use filum_core::Grid;
 use filum_recolour::recolourable::{default_edges, simulate_with, Settings};
 use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 
 fn main() -> filum_core::Result<()> {
@@ -40,6 +41,7 @@ fn main() -> filum_core::Result<()> {
             record: Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
             reciprocal: false,
+            sampler: Sampler::Sobol,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None)?;
         let source = filum_core::Source {
@@ -57,6 +59,7 @@ fn main() -> filum_core::Result<()> {
             symmetry: false,
             estimator: filum_simulate::goniometer::Estimator::Bin,
             reciprocal: false,
+            sampler: Sampler::Sobol,
         },
         bins: 0,
     };

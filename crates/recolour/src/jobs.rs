@@ -20,6 +20,7 @@ use filum_simulate::goniometer::{Estimator, Record, SimulationReport};
 use filum_simulate::job::{
     check_reciprocity, check_samples, exits, grid, run_bytes, Cells, Hooks, Tracing,
 };
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -49,6 +50,8 @@ pub struct RecordJob {
     /// Combine each entry's forward and reciprocal estimates (`None`: wherever that applies,
     /// a whole record with binned or split exits).
     pub reciprocity: Option<bool>,
+    /// How each path's uniforms are drawn.
+    pub sampler: Sampler,
     /// The file written.
     pub output: PathBuf,
 }
@@ -76,6 +79,8 @@ pub struct RecordRun {
     pub estimator: Estimator,
     /// Whether each entry is the mean of its forward and reciprocal estimates.
     pub reciprocal: bool,
+    /// How each path's uniforms were drawn.
+    pub sampler: Sampler,
     /// Incoming cells traced.
     pub traced_cells: usize,
     /// Length bins.
@@ -128,6 +133,7 @@ impl RecordJob {
                 symmetry: self.symmetry,
                 estimator,
                 reciprocal,
+                sampler: self.sampler,
             },
             bins: self.length_bins,
         };
@@ -197,6 +203,7 @@ impl RecordJob {
             symmetry: sym,
             estimator: s.tracing.estimator,
             reciprocal: s.tracing.reciprocal,
+            sampler: s.tracing.sampler,
             traced_cells: traced,
             length_bins: self.length_bins,
             length_edges_um: edges,
@@ -283,6 +290,7 @@ impl SweepJob {
             symmetry: self.symmetry,
             estimator,
             reciprocal,
+            sampler: Sampler::default(),
         };
         Ok((dos, settings))
     }

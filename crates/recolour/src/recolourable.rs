@@ -190,7 +190,7 @@ pub fn simulate_with(
         model: fiber.name.clone(),
         params: serde_json::json!({
             "fiber": fiber, "symmetry": symmetry,
-            "estimator": setup.estimator, "reciprocal": setup.reciprocal,
+            "estimator": setup.estimator, "reciprocal": setup.reciprocal, "sampler": setup.sampler,
         }),
     };
     let part = simulate_cells(&setup, cells, progress, cancel)?;
@@ -410,7 +410,7 @@ impl Recolourable {
         }
         // How the record was traced holds for every table made from it (`filum check` reads
         // `reciprocal` to tell whether reciprocity is built in).
-        for key in ["estimator", "reciprocal"] {
+        for key in ["estimator", "reciprocal", "sampler"] {
             if let Some(v) = self.meta.record.source.params.get(key) {
                 params[key] = v.clone();
             }

@@ -104,7 +104,7 @@ pub fn simulate_at(
         model: fiber.name.clone(),
         params: serde_json::json!({
             "fiber": fiber, "dos": dos, "symmetry": symmetry,
-            "estimator": setup.estimator, "reciprocal": setup.reciprocal,
+            "estimator": setup.estimator, "reciprocal": setup.reciprocal, "sampler": setup.sampler,
         }),
     };
     let mut meta = setup.table_meta(source);

@@ -11,6 +11,7 @@ use filum_recolour::recolourable::{self, default_edges, simulate_with, Settings}
 use filum_recolour::sweep;
 use filum_simulate::fiber::{self, Fiber};
 use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 
 /// A sweep's settings: binned exits (what filum takes at these coarse grids) with reciprocal
@@ -23,6 +24,7 @@ fn settings(res: f64, samples: u64, seed: u64) -> sweep::Settings {
         symmetry: true,
         estimator: Estimator::Bin,
         reciprocal: true,
+        sampler: Sampler::Sobol,
     }
 }
 
@@ -202,6 +204,7 @@ fn shared_paths_case(reciprocal: bool) {
             record: Record::Rgb,
             estimator: Estimator::Bin,
             reciprocal,
+            sampler: Sampler::Sobol,
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
         let source = filum_core::Source {

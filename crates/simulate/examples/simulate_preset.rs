@@ -6,6 +6,7 @@
 use filum_core::{check, Grid, Source};
 use filum_simulate::fiber;
 use filum_simulate::goniometer::{assemble, simulate_cells, Setup};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -24,6 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             record: filum_simulate::goniometer::Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
             reciprocal: false,
+            sampler: Sampler::Sobol,
         };
         let source = Source {
             kind: "simulated".into(),

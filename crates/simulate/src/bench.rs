@@ -8,6 +8,7 @@
 use crate::cross_section::CrossSection;
 use crate::fiber::{self, Fiber};
 use crate::goniometer::{simulate_cells, Estimator, PartSums, Record, Setup};
+use crate::sampler::Sampler;
 use crate::symmetry::FiberSymmetry;
 use crate::transport::Optics;
 use filum_core::{Error, Grid, Result};
@@ -104,6 +105,7 @@ fn bench_setup<'a>(
     grid: Grid,
     samples: u64,
     estimator: Estimator,
+    sampler: Sampler,
 ) -> Setup<'a> {
     Setup {
         cs,
@@ -115,6 +117,7 @@ fn bench_setup<'a>(
         record: Record::Rgb,
         estimator,
         reciprocal: false,
+        sampler,
     }
 }
 
@@ -125,7 +128,14 @@ fn run_optics(
     samples: u64,
     threads: usize,
 ) -> Result<(f64, f64)> {
-    let setup = bench_setup(cs, optics, grid, samples, Estimator::Bin);
+    let setup = bench_setup(
+        cs,
+        optics,
+        grid,
+        samples,
+        Estimator::Bin,
+        Sampler::default(),
+    );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -136,7 +146,8 @@ fn run_optics(
 }
 
 /// Seconds and split-half noise of `samples` paths in each incoming cell of `cells`, by
-/// `estimator` (one cell at a time, all threads).
+/// `estimator` and `sampler` (one cell at a time, all threads).
+#[allow(clippy::too_many_arguments)]
 fn cells_noise(
     cancel: Option<&AtomicBool>,
     cs: &CrossSection,
@@ -145,8 +156,9 @@ fn cells_noise(
     samples: u64,
     cells: &[usize],
     estimator: Estimator,
+    sampler: Sampler,
 ) -> Result<(f64, f64)> {
-    let setup = bench_setup(cs, optics, grid, samples, estimator);
+    let setup = bench_setup(cs, optics, grid, samples, estimator, sampler);
     let mut sums: Option<PartSums> = None;
     for &k in cells {
         let p = simulate_cells(&setup, k..k + 1, &|_| {}, cancel)?;
@@ -237,10 +249,15 @@ pub struct TimeToNoise {
     pub bin: EstimatorCost,
     /// Exit splitting.
     pub split: EstimatorCost,
+    /// Binning with independent random numbers instead of the Sobol sampler (the others'
+    /// sampler, [`crate::sampler`]).
+    pub bin_random: EstimatorCost,
     /// Splatting's time over binning's.
     pub splat_over_bin_time: f64,
     /// Splitting's time over binning's.
     pub split_over_bin_time: f64,
+    /// Binning's time with the Sobol sampler over its time with random numbers.
+    pub sobol_over_random_time: f64,
 }
 
 /// One point of the noise curve.
@@ -301,9 +318,17 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
     let mut out = Vec::new();
     for f in fiber::presets() {
         let (cs, optics) = f.build(if f.name == "cotton" { 1.0 } else { 0.0 })?;
-        let cost = |e| -> Result<(EstimatorCost, f64)> {
-            let (seconds, noise) =
-                cells_noise(hooks.cancel, &cs, &optics, grid, samples, &cells, e)?;
+        let cost = |e, sampler| -> Result<(EstimatorCost, f64)> {
+            let (seconds, noise) = cells_noise(
+                hooks.cancel,
+                &cs,
+                &optics,
+                grid,
+                samples,
+                &cells,
+                e,
+                sampler,
+            )?;
             let t = seconds * scale * (noise / target).powi(2);
             let time_to_noise = BTreeMap::from([(format!("time_to_noise_{target}_s"), t)]);
             let c = EstimatorCost {
@@ -313,15 +338,17 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
             };
             Ok((c, t))
         };
-        let (splat, ts) = cost(Estimator::Splat)?;
-        let (bin, tb) = cost(Estimator::Bin)?;
-        let (split, tp) = cost(Estimator::Split)?;
+        let (splat, ts) = cost(Estimator::Splat, Sampler::Sobol)?;
+        let (bin, tb) = cost(Estimator::Bin, Sampler::Sobol)?;
+        let (split, tp) = cost(Estimator::Split, Sampler::Sobol)?;
+        let (bin_random, tr) = cost(Estimator::Bin, Sampler::Random)?;
         (hooks.log)(&format!(
-            "{:22} to noise {target} at {} deg: splat {ts:8.0} s, bin {tb:8.0} s, split {tp:8.0} s (splat/bin {:.2}, split/bin {:.2})",
+            "{:22} to noise {target} at {} deg: splat {ts:8.0} s, bin {tb:8.0} s, split {tp:8.0} s (splat/bin {:.2}, split/bin {:.2}); bin sobol/random {:.2}",
             f.name,
             grid.res_deg(),
             ts / tb,
-            tp / tb
+            tp / tb,
+            tb / tr
         ));
         out.push(TimeToNoise {
             fiber: f.name.clone(),
@@ -330,8 +357,10 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
             splat,
             bin,
             split,
+            bin_random,
             splat_over_bin_time: ts / tb,
             split_over_bin_time: tp / tb,
+            sobol_over_random_time: tb / tr,
         });
     }
     Ok(out)
@@ -420,6 +449,7 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
             record: Record::Rgb,
             estimator,
             reciprocal: true,
+            sampler: Sampler::Sobol,
         };
         let traced = setup.traced_cells(0..grid.cells());
         (hooks.begin)(n * traced as u64);

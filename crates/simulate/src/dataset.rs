@@ -11,6 +11,7 @@
 
 use crate::fiber::Fiber;
 use crate::job::{Cells, Hooks, Job};
+use crate::sampler::Sampler;
 use filum_core::{file, output, Error, Result};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -222,6 +223,7 @@ impl DatasetJob {
             reciprocity: None,
             target_noise: Some(self.target_noise),
             max_seconds: self.max_seconds,
+            sampler: Sampler::default(),
             output: self
                 .output
                 .join(entry_file(&self.fibers[f].name, dos, seed)),

@@ -19,11 +19,12 @@
 
 use crate::cross_section::CrossSection;
 use crate::reciprocity::{self, Pairing};
+use crate::sampler::{PathUniforms, Sampler};
 use crate::splat::{self, Region, SplatGrid};
 use crate::symmetry::{CellMap, FiberSymmetry};
 use crate::transport::{trace_with, ExitSink, Lobe, NoSplat, Optics, PathEnd};
 use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -142,6 +143,8 @@ pub struct Setup<'a> {
     /// swapped, and store each entry's fixed-weight mean of its two estimates
     /// ([`crate::reciprocity`]); whole tables with binned or split exits only.
     pub reciprocal: bool,
+    /// How each path's uniforms are drawn ([`crate::sampler`]).
+    pub sampler: Sampler,
 }
 
 /// How the paths' exits reach the table (the same expectation; different noise and cost).
@@ -937,13 +940,14 @@ fn trace_cell(
         if s % 4096 == 4095 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             break;
         }
-        let wi = grid.point_in_cell(ti, pi, [rng.random(), rng.random()]);
+        let even = s % 2 == 0;
+        let mut st = PathUniforms::new(setup.sampler, &mut rng, setup.seed, k, s);
+        let wi = grid.point_in_cell(ti, pi, [st.next(), st.next()]);
         let v = wi.to_vec();
         // The offset spans the outline's extent across the beam's 2D direction.
         let s2 = (v.x * v.x + v.y * v.y).sqrt().max(1e-300);
         let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
-        let h = lo + (hi - lo) * rng.random::<f64>();
-        let even = s % 2 == 0;
+        let h = lo + (hi - lo) * st.next();
         let mut bins = HalfBins {
             record: &setup.record,
             buf: if even { &mut acc.even } else { &mut acc.odd },
@@ -959,7 +963,7 @@ fn trace_cell(
                 area_start: (hi - lo) * s2,
             }),
         };
-        let path = || rng.random();
+        let path = || st.next();
         let (end, loss) = match setup.estimator {
             Estimator::Bin => trace_with(setup.cs, setup.optics, v, h, path, &mut NoSplat),
             Estimator::Splat => {
@@ -1055,6 +1059,7 @@ pub fn simulate(
         record: Record::Rgb,
         estimator: Estimator::Bin,
         reciprocal: false,
+        sampler: Sampler::Sobol,
     };
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
@@ -1313,6 +1318,7 @@ mod tests {
             record: Record::Rgb,
             estimator: Estimator::Bin,
             reciprocal: false,
+            sampler: Sampler::Sobol,
         };
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
@@ -1377,6 +1383,7 @@ mod tests {
                 record: Record::Rgb,
                 estimator: Estimator::Bin,
                 reciprocal: false,
+                sampler: Sampler::Sobol,
             };
             let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
             assemble(setup.table_meta(source()), vec![part]).unwrap()
@@ -1389,6 +1396,56 @@ mod tests {
         assert!(
             (claimed / measured - 1.0).abs() < 0.25,
             "claimed noise {claimed:.4}, measured {measured:.4}"
+        );
+    }
+
+    #[test]
+    fn sobol_points_lower_a_round_fibers_noise_keep_its_table_and_stay_honest() {
+        // A rough dyed circle, binned: where a path goes is decided by its launch and its first
+        // events, which the Sobol sampler spreads evenly over each half's paths.
+        let grid = Grid::from_res_deg(10.0).unwrap();
+        let cs = CrossSection::circle(20.0).unwrap();
+        let o = Optics {
+            alpha: 0.03,
+            ..optics(0.01)
+        };
+        let run = |sampler, seed| {
+            let setup = Setup {
+                cs: &cs,
+                optics: &o,
+                grid,
+                samples: 4000,
+                seed,
+                symmetry: FiberSymmetry::detect(&cs, &o),
+                record: Record::Rgb,
+                estimator: Estimator::Bin,
+                reciprocal: true,
+                sampler,
+            };
+            let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
+            assemble(setup.table_meta(source()), vec![part]).unwrap()
+        };
+        let ((s1, rs1), (s2, rs2)) = (run(Sampler::Sobol, 1), run(Sampler::Sobol, 2));
+        let (r1, rr1) = run(Sampler::Random, 1);
+        let own = |r: &SimulationReport| r.split_half_nrmse / std::f64::consts::SQRT_2;
+        eprintln!(
+            "split-half noise: sobol {:.4} {:.4}, random {:.4}",
+            rs1.split_half_nrmse, rs2.split_half_nrmse, rr1.split_half_nrmse
+        );
+        // Less noise: measured 0.69x the random sampler's (0.057 against 0.083).
+        assert!(rs1.split_half_nrmse < 0.85 * rr1.split_half_nrmse);
+        // The same table: Sobol against random within their combined noise (measured 0.067
+        // against 0.071).
+        let d = table_nrmse(&s1, &r1);
+        let both = own(&rs1).hypot(own(&rr1));
+        assert!(d < 1.3 * both, "sobol vs random {d:.4}, noise {both:.4}");
+        // Honest: two Sobol tables of other seeds differ as their split-half noise says
+        // (measured 0.040, claimed 0.043).
+        let measured = table_nrmse(&s1, &s2) / std::f64::consts::SQRT_2;
+        let claimed = 0.5 * (own(&rs1) + own(&rs2));
+        assert!(
+            (claimed / measured - 1.0).abs() < 0.2,
+            "claimed {claimed:.4}, measured {measured:.4}"
         );
     }
 
@@ -1418,6 +1475,7 @@ mod tests {
                 record: Record::Rgb,
                 estimator: Estimator::Bin,
                 reciprocal: false,
+                sampler: Sampler::Sobol,
             };
             let sym = Setup {
                 symmetry: FiberSymmetry::detect(&cs, &o),

@@ -8,6 +8,7 @@ use crate::cross_section::CrossSection;
 use crate::goniometer::SimulationReport;
 use crate::goniometer::{assemble, simulate_cells, Estimator, Part, Record, Setup};
 use crate::rounds::{self, Round};
+use crate::sampler::Sampler;
 use crate::symmetry::FiberSymmetry;
 use crate::transport::Optics;
 use crate::{fiber::Fiber, shard};
@@ -109,6 +110,8 @@ pub struct Tracing {
     /// Whether each entry also takes the estimate of the paths from its swapped cell
     /// ([`crate::reciprocity`]).
     pub reciprocal: bool,
+    /// How each path's uniforms are drawn.
+    pub sampler: Sampler,
 }
 
 impl Tracing {
@@ -129,6 +132,7 @@ impl Tracing {
             symmetry,
             estimator,
             reciprocal,
+            sampler: Sampler::default(),
         })
     }
 
@@ -154,6 +158,7 @@ impl Tracing {
             record,
             estimator: self.estimator,
             reciprocal: self.reciprocal,
+            sampler: self.sampler,
         }
     }
 }
@@ -235,6 +240,8 @@ pub struct Job {
     pub target_noise: Option<f64>,
     /// With a target: stop before a round that would end later than this.
     pub max_seconds: Option<f64>,
+    /// How each path's uniforms are drawn ([`crate::sampler`]).
+    pub sampler: Sampler,
     /// The file written.
     pub output: PathBuf,
 }
@@ -264,6 +271,8 @@ pub struct TableRun {
     pub estimator: Estimator,
     /// Whether each entry is the mean of its forward and reciprocal estimates.
     pub reciprocal: bool,
+    /// How each path's uniforms were drawn.
+    pub sampler: Sampler,
     /// Incoming cells traced (the others are symmetric copies).
     pub traced_cells: usize,
     /// Threads.
@@ -371,6 +380,7 @@ impl Job {
             record: Record::Rgb,
             estimator,
             reciprocal,
+            sampler: self.sampler,
         }
     }
 
@@ -394,7 +404,7 @@ impl Job {
             model: self.fiber.name.clone(),
             params: serde_json::json!({
                 "fiber": self.fiber, "dos": self.dos, "symmetry": symmetry,
-                "estimator": estimator, "reciprocal": reciprocal,
+                "estimator": estimator, "reciprocal": reciprocal, "sampler": self.sampler,
             }),
         };
         let mut meta = setup.table_meta(source);
@@ -427,6 +437,7 @@ impl Job {
             symmetry,
             estimator,
             reciprocal,
+            sampler: self.sampler,
             traced_cells: traced,
             threads,
             paths_per_s_per_thread: report.paths_per_s / threads as f64,

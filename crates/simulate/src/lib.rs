@@ -35,6 +35,7 @@ pub mod job;
 pub mod microsurface;
 pub mod reciprocity;
 pub mod rounds;
+pub mod sampler;
 pub mod shard;
 pub mod splat;
 pub mod split;

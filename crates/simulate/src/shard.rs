@@ -254,6 +254,7 @@ mod tests {
     use super::*;
     use crate::cross_section::{shapes, CrossSection};
     use crate::goniometer::{simulate_cells, Setup};
+    use crate::sampler::Sampler;
     use crate::transport::Optics;
     use filum_core::{Grid, Source};
 
@@ -276,6 +277,7 @@ mod tests {
             record: crate::goniometer::Record::Rgb,
             estimator: crate::goniometer::Estimator::Bin,
             reciprocal: false,
+            sampler: Sampler::Sobol,
         };
         let source = Source {
             kind: "simulated".into(),

@@ -8,6 +8,7 @@ use common::{fibers, whole_table};
 use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
 use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 use rayon::prelude::*;
@@ -30,6 +31,7 @@ fn run(
         record: Record::Rgb,
         estimator,
         reciprocal: false,
+        sampler: Sampler::Sobol,
     };
     whole_table(&setup)
 }
@@ -122,6 +124,7 @@ fn white_furnace_keeps_every_cell(estimator: Estimator, tolerance: f64) {
                 record: Record::Rgb,
                 estimator,
                 reciprocal: false,
+                sampler: Sampler::Sobol,
             };
             let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
             let albedo: f64 = (0..grid.cells())

@@ -10,6 +10,7 @@ use common::{fibers, whole_table};
 use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
 use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup, SimulationReport};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 
@@ -38,6 +39,7 @@ impl Run<'_> {
             record: Record::Rgb,
             estimator: self.estimator,
             reciprocal,
+            sampler: Sampler::Sobol,
         }
     }
 

@@ -5,6 +5,7 @@ use filum_core::{Grid, Source};
 use filum_simulate::cross_section::{shapes, CrossSection};
 use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
 use filum_simulate::rounds::{check_target, simulate_to_noise};
+use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 
@@ -26,6 +27,7 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
         record: Record::Rgb,
         estimator: Estimator::Bin,
         reciprocal: false,
+        sampler: Sampler::Sobol,
     };
     let target = 0.06;
     let mut asked = Vec::new();

@@ -7,6 +7,7 @@ use filum_recolour::jobs::{RecordJob, RecordRun};
 use filum_simulate::fiber;
 use filum_simulate::goniometer::Estimator;
 use filum_simulate::job::{Cells, Hooks, Job, TableRun};
+use filum_simulate::sampler::Sampler;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::PathBuf;
@@ -42,6 +43,13 @@ pub struct Args {
     pub symmetry: SymmetryArg,
     #[command(flatten)]
     pub exits: Exits,
+    /// How each path's uniforms are drawn (the same expectation, different noise;
+    /// docs/simulate.md): `sobol` spreads the first 16 of them (the launch and the first
+    /// events) over the paths of each half as an Owen-scrambled Sobol sequence, which lowers
+    /// the noise of smooth fibers most; `random` draws every one independently, as filum's
+    /// earlier tables were made.
+    #[arg(long, value_enum, default_value = "sobol")]
+    pub sampler: SamplerArg,
     /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
@@ -121,6 +129,24 @@ impl Switch {
             Switch::Auto => None,
             Switch::On => Some(true),
             Switch::Off => Some(false),
+        }
+    }
+}
+
+/// `--sampler`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SamplerArg {
+    /// Owen-scrambled Sobol points for each path's first uniforms.
+    Sobol,
+    /// Independent pseudo-random numbers.
+    Random,
+}
+
+impl From<SamplerArg> for Sampler {
+    fn from(s: SamplerArg) -> Sampler {
+        match s {
+            SamplerArg::Sobol => Sampler::Sobol,
+            SamplerArg::Random => Sampler::Random,
         }
     }
 }
@@ -231,6 +257,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
             length_bins: a.length_bins,
             estimator,
             reciprocity,
+            sampler: a.sampler.into(),
             output: a.output.clone(),
         };
         if a.dos != 0.0 {
@@ -254,6 +281,7 @@ pub fn simulate(a: &Args) -> Result<Report> {
             reciprocity,
             target_noise: a.target_noise,
             max_seconds: a.max_seconds,
+            sampler: a.sampler.into(),
             output: a.output.clone(),
         };
         Report::Table(job.run(hooks).map_err(fl)?)
@@ -285,7 +313,7 @@ pub fn run(a: Args) -> Result<()> {
         )
         }
         Report::Table(v) => println!(
-            "wrote {} {} ({} bytes): {} paths ({}{}) in {:.1} s ({:.2} M/s), albedo mean {:.4} \
+            "wrote {} {} ({} bytes): {} paths ({}{}, {}) in {:.1} s ({:.2} M/s), albedo mean {:.4} \
              [{:.4}, {:.4}], microfacet_loss {:.4}, energy_lost {:.1e}, split_half_nrmse {:.4}",
             v.kind,
             v.output.display(),
@@ -293,6 +321,7 @@ pub fn run(a: Args) -> Result<()> {
             v.simulation.paths,
             v.estimator.name(),
             if v.reciprocal { ", reciprocal" } else { "" },
+            v.sampler.name(),
             v.simulation.seconds,
             v.simulation.paths_per_s / 1e6,
             v.albedo.mean,
