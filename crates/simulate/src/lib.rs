@@ -7,6 +7,7 @@
 //! - [`transport`]: one Monte Carlo path through an extruded fiber;
 //! - [`microsurface`]: multiple scattering on rough interfaces (Heitz et al. 2016);
 //! - [`goniometer`]: the virtual goniometer, paths into a table;
+//! - [`sampler`]: each path's uniforms, Owen-scrambled Sobol points then the cell's stream;
 //! - [`splat`]: next-event splatting, rough exits integrated over the cells their lobes cover;
 //! - [`split`]: exit splitting, rough interfaces where leaving is final walked several times;
 //! - [`reciprocity`]: every path also estimates the entry with its directions swapped;
