@@ -17,9 +17,7 @@ use filum_core::{check, file, output, Error, Grid, Result};
 use filum_simulate::cross_section::CrossSection;
 use filum_simulate::fiber::Fiber;
 use filum_simulate::goniometer::{Estimator, Record, SimulationReport};
-use filum_simulate::job::{
-    check_reciprocity, check_samples, exits, grid, run_bytes, Cells, Hooks, Tracing,
-};
+use filum_simulate::job::{check_samples, exits, grid, run_bytes, Hooks, TraceSpec, Tracing};
 use filum_simulate::sampler::Sampler;
 use filum_simulate::symmetry::FiberSymmetry;
 use serde::{Deserialize, Serialize};
@@ -31,27 +29,11 @@ use std::sync::atomic::AtomicBool;
 /// A simulation of a recolourable record of the clear fiber (or of a shard of one).
 #[derive(Debug, Clone)]
 pub struct RecordJob {
-    /// The fiber (its absorption is set to 0 in the record).
-    pub fiber: Fiber,
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Paths per incoming cell.
-    pub samples: u64,
-    /// Seed of every random choice.
-    pub seed: u64,
-    /// The incoming cells traced.
-    pub cells: Cells,
-    /// Exploit the fiber's exact symmetries.
-    pub symmetry: bool,
+    /// The fiber (its absorption is set to 0 in the record), grid, paths and cells, and how
+    /// they are traced, as for a table.
+    pub trace: TraceSpec,
     /// Length bins of the record.
     pub length_bins: usize,
-    /// How exits reach the record (`None`: the one measured faster, as for a table).
-    pub estimator: Option<Estimator>,
-    /// Combine each entry's forward and reciprocal estimates (`None`: wherever that applies,
-    /// a whole record with binned or split exits).
-    pub reciprocity: Option<bool>,
-    /// How each path's uniforms are drawn.
-    pub sampler: Sampler,
     /// The file written.
     pub output: PathBuf,
 }
@@ -102,16 +84,13 @@ impl RecordJob {
     /// Every check that needs no tracing; returns the grid and the cells.
     pub fn check(&self) -> Result<(Grid, Range<usize>)> {
         output::check_file("output", &self.output)?;
-        let grid = grid(self.res_deg)?;
-        check_samples(self.samples)?;
+        let (grid, cells) = self.trace.check()?;
         if self.length_bins == 0 || self.length_bins > 64 {
             return Err(Error::input(format!(
                 "length_bins = {}: need 1 to 64 bins",
                 self.length_bins
             )));
         }
-        let cells = self.cells.on(grid)?;
-        check_reciprocity(self.reciprocity, grid, &cells)?;
         Ok((grid, cells))
     }
 
@@ -122,18 +101,17 @@ impl RecordJob {
         grid: Grid,
         cells: &Range<usize>,
     ) -> Result<(Settings, CrossSection, filum_simulate::transport::Optics)> {
-        let (cs, optics) = self.fiber.build(0.0)?;
-        let (estimator, reciprocal) =
-            exits(self.estimator, self.reciprocity, &cs, &optics, grid, cells);
+        let (cs, optics) = self.trace.fiber.build(0.0)?;
+        let (estimator, reciprocal) = self.trace.exits(&cs, &optics, grid, cells);
         let s = Settings {
             tracing: Tracing {
                 grid,
-                samples: self.samples,
-                seed: self.seed,
-                symmetry: self.symmetry,
+                samples: self.trace.samples,
+                seed: self.trace.seed,
+                symmetry: self.trace.symmetry,
                 estimator,
                 reciprocal,
-                sampler: self.sampler,
+                sampler: self.trace.sampler,
             },
             bins: self.length_bins,
         };
@@ -142,8 +120,8 @@ impl RecordJob {
 
     /// Memory the run holds ([`run_bytes`] with the record's channels).
     pub fn memory_bytes(&self) -> Result<u128> {
-        let grid = grid(self.res_deg)?;
-        let cells = self.cells.on(grid)?;
+        let grid = grid(self.trace.res_deg)?;
+        let cells = self.trace.cells.on(grid)?;
         let (s, cs, optics) = self.settings(grid, &cells)?;
         let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
         Ok(run_bytes(
@@ -162,16 +140,16 @@ impl RecordJob {
             run_bytes(&probe, &cells),
             &format!(
                 "a {} degree recolourable record of {} incoming cells",
-                self.res_deg,
+                self.trace.res_deg,
                 cells.len()
             ),
             "use a coarser `res`, fewer `length_bins`, or split the work into shards (`shard`)",
         )?;
         let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
-        (hooks.start)(&self.fiber.name, traced as u64 * self.samples);
-        let samples = self.samples;
+        (hooks.start)(&self.trace.fiber.name, traced as u64 * self.trace.samples);
+        let samples = self.trace.samples;
         let part = recolourable::simulate_part(
-            &self.fiber,
+            &self.trace.fiber,
             &s,
             cells.clone(),
             &|n| (hooks.paths)(n as u64 * samples),
@@ -195,10 +173,10 @@ impl RecordJob {
                 "recolourable shard"
             }
             .into(),
-            fiber: self.fiber.name.clone(),
+            fiber: self.trace.fiber.name.clone(),
             res_deg: grid.res_deg(),
-            samples: self.samples,
-            seed: self.seed,
+            samples: self.trace.samples,
+            seed: self.trace.seed,
             cells: [cells.start, cells.end],
             symmetry: sym,
             estimator: s.tracing.estimator,

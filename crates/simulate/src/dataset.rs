@@ -10,7 +10,7 @@
 //! and the command are what a project keeps.
 
 use crate::fiber::Fiber;
-use crate::job::{Cells, Hooks, Job};
+use crate::job::{Cells, Hooks, Job, TraceSpec};
 use crate::sampler::Sampler;
 use filum_core::{file, output, Error, Result};
 use serde::{Deserialize, Serialize};
@@ -212,18 +212,20 @@ impl DatasetJob {
 
     fn table_job(&self, f: usize, dos: f64, seed: u64) -> Job {
         Job {
-            fiber: self.fibers[f].clone(),
+            trace: TraceSpec {
+                fiber: self.fibers[f].clone(),
+                res_deg: self.res_deg,
+                samples: self.samples,
+                seed,
+                cells: Cells::All,
+                symmetry: self.symmetry,
+                estimator: None,
+                reciprocity: None,
+                sampler: Sampler::default(),
+            },
             dos,
-            res_deg: self.res_deg,
-            samples: self.samples,
-            seed,
-            cells: Cells::All,
-            symmetry: self.symmetry,
-            estimator: None,
-            reciprocity: None,
             target_noise: Some(self.target_noise),
             max_seconds: self.max_seconds,
-            sampler: Sampler::default(),
             output: self
                 .output
                 .join(entry_file(&self.fibers[f].name, dos, seed)),

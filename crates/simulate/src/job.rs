@@ -211,13 +211,13 @@ pub fn grid(res_deg: f64) -> Result<Grid> {
     Grid::from_res_deg(res_deg).map_err(|e| Error::input(format!("res = {res_deg}: {e}")))
 }
 
-/// A simulation of a table (or of a shard of one).
+/// What every simulation of a fiber on a grid asks for, a table's ([`Job`]) or a recolourable
+/// record's: the fiber, the grid, the paths, the cells and how they are traced, each choice
+/// left to filum where it is `None`.
 #[derive(Debug, Clone)]
-pub struct Job {
+pub struct TraceSpec {
     /// The fiber.
     pub fiber: Fiber,
-    /// Depth of shade, % owf.
-    pub dos: f64,
     /// Cell size, degrees.
     pub res_deg: f64,
     /// Paths per incoming cell (the first round's with a target noise).
@@ -236,12 +236,44 @@ pub struct Job {
     /// with binned or split exits (a shard cannot: its reciprocal estimates come from other
     /// shards).
     pub reciprocity: Option<bool>,
+    /// How each path's uniforms are drawn ([`crate::sampler`]).
+    pub sampler: Sampler,
+}
+
+impl TraceSpec {
+    /// The checks that need neither the fiber's build nor any tracing: the grid, the paths,
+    /// the cells and the reciprocity. Returns the grid and the cells.
+    pub fn check(&self) -> Result<(Grid, Range<usize>)> {
+        let grid = grid(self.res_deg)?;
+        check_samples(self.samples)?;
+        let cells = self.cells.on(grid)?;
+        check_reciprocity(self.reciprocity, grid, &cells)?;
+        Ok((grid, cells))
+    }
+
+    /// The estimator and whether the run over `cells` is reciprocal ([`exits`]).
+    pub fn exits(
+        &self,
+        cs: &CrossSection,
+        optics: &Optics,
+        grid: Grid,
+        cells: &Range<usize>,
+    ) -> (Estimator, bool) {
+        exits(self.estimator, self.reciprocity, cs, optics, grid, cells)
+    }
+}
+
+/// A simulation of a table (or of a shard of one).
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// The fiber, grid, paths and cells, and how they are traced.
+    pub trace: TraceSpec,
+    /// Depth of shade, % owf.
+    pub dos: f64,
     /// Trace in rounds until the split-half noise is at or below this (whole tables only).
     pub target_noise: Option<f64>,
     /// With a target: stop before a round that would end later than this.
     pub max_seconds: Option<f64>,
-    /// How each path's uniforms are drawn ([`crate::sampler`]).
-    pub sampler: Sampler,
     /// The file written.
     pub output: PathBuf,
 }
@@ -310,11 +342,8 @@ impl Job {
     /// fiber at this DoS, the output. Returns the grid and the cells.
     pub fn check(&self) -> Result<(Grid, Range<usize>)> {
         output::check_file("output", &self.output)?;
-        self.fiber.build(self.dos)?;
-        let grid = grid(self.res_deg)?;
-        check_samples(self.samples)?;
-        let cells = self.cells.on(grid)?;
-        check_reciprocity(self.reciprocity, grid, &cells)?;
+        self.trace.fiber.build(self.dos)?;
+        let (grid, cells) = self.trace.check()?;
         if let Some(t) = self.target_noise {
             if cells.len() != grid.cells() {
                 return Err(Error::input(format!(
@@ -330,9 +359,9 @@ impl Job {
     /// Memory the run holds ([`run_bytes`]), with twice its part of the table with rounds
     /// (the mean of the earlier ones and the new one).
     pub fn memory_bytes(&self) -> Result<u128> {
-        let grid = grid(self.res_deg)?;
-        let cells = self.cells.on(grid)?;
-        let (cs, optics) = self.fiber.build(self.dos)?;
+        let grid = grid(self.trace.res_deg)?;
+        let cells = self.trace.cells.on(grid)?;
+        let (cs, optics) = self.trace.fiber.build(self.dos)?;
         let (_, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
         let setup = self.setup(&cs, &optics, grid, symmetry, Estimator::Bin, reciprocal);
         let extra_part = if self.target_noise.is_some() {
@@ -351,9 +380,8 @@ impl Job {
         grid: Grid,
         cells: &Range<usize>,
     ) -> (Estimator, FiberSymmetry, bool) {
-        let (estimator, reciprocal) =
-            exits(self.estimator, self.reciprocity, cs, optics, grid, cells);
-        let symmetry = if self.symmetry {
+        let (estimator, reciprocal) = self.trace.exits(cs, optics, grid, cells);
+        let symmetry = if self.trace.symmetry {
             FiberSymmetry::detect(cs, optics)
         } else {
             FiberSymmetry::none()
@@ -374,13 +402,13 @@ impl Job {
             cs,
             optics,
             grid,
-            samples: self.samples,
-            seed: self.seed,
+            samples: self.trace.samples,
+            seed: self.trace.seed,
             symmetry,
             record: Record::Rgb,
             estimator,
             reciprocal,
-            sampler: self.sampler,
+            sampler: self.trace.sampler,
         }
     }
 
@@ -391,20 +419,20 @@ impl Job {
             self.memory_bytes()?,
             &format!(
                 "a {} degree simulation of {} incoming cells",
-                self.res_deg,
+                self.trace.res_deg,
                 cells.len()
             ),
             "use a coarser `res`, or split the work into shards (`shard`)",
         )?;
-        let (cs, optics) = self.fiber.build(self.dos)?;
+        let (cs, optics) = self.trace.fiber.build(self.dos)?;
         let (estimator, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
         let setup = self.setup(&cs, &optics, grid, symmetry, estimator, reciprocal);
         let source = Source {
             kind: "simulated".into(),
-            model: self.fiber.name.clone(),
+            model: self.trace.fiber.name.clone(),
             params: serde_json::json!({
-                "fiber": self.fiber, "dos": self.dos, "symmetry": symmetry,
-                "estimator": estimator, "reciprocal": reciprocal, "sampler": self.sampler,
+                "fiber": self.trace.fiber, "dos": self.dos, "symmetry": symmetry,
+                "estimator": estimator, "reciprocal": reciprocal, "sampler": self.trace.sampler,
             }),
         };
         let mut meta = setup.table_meta(source);
@@ -428,16 +456,16 @@ impl Job {
         Ok(TableRun {
             output: self.output.clone(),
             kind: if partial { "shard" } else { "table" }.into(),
-            fiber: self.fiber.name.clone(),
+            fiber: self.trace.fiber.name.clone(),
             dos: self.dos,
             res_deg: grid.res_deg(),
             samples: total_samples,
-            seed: self.seed,
+            seed: self.trace.seed,
             cells: [cells.start, cells.end],
             symmetry,
             estimator,
             reciprocal,
-            sampler: self.sampler,
+            sampler: self.trace.sampler,
             traced_cells: traced,
             threads,
             paths_per_s_per_thread: report.paths_per_s / threads as f64,
@@ -459,10 +487,10 @@ impl Job {
         traced: usize,
         hooks: Hooks,
     ) -> Result<(Part, Option<rounds::Outcome>)> {
-        let name = &self.fiber.name;
+        let name = &self.trace.fiber.name;
         let Some(target) = self.target_noise else {
-            (hooks.start)(name, traced as u64 * self.samples);
-            let samples = self.samples;
+            (hooks.start)(name, traced as u64 * self.trace.samples);
+            let samples = self.trace.samples;
             let part = simulate_cells(
                 setup,
                 cells,
@@ -472,7 +500,7 @@ impl Job {
             return Ok((part, None));
         };
         // Paths per cell of the round under way, for the per-cell progress calls.
-        let step = AtomicU64::new(self.samples);
+        let step = AtomicU64::new(self.trace.samples);
         let start = hooks.start;
         let (part, outcome) = rounds::simulate_to_noise(
             setup,

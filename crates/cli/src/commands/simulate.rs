@@ -6,7 +6,7 @@ use filum_core::{Error, Result};
 use filum_recolour::jobs::{RecordJob, RecordRun};
 use filum_simulate::fiber;
 use filum_simulate::goniometer::Estimator;
-use filum_simulate::job::{Cells, Hooks, Job, TableRun};
+use filum_simulate::job::{Cells, Hooks, Job, TableRun, TraceSpec};
 use filum_simulate::sampler::Sampler;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -246,20 +246,18 @@ pub fn simulate(a: &Args) -> Result<Report> {
         cancel: Some(filum_core::interrupt::flag()),
     };
     let (estimator, reciprocity) = a.exits.choices();
+    let trace = TraceSpec {
+        fiber: fib,
+        res_deg: a.res,
+        samples: a.samples,
+        seed: a.seed,
+        cells: a.cells(),
+        symmetry: a.symmetry == SymmetryArg::Auto,
+        estimator,
+        reciprocity,
+        sampler: a.sampler.into(),
+    };
     let report = if a.recolourable {
-        let job = RecordJob {
-            fiber: fib,
-            res_deg: a.res,
-            samples: a.samples,
-            seed: a.seed,
-            cells: a.cells(),
-            symmetry: a.symmetry == SymmetryArg::Auto,
-            length_bins: a.length_bins,
-            estimator,
-            reciprocity,
-            sampler: a.sampler.into(),
-            output: a.output.clone(),
-        };
         if a.dos != 0.0 {
             return Err(Error::input(format!(
                 "--dos {}: a recolourable record is of the clear fiber; give the DoS to `filum dos \
@@ -267,21 +265,18 @@ pub fn simulate(a: &Args) -> Result<Report> {
                 a.dos, a.dos
             )));
         }
+        let job = RecordJob {
+            trace,
+            length_bins: a.length_bins,
+            output: a.output.clone(),
+        };
         Report::Recolourable(job.run(hooks).map_err(fl)?)
     } else {
         let job = Job {
-            fiber: fib,
+            trace,
             dos: a.dos,
-            res_deg: a.res,
-            samples: a.samples,
-            seed: a.seed,
-            cells: a.cells(),
-            symmetry: a.symmetry == SymmetryArg::Auto,
-            estimator,
-            reciprocity,
             target_noise: a.target_noise,
             max_seconds: a.max_seconds,
-            sampler: a.sampler.into(),
             output: a.output.clone(),
         };
         Report::Table(job.run(hooks).map_err(fl)?)
