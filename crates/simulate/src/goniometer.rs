@@ -4,10 +4,11 @@
 //! uniform across the width the cross-section shows along `wi`'s azimuth (so each path carries
 //! an equal share of the intercepted power), traced by [`crate::transport::trace`]; each exit
 //! adds `weight / (samples * Omega(O))` to its outgoing cell O, which estimates the cell
-//! average of f over both cells (docs/conventions.md). Each incoming cell's random stream depends
-//! only on (seed, cell), so the table is identical for any thread count, and a run split into
-//! ranges of incoming cells ([`simulate_cells`], `filum simulate --cells/--shard`) joins into
-//! exactly the table of the whole run. Even and odd paths also fill two half tables, whose
+//! average of f over both cells (docs/conventions.md). A path's uniforms come from
+//! [`crate::sampler`] (Owen-scrambled Sobol points for the first ones by default). Each incoming
+//! cell's random stream depends only on (seed, cell), so the table is identical for any thread
+//! count, and a run split into ranges of incoming cells ([`simulate_cells`], `filum simulate
+//! --cells/--shard`) joins into exactly the table of the whole run. Even and odd paths also fill two half tables, whose
 //! difference gives `split_half_nrmse`, the table's own noise. With [`Estimator::Splat`] the
 //! exits of rough outer interfaces are integrated over the cells their lobes cover
 //! ([`crate::splat`]) instead of binned: the same expectation, less noise per path. With
