@@ -416,14 +416,23 @@ impl CrossSection {
                 if den.abs() < 1e-300 {
                     continue;
                 }
-                // One division per edge: t along the ray, s along the edge.
-                let inv = 1.0 / den;
+                // Most edges of a cell miss: test s along the edge before dividing, with the
+                // numerator's sign taken against den's (0 <= s <= 1 is 0 <= ns/den <= 1).
                 let w = sub(ed.p, o);
+                let ns = cross(w, dir);
+                let inside = if den > 0.0 {
+                    (0.0..=den).contains(&ns)
+                } else {
+                    (den..=0.0).contains(&ns)
+                };
+                if !inside {
+                    continue;
+                }
+                let inv = 1.0 / den;
                 let t = cross(w, ed.e) * inv;
-                let s = cross(w, dir) * inv;
-                if t > t_min && t < best_t && (0.0..=1.0).contains(&s) {
+                if t > t_min && t < best_t {
                     best_t = t;
-                    best_s = s;
+                    best_s = (ns * inv).clamp(0.0, 1.0);
                     best_e = i as usize;
                 }
             }
