@@ -145,23 +145,12 @@ fn run_optics(
     Ok((r.paths_per_s, r.split_half_nrmse))
 }
 
-/// Seconds and split-half noise of `samples` paths in each incoming cell of `cells`, by
-/// `estimator` and `sampler` (one cell at a time, all threads).
-#[allow(clippy::too_many_arguments)]
-fn cells_noise(
-    cancel: Option<&AtomicBool>,
-    cs: &CrossSection,
-    optics: &Optics,
-    grid: Grid,
-    samples: u64,
-    cells: &[usize],
-    estimator: Estimator,
-    sampler: Sampler,
-) -> Result<(f64, f64)> {
-    let setup = bench_setup(cs, optics, grid, samples, estimator, sampler);
+/// Seconds and split-half noise of `setup`'s paths in each incoming cell of `cells` (one cell
+/// at a time, all threads).
+fn cells_noise(cancel: Option<&AtomicBool>, setup: &Setup, cells: &[usize]) -> Result<(f64, f64)> {
     let mut sums: Option<PartSums> = None;
     for &k in cells {
-        let p = simulate_cells(&setup, k..k + 1, &|_| {}, cancel)?;
+        let p = simulate_cells(setup, k..k + 1, &|_| {}, cancel)?;
         sums = Some(match sums {
             None => p.sums,
             Some(s) => s.add(&p.sums),
@@ -319,16 +308,8 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
     for f in fiber::presets() {
         let (cs, optics) = f.build(if f.name == "cotton" { 1.0 } else { 0.0 })?;
         let cost = |e, sampler| -> Result<(EstimatorCost, f64)> {
-            let (seconds, noise) = cells_noise(
-                hooks.cancel,
-                &cs,
-                &optics,
-                grid,
-                samples,
-                &cells,
-                e,
-                sampler,
-            )?;
+            let setup = bench_setup(&cs, &optics, grid, samples, e, sampler);
+            let (seconds, noise) = cells_noise(hooks.cancel, &setup, &cells)?;
             let t = seconds * scale * (noise / target).powi(2);
             let time_to_noise = BTreeMap::from([(format!("time_to_noise_{target}_s"), t)]);
             let c = EstimatorCost {

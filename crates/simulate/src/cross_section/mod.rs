@@ -420,12 +420,12 @@ impl CrossSection {
                 // numerator's sign taken against den's (0 <= s <= 1 is 0 <= ns/den <= 1).
                 let w = sub(ed.p, o);
                 let ns = cross(w, dir);
-                let inside = if den > 0.0 {
+                let on_edge = if den > 0.0 {
                     (0.0..=den).contains(&ns)
                 } else {
                     (den..=0.0).contains(&ns)
                 };
-                if !inside {
+                if !on_edge {
                     continue;
                 }
                 let inv = 1.0 / den;
