@@ -57,13 +57,7 @@ fn chiang_table(res: f64, alpha: f64) -> Table {
         ..Default::default()
     })
     .unwrap();
-    tabulate_chiang(
-        &f,
-        Grid::from_res_deg(res).unwrap(),
-        Quadrature::default(),
-        &|_| {},
-    )
-    .unwrap()
+    f.table(res).unwrap()
 }
 
 #[test]

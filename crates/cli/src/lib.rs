@@ -22,27 +22,26 @@ mod progress;
 /// every command's output back into its type and checks the round trip).
 pub mod reports {
     pub use crate::commands::bench::{RenderBench, SimBench};
-    pub use crate::commands::check::Report as Check;
     pub use crate::commands::compare::Report as Compare;
     pub use crate::commands::demo::Report as Demo;
-    pub use crate::commands::eval::Report as Eval;
-    pub use crate::commands::export::Report as Export;
     pub use crate::commands::fibers::{List as FiberList, Summary as Fiber};
-    pub use crate::commands::info::Report as Info;
     pub use crate::commands::merge::Report as Merge;
     pub use crate::commands::report::PageReport as Report;
-    pub use crate::commands::sample::Report as Sample;
     pub use crate::commands::scenes::{List as SceneList, Summary as Scene};
     pub use crate::commands::sh::{List as ShList, Report as Sh};
     pub use crate::commands::simulate::Report as Simulate;
     pub use crate::commands::slice::SliceFigure as Slice;
     pub use crate::commands::tabulate::Report as Tabulate;
+    pub use filum_compress::file::ExportReport as Export;
     pub use filum_compress::jobs::{FitRun as Fit, SweepReport as FitSweep};
+    pub use filum_core::check::FileCheck as Check;
     pub use filum_recolour::jobs::{
         FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
         RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
     };
+    pub use filum_render::bcsdf_file::FileInfo as Info;
     pub use filum_render::job::{CompareReport as RenderCompare, Report as Render};
+    pub use filum_render::queries::{QueryReport as Eval, SampleReport as Sample};
     pub use filum_report::dataset::DatasetStudy;
     pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
 }
@@ -93,9 +92,11 @@ enum Command {
     /// List the built-in scenes, print one as TOML, or check a scene file.
     Scenes(commands::scenes::Args),
     /// New depths of shade: sweeps, interpolation, the error study, recolouring a record.
-    Dos(commands::dos::Cmd),
+    #[command(subcommand)]
+    Dos(commands::dos::Sub),
     /// Reference tables traced to a target noise, with a manifest; and their study.
-    Dataset(commands::dataset::Cmd),
+    #[command(subcommand)]
+    Dataset(commands::dataset::Sub),
     /// Run the pipeline on the built-in fibers and write its results into a folder.
     Demo(commands::demo::Args),
     /// One static HTML page (no server, no network) from what `filum demo` wrote.

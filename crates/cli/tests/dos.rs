@@ -105,44 +105,21 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         filum_core::file::open_table(std::path::Path::new(&a[1])).unwrap(),
     );
     assert_eq!(x.values(), y.values());
+    let interpolate = |x: &str, y: &str, dos: &str, out: &str| {
+        filum(&["dos", "interpolate", x, y, "--dos", dos, "-o", out])
+    };
+    let j = d("j.filum");
     expect_input_error(
-        &filum(&[
-            "dos",
-            "interpolate",
-            &a[0],
-            &a[1],
-            "--dos",
-            "4",
-            "-o",
-            &d("j.filum"),
-        ]),
+        &interpolate(&a[0], &a[1], "4", &j),
         "outside the anchors' range",
     );
     expect_input_error(
-        &filum(&[
-            "dos",
-            "interpolate",
-            &a[0],
-            &a[0],
-            "--dos",
-            "0.3",
-            "-o",
-            &d("j.filum"),
-        ]),
+        &interpolate(&a[0], &a[0], "0.3", &j),
         "distinct depths of shade",
     );
     // The output may not be an anchor.
     expect_input_error(
-        &filum(&[
-            "dos",
-            "interpolate",
-            &a[0],
-            &a[1],
-            "--dos",
-            "0.3",
-            "-o",
-            &a[1],
-        ]),
+        &interpolate(&a[0], &a[1], "0.3", &a[1]),
         "would destroy the input",
     );
 

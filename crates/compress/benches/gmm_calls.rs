@@ -7,8 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use filum_compress::{fit_table, FitOptions};
-use filum_core::{Bcsdf, Dir, Grid, Interp, SamplerKind, TabulatedBcsdf};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_core::{Bcsdf, Dir, Interp, SamplerKind, TabulatedBcsdf};
+use filum_simulate::{ChiangFiber, ChiangParams};
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
@@ -28,22 +28,8 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     })
     .unwrap();
-    let table = tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(res).unwrap(),
-        Quadrature::default(),
-        &|_| {},
-    )
-    .unwrap();
-    let (model, _) = fit_table(
-        &table,
-        &FitOptions {
-            components: k,
-            ..Default::default()
-        },
-        &|_| {},
-    )
-    .unwrap();
+    let table = fiber.table(res).unwrap();
+    let (model, _) = fit_table(&table, &FitOptions::with_components(k), &|_| {}).unwrap();
     let tab = TabulatedBcsdf::new(table, SamplerKind::Cdf, Interp::Nearest).unwrap();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
     let dirs: Vec<Dir> = (0..4096)

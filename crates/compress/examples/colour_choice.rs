@@ -6,8 +6,8 @@
 
 use filum_compress::model::GmmModel;
 use filum_compress::{fit_table, FitOptions};
-use filum_core::{compare, Grid};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_core::compare;
+use filum_simulate::{ChiangFiber, ChiangParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fiber = ChiangFiber::new(ChiangParams {
@@ -17,21 +17,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sigma_a: [0.1, 0.6, 1.5],
         ..Default::default()
     })?;
-    let table = tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(6.0)?,
-        Quadrature::default(),
-        &|_| {},
-    )?;
+    let table = fiber.table(6.0)?;
     for k in [4, 8, 16] {
-        let (model, _) = fit_table(
-            &table,
-            &FitOptions {
-                components: k,
-                ..Default::default()
-            },
-            &|_| {},
-        )?;
+        let (model, _) = fit_table(&table, &FitOptions::with_components(k), &|_| {})?;
         let per_channel = compare::compare(&table, &model, 10.0);
         // The same lobes, each channel a scaled copy of the mean: a[k][c] = pdf weight * albedo_c.
         let mut comps = model.components().to_vec();

@@ -4,8 +4,8 @@
 //! Run: `cargo run --release -p filum-compress --example compress_fiber`
 
 use filum_compress::{file, fit_table, FitOptions};
-use filum_core::{compare, Bcsdf, Dir, Grid};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_core::{compare, Bcsdf, Dir};
+use filum_simulate::{ChiangFiber, ChiangParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fiber = ChiangFiber::new(ChiangParams {
@@ -14,20 +14,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sigma_a: [0.1, 0.4, 0.9],
         ..Default::default()
     })?;
-    let table = tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(6.0)?,
-        Quadrature::default(),
-        &|_| {},
-    )?;
-    let (model, report) = fit_table(
-        &table,
-        &FitOptions {
-            components: 8,
-            ..Default::default()
-        },
-        &|_| {},
-    )?;
+    let table = fiber.table(6.0)?;
+    let (model, report) = fit_table(&table, &FitOptions::with_components(8), &|_| {})?;
     let errors = compare::compare(&table, &model, 10.0);
     println!(
         "{} nodes (mirror {}, circular {}) in {:.2} s: {} bytes vs {} MB, nrmse {:.4}, edge {:?}",

@@ -125,6 +125,30 @@ pub fn export_json(path: &Path, model: &GmmModel) -> Result<()> {
     atomic_write(path, |w| w.write_all(&text))
 }
 
+/// What [`export_file`] did: `filum export --json`.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExportReport {
+    /// The JSON file written.
+    pub output: std::path::PathBuf,
+    /// Components exported.
+    pub components: usize,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// Reads the model file `model` and writes it to `output` as JSON ([`export_json`]).
+pub fn export_file(model: &Path, output: &Path) -> Result<ExportReport> {
+    filum_core::output::refuse_clobber(&[model], &[("output", output)])?;
+    let m = read_model(model)?;
+    export_json(output, &m)?;
+    Ok(ExportReport {
+        output: output.to_path_buf(),
+        components: m.components().len(),
+        bytes: filum_core::output::file_bytes(output)?,
+    })
+}
+
 /// What a model file holds (`filum info`).
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub struct ModelInfo {

@@ -65,6 +65,16 @@ impl Default for FitOptions {
     }
 }
 
+impl FitOptions {
+    /// The defaults with `components` Gaussians per node.
+    pub fn with_components(components: usize) -> Self {
+        FitOptions {
+            components,
+            ..Default::default()
+        }
+    }
+}
+
 /// What a fit did.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct FitReport {

@@ -242,13 +242,7 @@ fn model_passes_the_sampling_tests() {
 fn model_keeps_the_albedo() {
     let t = chiang(6.0, dyed());
     let g = t.grid();
-    let m = model(
-        &t,
-        FitOptions {
-            components: 6,
-            ..Default::default()
-        },
-    );
+    let m = model(&t, FitOptions::with_components(6));
     let albedo = t.albedo_per_cell();
     for (ti, pi) in [(2, 0), (9, 13), (20, 40), (27, 59)] {
         let wi = g.cell_center(ti, pi);
@@ -270,13 +264,7 @@ fn model_keeps_the_albedo() {
     }
     // A lossless fiber: the model's albedo is the table's, near 1 away from the axis.
     let clear = chiang(10.0, ChiangParams::default());
-    let mc = model(
-        &clear,
-        FitOptions {
-            components: 4,
-            ..Default::default()
-        },
-    );
+    let mc = model(&clear, FitOptions::with_components(4));
     let a = mc.albedo(Dir::from_degrees(95.0, 0.0)).mean();
     assert!((a - 1.0).abs() < 0.02, "{a}");
 }
@@ -290,13 +278,7 @@ fn symmetries_save_nodes_and_keep_continuity() {
             ..Default::default()
         },
     );
-    let both = model(
-        &t,
-        FitOptions {
-            components: 4,
-            ..Default::default()
-        },
-    );
+    let both = model(&t, FitOptions::with_components(4));
     assert!(both.meta().mirror && both.meta().circular);
     assert_eq!(both.meta().stored_nodes(), 9);
     let none = model(
@@ -339,13 +321,7 @@ fn symmetries_save_nodes_and_keep_continuity() {
 #[test]
 fn model_files_round_trip_and_reject_damage() {
     let t = chiang(10.0, dyed());
-    let m = model(
-        &t,
-        FitOptions {
-            components: 5,
-            ..Default::default()
-        },
-    );
+    let m = model(&t, FitOptions::with_components(5));
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.gmm");
     let bytes = file::write_model(&p, &m).unwrap();
@@ -402,21 +378,17 @@ fn model_files_round_trip_and_reject_damage() {
 fn fits_are_deterministic_for_any_thread_count() {
     let t = chiang(10.0, dyed());
     let run = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .unwrap()
-            .install(|| {
-                model(
-                    &t,
-                    FitOptions {
-                        components: 4,
-                        symmetry: Symmetry::None,
-                        incoming_res: Some(20.0),
-                        ..Default::default()
-                    },
-                )
-            })
+        filum_testing::on_threads(n, || {
+            model(
+                &t,
+                FitOptions {
+                    components: 4,
+                    symmetry: Symmetry::None,
+                    incoming_res: Some(20.0),
+                    ..Default::default()
+                },
+            )
+        })
     };
     assert_eq!(run(1).components(), run(2).components());
     let _ = PI;

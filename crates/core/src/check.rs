@@ -48,6 +48,26 @@ impl Stats {
     }
 }
 
+/// The checks of one table file: `filum check --json`.
+#[derive(Debug, Serialize, serde::Deserialize)]
+pub struct FileCheck {
+    /// The table.
+    pub file: std::path::PathBuf,
+    /// Its checks.
+    #[serde(flatten)]
+    pub check: CheckReport,
+}
+
+/// Opens the table file at `path` (its structure checked; bad values are counted, not
+/// refused) and checks it.
+pub fn check_file(path: &std::path::Path) -> crate::Result<FileCheck> {
+    let t = crate::file::open_table(path)?;
+    Ok(FileCheck {
+        file: path.to_path_buf(),
+        check: check(&t),
+    })
+}
+
 /// The report of `filum check`.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct CheckReport {

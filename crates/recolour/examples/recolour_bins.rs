@@ -11,9 +11,8 @@
 use filum_core::compare::table_nrmse;
 use filum_core::Grid;
 use filum_recolour::recolourable::{default_edges, simulate_with, Settings};
-use filum_simulate::goniometer::{assemble, simulate_cells, Record, Setup};
+use filum_simulate::goniometer::{assemble, simulate_cells, Setup};
 use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
 
 fn main() -> filum_core::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -32,16 +31,8 @@ fn main() -> filum_core::Result<()> {
         let mut o = optics;
         o.sigma_a = fiber.build(dos)?.1.sigma_a;
         let setup = Setup {
-            cs: &cs,
-            optics: &o,
-            grid,
-            samples,
-            seed: 3,
-            symmetry: FiberSymmetry::none(),
-            record: Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
-            reciprocal: false,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(&cs, &o, grid, samples, 3)
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None)?;
         let source = filum_core::Source {

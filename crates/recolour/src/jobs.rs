@@ -15,11 +15,9 @@ use crate::{study, sweep};
 use filum_compress::fit::FitOptions;
 use filum_core::{check, file, output, Error, Grid, Result};
 use filum_simulate::cross_section::CrossSection;
-use filum_simulate::fiber::Fiber;
-use filum_simulate::goniometer::{Estimator, Record, SimulationReport};
-use filum_simulate::job::{check_samples, exits, grid, run_bytes, Hooks, TraceSpec, Tracing};
-use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
+
+use filum_simulate::goniometer::{Record, SimulationReport};
+use filum_simulate::job::{grid, run_bytes, Cells, Hooks, TraceSpec, Traced, Tracing};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -51,20 +49,9 @@ pub struct RecordRun {
     pub res_deg: f64,
     /// Paths per incoming cell.
     pub samples: u64,
-    /// The seed.
-    pub seed: u64,
-    /// Incoming cells `[start, end)` simulated.
-    pub cells: [usize; 2],
-    /// The symmetries used.
-    pub symmetry: FiberSymmetry,
-    /// How the exits reached the record.
-    pub estimator: Estimator,
-    /// Whether each entry is the mean of its forward and reciprocal estimates.
-    pub reciprocal: bool,
-    /// How each path's uniforms were drawn.
-    pub sampler: Sampler,
-    /// Incoming cells traced.
-    pub traced_cells: usize,
+    /// The seed, the cells and how they were traced.
+    #[serde(flatten)]
+    pub traced: Traced,
     /// Length bins.
     pub length_bins: usize,
     /// Interior bin edges, um.
@@ -145,7 +132,7 @@ impl RecordJob {
             ),
             "use a coarser `res`, fewer `length_bins`, or split the work into shards (`shard`)",
         )?;
-        let (sym, traced) = (probe.symmetry, probe.traced_cells(cells.clone()));
+        let traced = probe.traced_cells(cells.clone());
         (hooks.start)(&self.trace.fiber.name, traced as u64 * self.trace.samples);
         let samples = self.trace.samples;
         let part = recolourable::simulate_part(
@@ -176,13 +163,7 @@ impl RecordJob {
             fiber: self.trace.fiber.name.clone(),
             res_deg: grid.res_deg(),
             samples: self.trace.samples,
-            seed: self.trace.seed,
-            cells: [cells.start, cells.end],
-            symmetry: sym,
-            estimator: s.tracing.estimator,
-            reciprocal: s.tracing.reciprocal,
-            sampler: s.tracing.sampler,
-            traced_cells: traced,
+            traced: Traced::of(&probe, cells.clone()),
             length_bins: self.length_bins,
             length_edges_um: edges,
             floats_per_cell: floats,
@@ -196,27 +177,16 @@ impl RecordJob {
 /// A sweep: brute-force tables of one fiber over a range of DoS, into a folder.
 #[derive(Debug, Clone)]
 pub struct SweepJob {
-    /// The fiber (it must have a dye).
-    pub fiber: Fiber,
+    /// The fiber (it must have a dye), grid, paths and seed (the same for every DoS: a
+    /// correlated sweep) and how each table is traced; a sweep traces whole tables, so its
+    /// `cells` must be [`Cells::All`].
+    pub trace: TraceSpec,
     /// DoS range, both ends included, % owf.
     pub dos_range: (f64, f64),
     /// Number of DoS values.
     pub count: usize,
     /// Their spacing.
     pub spacing: Spacing,
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Paths per incoming cell of every table.
-    pub samples: u64,
-    /// Seed, the same for every DoS.
-    pub seed: u64,
-    /// Exploit the fiber's exact symmetries.
-    pub symmetry: bool,
-    /// How exits reach the tables (`None`: the one measured faster, as for a table).
-    pub estimator: Option<Estimator>,
-    /// Combine each entry's forward and reciprocal estimates (`None`: with binned or split
-    /// exits).
-    pub reciprocity: Option<bool>,
     /// The folder written.
     pub output: PathBuf,
 }
@@ -239,36 +209,34 @@ pub struct SweepReport {
 impl SweepJob {
     /// Every check that needs no tracing; returns the DoS values and the settings.
     pub fn check(&self) -> Result<(Vec<f64>, sweep::Settings)> {
-        if self.fiber.dye.is_none() {
+        let t = &self.trace;
+        if t.fiber.dye.is_none() {
             return Err(Error::input(format!(
                 "fiber = {}: has no [dye] section; a DoS sweep doses the fiber's dye",
-                self.fiber.name
+                t.fiber.name
             )));
+        }
+        if t.cells != Cells::All {
+            return Err(Error::input(
+                "cells: a DoS sweep traces whole tables; give every incoming cell",
+            ));
         }
         let (a, b) = self.dos_range;
         let dos = dos_values(a, b, self.count, self.spacing).map_err(|e| {
             Error::input(format!("dos_range = {a}..{b}, count = {}: {e}", self.count))
         })?;
-        let g = grid(self.res_deg)?;
-        check_samples(self.samples)?;
+        let (g, cells) = t.check()?;
         output::check_new_folder("output", &self.output, sweep::MANIFEST, "a sweep")?;
-        let (cs, optics) = self.fiber.build(dos[0])?;
-        let (estimator, reciprocal) = exits(
-            self.estimator,
-            self.reciprocity,
-            &cs,
-            &optics,
-            g,
-            &(0..g.cells()),
-        );
+        let (cs, optics) = t.fiber.build(dos[0])?;
+        let (estimator, reciprocal) = t.exits(&cs, &optics, g, &cells);
         let settings = sweep::Settings {
             grid: g,
-            samples: self.samples,
-            seed: self.seed,
-            symmetry: self.symmetry,
+            samples: t.samples,
+            seed: t.seed,
+            symmetry: t.symmetry,
             estimator,
             reciprocal,
-            sampler: Sampler::default(),
+            sampler: t.sampler,
         };
         Ok((dos, settings))
     }
@@ -281,7 +249,7 @@ impl SweepJob {
 
     /// [`Self::memory_bytes`] for checked DoS values and settings.
     fn table_bytes(&self, dos: &[f64], s: &sweep::Settings) -> Result<u128> {
-        let (cs, optics) = self.fiber.build(dos[0])?;
+        let (cs, optics) = self.trace.fiber.build(dos[0])?;
         Ok(run_bytes(
             &sweep::setup(s, &cs, &optics),
             &(0..s.grid.cells()),
@@ -291,7 +259,7 @@ impl SweepJob {
     /// Paths the whole sweep traces (for a progress bar).
     pub fn paths(&self) -> Result<u64> {
         let (dos, settings) = self.check()?;
-        sweep::paths(&self.fiber, dos.len(), &settings)
+        sweep::paths(&self.trace.fiber, dos.len(), &settings)
     }
 
     /// Simulates and writes every table, then the manifest.
@@ -303,11 +271,11 @@ impl SweepJob {
         let (dos, settings) = self.check()?;
         output::check_memory(
             self.table_bytes(&dos, &settings)?,
-            &format!("a {} degree simulation", self.res_deg),
+            &format!("a {} degree simulation", self.trace.res_deg),
             "use a coarser `res`",
         )?;
         let m = sweep::run(
-            &self.fiber,
+            &self.trace.fiber,
             &dos,
             self.spacing,
             &settings,
@@ -532,10 +500,7 @@ impl StudyJob {
         let family = match &self.family {
             Some(fdir) => {
                 let fam = DosFamily::open(fdir)?;
-                let opts = FitOptions {
-                    components: fam.models()[0].meta().components,
-                    ..Default::default()
-                };
+                let opts = FitOptions::with_components(fam.models()[0].meta().components);
                 let against = reference.as_ref().map_or(&tables, |(_, t)| t);
                 let fresh = self.fresh_fits.then_some(&opts);
                 Some(study::family_study(&m.dos, against, &fam, fresh)?)
@@ -686,10 +651,7 @@ impl FamilyJob {
             )));
         }
         let r = open_record(&self.record)?;
-        let opts = FitOptions {
-            components: self.components,
-            ..Default::default()
-        };
+        let opts = FitOptions::with_components(self.components);
         let (fam, secs) = DosFamily::fit(&r, &self.anchors, self.epsilon, &opts, progress)?;
         let m = fam.write(&self.output, &r.meta().fiber.name, &secs)?;
         let bytes: u64 = m

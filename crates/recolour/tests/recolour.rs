@@ -10,9 +10,8 @@ use filum_recolour::interpolate::{blend_models, interpolate_tables, AnchorSet, S
 use filum_recolour::recolourable::{self, default_edges, simulate_with, Settings};
 use filum_recolour::sweep;
 use filum_simulate::fiber::{self, Fiber};
-use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
+use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Setup};
 use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
 
 /// A sweep's settings: binned exits (what filum takes at these coarse grids) with reciprocal
 /// estimates (its default for whole tables).
@@ -195,16 +194,8 @@ fn shared_paths_case(reciprocal: bool) {
     let dyed = |sigma_a: [f64; 3]| {
         let o = filum_simulate::transport::Optics { sigma_a, ..optics };
         let setup = Setup {
-            cs: &cs,
-            optics: &o,
-            grid,
-            samples: 400,
-            seed: 3,
-            symmetry: FiberSymmetry::none(),
-            record: Record::Rgb,
-            estimator: Estimator::Bin,
             reciprocal,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(&cs, &o, grid, 400, 3)
         };
         let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
         let source = filum_core::Source {

@@ -3,7 +3,7 @@
 //! fiber described by a small TOML file with a `[chiang]` table (the fields of
 //! [`ChiangParams`]), or a folder holding a family of mixtures for any depth of shade
 //! (`family.json`, `filum dos family`). Shards, recolourable records and plain arrays are
-//! refused with what to do instead.
+//! refused with what to do instead. [`info`] describes any filum file, whatever it holds.
 
 use filum_compress::GmmModel;
 use filum_core::file::{self, FileKind};
@@ -143,4 +143,31 @@ fn open_analytic(path: &Path) -> Result<Loaded> {
     let f: AnalyticFile = toml::from_str(text)
         .map_err(|e| Error::bad_file(path, format!("analytic fiber: {}", e.message())))?;
     analytic(f.chiang).map_err(|e| Error::bad_file(path, e))
+}
+
+/// What a filum file holds: `filum info --json`, a table's, a model's, a shard's or a
+/// recolourable record's figures.
+#[derive(Debug, serde::Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FileInfo {
+    /// A table.
+    Table(filum_core::info::TableInfo),
+    /// A Gaussian-mixture model.
+    Model(filum_compress::file::ModelInfo),
+    /// A simulation's shard.
+    Shard(filum_simulate::shard::ShardInfo),
+    /// A recolourable record.
+    Recolourable(filum_recolour::recolourable::RecordInfo),
+}
+
+/// The figures of the filum file at `path`, by its content.
+pub fn info(path: &Path) -> Result<FileInfo> {
+    Ok(match file::detect(path)? {
+        FileKind::GmmModel => FileInfo::Model(filum_compress::file::model_info(path)?),
+        FileKind::Shard => FileInfo::Shard(filum_simulate::shard::shard_info(path)?),
+        FileKind::Recolourable => {
+            FileInfo::Recolourable(filum_recolour::recolourable::record_info(path)?)
+        }
+        _ => FileInfo::Table(filum_core::info::table_info(path)?),
+    })
 }

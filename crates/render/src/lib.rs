@@ -25,6 +25,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod job;
 pub mod light;
+pub mod queries;
 pub mod render;
 pub mod scene;
 pub mod weave;

@@ -71,13 +71,7 @@ fn chiang_table(res: f64) -> Table {
         ..Default::default()
     })
     .unwrap();
-    filum_simulate::tabulate_chiang(
-        &fib,
-        Grid::from_res_deg(res).unwrap(),
-        filum_simulate::Quadrature::default(),
-        &|_| {},
-    )
-    .unwrap()
+    fib.table(res).unwrap()
 }
 
 /// A 4-component mixture of `table` with nodes every `incoming_res` degrees, written to `path`.
@@ -454,11 +448,7 @@ fn images_do_not_depend_on_the_thread_count() {
     write_table(&tpath, &chiang_table(30.0)).unwrap();
     let scene = build(&scene_text(PATCH, LIT, (12, 8)), &tpath);
     let a = run(&scene, Strategy::Bcsdf, true, 4);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let b = pool.install(|| run(&scene, Strategy::Bcsdf, true, 4));
+    let b = filum_testing::on_threads(1, || run(&scene, Strategy::Bcsdf, true, 4));
     let (ma, mb): (Vec<DVec3>, Vec<DVec3>) = (a.mean(), b.mean());
     assert_eq!(ma, mb);
 }

@@ -161,10 +161,7 @@ fn study_fiber(
     let mut fits = Vec::new();
     for &k in components {
         log(&format!("{}: mixture of {k} components per node", e.file));
-        let opts = FitOptions {
-            components: k,
-            ..Default::default()
-        };
+        let opts = FitOptions::with_components(k);
         let (model, r) = fit_table(&table, &opts, &|_| {})?;
         let nrmse_independent = independent
             .as_ref()

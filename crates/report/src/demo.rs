@@ -499,10 +499,7 @@ fn compress(
 /// Fits 8-component mixtures to a table and writes the model: the model, the fit's report and
 /// the model's bytes.
 fn fit8(table: &Table, model_path: &Path) -> Result<(GmmModel, FitReport, u64)> {
-    let opts = FitOptions {
-        components: 8,
-        ..Default::default()
-    };
+    let opts = FitOptions::with_components(8);
     let (model, report) = fit_table(table, &opts, &|_| {})?;
     let bytes = filum_compress::file::write_model(model_path, &model)?;
     Ok((model, report, bytes))

@@ -4,8 +4,8 @@
 //!
 //! Run: `cargo run --release -p filum-simulate --example reference_fiber`
 
-use filum_core::{check, file, Bcsdf, Dir, Grid, Interp, SamplerKind, TabulatedBcsdf};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_core::{check, file, Bcsdf, Dir, Interp, SamplerKind, TabulatedBcsdf};
+use filum_simulate::{ChiangFiber, ChiangParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fiber = ChiangFiber::new(ChiangParams {
@@ -14,12 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sigma_a: [0.1, 0.5, 1.2],
         ..Default::default()
     })?;
-    let table = tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(6.0)?,
-        Quadrature::default(),
-        &|_| {},
-    )?;
+    let table = fiber.table(6.0)?;
 
     let path = std::env::temp_dir().join("filum-example.filum");
     file::write_table(&path, &table)?;

@@ -6,8 +6,6 @@
 use filum_core::{check, Grid, Source};
 use filum_simulate::fiber;
 use filum_simulate::goniometer::{assemble, simulate_cells, Setup};
-use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cotton = fiber::preset("cotton")?;
@@ -16,16 +14,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // The description, with the dye dosed: sigma_a = sigma_a_fiber + DoS * epsilon.
         let (cs, optics) = cotton.build(dos)?;
         let setup = Setup {
-            cs: &cs,
-            optics: &optics,
-            grid,
-            samples: 4000,
-            seed: 1,
-            symmetry: FiberSymmetry::none(),
             record: filum_simulate::goniometer::Record::Rgb,
             estimator: filum_simulate::goniometer::Estimator::Bin,
-            reciprocal: false,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(&cs, &optics, grid, 4000, 1)
         };
         let source = Source {
             kind: "simulated".into(),

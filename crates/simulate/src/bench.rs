@@ -7,7 +7,7 @@
 
 use crate::cross_section::CrossSection;
 use crate::fiber::{self, Fiber};
-use crate::goniometer::{simulate_cells, Estimator, PartSums, Record, Setup};
+use crate::goniometer::{simulate_cells, Estimator, PartSums, Setup};
 use crate::sampler::Sampler;
 use crate::symmetry::FiberSymmetry;
 use crate::transport::Optics;
@@ -108,16 +108,9 @@ fn bench_setup<'a>(
     sampler: Sampler,
 ) -> Setup<'a> {
     Setup {
-        cs,
-        optics,
-        grid,
-        samples,
-        seed: 1,
-        symmetry: FiberSymmetry::none(),
-        record: Record::Rgb,
         estimator,
-        reciprocal: false,
         sampler,
+        ..Setup::plain(cs, optics, grid, samples, 1)
     }
 }
 
@@ -421,16 +414,10 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
     let mut points = Vec::new();
     for &n in &s.samples {
         let setup = Setup {
-            cs: &cs,
-            optics: &optics,
-            grid,
-            samples: n,
-            seed: 1,
             symmetry,
-            record: Record::Rgb,
             estimator,
             reciprocal: true,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(&cs, &optics, grid, n, 1)
         };
         let traced = setup.traced_cells(0..grid.cells());
         (hooks.begin)(n * traced as u64);

@@ -326,8 +326,8 @@ impl DatasetJob {
                 threads: r.threads,
                 bytes: r.bytes,
                 sha256: sha256_file(&job.output)?,
-                estimator: Some(r.estimator),
-                reciprocal: Some(r.reciprocal),
+                estimator: Some(r.traced.estimator),
+                reciprocal: Some(r.traced.reciprocal),
             });
             self.write_manifest(&done)?;
         }

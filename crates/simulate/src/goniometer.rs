@@ -148,6 +148,32 @@ pub struct Setup<'a> {
     pub sampler: Sampler,
 }
 
+impl<'a> Setup<'a> {
+    /// The plainest trace of every incoming cell: RGB, binned, forward-only, no symmetries,
+    /// the default sampler. Other choices are set on top of it (`Setup { estimator,
+    /// ..Setup::plain(..) }`).
+    pub fn plain(
+        cs: &'a CrossSection,
+        optics: &'a Optics,
+        grid: Grid,
+        samples: u64,
+        seed: u64,
+    ) -> Self {
+        Setup {
+            cs,
+            optics,
+            grid,
+            samples,
+            seed,
+            symmetry: FiberSymmetry::none(),
+            record: Record::Rgb,
+            estimator: Estimator::Bin,
+            reciprocal: false,
+            sampler: Sampler::default(),
+        }
+    }
+}
+
 /// How the paths' exits reach the table (the same expectation; different noise and cost).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -1050,18 +1076,7 @@ pub fn simulate(
     source: Source,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<(Table, SimulationReport)> {
-    let setup = Setup {
-        cs,
-        optics,
-        grid,
-        samples,
-        seed,
-        symmetry: FiberSymmetry::none(),
-        record: Record::Rgb,
-        estimator: Estimator::Bin,
-        reciprocal: false,
-        sampler: Sampler::Sobol,
-    };
+    let setup = Setup::plain(cs, optics, grid, samples, seed);
     let part = simulate_cells(&setup, 0..grid.cells(), progress, None)?;
     assemble(setup.table_meta(source), vec![part])
 }
@@ -1275,11 +1290,9 @@ mod tests {
         let grid = Grid::from_res_deg(20.0).unwrap();
         let cs = CrossSection::new(shapes::ellipse(24.0, 16.0, 128), vec![]).unwrap();
         let run = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| simulate(&cs, &optics(0.02), grid, 4000, 9, source(), &|_| {}).unwrap())
+            filum_testing::on_threads(threads, || {
+                simulate(&cs, &optics(0.02), grid, 4000, 9, source(), &|_| {}).unwrap()
+            })
         };
         let (t1, r1) = run(1);
         let (t2, _) = run(2);
@@ -1309,18 +1322,7 @@ mod tests {
             alpha: 0.1,
             ..optics(0.01)
         };
-        let setup = Setup {
-            cs: &cs,
-            optics: &o,
-            grid,
-            samples: 500,
-            seed: 4,
-            symmetry: FiberSymmetry::none(),
-            record: Record::Rgb,
-            estimator: Estimator::Bin,
-            reciprocal: false,
-            sampler: Sampler::Sobol,
-        };
+        let setup = Setup::plain(&cs, &o, grid, 500, 4);
         let meta = setup.table_meta(source());
         let whole = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
         let (tw, rw) = assemble(meta.clone(), vec![whole]).unwrap();
@@ -1375,16 +1377,8 @@ mod tests {
         };
         let run = |seed| {
             let setup = Setup {
-                cs: &cs,
-                optics: &o,
-                grid,
-                samples: 2000,
-                seed,
                 symmetry: FiberSymmetry::detect(&cs, &o),
-                record: Record::Rgb,
-                estimator: Estimator::Bin,
-                reciprocal: false,
-                sampler: Sampler::Sobol,
+                ..Setup::plain(&cs, &o, grid, 2000, seed)
             };
             let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
             assemble(setup.table_meta(source()), vec![part]).unwrap()
@@ -1412,16 +1406,10 @@ mod tests {
         };
         let run = |sampler, seed| {
             let setup = Setup {
-                cs: &cs,
-                optics: &o,
-                grid,
-                samples: 4000,
-                seed,
                 symmetry: FiberSymmetry::detect(&cs, &o),
-                record: Record::Rgb,
-                estimator: Estimator::Bin,
                 reciprocal: true,
                 sampler,
+                ..Setup::plain(&cs, &o, grid, 4000, seed)
             };
             let part = simulate_cells(&setup, 0..grid.cells(), &|_| {}, None).unwrap();
             assemble(setup.table_meta(source()), vec![part]).unwrap()
@@ -1466,18 +1454,7 @@ mod tests {
                 alpha: 0.1,
                 ..optics(0.01)
             };
-            let base = Setup {
-                cs: &cs,
-                optics: &o,
-                grid,
-                samples: 3000,
-                seed: 5,
-                symmetry: FiberSymmetry::none(),
-                record: Record::Rgb,
-                estimator: Estimator::Bin,
-                reciprocal: false,
-                sampler: Sampler::Sobol,
-            };
+            let base = Setup::plain(&cs, &o, grid, 3000, 5);
             let sym = Setup {
                 symmetry: FiberSymmetry::detect(&cs, &o),
                 ..base

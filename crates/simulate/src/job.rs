@@ -278,6 +278,41 @@ pub struct Job {
     pub output: PathBuf,
 }
 
+/// How a run traced its cells, as the reports of a table's and a record's simulation both
+/// tell it (flattened into their JSON).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Traced {
+    /// The seed.
+    pub seed: u64,
+    /// Incoming cells `[start, end)` simulated.
+    pub cells: [usize; 2],
+    /// The symmetries used.
+    pub symmetry: FiberSymmetry,
+    /// How exits reached the table or record.
+    pub estimator: Estimator,
+    /// Whether each entry is the mean of its forward and reciprocal estimates.
+    pub reciprocal: bool,
+    /// How each path's uniforms were drawn.
+    pub sampler: Sampler,
+    /// Incoming cells traced (the others are symmetric copies).
+    pub traced_cells: usize,
+}
+
+impl Traced {
+    /// What `setup` traces of `cells`.
+    pub fn of(setup: &Setup, cells: Range<usize>) -> Self {
+        Traced {
+            seed: setup.seed,
+            cells: [cells.start, cells.end],
+            symmetry: setup.symmetry,
+            estimator: setup.estimator,
+            reciprocal: setup.reciprocal,
+            sampler: setup.sampler,
+            traced_cells: setup.traced_cells(cells),
+        }
+    }
+}
+
 /// What a simulation of a table (or a shard of one) did: `filum simulate --json`.
 #[derive(Debug, Serialize, Deserialize)]
 pub struct TableRun {
@@ -293,20 +328,9 @@ pub struct TableRun {
     pub res_deg: f64,
     /// Paths per incoming cell (all rounds).
     pub samples: Option<u64>,
-    /// The seed.
-    pub seed: u64,
-    /// Incoming cells `[start, end)` simulated.
-    pub cells: [usize; 2],
-    /// The symmetries used.
-    pub symmetry: FiberSymmetry,
-    /// How exits reach the table.
-    pub estimator: Estimator,
-    /// Whether each entry is the mean of its forward and reciprocal estimates.
-    pub reciprocal: bool,
-    /// How each path's uniforms were drawn.
-    pub sampler: Sampler,
-    /// Incoming cells traced (the others are symmetric copies).
-    pub traced_cells: usize,
+    /// The seed, the cells and how they were traced.
+    #[serde(flatten)]
+    pub traced: Traced,
     /// Threads.
     pub threads: usize,
     /// The simulation's figures.
@@ -399,16 +423,11 @@ impl Job {
         reciprocal: bool,
     ) -> Setup<'a> {
         Setup {
-            cs,
-            optics,
-            grid,
-            samples: self.trace.samples,
-            seed: self.trace.seed,
             symmetry,
-            record: Record::Rgb,
             estimator,
             reciprocal,
             sampler: self.trace.sampler,
+            ..Setup::plain(cs, optics, grid, self.trace.samples, self.trace.seed)
         }
     }
 
@@ -460,13 +479,7 @@ impl Job {
             dos: self.dos,
             res_deg: grid.res_deg(),
             samples: total_samples,
-            seed: self.trace.seed,
-            cells: [cells.start, cells.end],
-            symmetry,
-            estimator,
-            reciprocal,
-            sampler: self.trace.sampler,
-            traced_cells: traced,
+            traced: Traced::of(&setup, cells.clone()),
             threads,
             paths_per_s_per_thread: report.paths_per_s / threads as f64,
             simulation: report,

@@ -254,7 +254,7 @@ mod tests {
     use super::*;
     use crate::cross_section::{shapes, CrossSection};
     use crate::goniometer::{simulate_cells, Setup};
-    use crate::sampler::Sampler;
+
     use crate::transport::Optics;
     use filum_core::{Grid, Source};
 
@@ -268,16 +268,10 @@ mod tests {
             ..Optics::smooth(1.54, [0.0, 0.01, 0.02])
         };
         let setup = Setup {
-            cs: &cs,
-            optics: &optics,
-            grid,
-            samples: 300,
-            seed: 7,
             symmetry: crate::symmetry::FiberSymmetry::none(),
             record: crate::goniometer::Record::Rgb,
             estimator: crate::goniometer::Estimator::Bin,
-            reciprocal: false,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(&cs, &optics, grid, 300, 7)
         };
         let source = Source {
             kind: "simulated".into(),

@@ -61,6 +61,19 @@ fn cos_midpoints(grid: Grid, row: usize, n: usize) -> Vec<f64> {
         .collect()
 }
 
+impl ChiangFiber {
+    /// The fiber's table on the grid of `res_deg` degree cells, with the default quadrature and
+    /// no progress: what a library caller most often wants of [`tabulate_chiang`].
+    pub fn table(&self, res_deg: f64) -> Result<Table> {
+        tabulate_chiang(
+            self,
+            Grid::from_res_deg(res_deg)?,
+            Quadrature::default(),
+            &|_| {},
+        )
+    }
+}
+
 /// Tabulates the Chiang fiber at the resolution of `grid`. `progress` is called once per
 /// finished outgoing theta row. Deterministic: no random numbers, sums in a fixed order.
 pub fn tabulate_chiang(

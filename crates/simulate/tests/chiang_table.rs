@@ -1,18 +1,11 @@
 //! Physics of the tabulated Chiang fiber: white furnace in both senses, symmetries, absorption.
 
 use filum_core::check::{self, CheckReport};
-use filum_core::Grid;
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_simulate::{ChiangFiber, ChiangParams};
 
 fn table(p: ChiangParams, res: f64) -> filum_core::Table {
     let fiber = ChiangFiber::new(p).unwrap();
-    tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(res).unwrap(),
-        Quadrature::default(),
-        &|_| {},
-    )
-    .unwrap()
+    fiber.table(res).unwrap()
 }
 
 fn print_rows(name: &str, r: &CheckReport) {
@@ -134,20 +127,16 @@ fn absorption_darkens_and_colours() {
 #[test]
 fn tabulation_is_identical_for_any_thread_count() {
     let run = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                table(
-                    ChiangParams {
-                        alpha_deg: 2.0,
-                        sigma_a: [0.1, 0.2, 0.3],
-                        ..Default::default()
-                    },
-                    15.0,
-                )
-            })
+        filum_testing::on_threads(threads, || {
+            table(
+                ChiangParams {
+                    alpha_deg: 2.0,
+                    sigma_a: [0.1, 0.2, 0.3],
+                    ..Default::default()
+                },
+                15.0,
+            )
+        })
     };
     assert_eq!(run(1).values(), run(2).values());
 }

@@ -7,9 +7,7 @@ mod common;
 use common::{fibers, whole_table};
 use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
-use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup};
-use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
+use filum_simulate::goniometer::{simulate_cells, Estimator, Setup};
 use filum_simulate::transport::Optics;
 use rayon::prelude::*;
 
@@ -22,16 +20,8 @@ fn run(
     estimator: Estimator,
 ) -> (Table, filum_simulate::goniometer::SimulationReport) {
     let setup = Setup {
-        cs,
-        optics,
-        grid,
-        samples,
-        seed,
-        symmetry: FiberSymmetry::none(),
-        record: Record::Rgb,
         estimator,
-        reciprocal: false,
-        sampler: Sampler::Sobol,
+        ..Setup::plain(cs, optics, grid, samples, seed)
     };
     whole_table(&setup)
 }
@@ -115,16 +105,8 @@ fn white_furnace_keeps_every_cell(estimator: Estimator, tolerance: f64) {
             let (name, cs) = &fibers[f];
             let k = row * grid.n_phi + 5;
             let setup = Setup {
-                cs,
-                optics: &o,
-                grid,
-                samples: 20_000,
-                seed,
-                symmetry: FiberSymmetry::none(),
-                record: Record::Rgb,
                 estimator,
-                reciprocal: false,
-                sampler: Sampler::Sobol,
+                ..Setup::plain(cs, &o, grid, 20_000, seed)
             };
             let part = simulate_cells(&setup, k..k + 1, &|_| {}, None).unwrap();
             let albedo: f64 = (0..grid.cells())
@@ -168,14 +150,8 @@ fn symmetric_and_thread_independent(estimator: Estimator) {
         alpha: 0.1,
         ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
     };
-    let pool = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .unwrap()
-    };
-    let (t1, r1) = pool(1).install(|| run(&cs, &o, grid, 1500, 9, estimator));
-    let (t2, _) = pool(2).install(|| run(&cs, &o, grid, 1500, 9, estimator));
+    let (t1, r1) = filum_testing::on_threads(1, || run(&cs, &o, grid, 1500, 9, estimator));
+    let (t2, _) = filum_testing::on_threads(2, || run(&cs, &o, grid, 1500, 9, estimator));
     assert_eq!(
         t1.values(),
         t2.values(),

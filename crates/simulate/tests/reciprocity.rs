@@ -176,12 +176,6 @@ fn reciprocal_tables_do_not_depend_on_the_thread_count() {
         ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
     };
     let grid = Grid::from_res_deg(20.0).unwrap();
-    let pool = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .unwrap()
-    };
     for symmetric in [false, true] {
         let run = Run {
             cs: &cs,
@@ -191,8 +185,8 @@ fn reciprocal_tables_do_not_depend_on_the_thread_count() {
             symmetric,
             estimator: Estimator::Split,
         };
-        let (t1, r1) = pool(1).install(|| run.table(9, true));
-        let (t2, r2) = pool(2).install(|| run.table(9, true));
+        let (t1, r1) = filum_testing::on_threads(1, || run.table(9, true));
+        let (t2, r2) = filum_testing::on_threads(2, || run.table(9, true));
         assert_eq!(
             t1.values(),
             t2.values(),

@@ -3,10 +3,8 @@
 
 use filum_core::{Grid, Source};
 use filum_simulate::cross_section::{shapes, CrossSection};
-use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Record, Setup};
+use filum_simulate::goniometer::{assemble, simulate_cells, Setup};
 use filum_simulate::rounds::{check_target, simulate_to_noise};
-use filum_simulate::sampler::Sampler;
-use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
 
 #[test]
@@ -17,18 +15,7 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
         alpha: 0.1,
         ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
     };
-    let setup = Setup {
-        cs: &cs,
-        optics: &o,
-        grid,
-        samples: 200,
-        seed: 4,
-        symmetry: FiberSymmetry::none(),
-        record: Record::Rgb,
-        estimator: Estimator::Bin,
-        reciprocal: false,
-        sampler: Sampler::Sobol,
-    };
+    let setup = Setup::plain(&cs, &o, grid, 200, 4);
     let target = 0.06;
     let mut asked = Vec::new();
     let (part, out) = simulate_to_noise(

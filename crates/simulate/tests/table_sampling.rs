@@ -2,21 +2,13 @@
 //! chi-square test, sampling weights, pdf normalisation and sampling consistency, for both the
 //! CDF sampler of the paper and the alias table.
 
-use filum_core::{
-    Bcsdf, BcsdfSample, Dir, Grid, Interp, Rgb, SampleError, SamplerKind, TabulatedBcsdf,
-};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
+use filum_core::{Bcsdf, BcsdfSample, Dir, Interp, Rgb, SampleError, SamplerKind, TabulatedBcsdf};
+use filum_simulate::{ChiangFiber, ChiangParams};
 use filum_testing::{chi_square, consistency, pdf_integral, sample_weights, sidak};
 
 fn bcsdf(p: ChiangParams, res: f64, kind: SamplerKind, interp: Interp) -> TabulatedBcsdf {
     let fiber = ChiangFiber::new(p).unwrap();
-    let t = tabulate_chiang(
-        &fiber,
-        Grid::from_res_deg(res).unwrap(),
-        Quadrature::default(),
-        &|_| {},
-    )
-    .unwrap();
+    let t = fiber.table(res).unwrap();
     TabulatedBcsdf::new(t, kind, interp).unwrap()
 }
 

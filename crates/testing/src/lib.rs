@@ -213,3 +213,13 @@ pub fn consistency(
         .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     (is / n as f64, un / n as f64)
 }
+
+/// Runs `f` on a fresh rayon pool of `threads` threads: determinism tests compare what one
+/// thread and several compute.
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(f)
+}

@@ -1,8 +1,7 @@
 //! `filum check`: physical checks of any table (see `filum_core::check`).
 
 use super::print_report;
-use filum_core::{check, file, Result};
-use serde::{Deserialize, Serialize};
+use filum_core::{check, Result};
 use std::path::PathBuf;
 
 /// Arguments of `filum check`.
@@ -14,28 +13,9 @@ pub struct Args {
     pub print: super::Json,
 }
 
-/// The `--json` report of `filum check`.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct Report {
-    /// The table.
-    pub file: PathBuf,
-    /// Its checks.
-    #[serde(flatten)]
-    pub check: check::CheckReport,
-}
-
-/// The check report of one file (structure is checked; bad values are counted).
-pub fn report(path: &std::path::Path) -> Result<Report> {
-    let t = file::open_table(path)?;
-    Ok(Report {
-        file: path.to_path_buf(),
-        check: check::check(&t),
-    })
-}
-
 /// Runs `filum check`.
 pub fn run(a: Args) -> Result<()> {
-    let r = report(&a.file)?;
+    let r = check::check_file(&a.file)?;
     if a.print.json {
         print_report(&r);
         return Ok(());

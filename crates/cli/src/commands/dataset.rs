@@ -10,14 +10,6 @@ use filum_simulate::dataset::{DatasetHooks, DatasetJob, DatasetManifest};
 use filum_simulate::job::Hooks;
 use std::path::PathBuf;
 
-/// `filum dataset` and its subcommands.
-#[derive(clap::Args, Debug)]
-pub struct Cmd {
-    /// What to do.
-    #[command(subcommand)]
-    pub command: Sub,
-}
-
 /// Subcommands of `filum dataset`.
 #[derive(clap::Subcommand, Debug)]
 pub enum Sub {
@@ -82,8 +74,8 @@ pub struct StudyArgs {
 }
 
 /// Runs `filum dataset ...`.
-pub fn run(c: Cmd) -> Result<()> {
-    match c.command {
+pub fn run(c: Sub) -> Result<()> {
+    match c {
         Sub::Make(a) => {
             let m = make(&a)?;
             if a.print.json {

@@ -11,16 +11,9 @@ use filum_recolour::jobs::{
     SweepJob, SweepReport,
 };
 use filum_simulate::fiber;
+use filum_simulate::job::TraceSpec;
 use serde::Serialize;
 use std::path::PathBuf;
-
-/// `filum dos` and its subcommands.
-#[derive(clap::Args, Debug)]
-pub struct Cmd {
-    /// What to do.
-    #[command(subcommand)]
-    pub command: Sub,
-}
 
 /// Subcommands of `filum dos`.
 #[derive(clap::Subcommand, Debug)]
@@ -38,8 +31,8 @@ pub enum Sub {
 }
 
 /// Runs `filum dos ...`.
-pub fn run(c: Cmd) -> Result<()> {
-    match c.command {
+pub fn run(c: Sub) -> Result<()> {
+    match c {
         Sub::Sweep(a) => output(&sweep_cmd(&a)?, a.print.json, summary_sweep),
         Sub::Interpolate(a) => output(&interpolate(&a)?, a.print.json, summary_interpolate),
         Sub::Study(a) => output(&study_cmd(&a)?, a.print.json, summary_study),
@@ -115,7 +108,7 @@ pub struct SweepArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub symmetry: super::simulate::SymmetryArg,
     #[command(flatten)]
-    pub exits: super::simulate::Exits,
+    pub estimation: super::simulate::Estimation,
     /// Output folder (created if missing): one table per DoS and manifest.json.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -142,23 +135,21 @@ fn fl(sub: &'static str) -> impl Fn(Error) -> Error {
 
 fn sweep_cmd(a: &SweepArgs) -> Result<SweepReport> {
     let job = SweepJob {
-        fiber: fiber::load(&a.fiber)?,
+        trace: TraceSpec {
+            symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
+            ..a.estimation
+                .spec(fiber::load(&a.fiber)?, a.res, a.samples, a.seed)
+        },
         dos_range: a.dos_range,
         count: a.count,
         spacing: match a.spacing {
             SpacingArg::Linear => Spacing::Linear,
             SpacingArg::Geometric => Spacing::Geometric,
         },
-        res_deg: a.res,
-        samples: a.samples,
-        seed: a.seed,
-        symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
-        estimator: a.exits.choices().0,
-        reciprocity: a.exits.choices().1,
         output: a.output.clone(),
     };
     let total = job.paths().map_err(fl("sweep"))?;
-    let pb = progress::paths_bar(total, &job.fiber.name, a.print.hide_progress());
+    let pb = progress::paths_bar(total, &job.trace.fiber.name, a.print.hide_progress());
     let r = job
         .run(&|n| pb.inc(n), Some(filum_core::interrupt::flag()))
         .map_err(fl("sweep"))?;

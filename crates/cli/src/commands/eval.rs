@@ -3,9 +3,8 @@
 //! bit for bit: both go through `filum_core::batch`).
 
 use super::print_report;
-use filum_core::batch::{self, Query};
+use filum_core::batch::Query;
 use filum_core::Result;
-use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// What to compute for each row.
@@ -41,54 +40,24 @@ pub struct Args {
     pub print: super::Json,
 }
 
-/// The `--json` report of `filum eval`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Report {
-    /// The BCSDF file.
-    pub file: PathBuf,
-    /// What it is (`table`, `model`, ...).
-    pub kind: String,
-    /// The directions read.
-    pub input: PathBuf,
-    /// The values written.
-    pub output: PathBuf,
-    /// The query.
-    pub query: String,
-    /// Rows.
-    pub rows: usize,
-    /// The output's columns.
-    pub columns: Vec<String>,
-}
-
 /// Runs `filum eval`.
 pub fn run(a: Args) -> Result<()> {
-    super::refuse_clobber(&[&a.file, &a.input], &[("-o", &a.output)])?;
-    super::check_output(&a.output)?;
     let query = match a.query {
         QueryArg::Eval => Query::Eval,
         QueryArg::Sample => Query::Sample,
         QueryArg::Albedo => Query::Albedo,
     };
-    let columns = query.columns().1;
-    let loaded = filum_render::bcsdf_file::open(&a.file, a.sampler.kind())?;
-    let n = batch::query_npy(loaded.bcsdf(), query, &a.input, &a.output)?;
-    let r = Report {
-        file: a.file.clone(),
-        kind: loaded.kind().to_string(),
-        input: a.input.clone(),
-        output: a.output.clone(),
-        query: query.name().into(),
-        rows: n,
-        columns: columns.iter().map(|c| c.to_string()).collect(),
-    };
+    let r =
+        filum_render::queries::query_file(&a.file, a.sampler.kind(), query, &a.input, &a.output)
+            .map_err(|e| super::flag_error(e, &["eval"]))?;
     if a.print.json {
         print_report(&r);
     } else {
         println!(
-            "wrote {n} rows ({}) to {}",
-            columns.join(" "),
-            a.output.display()
+            "wrote {} rows ({}) to {}",
+            r.rows,
+            r.columns.join(" "),
+            r.output.display()
         );
     }
     Ok(())

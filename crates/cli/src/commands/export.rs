@@ -2,7 +2,6 @@
 
 use super::print_report;
 use filum_core::Result;
-use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Arguments of `filum export`.
@@ -17,36 +16,14 @@ pub struct Args {
     pub print: super::Json,
 }
 
-/// The `--json` report of `filum export`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Report {
-    /// The JSON file written.
-    pub output: PathBuf,
-    /// Components exported.
-    pub components: usize,
-    /// Bytes written.
-    pub bytes: u64,
-}
-
 /// Runs `filum export`.
 pub fn run(a: Args) -> Result<()> {
-    super::refuse_clobber(&[&a.model], &[("-o", &a.output)])?;
-    let m = filum_compress::file::read_model(&a.model)?;
-    filum_compress::file::export_json(&a.output, &m)?;
-    let r = Report {
-        output: a.output.clone(),
-        components: m.components().len(),
-        bytes: super::file_bytes(&a.output)?,
-    };
+    let r = filum_compress::file::export_file(&a.model, &a.output)
+        .map_err(|e| super::flag_error(e, &["export"]))?;
     if a.print.json {
         print_report(&r);
     } else {
-        println!(
-            "wrote {} ({} components)",
-            a.output.display(),
-            m.components().len()
-        );
+        println!("wrote {} ({} components)", r.output.display(), r.components);
     }
     Ok(())
 }

@@ -6,17 +6,7 @@ use filum_simulate::fiber;
 use serde::{Deserialize, Serialize};
 
 /// Arguments of `filum fibers`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// A preset name or a description file: show (and check) that one.
-    pub name: Option<String>,
-    /// Print the description as TOML (a preset's file, with its comments and sources), a
-    /// starting point for a custom fiber.
-    #[arg(long)]
-    pub toml: bool,
-    #[command(flatten)]
-    pub print: super::Json,
-}
+pub type Args = super::Show;
 
 /// A fiber's figures (the `--json` report of `filum fibers NAME`).
 #[derive(Debug, Serialize, Deserialize)]

@@ -1,12 +1,12 @@
 //! `filum info`: what a filum file holds (a table, a model, a shard, a recolourable record).
 
 use super::print_report;
-use filum_compress::file::{model_info, ModelInfo};
-use filum_core::info::{table_info, TableInfo};
-use filum_core::{file, Result};
-use filum_recolour::recolourable::{record_info, RecordInfo};
-use filum_simulate::shard::{shard_info, ShardInfo};
-use serde::{Deserialize, Serialize};
+use filum_compress::file::ModelInfo;
+use filum_core::info::TableInfo;
+use filum_core::Result;
+use filum_recolour::recolourable::RecordInfo;
+use filum_render::bcsdf_file::{self, FileInfo};
+use filum_simulate::shard::ShardInfo;
 use std::path::PathBuf;
 
 /// Arguments of `filum info`.
@@ -18,42 +18,18 @@ pub struct Args {
     pub print: super::Json,
 }
 
-/// The `--json` report of `filum info`: a table's, a model's or a shard's figures.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Report {
-    /// A table.
-    Table(TableInfo),
-    /// A Gaussian-mixture model.
-    Model(ModelInfo),
-    /// A simulation's shard.
-    Shard(ShardInfo),
-    /// A recolourable record.
-    Recolourable(RecordInfo),
-}
-
-/// The figures of `filum info` for one file (a table, a model, a shard or a record).
-pub fn info(path: &std::path::Path) -> Result<Report> {
-    Ok(match file::detect(path)? {
-        file::FileKind::GmmModel => Report::Model(model_info(path)?),
-        file::FileKind::Shard => Report::Shard(shard_info(path)?),
-        file::FileKind::Recolourable => Report::Recolourable(record_info(path)?),
-        _ => Report::Table(table_info(path)?),
-    })
-}
-
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {
-    let r = info(&a.file)?;
+    let r = bcsdf_file::info(&a.file)?;
     if a.print.json {
         print_report(&r);
         return Ok(());
     }
     match &r {
-        Report::Shard(v) => print_shard(v),
-        Report::Model(v) => print_model(v),
-        Report::Table(v) => print_table(v),
-        Report::Recolourable(v) => print_record(v),
+        FileInfo::Shard(v) => print_shard(v),
+        FileInfo::Model(v) => print_model(v),
+        FileInfo::Table(v) => print_table(v),
+        FileInfo::Recolourable(v) => print_record(v),
     }
     Ok(())
 }
@@ -157,6 +133,6 @@ fn print_record(v: &RecordInfo) {
 }
 
 /// A value as the JSON report shows it (`null` for none).
-fn show<T: Serialize>(v: &T) -> String {
+fn show<T: serde::Serialize>(v: &T) -> String {
     serde_json::to_string(v).expect("a value serialises")
 }

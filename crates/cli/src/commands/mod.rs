@@ -50,6 +50,20 @@ pub struct Json {
     pub json: bool,
 }
 
+/// The arguments of a command that lists filum's built-ins or shows one (`filum fibers`,
+/// `filum scenes`).
+#[derive(clap::Args, Debug)]
+pub struct Show {
+    /// A built-in name or a file: show (and check) that one.
+    pub name: Option<String>,
+    /// Print it as TOML (a built-in's own file, with its comments), a starting point for your
+    /// own.
+    #[arg(long)]
+    pub toml: bool,
+    #[command(flatten)]
+    pub print: Json,
+}
+
 /// Prints a command's typed report as one JSON object on stdout.
 pub fn print_report<T: serde::Serialize>(r: &T) {
     println!(

@@ -1,10 +1,7 @@
 //! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
 
 use super::print_report;
-use filum_core::{file, npy, Error, Result, SamplerKind};
-use rand::{RngExt, SeedableRng};
-use serde::{Deserialize, Serialize};
-use std::io::Write;
+use filum_core::{Result, SamplerKind};
 use std::path::PathBuf;
 
 /// Which sampler draws the table's outgoing cells.
@@ -49,66 +46,17 @@ pub struct Args {
     pub print: super::Json,
 }
 
-/// The `--json` report of `filum sample`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Report {
-    /// The samples written (.npy, N x 4).
-    pub output: PathBuf,
-    /// Samples.
-    pub n: usize,
-    /// The incoming direction `[theta, phi]`, degrees.
-    pub incoming: [f64; 2],
-    /// Mean sample weight (estimates the albedo).
-    pub mean_weight: f64,
-    /// The albedo at the incoming direction.
-    pub albedo: f64,
-    /// The columns.
-    pub columns: Vec<String>,
-}
-
 /// Runs `filum sample`.
 pub fn run(a: Args) -> Result<()> {
-    super::refuse_clobber(&[&a.file], &[("-o", &a.output)])?;
-    let wi = a.incoming.dir()?;
-    if a.n == 0 {
-        return Err(Error::input("-n 0: ask for at least one sample"));
-    }
-    let loaded = filum_render::bcsdf_file::open(&a.file, a.sampler.kind())?;
-    let b = loaded.bcsdf();
-    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(a.seed);
-    super::check_memory(
-        (a.n as u128) * 16,
-        &format!("-n {}", a.n),
-        "ask for fewer samples with -n",
-    )?;
-    let mut data = Vec::with_capacity(4 * a.n);
-    let mut sum_w = 0.0f64;
-    for _ in 0..a.n {
-        let u = [
-            rng.random::<f64>(),
-            rng.random::<f64>(),
-            rng.random::<f64>(),
-        ];
-        let s = b
-            .sample(wi, u)
-            .map_err(|e| Error::input(format!("{}: {e}", a.file.display())))?;
-        let w = s.weight.mean();
-        sum_w += w as f64;
-        data.extend_from_slice(&[s.wo.theta as f32, s.wo.phi as f32, s.pdf as f32, w]);
-    }
-    file::atomic_write(&a.output, |w| {
-        npy::write_f32(w, &[a.n, 4], &data)?;
-        w.flush()
-    })?;
-    let r = Report {
-        output: a.output.clone(),
-        n: a.n,
-        incoming: [wi.theta.to_degrees(), wi.phi.to_degrees()],
-        mean_weight: sum_w / a.n as f64,
-        albedo: b.albedo(wi).mean() as f64,
-        columns: ["theta", "phi", "pdf", "weight"].map(String::from).to_vec(),
-    };
+    let r = filum_render::queries::sample_file(
+        &a.file,
+        a.sampler.kind(),
+        a.incoming.dir()?,
+        a.n,
+        a.seed,
+        &a.output,
+    )
+    .map_err(|e| super::flag_error(e, &["sample"]))?;
     if a.print.json {
         print_report(&r);
     } else {

@@ -4,16 +4,7 @@ use filum_core::Result;
 use filum_render::scene::{SceneFile, BUILTIN};
 
 /// Arguments of `filum scenes`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// A built-in scene name or a scene file: show (and check) that one.
-    pub name: Option<String>,
-    /// Print the scene as TOML, a starting point for your own.
-    #[arg(long)]
-    pub toml: bool,
-    #[command(flatten)]
-    pub print: super::Json,
-}
+pub type Args = super::Show;
 
 /// A built-in scene in the list.
 #[derive(Debug, serde::Serialize, serde::Deserialize)]

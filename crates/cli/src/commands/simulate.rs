@@ -4,7 +4,7 @@ use super::print_report;
 use crate::progress;
 use filum_core::{Error, Result};
 use filum_recolour::jobs::{RecordJob, RecordRun};
-use filum_simulate::fiber;
+use filum_simulate::fiber::{self, Fiber};
 use filum_simulate::goniometer::Estimator;
 use filum_simulate::job::{Cells, Hooks, Job, TableRun, TraceSpec};
 use filum_simulate::sampler::Sampler;
@@ -42,14 +42,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "none")]
     pub symmetry: SymmetryArg,
     #[command(flatten)]
-    pub exits: Exits,
-    /// How each path's uniforms are drawn (the same expectation, different noise;
-    /// docs/simulate.md): `sobol` spreads the first 16 of them (the launch and the first
-    /// events) over the paths of each half as an Owen-scrambled Sobol sequence, which lowers
-    /// the noise of smooth fibers most; `random` draws every one independently, as filum's
-    /// earlier tables were made.
-    #[arg(long, value_enum, default_value = "sobol")]
-    pub sampler: SamplerArg,
+    pub estimation: Estimation,
     /// Trace in rounds until the table's split_half_nrmse is at or below this (`--samples`
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
@@ -74,10 +67,11 @@ pub struct Args {
     pub print: super::Print,
 }
 
-/// How a simulation's exits reach the table: `--estimator` and `--reciprocity` (shared by
-/// `filum simulate` and `filum dos sweep`).
+/// How a simulation estimates its table, three choices of the same expectation with
+/// different noise: `--estimator`, `--reciprocity` and `--sampler` (shared by `filum simulate`
+/// and `filum dos sweep`).
 #[derive(clap::Args, Debug, Clone, Copy)]
-pub struct Exits {
+pub struct Estimation {
     /// How exits reach the table (the same expectation, different noise per second, measured
     /// by `filum bench simulate`; docs/simulate.md): `bin` adds each exit to its one cell;
     /// `split` walks each rough interface where leaving is final several times and bins every
@@ -93,12 +87,30 @@ pub struct Exits {
     /// from other shards, so merged shards are forward-only tables).
     #[arg(long, value_enum, default_value = "auto")]
     pub reciprocity: Switch,
+    /// How each path's uniforms are drawn (the same expectation, different noise;
+    /// docs/simulate.md): `sobol` spreads the first 16 of them (the launch and the first
+    /// events) over the paths of each half as an Owen-scrambled Sobol sequence, which lowers
+    /// the noise of smooth fibers most; `random` draws every one independently, as filum's
+    /// earlier tables were made.
+    #[arg(long, value_enum, default_value = "sobol")]
+    pub sampler: SamplerArg,
 }
 
-impl Exits {
-    /// The library's choices (`None`: filum's).
-    pub fn choices(self) -> (Option<Estimator>, Option<bool>) {
-        (self.estimator.estimator(), self.reciprocity.choice())
+impl Estimation {
+    /// The trace of every incoming cell of `fiber` without symmetries, with these choices
+    /// (`None` where they leave it to filum).
+    pub fn spec(self, fiber: Fiber, res_deg: f64, samples: u64, seed: u64) -> TraceSpec {
+        TraceSpec {
+            fiber,
+            res_deg,
+            samples,
+            seed,
+            cells: Cells::All,
+            symmetry: false,
+            estimator: self.estimator.estimator(),
+            reciprocity: self.reciprocity.choice(),
+            sampler: self.sampler.into(),
+        }
     }
 }
 
@@ -245,17 +257,10 @@ pub fn simulate(a: &Args) -> Result<Report> {
         paths: &paths,
         cancel: Some(filum_core::interrupt::flag()),
     };
-    let (estimator, reciprocity) = a.exits.choices();
     let trace = TraceSpec {
-        fiber: fib,
-        res_deg: a.res,
-        samples: a.samples,
-        seed: a.seed,
         cells: a.cells(),
         symmetry: a.symmetry == SymmetryArg::Auto,
-        estimator,
-        reciprocity,
-        sampler: a.sampler.into(),
+        ..a.estimation.spec(fib, a.res, a.samples, a.seed)
     };
     let report = if a.recolourable {
         if a.dos != 0.0 {
@@ -314,9 +319,9 @@ pub fn run(a: Args) -> Result<()> {
             v.output.display(),
             v.bytes,
             v.simulation.paths,
-            v.estimator.name(),
-            if v.reciprocal { ", reciprocal" } else { "" },
-            v.sampler.name(),
+            v.traced.estimator.name(),
+            if v.traced.reciprocal { ", reciprocal" } else { "" },
+            v.traced.sampler.name(),
             v.simulation.seconds,
             v.simulation.paths_per_s / 1e6,
             v.albedo.mean,
