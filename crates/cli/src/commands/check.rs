@@ -1,6 +1,5 @@
 //! `filum check`: physical checks of any table (see `filum_core::check`).
 
-use super::print_report;
 use filum_core::{check, Result};
 use std::path::PathBuf;
 
@@ -15,13 +14,12 @@ pub struct Args {
 
 /// Runs `filum check`.
 pub fn run(a: Args) -> Result<()> {
-    let r = check::check_file(&a.file)?;
-    if a.print.json {
-        print_report(&r);
-        return Ok(());
-    }
+    super::emit(&check::check_file(&a.file)?, a.print.json, summary)
+}
+
+fn summary(r: &check::FileCheck) {
     let c = &r.check;
-    println!("{}:", a.file.display());
+    println!("{}:", r.file.display());
     println!(
         "  albedo min {:.4} max {:.4} mean {:.4}",
         c.albedo.min, c.albedo.max, c.albedo.mean
@@ -47,5 +45,4 @@ pub fn run(a: Args) -> Result<()> {
             c.albedo_by_theta_i[i], c.furnace_by_theta_o[i]
         );
     }
-    Ok(())
 }

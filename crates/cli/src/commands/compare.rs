@@ -1,6 +1,6 @@
 //! `filum compare`: a model or table against a reference table, with the paper's Figure 2.
 
-use super::{incoming_dir, print_report};
+use super::incoming_dir;
 use filum_core::{compare, file, Error, Result, SamplerKind};
 use filum_report::figures;
 use serde::{Deserialize, Serialize};
@@ -93,9 +93,7 @@ pub fn run(a: Args) -> Result<()> {
         seconds: start.elapsed().as_secs_f64(),
         pictures,
     };
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "{} vs {}: nrmse {:.4}, slice mean {:.4}, edge ({} deg) {}",
             a.other.display(),
@@ -108,6 +106,5 @@ pub fn run(a: Args) -> Result<()> {
         for p in &r.pictures {
             println!("  picture {}", p.display());
         }
-    }
-    Ok(())
+    })
 }

@@ -2,7 +2,6 @@
 //! their study: SH levels and mixture sizes against an independent table (`study`). Libraries:
 //! `filum_simulate::dataset`, `filum_report::dataset`.
 
-use super::print_report;
 use crate::progress;
 use filum_core::Result;
 use filum_report::dataset::DatasetStudy;
@@ -76,34 +75,20 @@ pub struct StudyArgs {
 /// Runs `filum dataset ...`.
 pub fn run(c: Sub) -> Result<()> {
     match c {
-        Sub::Make(a) => {
-            let m = make(&a)?;
-            if a.print.json {
-                print_report(&m);
-            } else {
-                for e in &m.tables {
-                    println!(
-                        "{:>32}: split_half_nrmse {:.4}{}, {} paths/cell, {:.0} s, sha256 {}",
-                        e.file,
-                        e.split_half_nrmse,
-                        if e.reached { "" } else { " (time cap)" },
-                        e.samples_per_cell,
-                        e.seconds,
-                        &e.sha256[..16]
-                    );
-                }
+        Sub::Make(a) => super::emit(&make(&a)?, a.print.json, |m| {
+            for e in &m.tables {
+                println!(
+                    "{:>32}: split_half_nrmse {:.4}{}, {} paths/cell, {:.0} s, sha256 {}",
+                    e.file,
+                    e.split_half_nrmse,
+                    if e.reached { "" } else { " (time cap)" },
+                    e.samples_per_cell,
+                    e.seconds,
+                    &e.sha256[..16]
+                );
             }
-            Ok(())
-        }
-        Sub::Study(a) => {
-            let s = study(&a)?;
-            if a.print.json {
-                print_report(&s);
-            } else {
-                summary(&s);
-            }
-            Ok(())
-        }
+        }),
+        Sub::Study(a) => super::emit(&study(&a)?, a.print.json, summary),
     }
 }
 

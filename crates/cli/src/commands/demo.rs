@@ -1,7 +1,6 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder (`filum_report::demo`),
 //! then the HTML report of it (`filum_report::page`).
 
-use super::print_report;
 use filum_core::Result;
 use filum_report::demo::{self, DemoOptions, DemoReport, Hooks};
 use filum_report::page::{self, PageReport};
@@ -88,15 +87,12 @@ pub fn demo(a: &Args) -> Result<Report> {
 /// Runs `filum demo`.
 pub fn run(a: Args) -> Result<()> {
     let r = demo(&a)?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "demo finished in {:.1} s; everything is in {}; the report: {}",
             r.demo.seconds,
             r.demo.out.display(),
             r.report.index.display()
         );
-    }
-    Ok(())
+    })
 }

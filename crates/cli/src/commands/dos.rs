@@ -1,7 +1,7 @@
 //! `filum dos`: depths of shade without a simulation each: sweeps, interpolation, the paper's
 //! Figure 3 study, and recolouring a recolourable record (library: `filum-recolour`).
 
-use super::print_report;
+use super::emit;
 use crate::progress;
 use filum_core::{Error, Result};
 use filum_recolour::dos::Spacing;
@@ -12,7 +12,6 @@ use filum_recolour::jobs::{
 };
 use filum_simulate::fiber;
 use filum_simulate::job::TraceSpec;
-use serde::Serialize;
 use std::path::PathBuf;
 
 /// Subcommands of `filum dos`.
@@ -33,21 +32,12 @@ pub enum Sub {
 /// Runs `filum dos ...`.
 pub fn run(c: Sub) -> Result<()> {
     match c {
-        Sub::Sweep(a) => output(&sweep_cmd(&a)?, a.print.json, summary_sweep),
-        Sub::Interpolate(a) => output(&interpolate(&a)?, a.print.json, summary_interpolate),
-        Sub::Study(a) => output(&study_cmd(&a)?, a.print.json, summary_study),
-        Sub::Recolour(a) => output(&recolour(&a)?, a.print.json, summary_recolour),
-        Sub::Family(a) => output(&family(&a)?, a.print.json, summary_family),
+        Sub::Sweep(a) => emit(&sweep_cmd(&a)?, a.print.json, summary_sweep),
+        Sub::Interpolate(a) => emit(&interpolate(&a)?, a.print.json, summary_interpolate),
+        Sub::Study(a) => emit(&study_cmd(&a)?, a.print.json, summary_study),
+        Sub::Recolour(a) => emit(&recolour(&a)?, a.print.json, summary_recolour),
+        Sub::Family(a) => emit(&family(&a)?, a.print.json, summary_family),
     }
-}
-
-fn output<T: Serialize>(r: &T, json: bool, summary: fn(&T)) -> Result<()> {
-    if json {
-        print_report(r);
-    } else {
-        summary(r);
-    }
-    Ok(())
 }
 
 /// `--spacing`.

@@ -2,7 +2,6 @@
 //! array, for scripts and tools outside filum (the values are those of the Python package,
 //! bit for bit: both go through `filum_core::batch`).
 
-use super::print_report;
 use filum_core::batch::Query;
 use filum_core::Result;
 use std::path::PathBuf;
@@ -50,15 +49,12 @@ pub fn run(a: Args) -> Result<()> {
     let r =
         filum_render::queries::query_file(&a.file, a.sampler.kind(), query, &a.input, &a.output)
             .map_err(|e| super::flag_error(e, &["eval"]))?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "wrote {} rows ({}) to {}",
             r.rows,
             r.columns.join(" "),
             r.output.display()
         );
-    }
-    Ok(())
+    })
 }

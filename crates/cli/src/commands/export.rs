@@ -1,6 +1,5 @@
 //! `filum export`: a model file as readable JSON.
 
-use super::print_report;
 use filum_core::Result;
 use std::path::PathBuf;
 
@@ -20,10 +19,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let r = filum_compress::file::export_file(&a.model, &a.output)
         .map_err(|e| super::flag_error(e, &["export"]))?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!("wrote {} ({} components)", r.output.display(), r.components);
-    }
-    Ok(())
+    })
 }

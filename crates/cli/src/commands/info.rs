@@ -1,6 +1,5 @@
 //! `filum info`: what a filum file holds (a table, a model, a shard, a recolourable record).
 
-use super::print_report;
 use filum_compress::file::ModelInfo;
 use filum_core::info::TableInfo;
 use filum_core::Result;
@@ -20,18 +19,12 @@ pub struct Args {
 
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {
-    let r = bcsdf_file::info(&a.file)?;
-    if a.print.json {
-        print_report(&r);
-        return Ok(());
-    }
-    match &r {
+    super::emit(&bcsdf_file::info(&a.file)?, a.print.json, |r| match r {
         FileInfo::Shard(v) => print_shard(v),
         FileInfo::Model(v) => print_model(v),
         FileInfo::Table(v) => print_table(v),
         FileInfo::Recolourable(v) => print_record(v),
-    }
-    Ok(())
+    })
 }
 
 fn print_shard(v: &ShardInfo) {

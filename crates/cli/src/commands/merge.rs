@@ -1,6 +1,6 @@
 //! `filum merge`: shards of one simulation into its table (or its recolourable record).
 
-use super::{file_bytes, print_report};
+use super::file_bytes;
 use filum_core::{check, file, Result};
 use filum_recolour::recolourable::Recolourable;
 use filum_simulate::shard;
@@ -72,9 +72,7 @@ pub fn run(a: Args) -> Result<()> {
         simulation,
         albedo,
     };
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         let albedo = r
             .albedo
             .map_or(String::new(), |s| format!("albedo mean {:.4}, ", s.mean));
@@ -90,6 +88,5 @@ pub fn run(a: Args) -> Result<()> {
             r.bytes,
             r.simulation.split_half_nrmse
         );
-    }
-    Ok(())
+    })
 }

@@ -64,6 +64,16 @@ pub struct Show {
     pub print: Json,
 }
 
+/// Prints a command's report: the JSON object with `--json`, else `summary`'s text.
+pub fn emit<T: serde::Serialize>(r: &T, json: bool, summary: impl FnOnce(&T)) -> Result<()> {
+    if json {
+        print_report(r);
+    } else {
+        summary(r);
+    }
+    Ok(())
+}
+
 /// Prints a command's typed report as one JSON object on stdout.
 pub fn print_report<T: serde::Serialize>(r: &T) {
     println!(

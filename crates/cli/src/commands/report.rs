@@ -1,7 +1,6 @@
 //! `filum report`: one static HTML page from what `filum demo` wrote into a folder
 //! (`filum_report::page`).
 
-use super::print_report;
 use filum_core::Result;
 use filum_report::demo::DEMO_JSON;
 use filum_report::page;
@@ -29,9 +28,7 @@ pub fn report(a: &Args) -> Result<PageReport> {
 /// Runs `filum report`.
 pub fn run(a: Args) -> Result<()> {
     let r = report(&a)?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "wrote {} ({} pictures){}",
             r.index.display(),
@@ -46,6 +43,5 @@ pub fn run(a: Args) -> Result<()> {
                 )
             }
         );
-    }
-    Ok(())
+    })
 }

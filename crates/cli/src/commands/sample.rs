@@ -1,6 +1,5 @@
 //! `filum sample`: importance-sampled outgoing directions, for checks outside filum.
 
-use super::print_report;
 use filum_core::{Result, SamplerKind};
 use std::path::PathBuf;
 
@@ -57,9 +56,7 @@ pub fn run(a: Args) -> Result<()> {
         &a.output,
     )
     .map_err(|e| super::flag_error(e, &["sample"]))?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "wrote {} samples to {} (mean weight {:.4}, albedo {:.4})",
             r.n,
@@ -67,6 +64,5 @@ pub fn run(a: Args) -> Result<()> {
             r.mean_weight,
             r.albedo
         );
-    }
-    Ok(())
+    })
 }

@@ -1,6 +1,6 @@
 //! `filum tabulate`: an analytic fiber model into a table file.
 
-use super::{file_bytes, parse_rgb, print_report};
+use super::{file_bytes, parse_rgb};
 use crate::progress;
 use filum_core::{check, file, Error, Grid, Result};
 use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
@@ -119,9 +119,7 @@ pub fn tabulate(a: &Args) -> Result<Report> {
 /// Runs `filum tabulate`.
 pub fn run(a: Args) -> Result<()> {
     let r = tabulate(&a)?;
-    if a.print.json {
-        print_report(&r);
-    } else {
+    super::emit(&r, a.print.json, |r| {
         println!(
             "wrote {} ({} bytes, {:.1} s): albedo min {:.4} max {:.4} mean {:.4}",
             r.output.display(),
@@ -131,6 +129,5 @@ pub fn run(a: Args) -> Result<()> {
             r.albedo.max,
             r.albedo.mean
         );
-    }
-    Ok(())
+    })
 }
