@@ -81,7 +81,8 @@ pub struct SampleReport {
 /// Draws `n` outgoing directions for `wi` from the BCSDF file `file` by its own importance
 /// sampler (`sampler` for a table), with random numbers seeded by `seed`, and writes them to
 /// `output` as an `n x 4` f32 `.npy` array of theta and phi (radians), pdf (1/sr) and the
-/// weight `f cos / pdf` (mean of the channels), whose mean estimates the albedo.
+/// weight `eval(wi, wo) / pdf` (the mean of the channels, docs/conventions.md "Sampling"),
+/// whose mean estimates the albedo.
 pub fn sample_file(
     file: &Path,
     sampler: SamplerKind,
