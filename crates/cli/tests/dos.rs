@@ -281,3 +281,47 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "clear fiber",
     );
 }
+
+#[test]
+fn a_sweep_takes_the_path_sampler_and_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    for sampler in ["sobol", "random"] {
+        let out = dir.path().join(sampler);
+        let out = out.to_str().unwrap();
+        json(&filum(&[
+            "dos",
+            "sweep",
+            "--fiber",
+            "polyester",
+            "--count",
+            "2",
+            "--res",
+            "30",
+            "--samples",
+            "20",
+            "--sampler",
+            sampler,
+            "-o",
+            out,
+            "--json",
+        ]));
+        for i in 0..2 {
+            let table = format!("{out}/dos_{i:02}.filum");
+            let info = json(&filum(&["info", &table, "--json"]));
+            assert_eq!(info["metadata"]["source"]["params"]["sampler"], sampler);
+        }
+    }
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "sweep",
+            "--fiber",
+            "polyester",
+            "--sampler",
+            "halton",
+            "-o",
+            "x",
+        ]),
+        "halton",
+    );
+}
