@@ -25,6 +25,10 @@ fn bench(c: &mut Criterion) {
     let proj = ShProjector::new(grid, levels).unwrap();
     let mut ws = proj.workspace();
     let mut group = c.benchmark_group("sh_slice_2deg_L30");
+    // Short runs (30 samples, 3 s): the figures quoted are ratios within one run.
+    group
+        .sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(3));
     group.bench_function("separable_lstsq_project", |b| {
         b.iter(|| black_box(proj.project(&mut ws, |i, j| slice[i * grid.n_phi + j])))
     });
@@ -59,9 +63,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
-}
+criterion_group!(benches, bench);
 criterion_main!(benches);

@@ -2,7 +2,7 @@
 //! recolourable record and its recolouring, and the refusals a user meets first.
 
 mod common;
-use common::{expect_input_error, filum, json};
+use common::{assert_keys, cmd, expect_input_error, filum, json};
 
 #[test]
 fn sweep_study_interpolate_and_recolour_work_together() {
@@ -28,35 +28,16 @@ fn sweep_study_interpolate_and_recolour_work_together() {
     assert_eq!(sweep["dos"].as_array().unwrap().len(), 4);
     // A second sweep into the same folder would overwrite it: refused.
     expect_input_error(
-        &filum(&[
-            "dos",
-            "sweep",
-            "--fiber",
-            "polyester",
-            "--res",
-            "30",
-            "--samples",
-            "10",
-            "-o",
-            &d("sweep"),
-        ]),
+        &cmd("dos sweep --fiber polyester --res 30 --samples 10 -o")
+            .arg(&d("sweep"))
+            .run(),
         "already holds a sweep",
     );
-    let rec = json(&filum(&[
-        "simulate",
-        "--fiber",
-        "polyester",
-        "--res",
-        "30",
-        "--samples",
-        "600",
-        "--seed",
-        "9",
-        "--recolourable",
-        "-o",
-        &d("r.rcl"),
-        "--json",
-    ]));
+    let rec = json(
+        &cmd("simulate --fiber polyester --res 30 --samples 600 --seed 9 --recolourable --json -o")
+            .arg(&d("r.rcl"))
+            .run(),
+    );
     assert_eq!(rec["floats_per_cell"], 9);
     // The plots' folder is created if missing (the recipe in docs/recolour.md relies on it).
     let st = json(&filum(&[
@@ -70,15 +51,16 @@ fn sweep_study_interpolate_and_recolour_work_together() {
         "--json",
     ]));
     assert!(std::path::Path::new(&d("plots/study")).is_dir());
-    for key in [
-        "dos",
-        "nrmse",
-        "mean_nrmse_by_middle_anchor",
-        "best_middle_anchor",
-        "spaces",
-    ] {
-        assert!(!st[key].is_null(), "no {key} in {st}");
-    }
+    assert_keys(
+        &st,
+        &[
+            "dos",
+            "nrmse",
+            "mean_nrmse_by_middle_anchor",
+            "best_middle_anchor",
+            "spaces",
+        ],
+    );
     assert_eq!(st["nrmse"].as_object().unwrap().len(), 2);
     assert!(st["recolourable"]["mean_nrmse"].as_f64().unwrap() > 0.0);
     assert!(std::path::Path::new(&d("plots/study/dos_study_mean.png")).is_file());
@@ -264,20 +246,9 @@ fn sweep_study_interpolate_and_recolour_work_together() {
     );
     assert!(min > 0.9 && max < 1.1, "{info}");
     expect_input_error(
-        &filum(&[
-            "simulate",
-            "--fiber",
-            "polyester",
-            "--res",
-            "30",
-            "--samples",
-            "10",
-            "--dos",
-            "1",
-            "--recolourable",
-            "-o",
-            &d("q.rcl"),
-        ]),
+        &cmd("simulate --fiber polyester --res 30 --samples 10 --dos 1 --recolourable -o")
+            .arg(&d("q.rcl"))
+            .run(),
         "clear fiber",
     );
 }
@@ -312,16 +283,7 @@ fn a_sweep_takes_the_path_sampler_and_records_it() {
         }
     }
     expect_input_error(
-        &filum(&[
-            "dos",
-            "sweep",
-            "--fiber",
-            "polyester",
-            "--sampler",
-            "halton",
-            "-o",
-            "x",
-        ]),
+        &cmd("dos sweep --fiber polyester --sampler halton -o x").run(),
         "halton",
     );
 }

@@ -3,7 +3,7 @@
 //! panic.
 
 mod common;
-use common::{expect_input_error, filum, interrupt, json};
+use common::{cmd, expect_input_error, filum, interrupt, json};
 use std::process::{Command, Stdio};
 
 fn table(dir: &std::path::Path) -> String {
@@ -160,17 +160,9 @@ fn work_that_cannot_fit_in_memory_is_refused_before_it_starts() {
         "-n",
     );
     expect_input_error(
-        &filum(&[
-            "simulate",
-            "--fiber",
-            "polyester",
-            "--res",
-            "1",
-            "--samples",
-            "2",
-            "-o",
-            o,
-        ]),
+        &cmd("simulate --fiber polyester --res 1 --samples 2 -o")
+            .arg(o)
+            .run(),
         "use a coarser --res, or split the work into shards (--shard)",
     );
     // The libraries' own memory checks, retold with each command's flags.

@@ -2,18 +2,13 @@
 //! bad scenes and BCSDF files refused with exit status 2 before any work.
 
 mod common;
-use common::{expect_input_error, filum, json};
+use common::{assert_keys, cmd, expect_input_error, filum, json, names};
 
 #[test]
 fn scenes_list_print_and_check() {
     let out = filum(&["scenes", "--json"]);
     let v = json(&out);
-    let names: Vec<&str> = v["scenes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["name"].as_str().unwrap())
-        .collect();
+    let names = names(&v["scenes"]);
     assert!(names.contains(&"cotton-patch") && names.contains(&"one-fiber"));
     // The printed TOML is a valid scene file.
     let dir = tempfile::tempdir().unwrap();
@@ -52,19 +47,20 @@ fn renders_one_fiber_with_a_table_and_reports_its_figures() {
         img.to_str().unwrap(),
         "--json",
     ]));
-    for key in [
-        "seconds",
-        "spp",
-        "rays",
-        "mrays_per_s",
-        "segments",
-        "bvh_build_seconds",
-        "peak_memory_bytes",
-        "bcsdf_memory_bytes",
-        "mean_radiance",
-    ] {
-        assert!(!v[key].is_null(), "missing {key}: {v}");
-    }
+    assert_keys(
+        &v,
+        &[
+            "seconds",
+            "spp",
+            "rays",
+            "mrays_per_s",
+            "segments",
+            "bvh_build_seconds",
+            "peak_memory_bytes",
+            "bcsdf_memory_bytes",
+            "mean_radiance",
+        ],
+    );
     assert_eq!(v["spp"], 2);
     assert_eq!(v["segments"], 64);
     assert!(v["rays"].as_u64().unwrap() >= 2 * 32 * 16);
@@ -87,105 +83,57 @@ fn bad_scenes_and_bcsdf_files_exit_2_with_the_field() {
     };
     let base = String::from_utf8(filum(&["scenes", "one-fiber", "--toml"]).stdout).unwrap();
     // Scene files, each with one field wrong, and the message naming it.
-    let cases: [(&str, String, &str); 6] = [
+    let fields = [
         (
             "fov.toml",
-            base.replace("fov_deg = 30.0", "fov_deg = -3.0"),
+            "fov_deg = 30.0",
+            "fov_deg = -3.0",
             "camera.fov_deg",
         ),
-        (
-            "unk.toml",
-            base.replace("[fiber]", "[fiber]\ncolour = 3"),
-            "colour",
-        ),
+        ("unk.toml", "[fiber]", "[fiber]\ncolour = 3", "colour"),
         (
             "neg.toml",
-            base.replace("radius = 150.0", "radius = -1.0"),
+            "radius = 150.0",
+            "radius = -1.0",
             "light[1].radius",
         ),
-        (
-            "ch.toml",
-            base.replace("beta_m = 0.2", "beta_m = 7.0"),
-            "beta_m",
-        ),
-        ("bin.toml", "\u{0}\u{1}binary".into(), "bin.toml"),
-        ("none", String::new(), "built-in"),
+        ("ch.toml", "beta_m = 0.2", "beta_m = 7.0", "beta_m"),
     ];
-    for (name, text, needle) in cases {
-        let scene = if name == "none" {
-            "no-such-scene".to_string()
-        } else {
-            write(name, &text)
-        };
+    let mut cases: Vec<(String, &str)> = fields
+        .iter()
+        .map(|(name, from, to, needle)| (write(name, &base.replace(from, to)), *needle))
+        .collect();
+    cases.push((write("bin.toml", "\u{0}\u{1}binary"), "bin.toml"));
+    cases.push(("no-such-scene".into(), "built-in"));
+    for (scene, needle) in cases {
         expect_input_error(
             &filum(&["render", "--scene", &scene, "--spp", "1", "-o", o]),
             needle,
         );
     }
-    // BCSDF files: missing, damaged, a shard.
+    // BCSDF files: missing, damaged, a shard; a table given to the gmm sampler.
+    let render = |bcsdf: &str, more: &[&str]| {
+        let args = [
+            "render",
+            "--scene",
+            "one-fiber",
+            "--bcsdf",
+            bcsdf,
+            "--spp",
+            "1",
+        ];
+        filum(&[&args[..], more, &["-o", o]].concat())
+    };
     let missing = dir.path().join("nope.filum");
-    expect_input_error(
-        &filum(&[
-            "render",
-            "--scene",
-            "one-fiber",
-            "--bcsdf",
-            missing.to_str().unwrap(),
-            "--spp",
-            "1",
-            "-o",
-            o,
-        ]),
-        "nope.filum",
-    );
+    let missing = missing.to_str().unwrap();
+    expect_input_error(&render(missing, &[]), "nope.filum");
     let junk = write("junk.filum", "not a table at all");
-    expect_input_error(
-        &filum(&[
-            "render",
-            "--scene",
-            "one-fiber",
-            "--bcsdf",
-            &junk,
-            "--spp",
-            "1",
-            "-o",
-            o,
-        ]),
-        "junk.filum",
-    );
+    expect_input_error(&render(&junk, &[]), "junk.filum");
     let shard = dir.path().join("part");
-    assert!(filum(&[
-        "simulate",
-        "--fiber",
-        "polyester",
-        "--dos",
-        "0",
-        "--res",
-        "30",
-        "--samples",
-        "50",
-        "--shard",
-        "0/4",
-        "-o",
-        shard.to_str().unwrap(),
-    ])
-    .status
-    .success());
-    expect_input_error(
-        &filum(&[
-            "render",
-            "--scene",
-            "one-fiber",
-            "--bcsdf",
-            shard.to_str().unwrap(),
-            "--spp",
-            "1",
-            "-o",
-            o,
-        ]),
-        "shard",
-    );
-    // A table given to the gmm sampler, and bad arguments.
+    let shard = shard.to_str().unwrap();
+    let sim = cmd("simulate --fiber polyester --dos 0 --res 30 --samples 50 --shard 0/4 -o");
+    assert!(sim.arg(shard).run().status.success());
+    expect_input_error(&render(shard, &[]), "shard");
     let t = dir.path().join("t.filum");
     assert!(
         filum(&["tabulate", "--res", "30", "-o", t.to_str().unwrap()])
@@ -193,19 +141,7 @@ fn bad_scenes_and_bcsdf_files_exit_2_with_the_field() {
             .success()
     );
     expect_input_error(
-        &filum(&[
-            "render",
-            "--scene",
-            "one-fiber",
-            "--bcsdf",
-            t.to_str().unwrap(),
-            "--sampler",
-            "gmm",
-            "--spp",
-            "1",
-            "-o",
-            o,
-        ]),
+        &render(t.to_str().unwrap(), &["--sampler", "gmm"]),
         "--sampler gmm",
     );
     expect_input_error(
@@ -278,32 +214,34 @@ fn render_compare_reports_consistent_ratios_and_writes_the_figure() {
         out.to_str().unwrap(),
         "--json",
     ]));
-    for key in [
-        "target_rel_mse",
-        "references",
-        "model_rel_mse",
-        "strategies",
-        "figure",
-        "peak_memory_bytes",
-    ] {
-        assert!(!v[key].is_null(), "missing {key}: {v}");
-    }
+    assert_keys(
+        &v,
+        &[
+            "target_rel_mse",
+            "references",
+            "model_rel_mse",
+            "strategies",
+            "figure",
+            "peak_memory_bytes",
+        ],
+    );
     let s = v["strategies"].as_array().unwrap();
     let names: Vec<&str> = s.iter().map(|x| x["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["uniform", "table", "gmm"]);
     for x in s {
-        for key in [
-            "seconds",
-            "spp",
-            "rel_mse",
-            "reached",
-            "bcsdf_bytes",
-            "ns_per_path",
-            "ns_per_bounce",
-            "bounces_per_path",
-        ] {
-            assert!(!x[key].is_null(), "strategy missing {key}: {x}");
-        }
+        assert_keys(
+            x,
+            &[
+                "seconds",
+                "spp",
+                "rel_mse",
+                "reached",
+                "bcsdf_bytes",
+                "ns_per_path",
+                "ns_per_bounce",
+                "bounces_per_path",
+            ],
+        );
         // A strategy stops at the target or at the cap.
         let reached = x["reached"].as_bool().unwrap();
         assert_eq!(reached, x["rel_mse"].as_f64().unwrap() <= 0.05, "{x}");
@@ -328,17 +266,12 @@ fn render_compare_reports_consistent_ratios_and_writes_the_figure() {
     assert!(s[2]["bcsdf_bytes"].as_u64().unwrap() < s[1]["bcsdf_bytes"].as_u64().unwrap());
     assert!(out.join("figure1.png").exists() && out.join("gmm.exr").exists());
     // A table given as the model is refused before any work.
-    let err = filum(&[
-        "render",
-        "compare",
-        "--scene",
-        "one-fiber",
-        "--table",
-        t,
-        "--model",
-        t,
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let err = cmd("render compare --scene one-fiber --table")
+        .arg(t)
+        .arg("--model")
+        .arg(t)
+        .arg("-o")
+        .arg(out.to_str().unwrap())
+        .run();
     expect_input_error(&err, "--model");
 }

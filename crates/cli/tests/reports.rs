@@ -181,8 +181,7 @@ fn every_commands_json_is_its_report_type() {
     );
 
     // Rendering and the benches.
-    check::<reports::Render>(&[
-        "render",
+    let scene = [
         "--scene",
         "one-fiber",
         "--bcsdf",
@@ -191,9 +190,8 @@ fn every_commands_json_is_its_report_type() {
         "1",
         "--size",
         "16x8",
-        "-o",
-        &p("r.png"),
-    ]);
+    ];
+    check::<reports::Render>(&[&["render"][..], &scene, &["-o", &p("r.png")]].concat());
     check::<reports::RenderCompare>(&[
         "render",
         "compare",
@@ -214,18 +212,7 @@ fn every_commands_json_is_its_report_type() {
         "-o",
         &p("cmp"),
     ]);
-    check::<reports::RenderBench>(&[
-        "bench",
-        "render",
-        "--scene",
-        "one-fiber",
-        "--bcsdf",
-        &m,
-        "--spp",
-        "1",
-        "--size",
-        "16x8",
-    ]);
+    check::<reports::RenderBench>(&[&["bench", "render"][..], &scene].concat());
     check::<reports::SimBench>(&[
         "bench",
         "simulate",

@@ -1,38 +1,30 @@
 //! End-to-end tests of `filum simulate`, `filum merge` and `filum fibers`.
 
 mod common;
-use common::{expect_input_error, filum, json};
+use common::{assert_keys, cmd, expect_input_error, filum, json, names};
 
 #[test]
 fn polyester_at_10_degrees_conserves_energy_and_is_symmetric_within_noise() {
     let dir = tempfile::tempdir().unwrap();
     let t = dir.path().join("poly.table");
     let t = t.to_str().unwrap();
-    let v = json(&filum(&[
-        "simulate",
-        "--fiber",
-        "polyester",
-        "--dos",
-        "0",
-        "--res",
-        "10",
-        "--samples",
-        "3000",
-        "-o",
-        t,
-        "--json",
-    ]));
-    for key in [
-        "paths",
-        "seconds",
-        "paths_per_s",
-        "energy_lost",
-        "microfacet_loss",
-        "albedo",
-        "split_half_nrmse",
-    ] {
-        assert!(!v[key].is_null(), "--json lacks {key}: {v}");
-    }
+    let v = json(
+        &cmd("simulate --fiber polyester --dos 0 --res 10 --samples 3000 --json -o")
+            .arg(t)
+            .run(),
+    );
+    assert_keys(
+        &v,
+        &[
+            "paths",
+            "seconds",
+            "paths_per_s",
+            "energy_lost",
+            "microfacet_loss",
+            "albedo",
+            "split_half_nrmse",
+        ],
+    );
     assert_eq!(v["paths"].as_u64(), Some(3000 * 18 * 36));
     let albedo = v["albedo"]["mean"].as_f64().unwrap();
     let loss = v["microfacet_loss"].as_f64().unwrap() + v["energy_lost"].as_f64().unwrap();
@@ -105,17 +97,14 @@ fn the_sampler_is_chosen_recorded_and_keeps_the_table() {
         "sobol vs random {d:.4}, combined noise {both:.4}"
     );
     expect_input_error(
-        &filum(&[
-            "simulate",
-            "--fiber",
-            "polyester",
-            "--sampler",
-            "halton",
-            "-o",
-            "x",
-        ]),
+        &cmd("simulate --fiber polyester --sampler halton -o x").run(),
         "halton",
     );
+}
+
+/// Runs `filum simulate ARGS MORE`.
+fn simulate(args: &[&str], more: &[&str]) -> std::process::Output {
+    filum(&[&["simulate"][..], args, more].concat())
 }
 
 /// Runs `filum simulate ARGS --shard i/n` for every i into `dir/s{i}`, checking each report's
@@ -125,14 +114,7 @@ fn simulate_shards(args: &[&str], n: usize, dir: &std::path::Path, kind: &str) -
         .map(|i| {
             let s = dir.join(format!("s{i}")).to_str().unwrap().to_string();
             let shard = format!("{i}/{n}");
-            let v = json(&filum(
-                &[
-                    &["simulate"][..],
-                    args,
-                    &["--shard", &shard, "-o", &s, "--json"],
-                ]
-                .concat(),
-            ));
+            let v = json(&simulate(args, &["--shard", &shard, "-o", &s, "--json"]));
             assert_eq!(v["kind"], kind);
             s
         })
@@ -158,23 +140,15 @@ fn shards_merge_into_the_whole_run() {
     let whole = p("whole");
     // Shards are forward-only (their reciprocal estimates would come from other shards), so
     // the whole run they reproduce bit for bit is one without reciprocity.
-    json(&filum(
-        &[
-            &["simulate"][..],
-            &common,
-            &["--reciprocity", "off", "-o", &whole, "--json"],
-        ]
-        .concat(),
+    json(&simulate(
+        &common,
+        &["--reciprocity", "off", "-o", &whole, "--json"],
     ));
     let shards = simulate_shards(&common, 3, dir.path(), "shard");
     expect_input_error(
-        &filum(
-            &[
-                &["simulate"][..],
-                &common,
-                &["--shard", "0/3", "--reciprocity", "on", "-o", &p("r")],
-            ]
-            .concat(),
+        &simulate(
+            &common,
+            &["--shard", "0/3", "--reciprocity", "on", "-o", &p("r")],
         ),
         "--reciprocity on: a shard",
     );
@@ -202,24 +176,14 @@ fn shards_merge_into_the_whole_run() {
         "missing",
     );
     let stranger = p("stranger");
-    json(&filum(&[
-        "simulate",
-        "--fiber",
-        "cotton",
-        "--dos",
-        "2",
-        "--res",
-        "30",
-        "--samples",
-        "400",
-        "--seed",
-        "3",
-        "--cells",
-        "0..10",
-        "-o",
-        &stranger,
-        "--json",
-    ]));
+    json(
+        &cmd(
+            "simulate --fiber cotton --dos 2 --res 30 --samples 400 --seed 3 --cells 0..10 --json",
+        )
+        .arg("-o")
+        .arg(&stranger)
+        .run(),
+    );
     expect_input_error(
         &filum(&["merge", "-o", &p("m3"), &shards[1], &shards[2], &stranger]),
         "differ in",
@@ -244,32 +208,22 @@ fn recolourable_shards_merge_into_the_whole_record() {
     // A whole record takes reciprocal estimates by default, as a table does; shards cannot
     // (their reciprocal estimates would come from the other shards), so merged shards are the
     // whole record traced with --reciprocity off.
-    let reciprocal = json(&filum(
-        &[&["simulate"][..], &common, &["-o", &p("r.rcl"), "--json"]].concat(),
-    ));
+    let reciprocal = json(&simulate(&common, &["-o", &p("r.rcl"), "--json"]));
     assert_eq!(
         (&reciprocal["kind"], &reciprocal["reciprocal"]),
         (&"recolourable".into(), &true.into())
     );
     expect_input_error(
-        &filum(
-            &[
-                &["simulate"][..],
-                &common,
-                &["--reciprocity", "on", "--shard", "0/2", "-o", &p("s.rcl")],
-            ]
-            .concat(),
+        &simulate(
+            &common,
+            &["--reciprocity", "on", "--shard", "0/2", "-o", &p("s.rcl")],
         ),
         "--reciprocity on: a shard",
     );
     let whole = p("whole.rcl");
-    let w = json(&filum(
-        &[
-            &["simulate"][..],
-            &common,
-            &["--reciprocity", "off", "-o", &whole, "--json"],
-        ]
-        .concat(),
+    let w = json(&simulate(
+        &common,
+        &["--reciprocity", "off", "-o", &whole, "--json"],
     ));
     assert_eq!(
         (&w["kind"], &w["reciprocal"]),
@@ -304,22 +258,11 @@ fn recolourable_shards_merge_into_the_whole_record() {
     );
     // A table's shard does not belong with a record's.
     let table_shard = p("t0");
-    json(&filum(&[
-        "simulate",
-        "--fiber",
-        "polyester",
-        "--res",
-        "30",
-        "--samples",
-        "300",
-        "--seed",
-        "5",
-        "--shard",
-        "1/2",
-        "-o",
-        &table_shard,
-        "--json",
-    ]));
+    json(
+        &cmd("simulate --fiber polyester --res 30 --samples 300 --seed 5 --shard 1/2 --json -o")
+            .arg(&table_shard)
+            .run(),
+    );
     expect_input_error(
         &filum(&["merge", "-o", &p("x"), &shards[0], &table_shard]),
         "one is a shard of a table, the other of a recolourable record",
@@ -329,12 +272,7 @@ fn recolourable_shards_merge_into_the_whole_record() {
 #[test]
 fn fibers_list_print_and_check() {
     let v = json(&filum(&["fibers", "--json"]));
-    let names: Vec<&str> = v["fibers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["name"].as_str().unwrap())
-        .collect();
+    let names = names(&v["fibers"]);
     for n in [
         "cotton",
         "silk",
@@ -362,17 +300,13 @@ fn fibers_list_print_and_check() {
         "optics.roughness = -0.05",
     );
     let o = dir.path().join("never");
-    let out = filum(&[
-        "simulate",
-        "--fiber",
-        f.to_str().unwrap(),
-        "--res",
-        "30",
-        "--samples",
-        "10",
-        "-o",
-        o.to_str().unwrap(),
-    ]);
+    let out = cmd("simulate --fiber")
+        .arg(f.to_str().unwrap())
+        .arg("--res=30")
+        .arg("--samples=10")
+        .arg("-o")
+        .arg(o.to_str().unwrap())
+        .run();
     expect_input_error(&out, "my.toml: optics.roughness");
     assert!(!o.exists(), "a failed simulation wrote its output");
 }
@@ -400,37 +334,20 @@ fn simulate_refuses_bad_arguments() {
         "0 <= I < N",
     );
     expect_input_error(
-        &filum(&[
-            "simulate",
-            "--fiber",
-            "cotton",
-            "--res",
-            "7",
-            "--samples",
-            "10",
-            "-o",
-            o,
-        ]),
+        &cmd("simulate --fiber cotton --res 7 --samples 10 -o")
+            .arg(o)
+            .run(),
         "--res",
     );
     // An output that cannot be written is refused before the work, not after it.
     let missing = dir.path().join("no/such/folder/t");
-    let small = [
-        "simulate",
-        "--fiber",
-        "cotton",
-        "--res",
-        "30",
-        "--samples",
-        "10",
-        "-o",
-    ];
+    let small = || cmd("simulate --fiber cotton --res 30 --samples 10 -o");
     expect_input_error(
-        &filum(&[&small[..], &[missing.to_str().unwrap()]].concat()),
+        &small().arg(missing.to_str().unwrap()).run(),
         "does not exist",
     );
     expect_input_error(
-        &filum(&[&small[..], &[dir.path().to_str().unwrap()]].concat()),
+        &small().arg(dir.path().to_str().unwrap()).run(),
         "is a folder",
     );
 }

@@ -55,6 +55,9 @@ fn bench(c: &mut Criterion) {
         filum_compress::file::to_bytes(&model).len() / 1000
     );
     let mut g = c.benchmark_group(format!("bcsdf_{res}deg_K{k}"));
+    // Short runs (30 samples, 3 s): the figures quoted are ratios within one run.
+    g.sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(3));
     let reps: [(&str, &dyn Bcsdf); 2] = [("gmm", &model), ("table_cdf", &tab)];
     for (name, b) in reps {
         let mut i = 0usize;
@@ -80,9 +83,5 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
-}
+criterion_group!(benches, bench);
 criterion_main!(benches);

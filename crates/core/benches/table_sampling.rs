@@ -63,6 +63,10 @@ fn bench(c: &mut Criterion) {
         .map(|_| [rng.random(), rng.random(), rng.random()])
         .collect();
     let mut group = c.benchmark_group(format!("table_{res}deg"));
+    // Short runs (30 samples, 3 s): the figures quoted are ratios within one run.
+    group
+        .sample_size(30)
+        .measurement_time(std::time::Duration::from_secs(3));
     for kind in [SamplerKind::Cdf, SamplerKind::Alias] {
         let b = TabulatedBcsdf::new(synthetic_table(res), kind, Interp::Nearest).unwrap();
         b.prebuild_sampler();
@@ -106,9 +110,5 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
-}
+criterion_group!(benches, bench);
 criterion_main!(benches);

@@ -10,7 +10,7 @@
 
 use filum_core::compare::table_nrmse;
 use filum_core::Grid;
-use filum_recolour::recolourable::{default_edges, simulate_with, Settings};
+use filum_recolour::recolourable::{default_edges, record_with, Settings};
 use filum_simulate::goniometer::{assemble, simulate_cells, Setup};
 use filum_simulate::sampler::Sampler;
 
@@ -78,17 +78,7 @@ fn main() -> filum_core::Result<()> {
     }
     for (label, edges) in variants {
         let bins = label;
-        let (rec, _) = simulate_with(
-            &fiber,
-            &cs,
-            &optics,
-            &edges,
-            &s,
-            0..s.tracing.grid.cells(),
-            &|_| {},
-            None,
-        )?
-        .into_record()?;
+        let (rec, _) = record_with(&fiber, &cs, &optics, &edges, &s)?;
         print!("{bins:>5} {:>7}", rec.floats_per_cell());
         for (d, b) in dos_list.iter().zip(&brute) {
             print!("  {:<9.2e}", table_nrmse(b, &rec.at_dos(*d, None)?)?);

@@ -164,6 +164,18 @@ pub fn simulate_part(
     simulate_with(fiber, &cs, &optics, &edges, s, cells, progress, cancel)
 }
 
+/// The whole record of [`simulate_with`], without progress or cancel.
+pub fn record_with(
+    fiber: &Fiber,
+    cs: &filum_simulate::cross_section::CrossSection,
+    optics: &filum_simulate::transport::Optics,
+    edges: &[f64],
+    s: &Settings,
+) -> Result<(Recolourable, SimulationReport)> {
+    let cells = 0..s.tracing.grid.cells();
+    simulate_with(fiber, cs, optics, edges, s, cells, &|_| {}, None)?.into_record()
+}
+
 /// [`simulate_part`] with the transport given: `cs` and `optics` of `fiber` (whose absorption
 /// is set to 0 here) and the interior length-bin edges (um; `s.bins` is not used). Tests use it
 /// to trace with roulette off, which makes the record's paths those of a dyed brute-force run

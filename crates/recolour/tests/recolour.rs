@@ -7,7 +7,7 @@ use filum_core::compare::table_nrmse;
 use filum_core::{check, Bcsdf, Dir, Grid, Table};
 use filum_recolour::blend::DosBlend;
 use filum_recolour::interpolate::{blend_models, interpolate_tables, AnchorSet, Space};
-use filum_recolour::recolourable::{self, default_edges, simulate_with, Settings};
+use filum_recolour::recolourable::{self, default_edges, record_with, Settings};
 use filum_recolour::sweep;
 use filum_simulate::fiber::{self, Fiber};
 use filum_simulate::goniometer::{assemble, simulate_cells, Estimator, Setup};
@@ -209,19 +209,7 @@ fn shared_paths_case(reciprocal: bool) {
         .iter()
         .map(|&bins| {
             let edges = default_edges(cs.reference_diameter(), bins);
-            let (rec, _) = simulate_with(
-                &f,
-                &cs,
-                &optics,
-                &edges,
-                &s,
-                0..s.tracing.grid.cells(),
-                &|_| {},
-                None,
-            )
-            .unwrap()
-            .into_record()
-            .unwrap();
+            let (rec, _) = record_with(&f, &cs, &optics, &edges, &s).unwrap();
             let source = filum_core::Source {
                 kind: "recoloured".into(),
                 model: "cotton".into(),

@@ -1289,18 +1289,9 @@ mod tests {
     fn symmetries_within_noise_and_thread_independence() {
         let grid = Grid::from_res_deg(20.0).unwrap();
         let cs = CrossSection::new(shapes::ellipse(24.0, 16.0, 128), vec![]).unwrap();
-        let run = |threads| {
-            filum_testing::on_threads(threads, || {
-                simulate(&cs, &optics(0.02), grid, 4000, 9, source(), &|_| {}).unwrap()
-            })
-        };
-        let (t1, r1) = run(1);
-        let (t2, _) = run(2);
-        assert_eq!(
-            t1.values(),
-            t2.values(),
-            "tables differ between 1 and 2 threads"
-        );
+        let [(t1, r1), _] = filum_testing::on_one_and_two_threads(|| {
+            simulate(&cs, &optics(0.02), grid, 4000, 9, source(), &|_| {}).unwrap()
+        });
         let noise = r1.split_half_nrmse;
         let (m, rec) = (check::mirror_nrmse(&t1), check::reciprocity_nrmse(&t1));
         eprintln!("split_half {noise:.4}, mirror {m:.4}, reciprocity {rec:.4}");

@@ -150,13 +150,8 @@ fn symmetric_and_thread_independent(estimator: Estimator) {
         alpha: 0.1,
         ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
     };
-    let (t1, r1) = filum_testing::on_threads(1, || run(&cs, &o, grid, 1500, 9, estimator));
-    let (t2, _) = filum_testing::on_threads(2, || run(&cs, &o, grid, 1500, 9, estimator));
-    assert_eq!(
-        t1.values(),
-        t2.values(),
-        "tables differ between 1 and 2 threads"
-    );
+    let [(t1, r1), _] =
+        filum_testing::on_one_and_two_threads(|| run(&cs, &o, grid, 1500, 9, estimator));
     let noise = r1.split_half_nrmse;
     let (m, rec) = (check::mirror_nrmse(&t1), check::reciprocity_nrmse(&t1));
     eprintln!(

@@ -9,10 +9,32 @@ mod common;
 use common::{fibers, whole_table};
 use filum_core::{check, compare, Grid, Table};
 use filum_simulate::cross_section::{shapes, CrossSection};
-use filum_simulate::goniometer::{simulate_cells, Estimator, Record, Setup, SimulationReport};
-use filum_simulate::sampler::Sampler;
+use filum_simulate::goniometer::{simulate_cells, Estimator, Setup, SimulationReport};
 use filum_simulate::symmetry::FiberSymmetry;
 use filum_simulate::transport::Optics;
+
+/// The kidney of the tests below (concave, mirror symmetric) with rough interfaces of
+/// roughness `alpha` and a light dye.
+fn kidney(alpha: f64) -> (CrossSection, Optics) {
+    let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
+    let o = Optics {
+        alpha,
+        ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
+    };
+    (cs, o)
+}
+
+/// The split-exit runs of `cs` on the 20-degree grid, without and with its symmetries.
+fn split_runs<'a>(cs: &'a CrossSection, optics: &'a Optics, samples: u64) -> [Run<'a>; 2] {
+    [false, true].map(|symmetric| Run {
+        cs,
+        optics,
+        grid: Grid::from_res_deg(20.0).unwrap(),
+        samples,
+        symmetric,
+        estimator: Estimator::Split,
+    })
+}
 
 struct Run<'a> {
     cs: &'a CrossSection,
@@ -26,20 +48,14 @@ struct Run<'a> {
 impl Run<'_> {
     fn setup(&self, seed: u64, reciprocal: bool) -> Setup<'_> {
         Setup {
-            cs: self.cs,
-            optics: self.optics,
-            grid: self.grid,
-            samples: self.samples,
-            seed,
             symmetry: if self.symmetric {
                 FiberSymmetry::detect(self.cs, self.optics)
             } else {
                 FiberSymmetry::none()
             },
-            record: Record::Rgb,
             estimator: self.estimator,
             reciprocal,
-            sampler: Sampler::Sobol,
+            ..Setup::plain(self.cs, self.optics, self.grid, self.samples, seed)
         }
     }
 
@@ -101,21 +117,9 @@ fn the_split_half_noise_of_a_reciprocal_table_is_its_error() {
     // its split-half figure over sqrt(2); the figure must describe the stored table although
     // no half table is kept (the weighted sums of docs/simulate.md). A kidney at 20 degrees,
     // with and without its symmetries.
-    let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
-    let o = Optics {
-        alpha: 0.2,
-        ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
-    };
-    let grid = Grid::from_res_deg(20.0).unwrap();
-    for symmetric in [false, true] {
-        let run = Run {
-            cs: &cs,
-            optics: &o,
-            grid,
-            samples: 4000,
-            symmetric,
-            estimator: Estimator::Split,
-        };
+    let (cs, o) = kidney(0.2);
+    for run in split_runs(&cs, &o, 4000) {
+        let symmetric = run.symmetric;
         let ((a, ra), (b, rb)) = (run.table(1, true), run.table(2, true));
         let measured = compare::table_nrmse(&a, &b).unwrap() / std::f64::consts::SQRT_2;
         let claimed = 0.5 * (ra.split_half_nrmse + rb.split_half_nrmse) / std::f64::consts::SQRT_2;
@@ -170,28 +174,9 @@ fn a_lossless_reciprocal_table_keeps_the_energy_and_is_reciprocal() {
 
 #[test]
 fn reciprocal_tables_do_not_depend_on_the_thread_count() {
-    let cs = CrossSection::new(shapes::kidney(24.0, 14.0, 0.3, 128), vec![]).unwrap();
-    let o = Optics {
-        alpha: 0.1,
-        ..Optics::smooth(1.55, [0.0, 0.02, 0.04])
-    };
-    let grid = Grid::from_res_deg(20.0).unwrap();
-    for symmetric in [false, true] {
-        let run = Run {
-            cs: &cs,
-            optics: &o,
-            grid,
-            samples: 600,
-            symmetric,
-            estimator: Estimator::Split,
-        };
-        let (t1, r1) = filum_testing::on_threads(1, || run.table(9, true));
-        let (t2, r2) = filum_testing::on_threads(2, || run.table(9, true));
-        assert_eq!(
-            t1.values(),
-            t2.values(),
-            "tables differ between 1 and 2 threads"
-        );
+    let (cs, o) = kidney(0.1);
+    for run in split_runs(&cs, &o, 600) {
+        let [(_, r1), (_, r2)] = filum_testing::on_one_and_two_threads(|| run.table(9, true));
         assert_eq!(r1.split_half_nrmse, r2.split_half_nrmse);
     }
 }

@@ -223,3 +223,19 @@ pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
         .expect("a thread pool")
         .install(f)
 }
+
+/// Runs `run` on one thread and on two, asserts that the two tables are the same bit for bit
+/// (filum's hot loops are deterministic for a seed whatever the thread count), and returns
+/// both results, the one-thread one first.
+pub fn on_one_and_two_threads<R: Send>(
+    run: impl Fn() -> (filum_core::Table, R) + Sync,
+) -> [(filum_core::Table, R); 2] {
+    let one = on_threads(1, &run);
+    let two = on_threads(2, &run);
+    assert_eq!(
+        one.0.values(),
+        two.0.values(),
+        "tables differ between 1 and 2 threads"
+    );
+    [one, two]
+}

@@ -1,16 +1,9 @@
 //! `filum check`: physical checks of any table (see `filum_core::check`).
 
 use filum_core::{check, Result};
-use std::path::PathBuf;
 
 /// Arguments of `filum check`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// A table file.
-    pub file: PathBuf,
-    #[command(flatten)]
-    pub print: super::Json,
-}
+pub type Args = super::OneFile;
 
 /// Runs `filum check`.
 pub fn run(a: Args) -> Result<()> {

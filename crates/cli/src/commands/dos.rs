@@ -329,14 +329,18 @@ fn recolour(a: &RecolourArgs) -> Result<RecolourReport> {
 }
 
 fn summary_recolour(v: &RecolourReport) {
+    let RecolourReport {
+        bytes,
+        fiber,
+        dos,
+        sigma_a,
+        seconds,
+        ..
+    } = v;
     println!(
-        "wrote {} ({} bytes): {} at DoS {}, sigma_a {:?} 1/um, in {:.2} s; albedo mean {:.4}",
+        "wrote {} ({bytes} bytes): {fiber} at DoS {dos}, sigma_a {sigma_a:?} 1/um, in {seconds:.2} \
+         s; albedo mean {:.4}",
         v.output.display(),
-        v.bytes,
-        v.fiber,
-        v.dos,
-        v.sigma_a,
-        v.seconds,
         v.albedo.mean,
     );
 }

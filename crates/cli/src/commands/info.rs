@@ -6,16 +6,9 @@ use filum_core::Result;
 use filum_recolour::recolourable::RecordInfo;
 use filum_render::bcsdf_file::{self, FileInfo};
 use filum_simulate::shard::ShardInfo;
-use std::path::PathBuf;
 
 /// Arguments of `filum info`.
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// A table, model or shard file.
-    pub file: PathBuf,
-    #[command(flatten)]
-    pub print: super::Json,
-}
+pub type Args = super::OneFile;
 
 /// Runs `filum info`.
 pub fn run(a: Args) -> Result<()> {

@@ -50,6 +50,16 @@ pub struct Json {
     pub json: bool,
 }
 
+/// The arguments of a command that reads one filum file and prints what it finds (`filum
+/// check`, `filum info`).
+#[derive(clap::Args, Debug)]
+pub struct OneFile {
+    /// The file: a table (`filum info` also reads models, shards and recolourable records).
+    pub file: std::path::PathBuf,
+    #[command(flatten)]
+    pub print: Json,
+}
+
 /// The arguments of a command that lists filum's built-ins or shows one (`filum fibers`,
 /// `filum scenes`).
 #[derive(clap::Args, Debug)]

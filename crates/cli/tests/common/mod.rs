@@ -11,6 +11,28 @@ pub fn filum(args: &[&str]) -> Output {
         .expect("filum runs")
 }
 
+/// `filum` with the words of `line` (literal words only: split on spaces), then [`Cmd::arg`]
+/// for each path, whatever it holds: `cmd("simulate --fiber polyester -o").arg(&out).run()`.
+pub fn cmd(line: &str) -> Cmd {
+    Cmd(line.split_whitespace().map(String::from).collect())
+}
+
+/// A command line being built by [`cmd`].
+pub struct Cmd(Vec<String>);
+
+impl Cmd {
+    /// One more argument, taken whole.
+    pub fn arg(mut self, a: &str) -> Cmd {
+        self.0.push(a.to_string());
+        self
+    }
+
+    /// Runs it.
+    pub fn run(&self) -> Output {
+        filum(&self.0.iter().map(String::as_str).collect::<Vec<_>>())
+    }
+}
+
 /// Its stdout as one JSON object (it must have succeeded).
 pub fn json(out: &Output) -> serde_json::Value {
     assert!(
@@ -24,6 +46,22 @@ pub fn json(out: &Output) -> serde_json::Value {
             String::from_utf8_lossy(&out.stdout)
         )
     })
+}
+
+/// The `name` of every object in the JSON array `list`.
+pub fn names(list: &serde_json::Value) -> Vec<&str> {
+    list.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x["name"].as_str().expect("a name"))
+        .collect()
+}
+
+/// Asserts that the JSON object `v` has every one of `keys`, not null.
+pub fn assert_keys(v: &serde_json::Value, keys: &[&str]) {
+    for key in keys {
+        assert!(!v[key].is_null(), "missing {key}: {v}");
+    }
 }
 
 /// A bad-input failure: exit 2, the message on stderr, no panic, no JSON.
