@@ -17,7 +17,7 @@ use filum_core::{check, file, output, Error, Grid, Result};
 use filum_simulate::cross_section::CrossSection;
 
 use filum_simulate::goniometer::{Record, SimulationReport};
-use filum_simulate::job::{grid, run_bytes, Cells, Hooks, TraceSpec, Traced, Tracing};
+use filum_simulate::job::{run_bytes, Cells, Hooks, TraceSpec, Traced, Tracing};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -107,8 +107,7 @@ impl RecordJob {
 
     /// Memory the run holds ([`run_bytes`] with the record's channels).
     pub fn memory_bytes(&self) -> Result<u128> {
-        let grid = grid(self.trace.res_deg)?;
-        let cells = self.trace.cells.on(grid)?;
+        let (grid, cells) = self.trace.check()?;
         let (s, cs, optics) = self.settings(grid, &cells)?;
         let edges = recolourable::default_edges(cs.reference_diameter(), s.bins);
         Ok(run_bytes(

@@ -383,8 +383,7 @@ impl Job {
     /// Memory the run holds ([`run_bytes`]), with twice its part of the table with rounds
     /// (the mean of the earlier ones and the new one).
     pub fn memory_bytes(&self) -> Result<u128> {
-        let grid = grid(self.trace.res_deg)?;
-        let cells = self.trace.cells.on(grid)?;
+        let (grid, cells) = self.trace.check()?;
         let (cs, optics) = self.trace.fiber.build(self.dos)?;
         let (_, symmetry, reciprocal) = self.choices(&cs, &optics, grid, &cells);
         let setup = self.setup(&cs, &optics, grid, symmetry, Estimator::Bin, reciprocal);
