@@ -31,7 +31,6 @@ pub mod reports {
     pub use crate::commands::sh::{List as ShList, Report as Sh};
     pub use crate::commands::simulate::Report as Simulate;
     pub use crate::commands::slice::SliceFigure as Slice;
-    pub use crate::commands::tabulate::Report as Tabulate;
     pub use filum_compress::file::ExportReport as Export;
     pub use filum_compress::jobs::{FitRun as Fit, SweepReport as FitSweep};
     pub use filum_core::check::FileCheck as Check;
@@ -44,6 +43,7 @@ pub mod reports {
     pub use filum_render::queries::{QueryReport as Eval, SampleReport as Sample};
     pub use filum_report::dataset::DatasetStudy;
     pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
+    pub use filum_simulate::tabulate::TabulateReport as Tabulate;
 }
 
 use clap::{CommandFactory, Parser, Subcommand};

@@ -10,10 +10,12 @@
 //! The work is arranged so that the costly terms are evaluated once per the variables they
 //! depend on: `A_p` and the azimuthal lobes per `(t_o, h)`, `M_p` per `(t_i, t_o)`.
 
-use crate::chiang::{ChiangFiber, P_MAX};
-use filum_core::{Error, Grid, Result, Source, Table, TableMeta};
+use crate::chiang::{ChiangFiber, ChiangParams, P_MAX};
+use filum_core::{check, file, output, Error, Grid, Result, Source, Table, TableMeta};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
+use std::path::PathBuf;
 
 /// Quadrature density for [`tabulate_chiang`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -59,6 +61,77 @@ fn cos_midpoints(grid: Grid, row: usize, n: usize) -> Vec<f64> {
                 .acos()
         })
         .collect()
+}
+
+/// `filum tabulate`: the analytic fiber of `params` tabulated on the grid of `res_deg` with
+/// `quadrature`, written to `output`.
+#[derive(Debug, Clone)]
+pub struct TabulateJob {
+    /// The fiber.
+    pub params: ChiangParams,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Quadrature density.
+    pub quadrature: Quadrature,
+    /// The table file written.
+    pub output: PathBuf,
+}
+
+/// What a [`TabulateJob`] did: `filum tabulate --json`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TabulateReport {
+    /// The table written.
+    pub output: PathBuf,
+    /// The analytic model (`chiang`).
+    pub model: String,
+    /// Its parameters.
+    pub params: ChiangParams,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// Quadrature points across the width used.
+    pub h_points: usize,
+    /// Bytes written.
+    pub bytes: u64,
+    /// Seconds to tabulate and write.
+    pub seconds: f64,
+    /// Albedo statistics over the incoming cells.
+    pub albedo: check::Stats,
+}
+
+impl TabulateJob {
+    /// Every check that needs no tabulation: the fiber, the grid, the output, the memory.
+    /// Returns the fiber and the grid.
+    pub fn check(&self) -> Result<(ChiangFiber, Grid)> {
+        let fiber = ChiangFiber::new(self.params)?;
+        let grid = crate::job::grid(self.res_deg)?;
+        output::check_file("output", &self.output)?;
+        output::check_memory(
+            (grid.cells() as u128).pow(2) * 3 * 4,
+            &format!("a {} degree table", self.res_deg),
+            "use a coarser `res`",
+        )?;
+        Ok((fiber, grid))
+    }
+
+    /// Tabulates and writes the table; `progress` as in [`tabulate_chiang`] (one call per
+    /// outgoing theta row, `180 / res_deg` in all).
+    pub fn run(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<TabulateReport> {
+        let (fiber, grid) = self.check()?;
+        let start = std::time::Instant::now();
+        let table = tabulate_chiang(&fiber, grid, self.quadrature, progress)?;
+        file::write_table(&self.output, &table)?;
+        Ok(TabulateReport {
+            output: self.output.clone(),
+            model: "chiang".into(),
+            params: self.params,
+            res_deg: grid.res_deg(),
+            h_points: self.quadrature.h_points_for(&fiber),
+            bytes: output::file_bytes(&self.output)?,
+            seconds: start.elapsed().as_secs_f64(),
+            albedo: check::Stats::of(check::albedo_mean_per_cell(&table)),
+        })
+    }
 }
 
 impl ChiangFiber {

@@ -1,10 +1,10 @@
 //! `filum tabulate`: an analytic fiber model into a table file.
 
-use super::{file_bytes, parse_rgb};
+use super::parse_rgb;
 use crate::progress;
-use filum_core::{check, file, Error, Grid, Result};
-use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
-use serde::{Deserialize, Serialize};
+use filum_core::Result;
+use filum_simulate::tabulate::{TabulateJob, TabulateReport};
+use filum_simulate::{ChiangParams, Quadrature};
 
 use std::path::PathBuf;
 
@@ -54,66 +54,30 @@ pub struct Args {
     pub print: super::Print,
 }
 
-/// The `--json` report of `filum tabulate`.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Report {
-    /// The table written.
-    pub output: PathBuf,
-    /// The analytic model (`chiang`).
-    pub model: String,
-    /// Its parameters.
-    pub params: ChiangParams,
-    /// Cell size, degrees.
-    pub res_deg: f64,
-    /// Quadrature points across the width used.
-    pub h_points: usize,
-    /// Bytes written.
-    pub bytes: u64,
-    /// Seconds to tabulate and write.
-    pub seconds: f64,
-    /// Albedo statistics over the incoming cells.
-    pub albedo: check::Stats,
-}
-
 /// Tabulates and writes the table; returns the figures.
-pub fn tabulate(a: &Args) -> Result<Report> {
-    let grid = Grid::from_res_deg(a.res).map_err(|e| Error::input(format!("--res: {e}")))?;
-    super::check_memory(
-        (grid.cells() as u128).pow(2) * 3 * 4,
-        &format!("a {} degree table", a.res),
-        "use a coarser --res",
-    )?;
-    let params = ChiangParams {
-        eta: a.eta,
-        beta_m: a.beta_m,
-        beta_n: a.beta_n,
-        alpha_deg: a.alpha_deg,
-        sigma_a: a.sigma_a,
-    };
-    let fiber = ChiangFiber::new(params).map_err(|e| super::flag_error(e, &["tabulate"]))?;
-    let q = Quadrature {
-        theta_points: a.theta_points,
-        phi_points: a.phi_points,
-        h_points: a.h_points,
-    };
-    let start = std::time::Instant::now();
-    let pb = progress::bar(grid.n_theta as u64, "tabulate", a.print.hide_progress());
-    let table = tabulate_chiang(&fiber, grid, q, &|n| pb.inc(n as u64))?;
-    pb.finish_and_clear();
-    file::write_table(&a.output, &table)?;
-    let seconds = start.elapsed().as_secs_f64();
-    let albedo = check::Stats::of(check::albedo_mean_per_cell(&table));
-    Ok(Report {
+pub fn tabulate(a: &Args) -> Result<TabulateReport> {
+    let job = TabulateJob {
+        params: ChiangParams {
+            eta: a.eta,
+            beta_m: a.beta_m,
+            beta_n: a.beta_n,
+            alpha_deg: a.alpha_deg,
+            sigma_a: a.sigma_a,
+        },
+        res_deg: a.res,
+        quadrature: Quadrature {
+            theta_points: a.theta_points,
+            phi_points: a.phi_points,
+            h_points: a.h_points,
+        },
         output: a.output.clone(),
-        model: "chiang".into(),
-        params,
-        res_deg: grid.res_deg(),
-        h_points: q.h_points_for(&fiber),
-        bytes: file_bytes(&a.output)?,
-        seconds,
-        albedo,
-    })
+    };
+    let fl = |e| super::flag_error(e, &["tabulate"]);
+    let (_, grid) = job.check().map_err(fl)?;
+    let pb = progress::bar(grid.n_theta as u64, "tabulate", a.print.hide_progress());
+    let r = job.run(&|n| pb.inc(n as u64)).map_err(fl)?;
+    pb.finish_and_clear();
+    Ok(r)
 }
 
 /// Runs `filum tabulate`.
