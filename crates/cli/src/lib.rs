@@ -22,10 +22,7 @@ mod progress;
 /// every command's output back into its type and checks the round trip).
 pub mod reports {
     pub use crate::commands::bench::{RenderBench, SimBench};
-    pub use crate::commands::compare::Report as Compare;
     pub use crate::commands::demo::Report as Demo;
-    pub use crate::commands::fibers::{List as FiberList, Summary as Fiber};
-    pub use crate::commands::merge::Report as Merge;
     pub use crate::commands::report::PageReport as Report;
     pub use crate::commands::scenes::{List as SceneList, Summary as Scene};
     pub use crate::commands::sh::{List as ShList, Report as Sh};
@@ -35,14 +32,16 @@ pub mod reports {
     pub use filum_compress::jobs::{FitRun as Fit, SweepReport as FitSweep};
     pub use filum_core::check::FileCheck as Check;
     pub use filum_recolour::jobs::{
-        FamilyReport as DosFamily, InterpolateReport as DosInterpolate,
+        FamilyReport as DosFamily, InterpolateReport as DosInterpolate, MergeReport as Merge,
         RecolourReport as DosRecolour, StudyReport as DosStudy, SweepReport as DosSweep,
     };
     pub use filum_render::bcsdf_file::FileInfo as Info;
     pub use filum_render::job::{CompareReport as RenderCompare, Report as Render};
     pub use filum_render::queries::{QueryReport as Eval, SampleReport as Sample};
+    pub use filum_report::compare::CompareReport as Compare;
     pub use filum_report::dataset::DatasetStudy;
     pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
+    pub use filum_simulate::fiber::{FiberList, FiberSummary as Fiber};
     pub use filum_simulate::tabulate::TabulateReport as Tabulate;
 }
 

@@ -30,6 +30,17 @@ pub struct ErrorReport {
     pub edge_deg: f64,
 }
 
+/// Refuses an edge band that is not in (0, 90] degrees from the axis.
+pub fn check_edge_deg(edge_deg: f64) -> crate::Result<()> {
+    if edge_deg.is_finite() && edge_deg > 0.0 && edge_deg <= 90.0 {
+        Ok(())
+    } else {
+        Err(crate::Error::input(format!(
+            "edge_deg = {edge_deg}: the edge band must be in (0, 90] degrees"
+        )))
+    }
+}
+
 /// Compares `approx` with the reference table (RGB, or one channel compared with the mean).
 pub fn compare(reference: &Table, approx: &dyn Bcsdf, edge_deg: f64) -> ErrorReport {
     let g = reference.grid();

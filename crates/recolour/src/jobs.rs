@@ -671,3 +671,56 @@ impl FamilyJob {
         })
     }
 }
+
+/// What [`merge_files`] did: `filum merge --json`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct MergeReport {
+    /// The file written.
+    pub output: PathBuf,
+    /// `table` or `recolourable`.
+    pub kind: String,
+    /// Shards joined.
+    pub shards: usize,
+    /// The fiber's name.
+    pub fiber: String,
+    /// Cell size, degrees.
+    pub res_deg: f64,
+    /// The whole run's figures.
+    #[serde(flatten)]
+    pub simulation: SimulationReport,
+    /// Albedo statistics over the incoming cells (a table's only).
+    pub albedo: Option<check::Stats>,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+/// Joins the shards of one simulation (`filum simulate --cells/--shard`, in any order) into
+/// its table, or into its recolourable record for shards of one, written to `output`.
+pub fn merge_files(shards: &[PathBuf], output: &Path) -> Result<MergeReport> {
+    let inputs: Vec<&Path> = shards.iter().map(|f| f.as_path()).collect();
+    output::refuse_clobber(&inputs, &[("output", output)])?;
+    output::check_file("output", output)?;
+    let merged = filum_simulate::shard::merge(shards)?;
+    let meta = merged.table.meta();
+    let (fiber, res_deg) = (meta.source.model.clone(), meta.res_deg);
+    let simulation = merged.report.clone();
+    // A record's channels are length bins, not colours: it has no albedo of its own.
+    let (kind, albedo) = if merged.extra.is_some() {
+        Recolourable::from_merged(merged, &shards[0])?.write(output)?;
+        ("recolourable", None)
+    } else {
+        file::write_table(output, &merged.table)?;
+        let albedo = check::Stats::of(check::albedo_mean_per_cell(&merged.table));
+        ("table", Some(albedo))
+    };
+    Ok(MergeReport {
+        output: output.to_path_buf(),
+        kind: kind.into(),
+        shards: shards.len(),
+        fiber,
+        res_deg,
+        simulation,
+        albedo,
+        bytes: output::file_bytes(output)?,
+    })
+}

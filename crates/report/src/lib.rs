@@ -8,6 +8,7 @@
 //! The CLI's `filum demo`, `filum report`, `slice`, `compare --plot`, `sh --plot` and
 //! `dos study --plot` are thin calls into this crate; a script can call it the same way.
 
+pub mod compare;
 pub mod dataset;
 pub mod demo;
 pub mod figures;

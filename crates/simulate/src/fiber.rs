@@ -899,3 +899,68 @@ mod tests {
         );
     }
 }
+
+/// A fiber's figures: `filum fibers NAME --json`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiberSummary {
+    /// Its name.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Its cross-section's shape.
+    pub shape: ShapeKind,
+    /// Reference diameter, um.
+    pub reference_diameter_um: f64,
+    /// Cross-section area, um^2.
+    pub area_um2: f64,
+    /// Lumens.
+    pub lumens: usize,
+    /// Index of refraction (isotropic mean).
+    pub eta: f64,
+    /// GGX roughness alpha.
+    pub roughness: f64,
+    /// Cuticle tilt, degrees.
+    pub cuticle_tilt_deg: f64,
+    /// Absorption of the clear fiber, 1/um.
+    pub sigma_a: [f64; 3],
+    /// Its dye.
+    pub dye: Option<Dye>,
+    /// Its scattering medium.
+    pub medium: Option<MediumSpec>,
+    /// Sources of its figures.
+    pub references: Vec<String>,
+    /// The whole description.
+    pub fiber: Fiber,
+}
+
+/// Every preset's figures: `filum fibers --json`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiberList {
+    /// The presets.
+    pub fibers: Vec<FiberSummary>,
+}
+
+impl Fiber {
+    /// Its figures: the built cross-section's size and the clear fiber's optics.
+    pub fn summary(&self) -> Result<FiberSummary> {
+        let (cs, o) = self.build(0.0)?;
+        Ok(FiberSummary {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            shape: self.cross_section.shape,
+            reference_diameter_um: cs.reference_diameter(),
+            area_um2: cs.area(),
+            lumens: self.lumen.len(),
+            eta: o.eta,
+            roughness: o.alpha,
+            cuticle_tilt_deg: self.optics.cuticle_tilt_deg,
+            sigma_a: o.sigma_a,
+            dye: self.dye.clone(),
+            medium: self.medium.clone(),
+            references: self.references.clone(),
+            fiber: self.clone(),
+        })
+    }
+}

@@ -2,73 +2,10 @@
 
 use super::print_report;
 use filum_core::Result;
-use filum_simulate::fiber;
-use serde::{Deserialize, Serialize};
+use filum_simulate::fiber::{self, Fiber, FiberList};
 
 /// Arguments of `filum fibers`.
 pub type Args = super::Show;
-
-/// A fiber's figures (the `--json` report of `filum fibers NAME`).
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Summary {
-    /// Its name.
-    pub name: String,
-    /// What it is.
-    pub description: String,
-    /// Its cross-section's shape.
-    pub shape: fiber::ShapeKind,
-    /// Reference diameter, um.
-    pub reference_diameter_um: f64,
-    /// Cross-section area, um^2.
-    pub area_um2: f64,
-    /// Lumens.
-    pub lumens: usize,
-    /// Index of refraction (isotropic mean).
-    pub eta: f64,
-    /// GGX roughness alpha.
-    pub roughness: f64,
-    /// Cuticle tilt, degrees.
-    pub cuticle_tilt_deg: f64,
-    /// Absorption of the clear fiber, 1/um.
-    pub sigma_a: [f64; 3],
-    /// Its dye.
-    pub dye: Option<fiber::Dye>,
-    /// Its scattering medium.
-    pub medium: Option<fiber::MediumSpec>,
-    /// Sources of its figures.
-    pub references: Vec<String>,
-    /// The whole description.
-    pub fiber: fiber::Fiber,
-}
-
-/// The `--json` report of `filum fibers`: every preset.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct List {
-    /// The presets.
-    pub fibers: Vec<Summary>,
-}
-
-fn summary(f: &fiber::Fiber) -> Result<Summary> {
-    let (cs, o) = f.build(0.0)?;
-    Ok(Summary {
-        name: f.name.clone(),
-        description: f.description.clone(),
-        shape: f.cross_section.shape,
-        reference_diameter_um: cs.reference_diameter(),
-        area_um2: cs.area(),
-        lumens: f.lumen.len(),
-        eta: o.eta,
-        roughness: o.alpha,
-        cuticle_tilt_deg: f.optics.cuticle_tilt_deg,
-        sigma_a: o.sigma_a,
-        dye: f.dye.clone(),
-        medium: f.medium.clone(),
-        references: f.references.clone(),
-        fiber: f.clone(),
-    })
-}
 
 /// Runs `filum fibers`.
 pub fn run(a: Args) -> Result<()> {
@@ -81,9 +18,9 @@ pub fn run(a: Args) -> Result<()> {
                     Err(_) => print!("{}", f.to_toml()),
                 }
             } else if a.print.json {
-                print_report(&summary(&f)?);
+                print_report(&f.summary()?);
             } else {
-                let s = summary(&f)?;
+                let s = f.summary()?;
                 println!("{}: {}", f.name, f.description);
                 println!(
                     "  {:?} section, reference diameter {:.2} um, {} lumen(s); eta {}, GGX alpha {}, \
@@ -106,8 +43,8 @@ pub fn run(a: Args) -> Result<()> {
         None => {
             let all = fiber::presets();
             if a.print.json {
-                let fibers = all.iter().map(summary).collect::<Result<Vec<_>>>()?;
-                print_report(&List { fibers });
+                let fibers = all.iter().map(Fiber::summary).collect::<Result<Vec<_>>>()?;
+                print_report(&FiberList { fibers });
             } else {
                 for f in &all {
                     println!("{:22} {}", f.name, f.description);

@@ -105,7 +105,7 @@ fn options(a: &Args, k: usize, res: Option<f64>) -> FitOptions {
 
 /// Checks every argument before the work.
 fn check_args(a: &Args) -> Result<()> {
-    super::check_edge_deg(a.edge_deg)?;
+    filum_core::compare::check_edge_deg(a.edge_deg).map_err(|e| super::flag_error(e, &["fit"]))?;
     let mut outs: Vec<(&str, &std::path::Path)> = Vec::new();
     if let Some(o) = &a.output {
         outs.push(("-o", o));

@@ -148,12 +148,6 @@ pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
     Ok(filum_core::Dir::from_degrees(theta_deg, phi_deg))
 }
 
-/// Refuses an output file (`-o`) that cannot be written, before long work, not after it.
-pub fn check_output(path: &std::path::Path) -> Result<()> {
-    filum_core::output::check_file("output", path)
-        .map_err(|e| retell(e, |p| (p == "output").then(|| "--output".to_string())))
-}
-
 /// A library error whose message starts with a parameter name (`eta = 0.9: ...`,
 /// `epsilon[0] = ...`), retold with the flag that gives it to the command at `path`
 /// (`--eta 0.9: ...`): the flag is looked up in the command's own grammar (the argument whose
@@ -231,18 +225,6 @@ pub fn refuse_clobber(
 }
 
 pub use filum_core::output::check_memory;
-
-/// Checks `--edge-deg`: the width of the band of outgoing cells near the fiber axis where
-/// `edge_nrmse` is measured, in (0, 90] degrees.
-pub fn check_edge_deg(v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 && v <= 90.0 {
-        Ok(())
-    } else {
-        Err(Error::input(format!(
-            "--edge-deg {v}: the edge band must be in (0, 90] degrees"
-        )))
-    }
-}
 
 /// An optional error figure for text output: the value, or why there is none (an edge band
 /// with no cell of the grid, or no energy of the reference, has no `edge_nrmse`).
