@@ -22,10 +22,7 @@ mod progress;
 /// every command's output back into its type and checks the round trip).
 pub mod reports {
     pub use crate::commands::bench::{RenderBench, SimBench};
-    pub use crate::commands::demo::Report as Demo;
     pub use crate::commands::report::PageReport as Report;
-    pub use crate::commands::scenes::{List as SceneList, Summary as Scene};
-    pub use crate::commands::sh::{List as ShList, Report as Sh};
     pub use crate::commands::simulate::Report as Simulate;
     pub use crate::commands::slice::SliceFigure as Slice;
     pub use filum_compress::file::ExportReport as Export;
@@ -38,8 +35,11 @@ pub mod reports {
     pub use filum_render::bcsdf_file::FileInfo as Info;
     pub use filum_render::job::{CompareReport as RenderCompare, Report as Render};
     pub use filum_render::queries::{QueryReport as Eval, SampleReport as Sample};
+    pub use filum_render::scene::{SceneList, SceneSummary as Scene};
     pub use filum_report::compare::CompareReport as Compare;
     pub use filum_report::dataset::DatasetStudy;
+    pub use filum_report::demo::DemoRun as Demo;
+    pub use filum_report::spectra::{ShList, ShReport as Sh};
     pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
     pub use filum_simulate::fiber::{FiberList, FiberSummary as Fiber};
     pub use filum_simulate::tabulate::TabulateReport as Tabulate;

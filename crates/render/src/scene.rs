@@ -889,3 +889,59 @@ fn cloth_geometry(
     }
     Ok((vec![warp_m, weft_m], segs, fiber_id as usize))
 }
+
+/// A built-in scene in the list.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneEntry {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    pub description: String,
+}
+
+/// The built-in scenes: `filum scenes --json`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneList {
+    /// The built-in scenes.
+    pub scenes: Vec<SceneEntry>,
+}
+
+impl SceneList {
+    /// Every entry of [`BUILTIN`].
+    pub fn builtin() -> Self {
+        SceneList {
+            scenes: BUILTIN
+                .iter()
+                .map(|(n, d, _)| SceneEntry {
+                    name: n.to_string(),
+                    description: d.to_string(),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A scene's figures: `filum scenes NAME --json`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSummary {
+    /// Where it came from.
+    pub name: String,
+    /// About how many segments it builds.
+    pub segments_estimate: usize,
+    /// The scene.
+    pub scene: SceneFile,
+}
+
+impl SceneFile {
+    /// Its figures, under the name it was loaded by.
+    pub fn summary(&self, name: &str) -> SceneSummary {
+        SceneSummary {
+            name: name.to_string(),
+            segments_estimate: self.segment_estimate(),
+            scene: self.clone(),
+        }
+    }
+}

@@ -274,6 +274,23 @@ const REFERENCES: [Reference; 2] = [
     },
 ];
 
+/// The demo's figures and the page written from them: `filum demo --json`.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct DemoRun {
+    /// Everything the demo measured.
+    #[serde(flatten)]
+    pub demo: DemoReport,
+    /// The HTML report.
+    pub report: crate::page::PageReport,
+}
+
+/// [`run`], then the HTML page of its folder ([`crate::page::write`] into `out/report`).
+pub fn run_with_page(o: &DemoOptions, hooks: &Hooks) -> Result<DemoRun> {
+    let demo = run(o, hooks)?;
+    let report = crate::page::write(&o.out, &o.out.join("report"))?;
+    Ok(DemoRun { demo, report })
+}
+
 /// Runs the demo into `o.out`; writes [`DEMO_JSON`] last and returns the same figures.
 pub fn run(o: &DemoOptions, hooks: &Hooks) -> Result<DemoReport> {
     o.check()?;

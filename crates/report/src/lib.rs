@@ -14,3 +14,4 @@ pub mod demo;
 pub mod figures;
 pub mod page;
 pub mod plot;
+pub mod spectra;

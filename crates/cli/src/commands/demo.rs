@@ -1,10 +1,8 @@
 //! `filum demo`: the pipeline on the built-in fibers, into one folder (`filum_report::demo`),
-//! then the HTML report of it (`filum_report::page`).
+//! then the HTML report of it (`filum_report::page`): `filum_report::demo::run_with_page`.
 
 use filum_core::Result;
-use filum_report::demo::{self, DemoOptions, DemoReport, Hooks};
-use filum_report::page::{self, PageReport};
-use serde::{Deserialize, Serialize};
+use filum_report::demo::{self, DemoOptions, DemoRun, Hooks};
 use std::path::PathBuf;
 
 /// Arguments of `filum demo`.
@@ -35,16 +33,6 @@ pub struct Args {
     pub full: bool,
 }
 
-/// The `--json` report of `filum demo`: the demo's figures and the page written from them.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct Report {
-    /// Everything the demo measured.
-    #[serde(flatten)]
-    pub demo: DemoReport,
-    /// The HTML report.
-    pub report: PageReport,
-}
-
 impl Args {
     fn options(&self) -> Result<DemoOptions> {
         let o = if self.quick {
@@ -65,7 +53,7 @@ impl Args {
 }
 
 /// Runs the demo and writes its page.
-pub fn demo(a: &Args) -> Result<Report> {
+pub fn demo(a: &Args) -> Result<DemoRun> {
     let o = a.options()?;
     let pb = crate::progress::bar(o.render_spp as u64, "spp", a.print.hide_progress());
     let log = |line: &str| {
@@ -78,10 +66,9 @@ pub fn demo(a: &Args) -> Result<Report> {
         render_progress: &|d, _| pb.set_position(d as u64),
         cancel: Some(filum_core::interrupt::flag()),
     };
-    let demo = demo::run(&o, &hooks)?;
+    let r = demo::run_with_page(&o, &hooks)?;
     pb.finish_and_clear();
-    let report = page::write(&o.out, &o.out.join("report"))?;
-    Ok(Report { demo, report })
+    Ok(r)
 }
 
 /// Runs `filum demo`.

@@ -92,9 +92,6 @@ pub fn print_report<T: serde::Serialize>(r: &T) {
     );
 }
 
-/// Bytes of a file on disk.
-pub use filum_core::output::file_bytes;
-
 /// Parses "a,b,c" into three numbers (one number is repeated).
 pub fn parse_rgb(s: &str) -> std::result::Result<[f64; 3], String> {
     let v: Vec<f64> = s

@@ -1,54 +1,17 @@
 //! `filum scenes`: the built-in scenes, one as TOML, or a check of a scene file.
 
 use filum_core::Result;
-use filum_render::scene::{SceneFile, BUILTIN};
+use filum_render::scene::{SceneFile, SceneList, BUILTIN};
 
 /// Arguments of `filum scenes`.
 pub type Args = super::Show;
-
-/// A built-in scene in the list.
-#[derive(Debug, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Entry {
-    /// Its name.
-    pub name: String,
-    /// What it shows.
-    pub description: String,
-}
-
-/// The `--json` report of `filum scenes`.
-#[derive(Debug, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct List {
-    /// The built-in scenes.
-    pub scenes: Vec<Entry>,
-}
-
-/// The `--json` report of `filum scenes NAME`.
-#[derive(Debug, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Summary {
-    /// Where it came from.
-    pub name: String,
-    /// About how many segments it builds.
-    pub segments_estimate: usize,
-    /// The scene.
-    pub scene: SceneFile,
-}
 
 /// Runs `filum scenes`.
 pub fn run(a: Args) -> Result<()> {
     match &a.name {
         None => {
             if a.print.json {
-                let scenes = BUILTIN
-                    .iter()
-                    .map(|(n, d, _)| Entry {
-                        name: n.to_string(),
-                        description: d.to_string(),
-                    })
-                    .collect();
-                super::print_report(&List { scenes });
+                super::print_report(&SceneList::builtin());
             } else {
                 for (n, d, _) in BUILTIN {
                     println!("{n:>14}  {d}");
@@ -67,11 +30,7 @@ pub fn run(a: Args) -> Result<()> {
                     ),
                 }
             } else if a.print.json {
-                super::print_report(&Summary {
-                    name: src.name.clone(),
-                    segments_estimate: scene.segment_estimate(),
-                    scene: scene.clone(),
-                });
+                super::print_report(&scene.summary(&src.name));
             } else {
                 println!(
                     "{}: valid; about {} segments",

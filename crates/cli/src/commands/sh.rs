@@ -2,10 +2,8 @@
 
 use super::print_report;
 use crate::progress;
-use filum_analyse::{analyse_table, ShAnalysis};
-use filum_core::{file, Error, Result};
-use filum_report::figures;
-use serde::{Deserialize, Serialize};
+use filum_core::Result;
+use filum_report::spectra;
 use std::path::PathBuf;
 
 /// Arguments of `filum sh`.
@@ -24,69 +22,29 @@ pub struct Args {
     pub print: super::Print,
 }
 
-/// The `--json` report of `filum sh` for one table: its analysis and where it came from.
-#[derive(Debug, Serialize, Deserialize)]
-pub struct Report {
-    /// The table.
-    pub file: PathBuf,
-    /// Its bytes on disk.
-    pub table_bytes: u64,
-    /// Its resolution, degrees.
-    pub res_deg: f64,
-    /// The spectrum and the truncation errors.
-    #[serde(flatten)]
-    pub analysis: ShAnalysis,
-}
-
-/// The `--json` report of `filum sh` for several tables.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct List {
-    /// One report per table, in the order given.
-    pub tables: Vec<Report>,
-}
-
-/// Analyses one table.
-pub fn analyse(path: &std::path::Path, max_level: usize, quiet: bool) -> Result<Report> {
-    let t = file::open_table_checked(path)?;
-    let pb = progress::bar(t.grid().n_theta as u64, "sh", quiet);
-    let analysis =
-        analyse_table(&t, max_level, &|n| pb.inc(n as u64)).map_err(
-            |e| match super::flag_error(e, &["sh"]) {
-                Error::Input(m) if !m.starts_with("--") => Error::bad_file(path, m),
-                e => e,
-            },
-        )?;
-    pb.finish_and_clear();
-    Ok(Report {
-        file: path.to_path_buf(),
-        table_bytes: super::file_bytes(path)?,
-        res_deg: t.grid().res_deg(),
-        analysis,
-    })
-}
-
 /// Runs `filum sh`.
 pub fn run(a: Args) -> Result<()> {
+    let fl = |e| super::flag_error(e, &["sh"]);
     if let Some(p) = &a.plot {
-        let inputs: Vec<&std::path::Path> = a.files.iter().map(|f| f.as_path()).collect();
-        super::refuse_clobber(&inputs, &[("--plot", p)])?;
+        spectra::check_plot(&a.files, p).map_err(fl)?;
     }
     let mut results = Vec::new();
     for f in &a.files {
-        results.push(analyse(f, a.max_level, a.print.hide_progress())?);
+        let pb = progress::bar(0, "sh", a.print.hide_progress());
+        let r = spectra::analyse_file(f, a.max_level, &mut |n| pb.set_length(n), &|n| {
+            pb.inc(n as u64)
+        })
+        .map_err(fl)?;
+        pb.finish_and_clear();
+        results.push(r);
     }
     if let Some(p) = &a.plot {
-        let curves: Vec<(String, &ShAnalysis)> = results
-            .iter()
-            .map(|r| (figures::file_name(&r.file), &r.analysis))
-            .collect();
-        figures::sh_levels(&curves, p)?;
+        spectra::plot_levels(&results, p)?;
     }
     if a.print.json {
         match results.as_slice() {
             [one] => print_report(one),
-            _ => print_report(&List { tables: results }),
+            _ => print_report(&spectra::ShList { tables: results }),
         }
         return Ok(());
     }
