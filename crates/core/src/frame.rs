@@ -54,6 +54,22 @@ impl Dir {
         Dir::new(theta_deg.to_radians(), phi_deg.to_radians())
     }
 
+    /// An incoming direction given in degrees, checked: `theta_i` in [0, 180], `phi_i` finite
+    /// (the errors name those parameters).
+    pub fn incoming_degrees(theta_i: f64, phi_i: f64) -> crate::Result<Self> {
+        if !(0.0..=180.0).contains(&theta_i) {
+            return Err(crate::Error::input(format!(
+                "theta_i = {theta_i}: must be in [0, 180] degrees"
+            )));
+        }
+        if !phi_i.is_finite() {
+            return Err(crate::Error::input(format!(
+                "phi_i = {phi_i}: must be a finite angle in degrees"
+            )));
+        }
+        Ok(Dir::from_degrees(theta_i, phi_i))
+    }
+
     /// The Cartesian unit vector.
     pub fn to_vec(self) -> DVec3 {
         let (st, ct) = self.theta.sin_cos();

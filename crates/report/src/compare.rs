@@ -47,15 +47,7 @@ pub fn compare_files(
     compare::check_edge_deg(edge_deg)?;
     let dirs: Vec<Dir> = theta_i
         .iter()
-        .map(|&t| {
-            if (0.0..=180.0).contains(&t) {
-                Ok(Dir::from_degrees(t, 0.0))
-            } else {
-                Err(Error::input(format!(
-                    "theta_i = {t}: must be in [0, 180] degrees"
-                )))
-            }
-        })
+        .map(|&t| Dir::incoming_degrees(t, 0.0))
         .collect::<Result<_>>()?;
     let table = file::open_table_checked(reference)?;
     let loaded = filum_render::bcsdf_file::open(other, SamplerKind::Cdf)?;

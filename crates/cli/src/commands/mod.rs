@@ -130,19 +130,16 @@ impl Incoming {
     }
 }
 
-/// Checks an incoming direction given in degrees.
+/// Checks an incoming direction given in degrees ([`filum_core::Dir::incoming_degrees`]),
+/// its errors told with the flags of [`Incoming`].
 pub fn incoming_dir(theta_deg: f64, phi_deg: f64) -> Result<filum_core::Dir> {
-    if !(0.0..=180.0).contains(&theta_deg) {
-        return Err(Error::input(format!(
-            "--theta-i {theta_deg}: must be in [0, 180] degrees"
-        )));
-    }
-    if !phi_deg.is_finite() {
-        return Err(Error::input(format!(
-            "--phi-i {phi_deg}: must be a finite angle in degrees"
-        )));
-    }
-    Ok(filum_core::Dir::from_degrees(theta_deg, phi_deg))
+    filum_core::Dir::incoming_degrees(theta_deg, phi_deg).map_err(|e| {
+        retell(e, |p| match p {
+            "theta_i" => Some("--theta-i".into()),
+            "phi_i" => Some("--phi-i".into()),
+            _ => None,
+        })
+    })
 }
 
 /// A library error whose message starts with a parameter name (`eta = 0.9: ...`,
