@@ -179,6 +179,30 @@ fn every_commands_json_is_its_report_type() {
         ]),
         "--max-level 7: a 30 degree grid supports 1 to 6 levels",
     );
+    // Mixtures at coarser incoming nodes: recorded, and blended between nodes, so no closer
+    // to the table than mixtures at every cell's node; nodes finer than the cells refused
+    // by the flag's name.
+    let coarse = check::<reports::DatasetStudy>(&[
+        "dataset",
+        "study",
+        &ds,
+        "-k",
+        "2",
+        "--incoming-res",
+        "60",
+    ]);
+    assert_eq!(coarse["incoming_res_deg"], 60.0);
+    let own = |v: &serde_json::Value| v["fibers"][0]["fits"][0]["nrmse_own"].as_f64().unwrap();
+    assert!(
+        own(&coarse) >= own(&s) - 1e-9,
+        "{} < {}",
+        own(&coarse),
+        own(&s)
+    );
+    common::expect_input_error(
+        &filum(&["dataset", "study", &ds, "-k", "2", "--incoming-res", "10"]),
+        "--incoming-res 10: finer than the table's 30 degrees",
+    );
 
     // Rendering and the benches.
     let scene = [

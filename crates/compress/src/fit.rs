@@ -191,6 +191,14 @@ pub fn fit_table(
     Ok((model, report))
 }
 
+impl FitOptions {
+    /// Checks these options against `table` without fitting (what [`fit_table`] refuses
+    /// first), so that a long job that fits later can refuse them before its other work.
+    pub fn check(&self, table: &Table) -> Result<()> {
+        check_inputs(table, self).map(|_| ())
+    }
+}
+
 /// The incoming resolution of the nodes and their number of theta rows, after checking the
 /// table and the options.
 fn check_inputs(table: &Table, opts: &FitOptions) -> Result<(f64, usize)> {

@@ -64,6 +64,31 @@ pub struct FiberStudy {
     pub fits: Vec<FitFigures>,
 }
 
+/// What `filum dataset study` measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyOptions {
+    /// Mixture sizes, components per node.
+    pub components: Vec<usize>,
+    /// SH levels of each spectrum (`None`: `min(180 / res, 30)`; at most the grid's
+    /// `180 / res`).
+    pub max_level: Option<usize>,
+    /// Spacing of the mixtures' incoming nodes, degrees (`None`: the tables' own cells). A
+    /// mixture is fitted at every node and blended between nodes, so a coarser spacing fits
+    /// fewer slices (a 2-degree table of a fiber without circular symmetry has 16,200 incoming
+    /// cells) and its errors include the blending's.
+    pub incoming_res: Option<f64>,
+}
+
+impl Default for StudyOptions {
+    fn default() -> Self {
+        StudyOptions {
+            components: vec![4, 8, 16, 32],
+            max_level: None,
+            incoming_res: None,
+        }
+    }
+}
+
 /// The report of `filum dataset study`.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +97,9 @@ pub struct DatasetStudy {
     pub dir: PathBuf,
     /// Cell size, degrees.
     pub res_deg: f64,
+    /// Spacing of the mixtures' incoming nodes, degrees (absent: the tables' cells).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incoming_res_deg: Option<f64>,
     /// The target noise of its tables.
     pub target_noise: f64,
     /// Per fiber and DoS.
@@ -80,14 +108,13 @@ pub struct DatasetStudy {
     pub plots: Vec<PathBuf>,
 }
 
-/// Studies the dataset in `dir` with mixtures of `components` (each per node) and SH spectra
-/// to `max_level` levels (`None`: `min(180 / res, 30)`; at most the grid's `180 / res`),
-/// writing the two plots into `plots` (a folder) if given; `log` is told of each step. The
-/// files are checked against the manifest's sha256 first.
+/// Studies the dataset in `dir` ([`StudyOptions`]: the mixtures' sizes and node spacing, the
+/// SH levels), writing the two plots into `plots` (a folder) if given; `log` is told of each
+/// step. The files are checked against the manifest's sha256 first, and the options against
+/// the first table before any work.
 pub fn study(
     dir: &Path,
-    components: &[usize],
-    max_level: Option<usize>,
+    opts: &StudyOptions,
     plots: Option<&Path>,
     log: &dyn Fn(&str),
 ) -> Result<DatasetStudy> {
@@ -114,10 +141,16 @@ pub fn study(
             None => groups.push(vec![e]),
         }
     }
+    if let Some(e) = m.tables.first() {
+        let table = file::open_table_checked(&dir.join(&e.file))?;
+        for &k in &opts.components {
+            fit_options(opts, k).check(&table)?;
+        }
+    }
     let mut fibers = Vec::new();
     for g in &mut groups {
         g.sort_by_key(|e| e.seed);
-        fibers.push(study_fiber(dir, g, components, max_level, m.res_deg, log)?);
+        fibers.push(study_fiber(dir, g, opts, m.res_deg, log)?);
     }
     let mut written = Vec::new();
     if let Some(p) = plots {
@@ -126,17 +159,25 @@ pub fn study(
     Ok(DatasetStudy {
         dir: dir.to_path_buf(),
         res_deg: m.res_deg,
+        incoming_res_deg: opts.incoming_res,
         target_noise: m.target_noise,
         fibers,
         plots: written,
     })
 }
 
+/// The fit of `k` components per node with the study's node spacing.
+fn fit_options(opts: &StudyOptions, k: usize) -> FitOptions {
+    FitOptions {
+        incoming_res: opts.incoming_res,
+        ..FitOptions::with_components(k)
+    }
+}
+
 fn study_fiber(
     dir: &Path,
     g: &[&DatasetEntry],
-    components: &[usize],
-    max_level: Option<usize>,
+    opts: &StudyOptions,
     res_deg: f64,
     log: &dyn Fn(&str),
 ) -> Result<FiberStudy> {
@@ -145,7 +186,9 @@ fn study_fiber(
     let independent = other
         .map(|o| file::open_table_checked(&dir.join(&o.file)))
         .transpose()?;
-    let max_level = max_level.unwrap_or(((180.0 / res_deg).round() as usize).min(30));
+    let max_level = opts
+        .max_level
+        .unwrap_or(((180.0 / res_deg).round() as usize).min(30));
     log(&format!("{}: SH spectrum to level {max_level}", e.file));
     let sh = analyse_table(&table, max_level, &|_| {})?;
     // The second table as a BCSDF read at cell centres (nearest: its own cell values); the
@@ -159,10 +202,9 @@ fn study_fiber(
         None => None,
     };
     let mut fits = Vec::new();
-    for &k in components {
+    for &k in &opts.components {
         log(&format!("{}: mixture of {k} components per node", e.file));
-        let opts = FitOptions::with_components(k);
-        let (model, r) = fit_table(&table, &opts, &|_| {})?;
+        let (model, r) = fit_table(&table, &fit_options(opts, k), &|_| {})?;
         let nrmse_independent = independent
             .as_ref()
             .map(|t| compare::compare(t, &model, 10.0).nrmse);

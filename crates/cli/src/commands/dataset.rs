@@ -4,7 +4,7 @@
 
 use crate::progress;
 use filum_core::Result;
-use filum_report::dataset::DatasetStudy;
+use filum_report::dataset::{DatasetStudy, StudyOptions};
 use filum_simulate::dataset::{DatasetHooks, DatasetJob, DatasetManifest};
 use filum_simulate::job::Hooks;
 use std::path::PathBuf;
@@ -65,6 +65,11 @@ pub struct StudyArgs {
     /// SH levels of each spectrum, at most 180/res [default: the smaller of 180/res and 30].
     #[arg(long)]
     pub max_level: Option<usize>,
+    /// Spacing of the mixtures' incoming nodes in degrees [default: the tables' cells]; a
+    /// coarser spacing fits fewer slices (a 2-degree table without circular symmetry has
+    /// 16,200 incoming cells), and its errors include the blending between nodes.
+    #[arg(long)]
+    pub incoming_res: Option<f64>,
     /// Write the two plots (SH error against levels, mixture error against bytes) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -153,7 +158,12 @@ fn study(a: &StudyArgs) -> Result<DatasetStudy> {
             eprintln!("filum: {line}");
         }
     };
-    filum_report::dataset::study(&a.dir, &a.components, a.max_level, a.plot.as_deref(), &log)
+    let opts = StudyOptions {
+        components: a.components.clone(),
+        max_level: a.max_level,
+        incoming_res: a.incoming_res,
+    };
+    filum_report::dataset::study(&a.dir, &opts, a.plot.as_deref(), &log)
         .map_err(|e| super::flag_error(e, &["dataset", "study"]))
 }
 
