@@ -203,6 +203,58 @@ fn every_commands_json_is_its_report_type() {
         &filum(&["dataset", "study", &ds, "-k", "2", "--incoming-res", "10"]),
         "--incoming-res 10: finer than the table's 30 degrees",
     );
+    // The same two tables made apart (one seed per folder, as on two cluster nodes) and
+    // studied as one dataset: the same figures, the seeds paired across the folders.
+    let make = |seed: &str, dir: &str, noise: &str| {
+        let args = [
+            "dataset",
+            "make",
+            "--fibers",
+            "polyester",
+            "--dos",
+            "1",
+            "--seeds",
+            seed,
+            "--res",
+            "30",
+            "--target-noise",
+            noise,
+            "--samples",
+            "200",
+            "-q",
+            "-o",
+            dir,
+        ];
+        assert!(filum(&args).status.success());
+    };
+    let (a, b, c) = (p("node_a"), p("node_b"), p("node_c"));
+    make("1", &a, "0.2");
+    make("2", &b, "0.2");
+    let joined = check::<reports::DatasetStudy>(&["dataset", "study", &a, &b, "-k", "2"]);
+    let one = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
+    assert_eq!(joined["more_dirs"][0], b.as_str());
+    // Every figure but the fits' timings.
+    let figures = |v: &serde_json::Value| {
+        let mut f = v["fibers"].clone();
+        for x in f.as_array_mut().unwrap() {
+            for fit in x["fits"].as_array_mut().unwrap() {
+                fit.as_object_mut().unwrap().remove("seconds");
+            }
+        }
+        f
+    };
+    assert_eq!(figures(&joined), figures(&one));
+    assert!(one.get("more_dirs").is_none());
+    // A folder named twice, or one made with other settings, is refused.
+    common::expect_input_error(
+        &filum(&["dataset", "study", &a, &a, "-k", "2"]),
+        "is also in",
+    );
+    make("2", &c, "0.25");
+    common::expect_input_error(
+        &filum(&["dataset", "study", &a, &c, "-k", "2"]),
+        "made with other settings",
+    );
 
     // Rendering and the benches.
     let scene = [

@@ -14,7 +14,7 @@ use crate::figures;
 use filum_analyse::analyse_table;
 use filum_compress::{fit_table, FitOptions};
 use filum_core::{compare, file, Interp, Result, SamplerKind, TabulatedBcsdf};
-use filum_simulate::dataset::{open_manifest, verify, DatasetEntry};
+use filum_simulate::dataset::{open_manifest, verify, DatasetEntry, DatasetManifest};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -93,8 +93,11 @@ impl Default for StudyOptions {
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DatasetStudy {
-    /// The dataset's folder.
+    /// The dataset's folder (the first, when several were studied as one).
     pub dir: PathBuf,
+    /// The other folders studied with it (made apart, on a cluster's nodes).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub more_dirs: Vec<PathBuf>,
     /// Cell size, degrees.
     pub res_deg: f64,
     /// Spacing of the mixtures' incoming nodes, degrees (absent: the tables' cells).
@@ -108,40 +111,35 @@ pub struct DatasetStudy {
     pub plots: Vec<PathBuf>,
 }
 
-/// Studies the dataset in `dir` ([`StudyOptions`]: the mixtures' sizes and node spacing, the
+/// Studies the dataset in `dirs` ([`StudyOptions`]: the mixtures' sizes and node spacing, the
 /// SH levels), writing the two plots into `plots` (a folder) if given; `log` is told of each
-/// step. The files are checked against the manifest's sha256 first, and the options against
-/// the first table before any work.
+/// step. Several folders are studied as one dataset (tables made apart, on a cluster's nodes:
+/// the two seeds of a fiber may lie in different folders) when their settings agree and no
+/// table is in two of them. The files are checked against their manifests' sha256 first, and
+/// the options against the first table before any work.
 pub fn study(
-    dir: &Path,
+    dirs: &[PathBuf],
     opts: &StudyOptions,
     plots: Option<&Path>,
     log: &dyn Fn(&str),
 ) -> Result<DatasetStudy> {
-    let m = open_manifest(dir)?;
-    let bad = verify(dir, &m)?;
-    if let Some(b) = bad.first() {
-        return Err(filum_core::Error::bad_file(
-            &dir.join(filum_simulate::dataset::MANIFEST),
-            format!(
-                "{b} ({} of {} files); make them again with `filum dataset make`",
-                bad.len(),
-                m.tables.len()
-            ),
-        ));
-    }
+    let sets = open_datasets(dirs)?;
+    let (first_dir, m) = &sets[0];
     // (fiber, dos) groups in manifest order, seeds ascending.
-    let mut groups: Vec<Vec<&DatasetEntry>> = Vec::new();
-    for e in &m.tables {
+    let mut groups: Vec<Vec<(&Path, &DatasetEntry)>> = Vec::new();
+    for (dir, e) in sets
+        .iter()
+        .flat_map(|(d, m)| m.tables.iter().map(move |e| (d.as_path(), e)))
+    {
         match groups
             .iter_mut()
-            .find(|g| g[0].fiber == e.fiber && g[0].dos == e.dos)
+            .find(|g| g[0].1.fiber == e.fiber && g[0].1.dos == e.dos)
         {
-            Some(g) => g.push(e),
-            None => groups.push(vec![e]),
+            Some(g) => g.push((dir, e)),
+            None => groups.push(vec![(dir, e)]),
         }
     }
-    if let Some(e) = m.tables.first() {
+    if let Some(&(dir, e)) = groups.first().map(|g| &g[0]) {
         let table = file::open_table_checked(&dir.join(&e.file))?;
         for &k in &opts.components {
             fit_options(opts, k).check(&table)?;
@@ -149,21 +147,78 @@ pub fn study(
     }
     let mut fibers = Vec::new();
     for g in &mut groups {
-        g.sort_by_key(|e| e.seed);
-        fibers.push(study_fiber(dir, g, opts, m.res_deg, log)?);
+        g.sort_by_key(|(_, e)| e.seed);
+        fibers.push(study_fiber(g, opts, m.res_deg, log)?);
     }
     let mut written = Vec::new();
     if let Some(p) = plots {
         written = plot(p, &fibers)?;
     }
     Ok(DatasetStudy {
-        dir: dir.to_path_buf(),
+        dir: first_dir.clone(),
+        more_dirs: sets[1..].iter().map(|(d, _)| d.clone()).collect(),
         res_deg: m.res_deg,
         incoming_res_deg: opts.incoming_res,
         target_noise: m.target_noise,
         fibers,
         plots: written,
     })
+}
+
+/// The manifests of `dirs`, each checked against its files (size and sha256), against the
+/// first's settings, and for tables that another folder also holds.
+fn open_datasets(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, DatasetManifest)>> {
+    if dirs.is_empty() {
+        return Err(filum_core::Error::input(
+            "dirs: name at least one dataset folder",
+        ));
+    }
+    let mut sets: Vec<(PathBuf, DatasetManifest)> = Vec::new();
+    for dir in dirs {
+        let m = open_manifest(dir)?;
+        let path = dir.join(filum_simulate::dataset::MANIFEST);
+        let bad = verify(dir, &m)?;
+        if let Some(b) = bad.first() {
+            return Err(filum_core::Error::bad_file(
+                &path,
+                format!(
+                    "{b} ({} of {} files); make them again with `filum dataset make`",
+                    bad.len(),
+                    m.tables.len()
+                ),
+            ));
+        }
+        if let Some((first, f)) = sets.first() {
+            if !f.agrees_with(&m) {
+                return Err(filum_core::Error::bad_file(
+                    &path,
+                    format!(
+                        "made with other settings (res, target noise, symmetry or fibers) than \
+                         {}: only tables made alike are studied together",
+                        first.display()
+                    ),
+                ));
+            }
+        }
+        for e in &m.tables {
+            if let Some((other, _)) = sets.iter().find(|(_, o)| {
+                o.tables
+                    .iter()
+                    .any(|x| x.fiber == e.fiber && x.dos == e.dos && x.seed == e.seed)
+            }) {
+                return Err(filum_core::Error::bad_file(
+                    &path,
+                    format!(
+                        "{} is also in {}: name each table's folder once",
+                        e.file,
+                        other.display()
+                    ),
+                ));
+            }
+        }
+        sets.push((dir.clone(), m));
+    }
+    Ok(sets)
 }
 
 /// The fit of `k` components per node with the study's node spacing.
@@ -175,16 +230,15 @@ fn fit_options(opts: &StudyOptions, k: usize) -> FitOptions {
 }
 
 fn study_fiber(
-    dir: &Path,
-    g: &[&DatasetEntry],
+    g: &[(&Path, &DatasetEntry)],
     opts: &StudyOptions,
     res_deg: f64,
     log: &dyn Fn(&str),
 ) -> Result<FiberStudy> {
-    let (e, other) = (g[0], g.get(1));
+    let ((dir, e), other) = (g[0], g.get(1).copied());
     let table = file::open_table_checked(&dir.join(&e.file))?;
     let independent = other
-        .map(|o| file::open_table_checked(&dir.join(&o.file)))
+        .map(|(d, o)| file::open_table_checked(&d.join(&o.file)))
         .transpose()?;
     let max_level = opts
         .max_level
@@ -194,8 +248,8 @@ fn study_fiber(
     // The second table as a BCSDF read at cell centres (nearest: its own cell values); the
     // file is memory-mapped, so opening it twice costs no copy.
     let tables_nrmse = match other {
-        Some(o) => {
-            let t = file::open_table(&dir.join(&o.file))?;
+        Some((d, o)) => {
+            let t = file::open_table(&d.join(&o.file))?;
             let b = TabulatedBcsdf::new(t, SamplerKind::Cdf, Interp::Nearest)?;
             Some(compare::compare(&table, &b, 10.0).nrmse)
         }
@@ -225,7 +279,7 @@ fn study_fiber(
         dos: e.dos,
         table: e.file.clone(),
         split_half_nrmse: e.split_half_nrmse,
-        independent: other.map(|o| o.file.clone()),
+        independent: other.map(|(_, o)| o.file.clone()),
         tables_nrmse,
         max_level,
         sh_levels_for_0_1: level("0.1"),

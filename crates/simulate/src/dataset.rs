@@ -97,6 +97,39 @@ pub struct DatasetManifest {
     pub tables: Vec<DatasetEntry>,
 }
 
+impl DatasetManifest {
+    /// Whether this dataset was made with these settings: the same cell size, target noise
+    /// and symmetry, and the same description for every fiber named in both.
+    pub fn made_like(
+        &self,
+        res_deg: f64,
+        target_noise: f64,
+        symmetry: bool,
+        fibers: &[Fiber],
+    ) -> bool {
+        let same_fibers = fibers.iter().all(|f| {
+            self.fibers.iter().all(|g| {
+                g.name != f.name || serde_json::to_value(g).ok() == serde_json::to_value(f).ok()
+            })
+        });
+        self.res_deg == res_deg
+            && self.target_noise == target_noise
+            && self.symmetry == symmetry
+            && same_fibers
+    }
+
+    /// Whether `other` was made with this dataset's settings ([`DatasetManifest::made_like`]),
+    /// so that the two can be studied as one.
+    pub fn agrees_with(&self, other: &DatasetManifest) -> bool {
+        self.made_like(
+            other.res_deg,
+            other.target_noise,
+            other.symmetry,
+            &other.fibers,
+        )
+    }
+}
+
 /// The file name of a (fiber, DoS, seed).
 pub fn entry_file(fiber: &str, dos: f64, seed: u64) -> String {
     format!("{fiber}_dos{dos}_seed{seed}.filum")
@@ -234,21 +267,12 @@ impl DatasetJob {
 
     /// The manifest already in the folder, if it is this job's (same grid, target, symmetry
     /// and fibers); its entries whose files still match are kept.
-    fn resume(&self) -> Result<Vec<DatasetEntry>> {
+    fn resume(&self) -> Result<(Vec<DatasetEntry>, Vec<Fiber>)> {
         if !self.output.join(MANIFEST).exists() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), self.fibers.clone()));
         }
         let m = open_manifest(&self.output)?;
-        let same_fibers = self.fibers.iter().all(|f| {
-            m.fibers.iter().all(|g| {
-                g.name != f.name || serde_json::to_value(g).ok() == serde_json::to_value(f).ok()
-            })
-        });
-        if m.res_deg != self.res_deg
-            || m.target_noise != self.target_noise
-            || m.symmetry != self.symmetry
-            || !same_fibers
-        {
+        if !m.made_like(self.res_deg, self.target_noise, self.symmetry, &self.fibers) {
             return Err(Error::input(format!(
                 "output = {}: holds a dataset of other settings (res, target noise, symmetry or \
                  fibers); choose another folder or remove it",
@@ -256,19 +280,29 @@ impl DatasetJob {
             )));
         }
         let bad = verify(&self.output, &m)?;
-        Ok(m.tables
+        // The fibers of the tables kept, with this run's: a folder filled by several runs
+        // (other fibers, DoS or seeds) describes every fiber it holds.
+        let mut fibers = m.fibers;
+        for f in &self.fibers {
+            if !fibers.iter().any(|g| g.name == f.name) {
+                fibers.push(f.clone());
+            }
+        }
+        let kept = m
+            .tables
             .into_iter()
             .filter(|e| !bad.iter().any(|b| b.starts_with(&format!("{}:", e.file))))
-            .collect())
+            .collect();
+        Ok((kept, fibers))
     }
 
-    fn write_manifest(&self, tables: &[DatasetEntry]) -> Result<DatasetManifest> {
+    fn write_manifest(&self, tables: &[DatasetEntry], fibers: &[Fiber]) -> Result<DatasetManifest> {
         let m = DatasetManifest {
             kind: "filum dataset".into(),
             res_deg: self.res_deg,
             target_noise: self.target_noise,
             symmetry: self.symmetry,
-            fibers: self.fibers.clone(),
+            fibers: fibers.to_vec(),
             tables: tables.to_vec(),
         };
         let json = serde_json::to_vec_pretty(&m).expect("a manifest serialises");
@@ -296,7 +330,7 @@ impl DatasetJob {
             "use a coarser `res`",
         )?;
         std::fs::create_dir_all(&self.output).map_err(|e| Error::io(&self.output, e))?;
-        let mut done = self.resume()?;
+        let (mut done, fibers) = self.resume()?;
         let entries = self.entries();
         let start = hooks.simulation.start;
         let (paths, cancel) = (hooks.simulation.paths, hooks.simulation.cancel);
@@ -329,7 +363,7 @@ impl DatasetJob {
                 estimator: Some(r.traced.estimator),
                 reciprocal: Some(r.traced.reciprocal),
             });
-            self.write_manifest(&done)?;
+            self.write_manifest(&done, &fibers)?;
         }
         // The manifest lists the entries in the job's order whatever order they were made in.
         done.sort_by_key(|e| {
@@ -338,7 +372,7 @@ impl DatasetJob {
                 .position(|&(f, d, s)| entry_file(&self.fibers[f].name, d, s) == e.file)
                 .unwrap_or(usize::MAX)
         });
-        self.write_manifest(&done)
+        self.write_manifest(&done, &fibers)
     }
 }
 
@@ -421,6 +455,35 @@ mod tests {
             hashes(&m),
             "the same seed makes the same table"
         );
+    }
+
+    #[test]
+    fn a_folder_filled_by_two_runs_describes_both_fibers() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut start, mut entry) = (
+            |_: &str, _: u64| {},
+            |_: usize, _: usize, _: &str, _: bool| {},
+        );
+        let mut j = job(dir.path());
+        (j.dos, j.seeds) = (vec![0.0], vec![1]);
+        j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        j.fibers = vec![crate::fiber::load("silk").unwrap()];
+        let m = j.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        // This run's entries first, then those it kept.
+        let names = |v: Vec<&String>| {
+            let mut v: Vec<String> = v.into_iter().cloned().collect();
+            v.sort();
+            v
+        };
+        assert_eq!(
+            names(m.tables.iter().map(|e| &e.fiber).collect()),
+            ["polyester", "silk"]
+        );
+        assert_eq!(
+            names(m.fibers.iter().map(|f| &f.name).collect()),
+            ["polyester", "silk"]
+        );
+        assert!(verify(dir.path(), &m).unwrap().is_empty());
     }
 
     #[test]

@@ -57,8 +57,10 @@ pub struct MakeArgs {
 /// Arguments of `filum dataset study`.
 #[derive(clap::Args, Debug)]
 pub struct StudyArgs {
-    /// A dataset's folder (`filum dataset make -o DIR`).
-    pub dir: PathBuf,
+    /// A dataset's folder (`filum dataset make -o DIR`); several folders made alike (one per
+    /// cluster node) are studied as one dataset.
+    #[arg(required = true, num_args = 1..)]
+    pub dirs: Vec<PathBuf>,
     /// Mixture sizes (components per node), comma-separated.
     #[arg(long, short = 'k', value_delimiter = ',', default_value = "4,8,16,32")]
     pub components: Vec<usize>,
@@ -163,7 +165,7 @@ fn study(a: &StudyArgs) -> Result<DatasetStudy> {
         max_level: a.max_level,
         incoming_res: a.incoming_res,
     };
-    filum_report::dataset::study(&a.dir, &opts, a.plot.as_deref(), &log)
+    filum_report::dataset::study(&a.dirs, &opts, a.plot.as_deref(), &log)
         .map_err(|e| super::flag_error(e, &["dataset", "study"]))
 }
 
