@@ -138,26 +138,21 @@ fn every_commands_json_is_its_report_type() {
         &fam,
     ]);
 
+    fn strs(v: &[String]) -> Vec<&str> {
+        v.iter().map(String::as_str).collect()
+    }
     // A dataset of two independent tables, and its study.
     let ds = p("ds");
-    let made = check::<reports::DatasetMake>(&[
-        "dataset",
-        "make",
-        "--fibers",
-        "polyester",
-        "--dos",
-        "1",
-        "--seeds",
-        "1,2",
-        "--res",
-        "30",
-        "--target-noise",
-        "0.2",
-        "--samples",
-        "200",
-        "-o",
-        &ds,
-    ]);
+    let make = |seeds: &str, dir: &str, noise: &str| -> Vec<String> {
+        let line = format!(
+            "dataset make --fibers polyester --dos 1 --seeds {seeds} --res 30 --target-noise \
+             {noise} --samples 200 -o"
+        );
+        let mut args: Vec<String> = line.split_whitespace().map(String::from).collect();
+        args.push(dir.to_string());
+        args
+    };
+    let made = check::<reports::DatasetMake>(&strs(&make("1,2", &ds, "0.2")));
     assert_eq!(made["tables"].as_array().unwrap().len(), 2);
     let s = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert!(s["fibers"][0]["fits"][0]["nrmse_independent"].is_number());
@@ -205,31 +200,14 @@ fn every_commands_json_is_its_report_type() {
     );
     // The same two tables made apart (one seed per folder, as on two cluster nodes) and
     // studied as one dataset: the same figures, the seeds paired across the folders.
-    let make = |seed: &str, dir: &str, noise: &str| {
-        let args = [
-            "dataset",
-            "make",
-            "--fibers",
-            "polyester",
-            "--dos",
-            "1",
-            "--seeds",
-            seed,
-            "--res",
-            "30",
-            "--target-noise",
-            noise,
-            "--samples",
-            "200",
-            "-q",
-            "-o",
-            dir,
-        ];
-        assert!(filum(&args).status.success());
+    let make_quietly = |seed: &str, dir: &str, noise: &str| {
+        let mut args = make(seed, dir, noise);
+        args.push("-q".into());
+        assert!(filum(&strs(&args)).status.success());
     };
     let (a, b, c) = (p("node_a"), p("node_b"), p("node_c"));
-    make("1", &a, "0.2");
-    make("2", &b, "0.2");
+    make_quietly("1", &a, "0.2");
+    make_quietly("2", &b, "0.2");
     let joined = check::<reports::DatasetStudy>(&["dataset", "study", &a, &b, "-k", "2"]);
     let one = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert_eq!(joined["more_dirs"][0], b.as_str());
@@ -250,7 +228,7 @@ fn every_commands_json_is_its_report_type() {
         &filum(&["dataset", "study", &a, &a, "-k", "2"]),
         "is also in",
     );
-    make("2", &c, "0.25");
+    make_quietly("2", &c, "0.25");
     common::expect_input_error(
         &filum(&["dataset", "study", &a, &c, "-k", "2"]),
         "made with other settings",
