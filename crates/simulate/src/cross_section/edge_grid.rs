@@ -147,7 +147,9 @@ impl Edge {
             None => self.normal,
             Some((a, b)) => {
                 let v = [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])];
-                let len = v[0].hypot(v[1]);
+                // A blend of unit vectors: no overflow or underflow to guard against, so the
+                // plain root (libm's `hypot` cost 2.6% of a cotton trace).
+                let len = (v[0] * v[0] + v[1] * v[1]).sqrt();
                 // Opposite vertex normals (a spike given smooth normals) blend to nothing
                 // halfway: the facet's is then the only normal there is.
                 if len > 1e-9 {
