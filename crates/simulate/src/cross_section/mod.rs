@@ -63,6 +63,10 @@ pub struct CrossSection {
     /// ascending from the smallest, with `hull_first` the index of the edge that comes first.
     hull_angles: Vec<f64>,
     hull_first: usize,
+    /// `hull_buckets[b]`: the first index of `hull_angles` at or above `b * 4 / B` (B buckets
+    /// over the pseudo-angle's range `[0, 4)`), so that the support function starts its
+    /// search there and steps over at most a bucket's few angles.
+    hull_buckets: Vec<u32>,
 }
 
 /// Where a 2D ray meets a boundary.
@@ -188,7 +192,7 @@ impl Outline {
 
 /// A monotone stand-in for the angle of `v` in `[0, 2 pi)`, in `[0, 4)`: the position along
 /// the unit diamond `|x| + |y| = 1`. It orders directions exactly as their angles do, which is
-/// all the support function's binary search needs, without an arctangent per path and exit.
+/// all the support function's search needs, without an arctangent per path and exit.
 fn pseudo_angle(v: P2) -> f64 {
     let l = v[0].abs() + v[1].abs();
     if l == 0.0 {
@@ -249,7 +253,14 @@ impl CrossSection {
         let hull_first = (0..m)
             .min_by(|a, b| raw[*a].total_cmp(&raw[*b]))
             .unwrap_or(0);
-        let hull_angles = (0..m).map(|i| raw[(hull_first + i) % m]).collect();
+        let hull_angles: Vec<f64> = (0..m).map(|i| raw[(hull_first + i) % m]).collect();
+        let buckets = (2 * m).next_power_of_two();
+        let hull_buckets = (0..=buckets)
+            .map(|b| {
+                let a = 4.0 * b as f64 / buckets as f64;
+                hull_angles.partition_point(|x| *x < a) as u32
+            })
+            .collect();
         Ok(CrossSection {
             outer,
             inner,
@@ -260,6 +271,7 @@ impl CrossSection {
             hull,
             hull_angles,
             hull_first,
+            hull_buckets,
         })
     }
 
@@ -320,13 +332,21 @@ impl CrossSection {
     }
 
     /// The support function `max_p p . u` of the outline for a unit `u`: the hull vertex whose
-    /// two edges' outward normals bracket `u`, found by binary search (O(log n), not a loop
-    /// over every vertex for every path).
+    /// two edges' outward normals bracket `u`, found from a bucket index over the normals'
+    /// angles (a step or two, not a loop over every vertex for every path).
     pub fn support(&self, u: P2) -> f64 {
         let a = pseudo_angle(u);
         let m = self.hull.len();
         // First edge (in angle order) whose normal angle is >= a; its start vertex is extreme.
-        let i = self.hull_angles.partition_point(|x| *x < a) % m;
+        // partition_point(|x| x < a), started from a's bucket: the angles below the
+        // bucket's start are below a, and few lie between it and a.
+        let buckets = self.hull_buckets.len() - 1;
+        let b = ((a * buckets as f64 * 0.25) as usize).min(buckets - 1);
+        let mut i = self.hull_buckets[b] as usize;
+        while i < m && self.hull_angles[i] < a {
+            i += 1;
+        }
+        let i = i % m;
         let p = self.hull[(self.hull_first + i) % m];
         p[0] * u[0] + p[1] * u[1]
     }
@@ -568,7 +588,7 @@ mod tests {
         .unwrap();
         let (h, n) = on_hull(&kidney);
         assert!(h > n / 2 && h < n, "{h} of {n} kidney edges on the hull");
-        // The support function by binary search on the hull equals the loop over every vertex.
+        // The support function through the bucket index equals the loop over every vertex.
         for o in [
             shapes::kidney(24.0, 14.0, 0.3, 300),
             shapes::trilobal(16.0, 0.25, 256),
