@@ -79,16 +79,6 @@ pub struct StudyOptions {
     pub incoming_res: Option<f64>,
 }
 
-impl Default for StudyOptions {
-    fn default() -> Self {
-        StudyOptions {
-            components: vec![4, 8, 16, 32],
-            max_level: None,
-            incoming_res: None,
-        }
-    }
-}
-
 /// The report of `filum dataset study`.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -266,7 +266,8 @@ impl DatasetJob {
     }
 
     /// The manifest already in the folder, if it is this job's (same grid, target, symmetry
-    /// and fibers); its entries whose files still match are kept.
+    /// and fibers): its entries whose files still match, and the fibers to describe (its
+    /// own and this job's).
     fn resume(&self) -> Result<(Vec<DatasetEntry>, Vec<Fiber>)> {
         if !self.output.join(MANIFEST).exists() {
             return Ok((Vec::new(), self.fibers.clone()));
