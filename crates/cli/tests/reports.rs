@@ -211,15 +211,12 @@ fn every_commands_json_is_its_report_type() {
     let joined = check::<reports::DatasetStudy>(&["dataset", "study", &a, &b, "-k", "2"]);
     let one = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert_eq!(joined["more_dirs"][0], b.as_str());
-    // Every figure but the fits' timings, and their bytes: a model file records its fit's
-    // report, timing included, so its size moves by the digits of the seconds.
+    // Every figure but the fits' timings (the model files, bytes included, are reproducible).
     let figures = |v: &serde_json::Value| {
         let mut f = v["fibers"].clone();
         for x in f.as_array_mut().unwrap() {
             for fit in x["fits"].as_array_mut().unwrap() {
-                let fit = fit.as_object_mut().unwrap();
-                fit.remove("seconds");
-                fit.remove("bytes");
+                fit.as_object_mut().unwrap().remove("seconds");
             }
         }
         f

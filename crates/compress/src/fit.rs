@@ -183,12 +183,22 @@ pub fn fit_table(
         circular: layout.circular,
         colour: "shared lobes, per-channel component weights".into(),
         source: serde_json::to_value(table.meta()).expect("table metadata serialises"),
-        fit: serde_json::json!({ "options": opts, "report": &report }),
+        fit: serde_json::json!({ "options": opts, "report": stored_report(&report) }),
     };
     let comps: Vec<StoredComponent> = fits.into_iter().flat_map(|f| f.comps).collect();
     let model = GmmModel::new(meta, comps)
         .map_err(|e| Error::input(format!("fit produced an invalid model: {e}")))?;
     Ok((model, report))
+}
+
+/// The fit report as a model file stores it: without the wall-clock `seconds`, which move
+/// from run to run, so that the same table and options give the same file byte for byte.
+fn stored_report(report: &FitReport) -> serde_json::Value {
+    let mut v = serde_json::to_value(report).expect("fit report serialises");
+    if let Some(o) = v.as_object_mut() {
+        o.remove("seconds");
+    }
+    v
 }
 
 impl FitOptions {

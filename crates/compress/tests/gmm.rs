@@ -390,7 +390,14 @@ fn fits_are_deterministic_for_any_thread_count() {
             )
         })
     };
-    assert_eq!(run(1).components(), run(2).components());
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.components(), b.components());
+    // The whole file, metadata included: a model is reproducible byte for byte, so that a
+    // dataset's manifest can name it by hash (the fit's wall-clock time is not stored).
+    assert_eq!(
+        filum_compress::file::to_bytes(&a),
+        filum_compress::file::to_bytes(&b)
+    );
     let _ = PI;
 }
 
