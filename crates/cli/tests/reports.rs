@@ -156,6 +156,46 @@ fn every_commands_json_is_its_report_type() {
     assert_eq!(made["tables"].as_array().unwrap().len(), 2);
     let s = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert!(s["fibers"][0]["fits"][0]["nrmse_independent"].is_number());
+    // A pick of fibers and DoS: the same group's figures; picks the dataset lacks refused,
+    // naming what it has.
+    let picked = check::<reports::DatasetStudy>(&[
+        "dataset",
+        "study",
+        &ds,
+        "-k",
+        "2",
+        "--fibers",
+        "polyester",
+        "--dos",
+        "1",
+    ]);
+    let fit_free = |v: &serde_json::Value| {
+        let mut f = v["fibers"].clone();
+        for x in f.as_array_mut().unwrap() {
+            for fit in x["fits"].as_array_mut().unwrap() {
+                fit.as_object_mut().unwrap().remove("seconds");
+            }
+        }
+        f
+    };
+    assert_eq!(fit_free(&picked), fit_free(&s));
+    for (flag, value, says) in [
+        (
+            "--fibers",
+            "cotton",
+            "--fibers cotton: no table of the dataset is of this fiber (it has polyester)",
+        ),
+        (
+            "--dos",
+            "2",
+            "--dos 2: no table of the dataset is at this DoS (it has 1)",
+        ),
+    ] {
+        common::expect_input_error(
+            &filum(&["dataset", "study", &ds, "-k", "2", flag, value]),
+            says,
+        );
+    }
     // SH levels beyond the default, and beyond the grid refused by the flag's name.
     let s =
         check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2", "--max-level", "4"]);
@@ -212,16 +252,7 @@ fn every_commands_json_is_its_report_type() {
     let one = check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2"]);
     assert_eq!(joined["more_dirs"][0], b.as_str());
     // Every figure but the fits' timings (the model files, bytes included, are reproducible).
-    let figures = |v: &serde_json::Value| {
-        let mut f = v["fibers"].clone();
-        for x in f.as_array_mut().unwrap() {
-            for fit in x["fits"].as_array_mut().unwrap() {
-                fit.as_object_mut().unwrap().remove("seconds");
-            }
-        }
-        f
-    };
-    assert_eq!(figures(&joined), figures(&one));
+    assert_eq!(fit_free(&joined), fit_free(&one));
     assert!(one.get("more_dirs").is_none());
     // A folder named twice, or one made with other settings, is refused.
     common::expect_input_error(

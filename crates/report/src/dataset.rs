@@ -77,6 +77,10 @@ pub struct StudyOptions {
     /// fewer slices (a 2-degree table of a fiber without circular symmetry has 16,200 incoming
     /// cells) and its errors include the blending's.
     pub incoming_res: Option<f64>,
+    /// Study only these fibers (empty: every fiber of the dataset).
+    pub fibers: Vec<String>,
+    /// Study only these DoS (empty: every DoS of the dataset).
+    pub dos: Vec<f64>,
 }
 
 /// The report of `filum dataset study`.
@@ -105,15 +109,17 @@ pub struct DatasetStudy {
 /// SH levels), writing the two plots into `plots` (a folder) if given; `log` is told of each
 /// step. Several folders are studied as one dataset (tables made apart, on a cluster's nodes:
 /// the two seeds of a fiber may lie in different folders) when their settings agree and no
-/// table is in two of them. The files are checked against their manifests' sha256 first, and
-/// the options against the first table before any work.
+/// table is in two of them. `opts.fibers` and `opts.dos` pick the groups to study (a fiber's
+/// study takes most of an hour at 2 degrees), and only their tables are read. The files
+/// studied are checked against their manifests' sha256 first, and the options against the
+/// first table before any work.
 pub fn study(
     dirs: &[PathBuf],
     opts: &StudyOptions,
     plots: Option<&Path>,
     log: &dyn Fn(&str),
 ) -> Result<DatasetStudy> {
-    let sets = open_datasets(dirs)?;
+    let sets = open_datasets(dirs, opts)?;
     let (first_dir, m) = &sets[0];
     // (fiber, dos) groups in manifest order, seeds ascending.
     let mut groups: Vec<Vec<(&Path, &DatasetEntry)>> = Vec::new();
@@ -128,6 +134,17 @@ pub fn study(
             Some(g) => g.push((dir, e)),
             None => groups.push(vec![(dir, e)]),
         }
+    }
+    if groups.is_empty() && !(opts.fibers.is_empty() && opts.dos.is_empty()) {
+        return Err(filum_core::Error::input(format!(
+            "`fibers` and `dos`: no table of the dataset is of fiber {} at DoS {}",
+            opts.fibers.join(" or "),
+            opts.dos
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(" or ")
+        )));
     }
     if let Some(&(dir, e)) = groups.first().map(|g| &g[0]) {
         let table = file::open_table_checked(&dir.join(&e.file))?;
@@ -157,27 +174,18 @@ pub fn study(
 
 /// The manifests of `dirs`, each checked against its files (size and sha256), against the
 /// first's settings, and for tables that another folder also holds.
-fn open_datasets(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, DatasetManifest)>> {
+fn open_datasets(dirs: &[PathBuf], opts: &StudyOptions) -> Result<Vec<(PathBuf, DatasetManifest)>> {
     if dirs.is_empty() {
         return Err(filum_core::Error::input(
             "dirs: name at least one dataset folder",
         ));
     }
     let mut sets: Vec<(PathBuf, DatasetManifest)> = Vec::new();
+    // Every (fiber, DoS) of the manifests, to name them when a pick matches none.
+    let mut all: Vec<(String, f64)> = Vec::new();
     for dir in dirs {
-        let m = open_manifest(dir)?;
+        let mut m = open_manifest(dir)?;
         let path = dir.join(filum_simulate::dataset::MANIFEST);
-        let bad = verify(dir, &m)?;
-        if let Some(b) = bad.first() {
-            return Err(filum_core::Error::bad_file(
-                &path,
-                format!(
-                    "{b} ({} of {} files); make them again with `filum dataset make`",
-                    bad.len(),
-                    m.tables.len()
-                ),
-            ));
-        }
         if let Some((first, f)) = sets.first() {
             if !f.agrees_with(&m) {
                 return Err(filum_core::Error::bad_file(
@@ -206,9 +214,56 @@ fn open_datasets(dirs: &[PathBuf]) -> Result<Vec<(PathBuf, DatasetManifest)>> {
                 ));
             }
         }
+        all.extend(m.tables.iter().map(|e| (e.fiber.clone(), e.dos)));
+        m.tables.retain(|e| picked(opts, e));
+        let bad = verify(dir, &m)?;
+        if let Some(b) = bad.first() {
+            return Err(filum_core::Error::bad_file(
+                &path,
+                format!(
+                    "{b} ({} of {} files studied); make them again with `filum dataset make`",
+                    bad.len(),
+                    m.tables.len()
+                ),
+            ));
+        }
         sets.push((dir.clone(), m));
     }
+    check_picks(opts, &all)?;
     Ok(sets)
+}
+
+/// Whether `e` is among the groups `opts` picks.
+fn picked(opts: &StudyOptions, e: &DatasetEntry) -> bool {
+    (opts.fibers.is_empty() || opts.fibers.contains(&e.fiber))
+        && (opts.dos.is_empty() || opts.dos.contains(&e.dos))
+}
+
+/// Refuses a picked fiber or DoS that none of the manifests' tables has, naming those it has.
+fn check_picks(opts: &StudyOptions, all: &[(String, f64)]) -> Result<()> {
+    let mut fibers: Vec<&str> = Vec::new();
+    let mut dos: Vec<String> = Vec::new();
+    for (f, d) in all {
+        if !fibers.contains(&f.as_str()) {
+            fibers.push(f);
+        }
+        if !dos.contains(&d.to_string()) {
+            dos.push(d.to_string());
+        }
+    }
+    if let Some(f) = opts.fibers.iter().find(|f| !fibers.contains(&f.as_str())) {
+        return Err(filum_core::Error::input(format!(
+            "fibers = {f}: no table of the dataset is of this fiber (it has {})",
+            fibers.join(", ")
+        )));
+    }
+    if let Some(d) = opts.dos.iter().find(|d| !dos.contains(&d.to_string())) {
+        return Err(filum_core::Error::input(format!(
+            "dos = {d}: no table of the dataset is at this DoS (it has {})",
+            dos.join(", ")
+        )));
+    }
+    Ok(())
 }
 
 /// The fit of `k` components per node with the study's node spacing.

@@ -72,6 +72,12 @@ pub struct StudyArgs {
     /// 16,200 incoming cells), and its errors include the blending between nodes.
     #[arg(long)]
     pub incoming_res: Option<f64>,
+    /// Study only these fibers, comma-separated [default: every fiber of the dataset].
+    #[arg(long, value_delimiter = ',')]
+    pub fibers: Vec<String>,
+    /// Study only these DoS, comma-separated [default: every DoS of the dataset].
+    #[arg(long, value_delimiter = ',')]
+    pub dos: Vec<f64>,
     /// Write the two plots (SH error against levels, mixture error against bytes) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -164,6 +170,8 @@ fn study(a: &StudyArgs) -> Result<DatasetStudy> {
         components: a.components.clone(),
         max_level: a.max_level,
         incoming_res: a.incoming_res,
+        fibers: a.fibers.clone(),
+        dos: a.dos.clone(),
     };
     filum_report::dataset::study(&a.dirs, &opts, a.plot.as_deref(), &log)
         .map_err(|e| super::flag_error(e, &["dataset", "study"]))
