@@ -1,5 +1,7 @@
 //! Progress bars on stderr (hidden when stderr is not a terminal or `--quiet` is given).
 
+use std::io::IsTerminal;
+
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// A bar of `len` steps with a message; `quiet` hides it.
@@ -32,4 +34,17 @@ pub fn paths_bar(paths: u64, msg: &str, quiet: bool) -> ProgressBar {
     );
     pb.set_message(msg.to_string());
     pb
+}
+
+/// Restarts `bar` for the next pass of a long job (a round towards a target noise, the next
+/// table of a dataset) over `paths` paths. Where stderr is not a terminal (a log file, a
+/// cluster job's output) the bar cannot draw, so the pass is told as one line instead, and an
+/// hour-long run still says where it is; `quiet` keeps both silent.
+pub fn restart(bar: &ProgressBar, msg: &str, paths: u64, quiet: bool) {
+    bar.set_length(paths);
+    bar.set_position(0);
+    bar.set_message(msg.to_string());
+    if !quiet && !std::io::stderr().is_terminal() {
+        eprintln!("filum: {msg}: {paths} paths");
+    }
 }

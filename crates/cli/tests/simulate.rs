@@ -351,3 +351,43 @@ fn simulate_refuses_bad_arguments() {
         "is a folder",
     );
 }
+
+#[test]
+fn a_run_into_a_log_tells_each_round() {
+    // The test's stderr is a pipe, as a cluster job's log is: no bar can draw there, so each
+    // round is one line with its paths and the noise so far; `-q` keeps it silent.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.filum");
+    let args = [
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "200",
+        "--target-noise",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let run = simulate(&args, &[]);
+    assert!(run.status.success());
+    let log = String::from_utf8(run.stderr).unwrap();
+    let lines: Vec<&str> = log.lines().collect();
+    assert!(lines.len() >= 2, "{log}");
+    assert!(
+        lines[0].starts_with("filum: polyester round 1 (200 paths per cell, target 0.1): "),
+        "{log}"
+    );
+    assert!(
+        lines[1].contains("round 2 (") && lines[1].contains("so far"),
+        "{log}"
+    );
+    let quiet = simulate(&args, &["-q"]);
+    assert!(quiet.status.success());
+    assert!(
+        quiet.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&quiet.stderr)
+    );
+}

@@ -518,9 +518,16 @@ impl Job {
             setup,
             target,
             self.max_seconds,
-            &mut |r, n| {
+            &mut |r, n, noise| {
                 step.store(n, Ordering::Relaxed);
-                start(&format!("{name} round {}", r + 1), traced as u64 * n);
+                let so_far = noise.map_or(String::new(), |e| format!(", noise {e:.4} so far"));
+                start(
+                    &format!(
+                        "{name} round {} ({n} paths per cell{so_far}, target {target})",
+                        r + 1
+                    ),
+                    traced as u64 * n,
+                );
             },
             &|k| (hooks.paths)(k as u64 * step.load(Ordering::Relaxed)),
             hooks.cancel,

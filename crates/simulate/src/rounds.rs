@@ -88,13 +88,14 @@ pub fn check_target(target: f64) -> Result<()> {
 /// Traces `setup` (its `samples` are the first round's paths per cell, `seed` round 0's) over
 /// every incoming cell in rounds until the mean's split-half noise is at or below `target`,
 /// or until `max_seconds`: a round that would end after it is shortened to the paths that fit
-/// ([`fit_in_time`]), and the run stops where too few would. `progress(round, samples)` is called
-/// before each round with its paths per cell; `cell` after each traced cell.
+/// ([`fit_in_time`]), and the run stops where too few would. `progress(round, samples, noise)` is
+/// called before each round with its paths per cell and the noise of the rounds before it
+/// (`None` before the first); `cell` after each traced cell.
 pub fn simulate_to_noise(
     setup: &Setup,
     target: f64,
     max_seconds: Option<f64>,
-    progress: &mut dyn FnMut(usize, u64),
+    progress: &mut dyn FnMut(usize, u64, Option<f64>),
     cell: &(dyn Fn(usize) + Sync),
     cancel: Option<&AtomicBool>,
 ) -> Result<(Part, Outcome)> {
@@ -109,7 +110,7 @@ pub fn simulate_to_noise(
     let mut next = setup.samples;
     loop {
         let r = rounds.len();
-        progress(r, next);
+        progress(r, next, (r > 0).then(|| e2.sqrt()));
         let round = Setup {
             samples: next,
             seed: round_seed(setup.seed, r as u64),

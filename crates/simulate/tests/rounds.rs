@@ -22,7 +22,7 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
         &setup,
         target,
         None,
-        &mut |r, n| asked.push((r, n)),
+        &mut |r, n, e| asked.push((r, n, e)),
         &|_| {},
         None,
     )
@@ -31,6 +31,14 @@ fn rounds_stop_at_the_first_round_at_or_below_the_target() {
     let n = out.rounds.len();
     assert!(n >= 2, "{:?}", out.rounds);
     assert_eq!(asked.len(), n);
+    // Each round is announced with its paths and the noise of the rounds before it.
+    for (k, &(r, samples, noise)) in asked.iter().enumerate() {
+        assert_eq!((r, samples), (k, out.rounds[k].samples));
+        assert_eq!(
+            noise,
+            k.checked_sub(1).map(|j| out.rounds[j].split_half_nrmse)
+        );
+    }
     for r in &out.rounds[..n - 1] {
         assert!(r.split_half_nrmse > target, "went on after {r:?}");
     }

@@ -125,11 +125,7 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
         .map_err(|e| super::flag_error(e, &["dataset", "make"]))?;
     let quiet = a.print.hide_progress();
     let bar = progress::paths_bar(0, "", quiet);
-    let mut start = |msg: &str, paths: u64| {
-        bar.set_length(paths);
-        bar.set_position(0);
-        bar.set_message(msg.to_string());
-    };
+    let mut start = |msg: &str, paths: u64| progress::restart(&bar, msg, paths, quiet);
     let mut entry = |i: usize, n: usize, name: &str, skipped: bool| {
         if !quiet {
             bar.suspend(|| {

@@ -245,11 +245,8 @@ pub fn simulate(a: &Args) -> Result<Report> {
     super::refuse_clobber(&[std::path::Path::new(&a.fiber)], &[("-o", &a.output)])?;
     let fib = fiber::load(&a.fiber)?;
     let bar = progress::paths_bar(0, &fib.name, a.print.hide_progress());
-    let mut start = |msg: &str, paths: u64| {
-        bar.set_length(paths);
-        bar.set_position(0);
-        bar.set_message(msg.to_string());
-    };
+    let quiet = a.print.hide_progress();
+    let mut start = |msg: &str, paths: u64| progress::restart(&bar, msg, paths, quiet);
     let paths = |n| bar.inc(n);
     // One bar, restarted for every pass (every round of a target noise).
     let hooks = Hooks {
