@@ -234,6 +234,25 @@ fn every_commands_json_is_its_report_type() {
         own(&coarse),
         own(&s)
     );
+    // Kept mixtures: a second study reads them (the same figures, the first fit's seconds
+    // included); other options, or a damaged file, are fitted again.
+    let models = p("models");
+    let study_kept = |more: &[&str]| {
+        let mut args = vec!["dataset", "study", &ds, "-k", "2", "--models", &models];
+        args.extend_from_slice(more);
+        check::<reports::DatasetStudy>(&args)
+    };
+    let first = study_kept(&[]);
+    assert_eq!(fit_free(&first), fit_free(&picked));
+    let kept = std::path::Path::new(&models).join("polyester_dos1_seed1_k2.gmm");
+    assert!(kept.is_file());
+    assert_eq!(study_kept(&[])["fibers"], first["fibers"]);
+    assert_eq!(
+        fit_free(&study_kept(&["--incoming-res", "60"])),
+        fit_free(&coarse)
+    );
+    std::fs::write(&kept, b"not a model").unwrap();
+    assert_eq!(fit_free(&study_kept(&[])), fit_free(&picked));
     common::expect_input_error(
         &filum(&["dataset", "study", &ds, "-k", "2", "--incoming-res", "10"]),
         "--incoming-res 10: finer than the table's 30 degrees",

@@ -81,6 +81,11 @@ pub struct StudyOptions {
     pub fibers: Vec<String>,
     /// Study only these DoS (empty: every DoS of the dataset).
     pub dos: Vec<f64>,
+    /// Keep each fitted mixture in this folder (`STEM_kK.gmm`, its fit's seconds in
+    /// `STEM_kK.json`), and read one already there that was fitted to the same table with the
+    /// same options instead of fitting it again, so that an interrupted study resumes where it
+    /// stopped (a 2-degree fiber's fits take most of an hour).
+    pub models: Option<PathBuf>,
 }
 
 /// The report of `filum dataset study`.
@@ -302,8 +307,24 @@ fn study_fiber(
     };
     let mut fits = Vec::new();
     for &k in &opts.components {
-        log(&format!("{}: mixture of {k} components per node", e.file));
-        let (model, r) = fit_table(&table, &fit_options(opts, k), &|_| {})?;
+        let fo = fit_options(opts, k);
+        let (model, seconds) = match kept_fit(opts.models.as_deref(), &e.file, &table, &fo) {
+            Some(kept) => {
+                log(&format!(
+                    "{}: mixture of {k} components per node, kept",
+                    e.file
+                ));
+                kept
+            }
+            None => {
+                log(&format!("{}: mixture of {k} components per node", e.file));
+                let (model, r) = fit_table(&table, &fo, &|_| {})?;
+                if let Some(dir) = &opts.models {
+                    keep_fit(dir, &e.file, k, &model, r.seconds)?;
+                }
+                (model, r.seconds)
+            }
+        };
         let nrmse_independent = independent
             .as_ref()
             .map(|t| compare::compare(t, &model, 10.0).nrmse);
@@ -315,7 +336,7 @@ fn study_fiber(
             nrmse_noiseless_estimate: nrmse_independent
                 .zip(tables_nrmse)
                 .map(|(m, t)| (m * m - t * t / 2.0).max(0.0).sqrt()),
-            seconds: r.seconds,
+            seconds,
         });
     }
     let level = |k: &str| sh.levels_for_nrmse.get(k).copied().flatten();
@@ -331,6 +352,54 @@ fn study_fiber(
         sh_levels_for_0_05: level("0.05"),
         sh_nrmse: sh.nrmse.clone(),
         fits,
+    })
+}
+
+/// Where a study keeps the mixture of `k` components fitted to `table_file`: `STEM_kK.gmm`,
+/// with its fit's seconds beside it in `STEM_kK.json` (a model file leaves them out, so that a
+/// fit is reproducible byte for byte).
+fn kept_paths(dir: &Path, table_file: &str, k: usize) -> (PathBuf, PathBuf) {
+    let stem = Path::new(table_file)
+        .file_stem()
+        .map_or(table_file.into(), |s| s.to_string_lossy());
+    (
+        dir.join(format!("{stem}_k{k}.gmm")),
+        dir.join(format!("{stem}_k{k}.json")),
+    )
+}
+
+/// A mixture kept in `dir` by an earlier study, with its fit's seconds, if it was fitted to a
+/// table with `table`'s metadata and with the options `fo` (fits are deterministic, so it is
+/// the mixture this study would fit); `None` (fit it) for anything else, a damaged file
+/// included.
+fn kept_fit(
+    dir: Option<&Path>,
+    table_file: &str,
+    table: &filum_core::Table,
+    fo: &FitOptions,
+) -> Option<(filum_compress::GmmModel, f64)> {
+    let (model, report) = kept_paths(dir?, table_file, fo.components);
+    let m = filum_compress::file::read_model(&model).ok()?;
+    let same = m.meta().source == serde_json::to_value(table.meta()).ok()?
+        && m.meta().fit.get("options")? == &serde_json::to_value(fo).ok()?
+        && m.meta().filum_version == env!("CARGO_PKG_VERSION");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(report).ok()?).ok()?;
+    same.then_some((m, r.get("seconds")?.as_f64()?))
+}
+
+fn keep_fit(
+    dir: &Path,
+    table_file: &str,
+    k: usize,
+    model: &filum_compress::GmmModel,
+    seconds: f64,
+) -> Result<()> {
+    let (m, r) = kept_paths(dir, table_file, k);
+    filum_compress::file::write_model(&m, model)?;
+    let json = serde_json::json!({ "model": m.file_name().map(|s| s.to_string_lossy()), "seconds": seconds });
+    file::atomic_write(&r, |w| {
+        use std::io::Write;
+        w.write_all(json.to_string().as_bytes())
     })
 }
 

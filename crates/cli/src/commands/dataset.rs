@@ -78,6 +78,10 @@ pub struct StudyArgs {
     /// Study only these DoS, comma-separated [default: every DoS of the dataset].
     #[arg(long, value_delimiter = ',')]
     pub dos: Vec<f64>,
+    /// Keep the fitted mixtures in this folder, and reuse those an earlier study left there
+    /// (fitted to the same table with the same options): an interrupted study resumes.
+    #[arg(long)]
+    pub models: Option<PathBuf>,
     /// Write the two plots (SH error against levels, mixture error against bytes) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -153,7 +157,7 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
 }
 
 fn study(a: &StudyArgs) -> Result<DatasetStudy> {
-    if let Some(p) = &a.plot {
+    for p in a.plot.iter().chain(&a.models) {
         std::fs::create_dir_all(p).map_err(|e| filum_core::Error::io(p, e))?;
     }
     let quiet = a.print.hide_progress();
@@ -168,6 +172,7 @@ fn study(a: &StudyArgs) -> Result<DatasetStudy> {
         incoming_res: a.incoming_res,
         fibers: a.fibers.clone(),
         dos: a.dos.clone(),
+        models: a.models.clone(),
     };
     filum_report::dataset::study(&a.dirs, &opts, a.plot.as_deref(), &log)
         .map_err(|e| super::flag_error(e, &["dataset", "study"]))
