@@ -177,8 +177,9 @@ pub fn study(
     })
 }
 
-/// The manifests of `dirs`, each checked against its files (size and sha256), against the
-/// first's settings, and for tables that another folder also holds.
+/// The manifests of `dirs`, each checked against the first's settings and for tables that
+/// another folder also holds, then narrowed to the tables `opts` picks, whose files are
+/// checked (size and sha256).
 fn open_datasets(dirs: &[PathBuf], opts: &StudyOptions) -> Result<Vec<(PathBuf, DatasetManifest)>> {
     if dirs.is_empty() {
         return Err(filum_core::Error::input(
