@@ -355,7 +355,8 @@ fn simulate_refuses_bad_arguments() {
 #[test]
 fn a_run_into_a_log_tells_each_round() {
     // The test's stderr is a pipe, as a cluster job's log is: no bar can draw there, so each
-    // round is one line with its paths and the noise so far; `-q` keeps it silent.
+    // round is one line with its paths and the noise so far, `--json` or not; `-q` keeps it
+    // silent.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t.filum");
     let args = [
@@ -383,7 +384,17 @@ fn a_run_into_a_log_tells_each_round() {
         lines[1].contains("round 2 (") && lines[1].contains("so far"),
         "{log}"
     );
-    let quiet = simulate(&args, &["-q"]);
+    // `--json` owns stdout only: the log still tells the rounds, and stdout stays one report.
+    let scripted = simulate(&args, &["--json"]);
+    let log = String::from_utf8_lossy(&scripted.stderr);
+    assert!(
+        log.lines().count() >= 2 && log.contains("round 2 ("),
+        "{log}"
+    );
+    assert!(json(&scripted)["rounds"]
+        .as_array()
+        .is_some_and(|r| r.len() >= 2));
+    let quiet = simulate(&args, &["-q", "--json"]);
     assert!(quiet.status.success());
     assert!(
         quiet.stderr.is_empty(),

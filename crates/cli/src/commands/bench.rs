@@ -80,7 +80,7 @@ pub struct SimArgs {
     #[arg(long)]
     pub plot: Option<std::path::PathBuf>,
     #[command(flatten)]
-    pub print: super::Json,
+    pub print: super::Print,
 }
 
 /// Checks every argument of `bench simulate` before any work, each under its own flag.
@@ -110,9 +110,9 @@ fn settings(a: &SimArgs) -> Result<Settings> {
 
 fn simulate(a: &SimArgs) -> Result<SimBench> {
     let s = settings(a)?;
-    let pb = progress::paths_bar(0, &s.fiber.name, a.print.json);
+    let pb = progress::paths_bar(0, &s.fiber.name, a.print.hide_progress());
     let log = |line: &str| {
-        if !a.print.json {
+        if !a.print.hide_progress() {
             eprintln!("{line}");
         }
     };

@@ -27,18 +27,19 @@ use filum_core::{Error, Result};
 /// `--json` and `--quiet`: how a command with progress prints.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct Print {
-    /// Print one JSON object with every figure on stdout (and no progress).
+    /// Print one JSON object with every figure on stdout (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,
-    /// No progress bar.
+    /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
 }
 
 impl Print {
-    /// Whether progress stays hidden (`--quiet`, or `--json`, whose stdout is for scripts).
+    /// Whether progress stays hidden: `--quiet` only. `--json` owns stdout, and progress is on
+    /// stderr, so an hour-long `dataset make --json > report.json` still says where it is.
     pub fn hide_progress(self) -> bool {
-        self.quiet || self.json
+        self.quiet
     }
 }
 

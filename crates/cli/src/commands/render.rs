@@ -99,7 +99,7 @@ pub struct Args {
     /// NAME.png.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Print one JSON object with every figure on stdout (and no progress).
+    /// Print one JSON object with every figure on stdout (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,
     /// No progress bar. (Not flattened from `Print`: clap tells a present `Option<Args>`
@@ -141,7 +141,7 @@ pub fn run(a: Args) -> Result<()> {
         output: a.output.clone(),
     };
     job.check().map_err(|e| super::flag_error(e, &["render"]))?;
-    let quiet = a.quiet || a.json;
+    let quiet = a.quiet;
     let pb = match a.spp {
         Some(n) if a.seconds.is_none() => progress::bar(n as u64, "spp", quiet),
         _ => progress::bar(a.seconds.unwrap_or(0.0).ceil() as u64, "seconds", quiet),
