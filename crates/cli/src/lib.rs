@@ -41,15 +41,22 @@ pub mod reports {
     pub use filum_report::demo::DemoRun as Demo;
     pub use filum_report::spectra::{ShList, ShReport as Sh};
     pub use filum_simulate::dataset::DatasetManifest as DatasetMake;
+    pub use filum_simulate::dataset::DatasetVerification as DatasetVerify;
     pub use filum_simulate::fiber::{FiberList, FiberSummary as Fiber};
     pub use filum_simulate::tabulate::TabulateReport as Tabulate;
 }
 
 use clap::{CommandFactory, Parser, Subcommand};
 
+/// This build of filum: the package version and, where it was built from a git checkout, the
+/// commit, e.g. `0.1.0 (git 3e94517c2a1f)` (`build.rs`). `filum --version` prints it and a
+/// dataset's manifest records it for every table, so that a set can be made again by the same
+/// code.
+pub const VERSION: &str = env!("FILUM_VERSION");
+
 /// Data-driven appearance of textile fibers: simulate, analyse, compress, recolour, render.
 #[derive(Parser)]
-#[command(name = "filum", version, about, long_about = None, propagate_version = true)]
+#[command(name = "filum", version = VERSION, about, long_about = None, propagate_version = true)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -278,6 +278,22 @@ fn every_commands_json_is_its_report_type() {
         &filum(&["dataset", "study", &a, &a, "-k", "2"]),
         "is also in",
     );
+    // Each table names the build that made it; the folders verify against each other: the
+    // same command made the same bytes, and a table the reference has but a folder lacks
+    // fails the check (exit 2) with the report on stdout.
+    assert!(made["tables"][0]["made_by"]
+        .as_str()
+        .unwrap()
+        .starts_with(&format!("filum {}", env!("CARGO_PKG_VERSION"))));
+    let reference = format!("{ds}/manifest.json");
+    let v = check::<reports::DatasetVerify>(&["dataset", "verify", &ds, "--against", &reference]);
+    assert_eq!(v["tables"][1]["identical"], true);
+    let out = filum(&["dataset", "verify", &a, "--against", &reference, "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not the reference's tables"));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["tables"][0]["identical"], true);
+    assert_eq!(v["not_made"][0], "polyester_dos1_seed2.filum");
     make_quietly("2", &c, "0.25");
     common::expect_input_error(
         &filum(&["dataset", "study", &a, &c, "-k", "2"]),

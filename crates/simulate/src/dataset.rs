@@ -42,6 +42,10 @@ pub struct DatasetJob {
     pub symmetry: bool,
     /// The folder written.
     pub output: PathBuf,
+    /// The program and build that traces, recorded for every table it makes (the CLI's is
+    /// `filum 0.1.0 (git COMMIT)`): the same build makes the same bytes from the same
+    /// settings and seeds.
+    pub made_by: String,
 }
 
 /// One table of a dataset.
@@ -78,6 +82,10 @@ pub struct DatasetEntry {
     /// manifests before reciprocity).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reciprocal: Option<bool>,
+    /// The program and build that made it ([`DatasetJob::made_by`]; absent in manifests
+    /// before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub made_by: Option<String>,
 }
 
 /// What a dataset's folder holds.
@@ -180,6 +188,112 @@ pub fn verify(dir: &Path, m: &DatasetManifest) -> Result<Vec<String>> {
         }
     }
     Ok(bad)
+}
+
+/// How one table of a dataset's folder stands (`filum dataset verify`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct TableCheck {
+    /// File name, relative to the folder.
+    pub file: String,
+    /// Whether the file is there and has its manifest's size and sha256.
+    pub intact: bool,
+    /// Against the reference manifest: the same sha256, so the same bytes (`None` without a
+    /// reference, or where the reference has no such table).
+    pub identical: Option<bool>,
+    /// The table's split-half noise, from its manifest.
+    pub split_half_nrmse: f64,
+    /// The reference's split-half noise of the same table.
+    pub reference_split_half_nrmse: Option<f64>,
+    /// The build that made it, from its manifest.
+    pub made_by: Option<String>,
+    /// The build that made the reference's.
+    pub reference_made_by: Option<String>,
+}
+
+/// A dataset's folder checked against its manifest and, optionally, against a reference
+/// manifest: the one a project commits, or another machine's (`filum dataset verify`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct DatasetVerification {
+    /// The folder.
+    pub dir: PathBuf,
+    /// The reference manifest, if any.
+    pub reference: Option<PathBuf>,
+    /// Whether the reference was made with the folder's settings (grid, target noise,
+    /// symmetry, fiber descriptions); tables of other settings cannot be identical.
+    pub same_settings: Option<bool>,
+    /// Every table of the folder's manifest.
+    pub tables: Vec<TableCheck>,
+    /// The reference's tables that the folder does not have.
+    pub not_made: Vec<String>,
+}
+
+impl DatasetVerification {
+    /// Every table intact and, against a reference, every one identical to it with none
+    /// left to make.
+    pub fn passed(&self) -> bool {
+        self.tables
+            .iter()
+            .all(|t| t.intact && t.identical != Some(false))
+            && (self.reference.is_none()
+                || (self.not_made.is_empty() && self.tables.iter().all(|t| t.identical.is_some())))
+    }
+}
+
+/// Checks a dataset's folder against its manifest and, with `reference`, each table's sha256
+/// against the reference manifest's entry of the same file: whether the command that made
+/// the reference made the same bytes here.
+pub fn verify_against(dir: &Path, reference: Option<&Path>) -> Result<DatasetVerification> {
+    let m = open_manifest(dir)?;
+    let bad = verify(dir, &m)?;
+    let r = match reference {
+        Some(p) => {
+            let text = file::read_input(p, 64 << 20, "dataset manifest")?;
+            let r: DatasetManifest =
+                serde_json::from_slice(&text).map_err(|e| Error::bad_file(p, e))?;
+            if r.kind != "filum dataset" {
+                return Err(Error::bad_file(
+                    p,
+                    format!("kind {:?}: not a dataset manifest", r.kind),
+                ));
+            }
+            Some(r)
+        }
+        None => None,
+    };
+    let find = |file: &str| {
+        r.as_ref()
+            .and_then(|r| r.tables.iter().find(|e| e.file == file))
+    };
+    let tables = m
+        .tables
+        .iter()
+        .map(|e| {
+            let theirs = find(&e.file);
+            TableCheck {
+                file: e.file.clone(),
+                intact: !bad.iter().any(|b| b.starts_with(&format!("{}:", e.file))),
+                identical: theirs.map(|t| t.sha256 == e.sha256 && t.bytes == e.bytes),
+                split_half_nrmse: e.split_half_nrmse,
+                reference_split_half_nrmse: theirs.map(|t| t.split_half_nrmse),
+                made_by: e.made_by.clone(),
+                reference_made_by: theirs.and_then(|t| t.made_by.clone()),
+            }
+        })
+        .collect();
+    let not_made = r.as_ref().map_or(Vec::new(), |r| {
+        r.tables
+            .iter()
+            .filter(|t| !m.tables.iter().any(|e| e.file == t.file))
+            .map(|t| t.file.clone())
+            .collect()
+    });
+    Ok(DatasetVerification {
+        dir: dir.to_path_buf(),
+        reference: reference.map(Path::to_path_buf),
+        same_settings: r.as_ref().map(|r| m.agrees_with(r)),
+        tables,
+        not_made,
+    })
 }
 
 /// What [`DatasetJob::run`] tells its caller: an entry begins (its index among all entries,
@@ -363,6 +477,7 @@ impl DatasetJob {
                 sha256: sha256_file(&job.output)?,
                 estimator: Some(r.traced.estimator),
                 reciprocal: Some(r.traced.reciprocal),
+                made_by: Some(self.made_by.clone()),
             });
             self.write_manifest(&done, &fibers)?;
         }
@@ -392,6 +507,7 @@ mod tests {
             max_seconds: None,
             symmetry: true,
             output: dir.to_path_buf(),
+            made_by: "filum test".into(),
         }
     }
 
@@ -456,6 +572,57 @@ mod tests {
             hashes(&m),
             "the same seed makes the same table"
         );
+    }
+
+    #[test]
+    fn a_folder_is_verified_against_another_machines_manifest() {
+        let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let (mut start, mut entry) = (
+            |_: &str, _: u64| {},
+            |_: usize, _: usize, _: &str, _: bool| {},
+        );
+        let mut ja = job(a.path());
+        ja.dos = vec![0.0];
+        let ma = ja.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        assert!(ma
+            .tables
+            .iter()
+            .all(|e| e.made_by.as_deref() == Some("filum test")));
+        // The reference: the same command made both of its seeds; this folder has one.
+        let mut jb = job(b.path());
+        (jb.dos, jb.seeds) = (vec![0.0], vec![1]);
+        jb.run(quiet_hooks(&mut start, &mut entry)).unwrap();
+        let reference = a.path().join(MANIFEST);
+        let v = verify_against(b.path(), Some(&reference)).unwrap();
+        assert_eq!(v.same_settings, Some(true));
+        assert_eq!(v.tables.len(), 1);
+        let t = &v.tables[0];
+        assert!(t.intact && t.identical == Some(true), "{t:?}");
+        assert_eq!(t.reference_split_half_nrmse, Some(t.split_half_nrmse));
+        assert_eq!(v.not_made, vec![entry_file("polyester", 0.0, 2)]);
+        assert!(!v.passed(), "a table of the reference is not made");
+        assert!(verify_against(a.path(), Some(&reference)).unwrap().passed());
+        // Without a reference only the folder's own manifest is checked.
+        let own = verify_against(b.path(), None).unwrap();
+        assert!(own.passed() && own.tables[0].identical.is_none());
+        // Another seed under the reference's name differs; a damaged file is not intact.
+        let mut m = open_manifest(b.path()).unwrap();
+        m.tables[0].sha256 = ma.tables[1].sha256.clone();
+        std::fs::write(b.path().join("other.json"), serde_json::to_vec(&m).unwrap()).unwrap();
+        let v = verify_against(a.path(), Some(&b.path().join("other.json"))).unwrap();
+        assert_eq!(v.tables[0].identical, Some(false));
+        assert!(!v.passed());
+        let victim = b.path().join(&m.tables[0].file);
+        let mut bytes = std::fs::read(&victim).unwrap();
+        bytes[100] ^= 1;
+        std::fs::write(&victim, bytes).unwrap();
+        let v = verify_against(b.path(), None).unwrap();
+        assert!(!v.tables[0].intact && !v.passed());
+        // A reference that is no manifest is refused, naming the file.
+        let e = verify_against(b.path(), Some(&victim))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&m.tables[0].file), "{e}");
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use crate::progress;
 use filum_core::Result;
 use filum_report::dataset::{DatasetStudy, StudyOptions};
-use filum_simulate::dataset::{DatasetHooks, DatasetJob, DatasetManifest};
+use filum_simulate::dataset::{self, DatasetHooks, DatasetJob, DatasetManifest};
 use filum_simulate::job::Hooks;
 use std::path::PathBuf;
 
@@ -17,6 +17,23 @@ pub enum Sub {
     Make(MakeArgs),
     /// SH levels and mixture sizes of a dataset's tables, against an independent seed.
     Study(StudyArgs),
+    /// Check a dataset's files against its manifest and, with --against, whether they are
+    /// the same bytes as another manifest's (the one a project commits): exits 2 otherwise.
+    Verify(VerifyArgs),
+}
+
+/// Arguments of `filum dataset verify`.
+#[derive(clap::Args, Debug)]
+pub struct VerifyArgs {
+    /// A dataset's folder (`filum dataset make -o DIR`).
+    pub dir: PathBuf,
+    /// A reference manifest (another run's `manifest.json`, or a committed one such as
+    /// docs/datasets/manifest_2deg_polyester.json): each table's sha256 is compared with its
+    /// entry there.
+    #[arg(long)]
+    pub against: Option<PathBuf>,
+    #[command(flatten)]
+    pub print: super::Print,
 }
 
 /// Arguments of `filum dataset make`.
@@ -106,6 +123,52 @@ pub fn run(c: Sub) -> Result<()> {
             }
         }),
         Sub::Study(a) => super::emit(&study(&a)?, a.print.json, summary),
+        Sub::Verify(a) => {
+            let v = dataset::verify_against(&a.dir, a.against.as_deref())?;
+            super::emit(&v, a.print.json, summary_verify)?;
+            if v.passed() {
+                Ok(())
+            } else {
+                Err(filum_core::Error::input(format!(
+                    "{}: {}",
+                    a.dir.display(),
+                    if v.tables.iter().all(|t| t.intact) {
+                        "not the reference's tables"
+                    } else {
+                        "tables missing or damaged (run `filum dataset make` again to remake them)"
+                    }
+                )))
+            }
+        }
+    }
+}
+
+fn summary_verify(v: &dataset::DatasetVerification) {
+    for t in &v.tables {
+        let against = match (t.identical, t.reference_split_half_nrmse) {
+            (Some(true), _) => ", identical to the reference".to_string(),
+            (Some(false), Some(e)) => format!(", differs from the reference (its noise {e:.4})"),
+            _ if v.reference.is_some() => ", not in the reference".to_string(),
+            _ => String::new(),
+        };
+        println!(
+            "{:>32}: {}, split_half_nrmse {:.4}{against}",
+            t.file,
+            if t.intact {
+                "intact"
+            } else {
+                "missing or damaged"
+            },
+            t.split_half_nrmse
+        );
+    }
+    if v.same_settings == Some(false) {
+        println!(
+            "the reference was made with other settings (grid, target noise, symmetry or fibers)"
+        );
+    }
+    for f in &v.not_made {
+        println!("{f:>32}: in the reference, not made here");
     }
 }
 
@@ -124,6 +187,7 @@ fn make(a: &MakeArgs) -> Result<DatasetManifest> {
         max_seconds: a.max_seconds,
         symmetry: a.symmetry == super::simulate::SymmetryArg::Auto,
         output: a.output.clone(),
+        made_by: format!("filum {}", crate::VERSION),
     };
     job.check()
         .map_err(|e| super::flag_error(e, &["dataset", "make"]))?;
