@@ -122,6 +122,26 @@ fn sample_and_slice_write_their_files() {
 }
 
 #[test]
+fn the_version_names_the_commit_built() {
+    let out = filum(&["--version"]);
+    assert!(out.status.success());
+    let v = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        v.starts_with(&format!("filum {}", env!("CARGO_PKG_VERSION"))),
+        "{v}"
+    );
+    // Built from a git checkout (as CI's clean clone is): the commit's first 12 digits.
+    let head = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output();
+    if let Ok(h) = head.filter(|h| h.status.success()) {
+        let rev = String::from_utf8(h.stdout).unwrap();
+        assert!(v.contains(&format!("(git {})", rev.trim())), "{v}");
+    }
+}
+
+#[test]
 fn bad_arguments_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("x");
