@@ -135,7 +135,7 @@ fn the_version_names_the_commit_built() {
         .args(["rev-parse", "--short=12", "HEAD"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output();
-    if let Ok(h) = head.filter(|h| h.status.success()) {
+    if let Some(h) = head.ok().filter(|h| h.status.success()) {
         let rev = String::from_utf8(h.stdout).unwrap();
         assert!(v.contains(&format!("(git {})", rev.trim())), "{v}");
     }
