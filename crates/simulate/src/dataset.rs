@@ -160,13 +160,16 @@ pub fn sha256_file(path: &Path) -> Result<String> {
 
 /// Reads a dataset's manifest.
 pub fn open_manifest(dir: &Path) -> Result<DatasetManifest> {
-    let path = dir.join(MANIFEST);
-    let text = file::read_input(&path, 64 << 20, "dataset manifest")?;
-    let m: DatasetManifest =
-        serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e))?;
+    read_manifest(&dir.join(MANIFEST))
+}
+
+/// Reads a manifest file, wherever it is (a committed copy included).
+pub fn read_manifest(path: &Path) -> Result<DatasetManifest> {
+    let text = file::read_input(path, 64 << 20, "dataset manifest")?;
+    let m: DatasetManifest = serde_json::from_slice(&text).map_err(|e| Error::bad_file(path, e))?;
     if m.kind != "filum dataset" {
         return Err(Error::bad_file(
-            &path,
+            path,
             format!("kind {:?}: not a dataset manifest", m.kind),
         ));
     }
@@ -245,21 +248,7 @@ impl DatasetVerification {
 pub fn verify_against(dir: &Path, reference: Option<&Path>) -> Result<DatasetVerification> {
     let m = open_manifest(dir)?;
     let bad = verify(dir, &m)?;
-    let r = match reference {
-        Some(p) => {
-            let text = file::read_input(p, 64 << 20, "dataset manifest")?;
-            let r: DatasetManifest =
-                serde_json::from_slice(&text).map_err(|e| Error::bad_file(p, e))?;
-            if r.kind != "filum dataset" {
-                return Err(Error::bad_file(
-                    p,
-                    format!("kind {:?}: not a dataset manifest", r.kind),
-                ));
-            }
-            Some(r)
-        }
-        None => None,
-    };
+    let r = reference.map(read_manifest).transpose()?;
     let find = |file: &str| {
         r.as_ref()
             .and_then(|r| r.tables.iter().find(|e| e.file == file))
