@@ -290,7 +290,8 @@ fn every_commands_json_is_its_report_type() {
     assert_eq!(v["tables"][1]["identical"], true);
     let out = filum(&["dataset", "verify", &a, "--against", &reference, "--json"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not the reference's tables"));
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("1 of the reference's tables are not made here"));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["tables"][0]["identical"], true);
     assert_eq!(v["not_made"][0], "polyester_dos1_seed2.filum");
