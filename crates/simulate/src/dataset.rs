@@ -234,11 +234,35 @@ impl DatasetVerification {
     /// Every table intact and, against a reference, every one identical to it with none
     /// left to make.
     pub fn passed(&self) -> bool {
-        self.tables
-            .iter()
-            .all(|t| t.intact && t.identical != Some(false))
-            && (self.reference.is_none()
-                || (self.not_made.is_empty() && self.tables.iter().all(|t| t.identical.is_some())))
+        self.problem().is_none()
+    }
+
+    /// Why the check fails, with a count, the worst first (`None` where it passes): tables
+    /// damaged or missing, tables that differ from the reference's, the reference's tables
+    /// not made, tables the reference lacks.
+    pub fn problem(&self) -> Option<String> {
+        let count = |f: &dyn Fn(&TableCheck) -> bool| self.tables.iter().filter(|t| f(t)).count();
+        let damaged = count(&|t| !t.intact);
+        let differ = count(&|t| t.identical == Some(false));
+        let extra = count(&|t| t.identical.is_none());
+        if damaged > 0 {
+            Some(format!(
+                "{damaged} tables missing or damaged (running the same dataset job again remakes them)"
+            ))
+        } else if differ > 0 {
+            Some(format!("{differ} tables differ from the reference's"))
+        } else if self.reference.is_none() {
+            None
+        } else if !self.not_made.is_empty() {
+            Some(format!(
+                "{} of the reference's tables are not made here",
+                self.not_made.len()
+            ))
+        } else if extra > 0 {
+            Some(format!("{extra} tables are not in the reference"))
+        } else {
+            None
+        }
     }
 }
 

@@ -126,30 +126,13 @@ pub fn run(c: Sub) -> Result<()> {
         Sub::Verify(a) => {
             let v = dataset::verify_against(&a.dir, a.against.as_deref())?;
             super::emit(&v, a.print.json, summary_verify)?;
-            if v.passed() {
-                return Ok(());
+            match v.problem() {
+                None => Ok(()),
+                Some(why) => Err(filum_core::Error::input(format!(
+                    "{}: {why}",
+                    a.dir.display()
+                ))),
             }
-            let count =
-                |f: &dyn Fn(&dataset::TableCheck) -> bool| v.tables.iter().filter(|t| f(t)).count();
-            let why = match (
-                count(&|t| !t.intact),
-                count(&|t| t.identical == Some(false)),
-                v.not_made.len(),
-            ) {
-                (n, _, _) if n > 0 => format!(
-                    "{n} tables missing or damaged (run `filum dataset make` again to remake them)"
-                ),
-                (_, n, _) if n > 0 => format!("{n} tables differ from the reference's"),
-                (_, _, n) if n > 0 => format!("{n} of the reference's tables are not made here"),
-                _ => format!(
-                    "{} tables are not in the reference",
-                    count(&|t| t.identical.is_none())
-                ),
-            };
-            Err(filum_core::Error::input(format!(
-                "{}: {why}",
-                a.dir.display()
-            )))
         }
     }
 }
