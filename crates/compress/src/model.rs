@@ -694,7 +694,7 @@ impl Bcsdf for GmmModel {
     fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
         if !self.meta.param.wraps() {
             return Err(SampleError::Unsupported(
-                "the paper's plain (theta, phi) mixtures are not normalised on the sphere; fit with --param theta-phi-wrapped or cos-theta",
+                "the paper's plain (theta, phi) mixtures are not normalised on the sphere; fit the table again with a wrapped `param` (theta-phi-wrapped or cos-theta)",
             ));
         }
         let mut taps = [NO_TAP; 4];

@@ -1430,6 +1430,49 @@ mod tests {
     }
 
     #[test]
+    fn a_table_traced_in_rounds_is_as_noisy_as_it_says() {
+        // The smooth round fiber of the test above, traced to a target noise in rounds (500,
+        // 500, 1000, 2000, ... paths per cell, each round its own seed): independent runs differ
+        // as their split-half figures claim. Rounds whose Sobol scrambles coincide (the bug of
+        // `sampler::scramble_seed`'s doc) make the claim too low.
+        let grid = Grid::from_res_deg(10.0).unwrap();
+        let cs = CrossSection::circle(20.0).unwrap();
+        let o = Optics {
+            alpha: 0.03,
+            ..optics(0.01)
+        };
+        let run = |seed| {
+            let setup = Setup {
+                symmetry: FiberSymmetry::detect(&cs, &o),
+                reciprocal: true,
+                ..Setup::plain(&cs, &o, grid, 500, seed)
+            };
+            let (part, outcome) = crate::rounds::simulate_to_noise(
+                &setup,
+                0.03,
+                None,
+                &mut |_, _, _| {},
+                &|_| {},
+                None,
+            )
+            .unwrap();
+            assert!(outcome.rounds.len() >= 4, "{} rounds", outcome.rounds.len());
+            assemble(setup.table_meta(source()), vec![part]).unwrap()
+        };
+        let (mut claimed2, mut measured2) = (0.0, 0.0);
+        let pairs = 6;
+        for p in 0..pairs {
+            let ((a, ra), (b, rb)) = (run(11 + 2 * p), run(12 + 2 * p));
+            claimed2 += 0.5 * (ra.split_half_nrmse.powi(2) + rb.split_half_nrmse.powi(2));
+            measured2 += table_nrmse(&a, &b).powi(2);
+        }
+        let ratio = (measured2 / claimed2).sqrt();
+        eprintln!("rounds: measured / claimed noise {ratio:.4}");
+        // Measured 1.003 (0.999-1.015 on other seeds); 1.064 with the coinciding scrambles.
+        assert!((ratio - 1.0).abs() < 0.03, "measured / claimed {ratio:.4}");
+    }
+
+    #[test]
     fn symmetric_runs_trace_fewer_cells_and_agree_with_full_runs() {
         let grid = Grid::from_res_deg(20.0).unwrap();
         for (cs, expect_traced) in [

@@ -90,9 +90,7 @@ impl<'a> PathUniforms<'a> {
     ) -> Self {
         // Paths alternate between the halves: path s is point s / 2 of its half's sequence.
         let (half, j) = (s & 1, s >> 1);
-        let scramble = mix(seed
-            ^ (cell as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            ^ (half + 2 * (j / SEQUENCE) + 1).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let scramble = scramble_seed(seed, cell, half + 2 * (j / SEQUENCE));
         PathUniforms {
             rng,
             index: (j % SEQUENCE) as u32,
@@ -126,7 +124,18 @@ impl<'a> PathUniforms<'a> {
     }
 }
 
-/// SplitMix64's finaliser: a well-mixed scramble seed from structured inputs.
+/// The scramble of one half's block of points (`stream = half + 2 block`) of incoming cell
+/// `cell` in a run (or round) seeded `seed`: mixed one input at a time, so that no two
+/// (seed, cell, stream) give the same scramble by cancellation. (An earlier one-step form,
+/// `mix(seed ^ a (cell + 1) ^ b (stream + 1))`, met the round seeds `seed ^ b r`
+/// (`rounds::round_seed`) with the same constant `b`: rounds 1 and 2 took each other's
+/// halves' scrambles, so their paths were correlated and a table traced in rounds was
+/// noisier than its split-half figure said, by 6% on the 2-degree polyester set.)
+fn scramble_seed(seed: u64, cell: usize, stream: u64) -> u64 {
+    mix(mix(mix(seed) ^ (cell as u64 + 1)) ^ (stream + 1))
+}
+
+/// SplitMix64's finaliser, a bijection of `u64`: a well-mixed seed from a structured input.
 fn mix(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -190,6 +199,23 @@ mod tests {
         assert_ne!(a, first(1, 1, 0), "another cell");
         assert_ne!(a, first(2, 0, 0), "another seed");
         assert_ne!(a, first(1, 0, 2 * SEQUENCE), "the next block of the half");
+        // Every round of a run traced to a target noise (`rounds::round_seed`), every cell,
+        // half and block: all scrambles differ (the one-step hash gave round 1's halves the
+        // scrambles of round 2's, swapped).
+        let mut seen = std::collections::HashMap::new();
+        for seed in [0, 1, 2, 101] {
+            for r in 0..12 {
+                let round = crate::rounds::round_seed(seed, r);
+                for cell in 0..64 {
+                    for stream in 0..8u64 {
+                        let sc = scramble_seed(round, cell, stream) as u32;
+                        if let Some(old) = seen.insert((seed, cell, sc), (r, stream)) {
+                            panic!("seed {seed} cell {cell}: round {r} stream {stream} has the scramble of {old:?}");
+                        }
+                    }
+                }
+            }
+        }
         // Each point is uniform over scrambles: the mean of point 0 over many cells.
         let mean = (0..4000).map(|c| first(5, c, 0)).sum::<f64>() / 4000.0;
         assert!((mean - 0.5).abs() < 0.015, "{mean}");
