@@ -4,10 +4,16 @@
 //! run that stops after one round is exactly `filum simulate --samples N`) and `n_r` paths per
 //! cell; the table is the path-weighted mean of the rounds, `T = sum n_r T_r / N` with
 //! `N = sum n_r`. The rounds are independent and unbiased, so the variance of the mean is
-//! `sum (n_r / N)^2 var_r`, and with each round's split-half figure `e_r` (its noise relative
-//! to the table's norm, the same norm for every round in expectation) the mean's split-half
-//! figure is `e = sqrt(sum (n_r / N)^2 e_r^2)`, the quantity the target is checked against
-//! after every round. The next round asks for the paths the Monte Carlo rate predicts
+//! `sum (n_r / N)^2 var_r`. A round's split-half sums are `diff2_r`, the squared difference of
+//! its halves (`4 V_r` in expectation, `V_r` the noise variance of its table summed over the
+//! cells), and `full2_r`, the mean of its halves' squares (`F + 2 V_r`, `F` the noise-free
+//! table's squared norm): its own figure `e_r^2 = diff2_r / (2 full2_r)` is measured against a
+//! norm inflated by its own noise, by 5% for a first round at `e_r = 0.22`, so the rounds' `e_r`
+//! cannot simply be added. The mean's sums are formed as a single run's would be:
+//! `D = sum (n_r / N)^2 diff2_r` and `F_est = sum (n_r / N) (full2_r - diff2_r / 2)`, an
+//! unbiased estimate of `F`, give `diff2 = D` and `full2 = F_est + D / 2`, and
+//! `e^2 = D / (2 full2)` is the quantity the target is checked against after every round (one
+//! round: exactly its own figure). The next round asks for the paths the Monte Carlo rate predicts
 //! (`N (e / target)^2` in all, `noise^2 x paths` being constant), at most as many as traced so
 //! far (so a poor early estimate costs at most a doubling) and at least the first round's.
 //! Under a time cap the round that would end after it is shortened to what fits in the time
@@ -106,6 +112,7 @@ pub fn simulate_to_noise(
     let mut acc: Option<Part> = None;
     let mut rounds: Vec<Round> = Vec::new();
     let mut total = 0u64;
+    let mut noise = MeanNoise::default();
     let mut e2 = 0.0f64;
     let mut next = setup.samples;
     loop {
@@ -122,9 +129,13 @@ pub fn simulate_to_noise(
         let rep = part.sums.report(setup.grid.cells());
         let round_paths = part.sums.paths;
         let n_new = total + next;
-        // The mean's noise: earlier rounds' share shrinks by total / n_new.
         let (a, b) = (total as f64 / n_new as f64, next as f64 / n_new as f64);
-        e2 = a * a * e2 + b * b * rep.split_half_nrmse.powi(2);
+        let (diff2, full2) = noise.add(next, &part.sums);
+        e2 = if full2 > 0.0 {
+            diff2 / full2 / 2.0
+        } else {
+            0.0
+        };
         acc = Some(match acc {
             None => part,
             Some(mut m) => {
@@ -136,8 +147,8 @@ pub fn simulate_to_noise(
                 m.sums = PartSums {
                     paths: o.paths + q.paths,
                     seconds: o.seconds + q.seconds,
-                    diff2: o.diff2 + q.diff2,
-                    full2: a * o.full2 + b * q.full2,
+                    diff2,
+                    full2,
                     lost: a * o.lost + b * q.lost,
                     missed: a * o.missed + b * q.missed,
                     microfacet_loss: a * o.microfacet_loss + b * q.microfacet_loss,
@@ -156,7 +167,7 @@ pub fn simulate_to_noise(
         });
         let e = e2.sqrt();
         if e <= target {
-            return finish(acc, rounds, true, e, start);
+            return finish(acc, rounds, true, start);
         }
         // Paths the Monte Carlo rate predicts, at most a doubling, at least the first round.
         let want = (total as f64 * (e / target).powi(2)).ceil() as u64;
@@ -164,9 +175,30 @@ pub fn simulate_to_noise(
         if let Some(m) = max_seconds {
             match fit_in_time(next, total, start.elapsed().as_secs_f64(), m, setup.samples) {
                 Some(n) => next = n,
-                None => return finish(acc, rounds, false, e, start),
+                None => return finish(acc, rounds, false, start),
             }
         }
+    }
+}
+
+/// The split-half sums of the mean of the rounds so far (module docs): `sum n_r^2 diff2_r`,
+/// `sum n_r (full2_r - diff2_r / 2)` and `N = sum n_r`.
+#[derive(Debug, Default)]
+struct MeanNoise {
+    n2_diff2: f64,
+    n_norm2: f64,
+    paths: f64,
+}
+
+impl MeanNoise {
+    /// Adds a round of `n` paths per cell with sums `q`; returns the mean's `(diff2, full2)`.
+    fn add(&mut self, n: u64, q: &PartSums) -> (f64, f64) {
+        let n = n as f64;
+        self.n2_diff2 += n * n * q.diff2;
+        self.n_norm2 += n * (q.full2 - q.diff2 / 2.0);
+        self.paths += n;
+        let diff2 = self.n2_diff2 / (self.paths * self.paths);
+        (diff2, self.n_norm2 / self.paths + diff2 / 2.0)
     }
 }
 
@@ -195,23 +227,54 @@ fn finish(
     acc: Option<Part>,
     rounds: Vec<Round>,
     reached: bool,
-    e: f64,
     start: Instant,
 ) -> Result<(Part, Outcome)> {
     let mut part = acc.expect("at least one round");
-    // The report's figures are those of the mean: its noise and the whole time.
-    let full2 = part.sums.full2;
-    part.sums = PartSums {
-        seconds: start.elapsed().as_secs_f64(),
-        diff2: 2.0 * e * e * full2,
-        ..part.sums
-    };
+    // The sums are already the mean's; its time is the whole run's.
+    part.sums.seconds = start.elapsed().as_secs_f64();
     Ok((part, Outcome { rounds, reached }))
 }
 
 #[cfg(test)]
 mod tests {
-    use super::fit_in_time;
+    use super::{fit_in_time, MeanNoise, PartSums};
+
+    fn sums(diff2: f64, full2: f64) -> PartSums {
+        PartSums {
+            paths: 0,
+            seconds: 0.0,
+            diff2,
+            full2,
+            lost: 0.0,
+            missed: 0.0,
+            microfacet_loss: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_mean_of_rounds_has_the_sums_of_one_run_of_all_their_paths() {
+        // A table of squared norm F whose noise variance is V at n paths per cell: a run of n
+        // expects diff2 = 4 V and full2 = F + 2 V (the halves' squares carry the noise).
+        let (f, v) = (1.0, 0.024); // a first round at split-half noise 0.21
+        let run = |n: f64| sums(4.0 * v / n, f + 2.0 * v / n);
+        // Rounds of 1, 1, 2 and 4 (units of paths) expect what one run of 8 expects; adding
+        // the rounds' own figures in quadrature would claim less noise (their norms are
+        // inflated by their larger noise).
+        let mut m = MeanNoise::default();
+        let mut quadrature = 0.0;
+        let mut total = 0.0;
+        for n in [1u64, 1, 2, 4] {
+            let (d, g) = m.add(n, &run(n as f64));
+            total += n as f64;
+            let one = run(total);
+            assert!((d - one.diff2).abs() < 1e-15 && (g - one.full2).abs() < 1e-15);
+            let e2 = one.diff2 / one.full2 / 2.0;
+            quadrature = ((total - n as f64) / total).powi(2) * quadrature
+                + (n as f64 / total).powi(2) * run(n as f64).diff2 / run(n as f64).full2 / 2.0;
+            assert!(quadrature <= e2);
+        }
+        assert!(quadrature < 0.99 * (run(8.0).diff2 / run(8.0).full2 / 2.0));
+    }
 
     #[test]
     fn a_round_that_would_overrun_the_cap_is_shortened_to_what_fits() {
