@@ -3,7 +3,8 @@
 //! Round `r` traces every incoming cell with its own seed (round 0 with the run's seed, so a
 //! run that stops after one round is exactly `filum simulate --samples N`) and `n_r` paths per
 //! cell; the table is the path-weighted mean of the rounds, `T = sum n_r T_r / N` with
-//! `N = sum n_r`. The rounds are independent and unbiased, so the variance of the mean is
+//! `N = sum n_r`. The rounds are independent (each its own cell streams and Sobol scrambles,
+//! `sampler::scramble_seed`) and unbiased, so the variance of the mean is
 //! `sum (n_r / N)^2 var_r`. A round's split-half sums are `diff2_r`, the squared difference of
 //! its halves (`4 V_r` in expectation, `V_r` the noise variance of its table summed over the
 //! cells), and `full2_r`, the mean of its halves' squares (`F + 2 V_r`, `F` the noise-free
