@@ -1431,8 +1431,9 @@ mod tests {
 
     #[test]
     fn a_table_traced_in_rounds_is_as_noisy_as_it_says() {
-        // The smooth round fiber of the test above, traced to a target noise in rounds (500,
-        // 500, 1000, 2000, ... paths per cell, each round its own seed): independent runs differ
+        // The smooth round fiber of the test above, traced to a target noise in rounds that
+        // double (500, 500, 1000, 2000, ... paths per cell, each round its own seed; the
+        // planner would take two or three long ones): independent runs differ
         // as their split-half figures claim. Rounds whose Sobol scrambles coincide (the bug of
         // `sampler::scramble_seed`'s doc) make the claim too low.
         let grid = Grid::from_res_deg(10.0).unwrap();
@@ -1447,15 +1448,14 @@ mod tests {
                 reciprocal: true,
                 ..Setup::plain(&cs, &o, grid, 500, seed)
             };
-            let (part, outcome) = crate::rounds::simulate_to_noise(
-                &setup,
-                0.03,
-                None,
-                &mut |_, _, _| {},
-                &|_| {},
-                None,
-            )
-            .unwrap();
+            let plan = crate::rounds::Plan {
+                next: &|_, total, _, _, _, _| total,
+                target: 0.03,
+                max_seconds: None,
+            };
+            let (part, outcome) =
+                crate::rounds::trace_in_rounds(&setup, &plan, &mut |_, _, _| {}, &|_| {}, None)
+                    .unwrap();
             assert!(outcome.rounds.len() >= 4, "{} rounds", outcome.rounds.len());
             assemble(setup.table_meta(source()), vec![part]).unwrap()
         };

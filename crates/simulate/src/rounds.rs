@@ -14,9 +14,18 @@
 //! `D = sum (n_r / N)^2 diff2_r` and `F_est = sum (n_r / N) (full2_r - diff2_r / 2)`, an
 //! unbiased estimate of `F`, give `diff2 = D` and `full2 = F_est + D / 2`, and
 //! `e^2 = D / (2 full2)` is the quantity the target is checked against after every round (one
-//! round: exactly its own figure). The next round asks for the paths the Monte Carlo rate predicts
-//! (`N (e / target)^2` in all, `noise^2 x paths` being constant), at most as many as traced so
-//! far (so a poor early estimate costs at most a doubling) and at least the first round's.
+//! round: exactly its own figure). The next round asks for the paths the Monte Carlo rate
+//! predicts ([`next_round`]): `D` falls as `1 / N` and `F_est` stays, so the target is met at
+//! `N* = N D (1 - t^2) / (2 t^2 F_est)` paths in all (the noise-free norm, where the naive
+//! `N (e / t)^2` would under-ask by the first round's inflated norm, 5% at `e = 0.22`). The
+//! second round asks for 80% of what is left, and later rounds top up (at most as many paths
+//! as traced so far; every round at least the first's). Few long rounds, because one run of
+//! scrambled Sobol points converges faster than the Monte Carlo rate and rounds, each its own
+//! scramble, do not share that gain: measured (docs/simulate.md), one round reaches a noise
+//! with 8-9% fewer paths than rounds doubling to the same count, and one round needs 79-80%
+//! of the paths a first round predicts (polyester at 2 degrees, cotton at 10), whence the 80%. A
+//! round also has a fixed cost (about 5 s at 2 degrees, whatever its paths). The second round
+//! is at most 256 times the first: what a wild first estimate (a norm near 0) can cost.
 //! Under a time cap the round that would end after it is shortened to what fits in the time
 //! left, so the cap's time goes into paths rather than being left unused.
 
@@ -106,6 +115,31 @@ pub fn simulate_to_noise(
     cell: &(dyn Fn(usize) + Sync),
     cancel: Option<&AtomicBool>,
 ) -> Result<(Part, Outcome)> {
+    let plan = Plan {
+        next: &next_round,
+        target,
+        max_seconds,
+    };
+    trace_in_rounds(setup, &plan, progress, cell, cancel)
+}
+
+/// When a run in rounds stops and how long its next round is: [`next_round`]'s arguments.
+pub(crate) struct Plan<'a> {
+    pub next: &'a dyn Fn(u64, u64, usize, f64, f64, f64) -> u64,
+    pub target: f64,
+    pub max_seconds: Option<f64>,
+}
+
+/// [`simulate_to_noise`] with the rounds' lengths from `plan.next` (tests drive many short
+/// rounds through it, which the planner avoids).
+pub(crate) fn trace_in_rounds(
+    setup: &Setup,
+    plan: &Plan,
+    progress: &mut dyn FnMut(usize, u64, Option<f64>),
+    cell: &(dyn Fn(usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<(Part, Outcome)> {
+    let (target, max_seconds) = (plan.target, plan.max_seconds);
     check_target(target)?;
     check_max_seconds(max_seconds)?;
     let start = Instant::now();
@@ -170,9 +204,7 @@ pub fn simulate_to_noise(
         if e <= target {
             return finish(acc, rounds, true, start);
         }
-        // Paths the Monte Carlo rate predicts, at most a doubling, at least the first round.
-        let want = (total as f64 * (e / target).powi(2)).ceil() as u64;
-        next = want.saturating_sub(total).clamp(setup.samples, total);
+        next = (plan.next)(setup.samples, total, rounds.len(), diff2, full2, target);
         if let Some(m) = max_seconds {
             match fit_in_time(next, total, start.elapsed().as_secs_f64(), m, setup.samples) {
                 Some(n) => next = n,
@@ -180,6 +212,28 @@ pub fn simulate_to_noise(
             }
         }
     }
+}
+
+/// The paths per cell of the next round (module docs), after `done` rounds of `total` paths
+/// per cell in all whose mean has split-half sums `diff2` and `full2`: what the Monte Carlo
+/// rate predicts for `target`, 80% of it (at most 256 times `total`) after the first round and
+/// at most `total` after later ones, and never under `first`. Where the sums cannot predict (no noise or no
+/// signal measured), a doubling.
+pub fn next_round(first: u64, total: u64, done: usize, diff2: f64, full2: f64, target: f64) -> u64 {
+    // The noise-free squared norm, estimated without the noise that inflates `full2`.
+    let norm = full2 - diff2 / 2.0;
+    if !(diff2 > 0.0 && norm > 0.0) {
+        return total.max(first);
+    }
+    let t2 = target * target;
+    let want = total as f64 * diff2 * (1.0 - t2) / (2.0 * t2 * norm);
+    let rest = (want - total as f64).max(0.0);
+    let next = if done == 1 {
+        ((0.8 * rest).ceil() as u64).min(total.saturating_mul(256))
+    } else {
+        (rest.ceil() as u64).min(total)
+    };
+    next.max(first)
 }
 
 /// The split-half sums of the mean of the rounds so far (module docs): `sum n_r^2 diff2_r`,
@@ -238,7 +292,7 @@ fn finish(
 
 #[cfg(test)]
 mod tests {
-    use super::{fit_in_time, MeanNoise, PartSums};
+    use super::{fit_in_time, next_round, MeanNoise, PartSums};
 
     fn sums(diff2: f64, full2: f64) -> PartSums {
         PartSums {
@@ -275,6 +329,47 @@ mod tests {
             assert!(quadrature <= e2);
         }
         assert!(quadrature < 0.99 * (run(8.0).diff2 / run(8.0).full2 / 2.0));
+    }
+
+    #[test]
+    fn the_next_round_asks_for_what_the_monte_carlo_rate_predicts() {
+        // A table of squared norm 1 whose noise variance is 600 / n at n paths per cell (a
+        // first round of 4000 at split-half noise 0.48), traced to 0.05: one run needs
+        // N* = 2 600 (1 - t^2) / t^2 = 478,800 paths per cell.
+        let (v, t) = (600.0, 0.05);
+        let sums = |n: u64| (4.0 * v / n as f64, 1.0 + 2.0 * v / n as f64);
+        let e_at = |n: f64| (2.0 * v / (n + 2.0 * v)).sqrt();
+        let at = |n: u64| {
+            let (d, g) = sums(n);
+            (d / g / 2.0).sqrt()
+        };
+        let exact = 2.0 * v * (1.0 - t * t) / (t * t);
+        assert!((e_at(exact) - t).abs() < 1e-12);
+        // After the first round, 80% of what is left: 379,840.
+        let (d, g) = sums(4000);
+        let second = next_round(4000, 4000, 1, d, g, t);
+        assert!(
+            (second as f64 - 0.8 * (exact - 4000.0)).abs() <= 1.0,
+            "{second}"
+        );
+        // `N (e / t)^2` would have asked for 23% too little: the first norm carries its noise.
+        assert!(4000.0 * (at(4000) / t).powi(2) < 0.78 * exact);
+        // The top-up lands on the target.
+        let total = 4000 + second;
+        let (d, g) = sums(total);
+        let top = next_round(4000, total, 2, d, g, t);
+        assert!(((total + top) as f64 - exact).abs() <= 1.0, "{top}");
+        assert!(at(total + top) <= t * (1.0 + 1e-6));
+        // A later round is at most a doubling, every round at least the first.
+        let (d, g) = sums(8000);
+        assert_eq!(next_round(4000, 8000, 2, d, g, t), 8000);
+        let (d, g) = sums(exact as u64 - 10);
+        assert_eq!(next_round(4000, exact as u64 - 10, 3, d, g, t), 4000);
+        // A wild first estimate (a norm near 0) costs at most 256 first rounds; no measured
+        // noise or signal, a doubling.
+        assert_eq!(next_round(4000, 4000, 1, 1.0, 0.5 + 1e-12, t), 256 * 4000);
+        assert_eq!(next_round(4000, 4000, 1, 0.0, 1.0, t), 4000);
+        assert_eq!(next_round(4000, 6000, 2, 1.0, 0.5, t), 6000);
     }
 
     #[test]
