@@ -218,8 +218,8 @@ pub(crate) fn trace_in_rounds(
 /// The paths per cell of the next round (module docs), after `done` rounds of `total` paths
 /// per cell in all whose mean has split-half sums `diff2` and `full2`: what the Monte Carlo
 /// rate predicts for `target`, 80% of it (at most 256 times `total`) after the first round and
-/// at most `total` after later ones, and never under `first`. Where the sums cannot predict (no noise or no
-/// signal measured), a doubling.
+/// at most `total` after later ones, and never under `first`. Where the sums cannot predict
+/// (no noise or no signal measured), a doubling.
 pub fn next_round(first: u64, total: u64, done: usize, diff2: f64, full2: f64, target: f64) -> u64 {
     // The noise-free squared norm, estimated without the noise that inflates `full2`.
     let norm = full2 - diff2 / 2.0;
