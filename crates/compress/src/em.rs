@@ -63,10 +63,12 @@ pub struct Mixture {
     pub converged: bool,
 }
 
-/// Reusable buffers (responsibilities), so repeated fits allocate nothing.
+/// Reusable buffers (responsibilities, the points' phases), so repeated fits allocate nothing.
 #[derive(Default)]
 pub struct EmScratch {
     resp: Vec<f64>,
+    /// `(cos phi, sin phi)` of every point, for the M-step's circular moments.
+    phase: Vec<[f64; 2]>,
 }
 
 struct Comp {
@@ -129,17 +131,6 @@ fn regularise(cov: [f64; 3], floor: [f64; 2], wraps: bool) -> [f64; 3] {
     [a, b, c]
 }
 
-/// The mean phi spread of the cells, weighted by component j's share (added to the circular
-/// variance as the M-step adds it to the linear one).
-fn p_spread_mean(points: &[Point], resp: &[f64], j: usize, k: usize, n: f64) -> f64 {
-    points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| p.w * resp[i * k + j] * p.spread[1])
-        .sum::<f64>()
-        / n
-}
-
 /// Weighted k-means++ seeds (scaled distances, wrapped in phi where the domain wraps).
 fn seeds(
     points: &[Point],
@@ -177,6 +168,13 @@ pub fn fit_from(
     }
     let (mut gauss, mut weights) = initial_mixture(points, settings, init, total);
     scratch.resp.resize(points.len() * k, 0.0);
+    scratch.phase.clear();
+    if settings.param.wraps() {
+        scratch.phase.extend(points.iter().map(|p| {
+            let (s, c) = p.x[1].sin_cos();
+            [c, s]
+        }));
+    }
     let mut comps: Vec<Comp> = Vec::with_capacity(k);
     let mut prev_ll = f64::NEG_INFINITY;
     let (mut iterations, mut converged, mut ll) = (0, false, f64::NEG_INFINITY);
@@ -192,9 +190,17 @@ pub fn fit_from(
         let worst;
         (ll, worst) = e_step(points, &comps, &mut scratch.resp, total);
         for j in 0..k {
-            (gauss[j], weights[j]) =
-                m_step(points, &scratch.resp, j, k, &gauss[j], total, settings)
-                    .unwrap_or_else(|| reseeded(points[worst].x, settings));
+            (gauss[j], weights[j]) = m_step(
+                points,
+                &scratch.phase,
+                &scratch.resp,
+                j,
+                k,
+                &gauss[j],
+                total,
+                settings,
+            )
+            .unwrap_or_else(|| reseeded(points[worst].x, settings));
         }
         let sw: f64 = weights.iter().sum();
         weights.iter_mut().for_each(|w| *w /= sw);
@@ -326,9 +332,12 @@ fn e_step(points: &[Point], comps: &[Comp], resp: &mut [f64], total: f64) -> (f6
 }
 
 /// The M-step of component `j`, centred on its current mean (the phi images nearest it):
-/// its new Gaussian and (unnormalised) weight, or `None` when it explains nothing.
+/// its new Gaussian and (unnormalised) weight, or `None` when it explains nothing. `phase`
+/// holds each point's `(cos phi, sin phi)` where the domain wraps.
+#[allow(clippy::too_many_arguments)]
 fn m_step(
     points: &[Point],
+    phase: &[[f64; 2]],
     resp: &[f64],
     j: usize,
     k: usize,
@@ -339,7 +348,8 @@ fn m_step(
     let wraps = settings.param.wraps();
     let mean = current.mean;
     let (mut n, mut s1, mut s2) = (0.0, [0.0; 2], [0.0; 3]);
-    let (mut cs, mut sn) = (0.0, 0.0);
+    // The circular moments `sum w r e^(i phi)` and the cells' phi spread, for wrapped domains.
+    let (mut cs, mut sn, mut spread) = (0.0, 0.0, 0.0);
     for (i, p) in points.iter().enumerate() {
         let wr = p.w * resp[i * k + j];
         if wr == 0.0 {
@@ -353,8 +363,10 @@ fn m_step(
         s2[1] += wr * d[0] * d[1];
         s2[2] += wr * (d[1] * d[1] + p.spread[1]);
         if wraps {
-            cs += wr * d[1].cos();
-            sn += wr * d[1].sin();
+            let [c, s] = phase[i];
+            cs += wr * c;
+            sn += wr * s;
+            spread += wr * p.spread[1];
         }
     }
     if n <= 1e-12 * total {
@@ -368,9 +380,12 @@ fn m_step(
     ];
     if wraps {
         // On the circle the linear variance of wrapped differences saturates at pi^2/3;
-        // the wrapped normal's own estimate is -2 ln R (mean resultant length R).
+        // the wrapped normal's own estimate is -2 ln R (mean resultant length R). R is the
+        // length of the phases' weighted mean, the same about any centre, so the phases are
+        // taken once per fit instead of a sine and cosine per point, component and
+        // iteration. The cells' phi spread is added as for the linear variance.
         let r = ((cs * cs + sn * sn).sqrt() / n).clamp(1e-12, 1.0);
-        let circ = -2.0 * r.ln() + p_spread_mean(points, resp, j, k, n);
+        let circ = -2.0 * r.ln() + spread / n;
         if circ > cov[2] {
             cov[2] = circ;
         }

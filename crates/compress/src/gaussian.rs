@@ -171,16 +171,20 @@ struct WrappedNormal {
     sd: f64,
     inv_var: f64,
     norm: f64,
+    /// `ln norm`, kept so that EM's log-densities take no logarithm per point.
+    ln_norm: f64,
     wraps: bool,
 }
 
 impl WrappedNormal {
     fn new(sd: f64, wraps: bool) -> Self {
         let sd = if wraps { sd.min(MAX_WRAP_SD) } else { sd };
+        let norm = 1.0 / ((TAU).sqrt() * sd);
         WrappedNormal {
             sd,
             inv_var: 1.0 / (sd * sd),
-            norm: 1.0 / ((TAU).sqrt() * sd),
+            norm,
+            ln_norm: norm.ln(),
             wraps,
         }
     }
@@ -204,9 +208,15 @@ impl WrappedNormal {
     fn log_density(&self, x: f64) -> f64 {
         if !self.wraps || self.sd < 0.5 {
             let x = if self.wraps { wrap_diff(x) } else { x };
-            return self.norm.ln() - 0.5 * x * x * self.inv_var;
+            return self.ln_norm - 0.5 * x * x * self.inv_var;
         }
-        self.density(x).max(1e-300).ln()
+        // ln of the two images' sum as the nearer's exponent plus ln(1 + e^(b - a)): one
+        // exponential and no underflow in the far tail.
+        let x = wrap_diff(x);
+        let other = x - TAU.copysign(x);
+        let a = -0.5 * x * x * self.inv_var;
+        let b = -0.5 * other * other * self.inv_var;
+        self.ln_norm + a + (1.0 + (b - a).exp()).ln()
     }
 }
 
@@ -219,6 +229,8 @@ pub struct Prepared {
     inv_var_u: f64,
     /// `1 / (sqrt(2 pi) sd_u Z)`.
     norm_u: f64,
+    /// `ln norm_u`.
+    ln_norm_u: f64,
     sd_u: f64,
     cdf_lo: f64,
     cdf_hi: f64,
@@ -256,10 +268,12 @@ impl Prepared {
             1.0
         };
         let cond_sd = (g.det() / g.cov[0]).max(1e-300).sqrt();
+        let norm_u = 1.0 / (TAU.sqrt() * sd_u * z);
         Prepared {
             mean: g.mean,
             inv_var_u: 1.0 / g.cov[0],
-            norm_u: 1.0 / (TAU.sqrt() * sd_u * z),
+            norm_u,
+            ln_norm_u: norm_u.ln(),
             sd_u,
             cdf_lo,
             cdf_hi,
@@ -291,7 +305,7 @@ impl Prepared {
     #[inline]
     pub fn log_density(&self, x: [f64; 2]) -> f64 {
         let du = x[0] - self.mean[0];
-        self.norm_u.ln() - 0.5 * du * du * self.inv_var_u
+        self.ln_norm_u - 0.5 * du * du * self.inv_var_u
             + self.cond.log_density(x[1] - self.mean[1] - self.slope * du)
     }
 
@@ -322,12 +336,51 @@ impl Prepared {
 /// Wraps an angle difference to [-pi, pi).
 #[inline]
 pub fn wrap_diff(d: f64) -> f64 {
-    d - TAU * ((d + PI) / TAU).floor()
+    // Most differences are already in range; `floor` is a libm call on baseline x86-64.
+    if (-PI..PI).contains(&d) {
+        d
+    } else {
+        d - TAU * ((d + PI) / TAU).floor()
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrapped_differences_land_in_range() {
+        for i in -4000..4000 {
+            let d = i as f64 * 0.00731 + 1e-3;
+            let w = wrap_diff(d);
+            let turns = (d - w) / TAU;
+            assert!((-PI..PI).contains(&w), "{d} -> {w}");
+            assert!((turns - turns.round()).abs() < 1e-12, "{d} -> {w}");
+        }
+    }
+
+    #[test]
+    fn log_density_is_the_log_of_the_density() {
+        // Narrow (one image) and wide (two images) conditionals, near and far from the mean:
+        // EM's log-sum-exp form must agree with the density the model evaluates.
+        for cov in [[0.01, 0.0, 0.04], [0.05, 0.01, 0.5], [0.2, -0.05, 1.4]] {
+            let g = Gauss2 {
+                mean: [0.3, 5.9],
+                cov,
+            };
+            let p = Prepared::untruncated(&g, Param::ThetaPhiWrapped);
+            for i in 0..200 {
+                for j in 0..200 {
+                    let x = [-1.0 + 0.01 * i as f64, TAU * j as f64 / 200.0];
+                    let d = p.density(x);
+                    if d > 1e-200 {
+                        let e = (p.log_density(x) - d.ln()).abs();
+                        assert!(e < 1e-9 * d.ln().abs().max(1.0), "{cov:?} {x:?}: {e}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn inverse_cdf_inverts() {
