@@ -336,12 +336,7 @@ impl Prepared {
 /// Wraps an angle difference to [-pi, pi).
 #[inline]
 pub fn wrap_diff(d: f64) -> f64 {
-    // Most differences are already in range; `floor` is a libm call on baseline x86-64.
-    if (-PI..PI).contains(&d) {
-        d
-    } else {
-        d - TAU * ((d + PI) / TAU).floor()
-    }
+    d - TAU * ((d + PI) / TAU).floor()
 }
 
 #[cfg(test)]

@@ -159,13 +159,14 @@ pub fn furnace_per_cell(t: &Table) -> Vec<f64> {
 fn pair_nrmse(t: &Table, pair: impl Fn(usize, usize, usize) -> (f64, f64) + Sync) -> f64 {
     let g = t.grid();
     let c = t.channels();
+    let omega = g.row_solid_angles();
     let sums: Vec<(f64, f64)> = (0..g.cells())
         .into_par_iter()
         .map(|ki| {
-            let oi = g.cell_solid_angle(ki / g.n_phi);
+            let oi = omega[ki / g.n_phi];
             let (mut num, mut den) = (0.0, 0.0);
             for ko in 0..g.cells() {
-                let w = oi * g.cell_solid_angle(ko / g.n_phi);
+                let w = oi * omega[ko / g.n_phi];
                 for ch in 0..c {
                     let (f, h) = pair(ki, ko, ch);
                     num += (h - f) * (h - f) * w;

@@ -46,18 +46,19 @@ pub fn compare(reference: &Table, approx: &dyn Bcsdf, edge_deg: f64) -> ErrorRep
     let g = reference.grid();
     let c = reference.channels();
     let edge = edge_deg.to_radians();
+    let omega = g.row_solid_angles();
     let per: Vec<[f64; 6]> = (0..g.cells())
         .into_par_iter()
         .map(|ki| {
             let wi = g.cell_center(ki / g.n_phi, ki % g.n_phi);
-            let oi = g.cell_solid_angle(ki / g.n_phi);
+            let oi = omega[ki / g.n_phi];
             let s = reference.slice_flat(ki);
             // [num, den, edge num, edge den, seam num, seam den]
             let mut acc = [0.0f64; 6];
             for ko in 0..g.cells() {
                 let (to, po) = (ko / g.n_phi, ko % g.n_phi);
                 let wo = g.cell_center(to, po);
-                let w = oi * g.cell_solid_angle(to);
+                let w = oi * omega[to];
                 let v = approx.eval(wi, wo);
                 let is_edge = wo.theta < edge || wo.theta > std::f64::consts::PI - edge;
                 let is_seam = wo.phi < edge || wo.phi > std::f64::consts::TAU - edge;
@@ -123,14 +124,15 @@ pub fn table_nrmse(reference: &Table, approx: &Table) -> crate::Result<f64> {
     }
     let g = reference.grid();
     let c = reference.channels();
+    let omega = g.row_solid_angles();
     let per: Vec<[f64; 2]> = (0..g.cells())
         .into_par_iter()
         .map(|ki| {
-            let oi = g.cell_solid_angle(ki / g.n_phi);
+            let oi = omega[ki / g.n_phi];
             let (f, a) = (reference.slice_flat(ki), approx.slice_flat(ki));
             let mut acc = [0.0f64; 2];
             for (i, (f, a)) in f.iter().zip(a).enumerate() {
-                let w = oi * g.cell_solid_angle(i / c / g.n_phi);
+                let w = oi * omega[i / c / g.n_phi];
                 let (f, a) = (*f as f64, *a as f64);
                 acc[0] += (a - f) * (a - f) * w;
                 acc[1] += f * f * w;

@@ -237,6 +237,14 @@ impl Grid {
         self.dphi() * (a.cos() - b.cos())
     }
 
+    /// [`Self::cell_solid_angle`] of every row, for loops over all cells (two cosines a cell
+    /// add up over a 2-degree table's 262 M cell pairs).
+    pub fn row_solid_angles(&self) -> Vec<f64> {
+        (0..self.n_theta)
+            .map(|i| self.cell_solid_angle(i))
+            .collect()
+    }
+
     /// Mean of `sin t` over row `i` in theta: `(cos t_a - cos t_b) / dt`.
     pub fn row_mean_sin(&self, i: usize) -> f64 {
         let (a, b) = self.theta_bounds(i);
