@@ -390,6 +390,35 @@ fn messages_name_the_real_problem() {
     let p = dir.path().join("seven.filum");
     std::fs::write(&p, b"\x93NUMPY\x01").unwrap();
     expect_input_error(&filum(&["info", p.to_str().unwrap()]), "truncated: 7 bytes");
+    // A table cut short (a copy or a disk that ran out) is truncated wherever it is opened,
+    // including as a BCSDF to render with (which once called it "a plain .npy array").
+    let p = dir.path().join("cut.filum");
+    std::fs::write(&p, &bytes[..1000]).unwrap();
+    let cut = p.to_str().unwrap();
+    let exr = dir.path().join("x.exr");
+    let exr = exr.to_str().unwrap();
+    let npy = dir.path().join("x.npy");
+    let npy = npy.to_str().unwrap();
+    for args in [
+        vec!["info", cut],
+        vec!["check", cut],
+        vec![
+            "render",
+            "--scene",
+            "cotton-patch",
+            "--bcsdf",
+            cut,
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "-o",
+            exr,
+        ],
+        vec!["eval", cut, cut, "-o", npy],
+    ] {
+        expect_input_error(&filum(&args), "truncated: the array of shape");
+    }
     // Each count is blamed under its own flag, before any work.
     for (flag, needle) in [
         ("--speed-samples", "--speed-samples 0"),

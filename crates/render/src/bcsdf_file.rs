@@ -102,7 +102,9 @@ pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
         )));
     }
     match file::detect(path)? {
-        FileKind::Table => Ok(Loaded::Table(TabulatedBcsdf::new(
+        // A .npy without a table's trailer is a plain array or a table cut short: the table
+        // reader says which (the array's own length against the file's).
+        FileKind::Table | FileKind::PlainNpy => Ok(Loaded::Table(TabulatedBcsdf::new(
             file::open_table_checked(path)?,
             sampler,
             Interp::Nearest,
@@ -117,10 +119,6 @@ pub fn open(path: &Path, sampler: SamplerKind) -> Result<Loaded> {
             path,
             "a recolourable record, not a BCSDF: write the table of a depth of shade with \
              `filum dos recolour FILE --dos X -o TABLE`",
-        )),
-        FileKind::PlainNpy => Err(Error::bad_file(
-            path,
-            "a plain .npy array, not a filum table (no FILUMTAB trailer)",
         )),
         FileKind::Unknown => open_analytic(path),
     }
