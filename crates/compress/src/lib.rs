@@ -6,7 +6,7 @@
 //! - [`em`]: weighted EM where each cell enters once, weighted by its mass.
 //! - [`fit`]: fitting every incoming node of a table, in parallel, exploiting symmetries.
 //! - [`model`]: the mixtures behind the common `Bcsdf` interface, interpolated in `wi`.
-//! - [`file`]: the compact binary model file and its JSON export.
+//! - [`mod@file`]: the compact binary model file and its JSON export.
 //! - [`jobs`]: a table file fitted and measured, and the rate-distortion sweep, with their
 //!   typed reports (what `filum fit` runs).
 

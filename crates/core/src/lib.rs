@@ -2,7 +2,7 @@
 //!
 //! It owns the fiber frame and directions ([`frame`]), the one scattering interface that every
 //! representation implements ([`Bcsdf`]), the tabulated BCSDF ([`Table`], [`TabulatedBcsdf`])
-//! with the paper's baseline sampler ([`sampling`]), the table file format ([`file`]) and the
+//! with the paper's baseline sampler ([`sampling`]), the table file format ([`mod@file`]) and the
 //! physical checks any table can be put through ([`check`]). Conventions are those of
 //! `docs/conventions.md`.
 

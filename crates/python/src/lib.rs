@@ -2,10 +2,10 @@
 //! `python/filum/` turns keyword arguments into command lines and documents the API.
 //!
 //! It owns three things, each a thin door onto the Rust crates:
-//! - [`Bcsdf`]: any BCSDF file opened by its content (`filum_render::bcsdf_file`), queried on
+//! - `Bcsdf`: any BCSDF file opened by its content (`filum_render::bcsdf_file`), queried on
 //!   NumPy batches through `filum_core::batch`, the same path as `filum eval`, so Python and the
 //!   command line give the same values bit for bit. The GIL is released while Rust works.
-//! - [`run`]: a `filum` command run in-process (`filum_cli::run_json`), returning its `--json`
+//! - `run`: a `filum` command run in-process (`filum_cli::run_json`), returning its `--json`
 //!   report; Ctrl-C in Python stops it the way SIGINT stops the binary.
 //! - the mapping of filum's errors to the exceptions of `filum.errors`.
 //!

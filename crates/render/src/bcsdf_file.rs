@@ -22,7 +22,7 @@ pub enum Loaded {
     /// The analytic Chiang et al. 2016 fiber.
     Analytic(ChiangBcsdf),
     /// Mixtures at a few depths of shade, blended for any DoS between them; a scene gives
-    /// each material's DoS ([`crate::scene::DosSource`]).
+    /// each material's DoS ([`crate::dye::DosSource`]).
     Family(DosFamily),
 }
 
