@@ -216,6 +216,11 @@ impl WrappedNormal {
         let other = x - TAU.copysign(x);
         let a = -0.5 * x * x * self.inv_var;
         let b = -0.5 * other * other * self.inv_var;
+        // Below -37, e^(b - a) < 2^-53 and 1 + e^(b - a) rounds to 1: the same result
+        // without an exponential and a logarithm.
+        if b - a < -37.0 {
+            return self.ln_norm + a;
+        }
         self.ln_norm + a + (1.0 + (b - a).exp()).ln()
     }
 }
@@ -336,7 +341,16 @@ impl Prepared {
 /// Wraps an angle difference to [-pi, pi).
 #[inline]
 pub fn wrap_diff(d: f64) -> f64 {
-    d - TAU * ((d + PI) / TAU).floor()
+    // The turns to take off, `floor(q)`, are 0 for most differences: tested on `q` itself (not
+    // on `d`, whose rounding near +-pi can differ), so that the result is bit for bit the
+    // formula's while most calls skip libm's `floor` (7% of an EM fit; x86-64's baseline has no
+    // rounding instruction).
+    let q = (d + PI) / TAU;
+    if (0.0..1.0).contains(&q) {
+        d
+    } else {
+        d - TAU * q.floor()
+    }
 }
 
 #[cfg(test)]
@@ -351,6 +365,23 @@ mod tests {
             let turns = (d - w) / TAU;
             assert!((-PI..PI).contains(&w), "{d} -> {w}");
             assert!((turns - turns.round()).abs() < 1e-12, "{d} -> {w}");
+        }
+        // Bit for bit the formula, at the seams too (the image an exact antipode takes
+        // decides EM's fits on coarse grids), where the in-range test skips `floor`.
+        let formula = |d: f64| d - TAU * ((d + PI) / TAU).floor();
+        let mut ds = vec![0.0, -0.0, f64::NAN, f64::INFINITY, 1e300, -1e300];
+        for c in [-3.0 * PI, -PI, PI, 3.0 * PI, TAU, -TAU] {
+            let mut x = c;
+            let mut y = c;
+            for _ in 0..64 {
+                ds.extend([x, y]);
+                x = f64::from_bits(x.to_bits() + 1);
+                y = f64::from_bits(y.to_bits() - 1);
+            }
+        }
+        ds.extend((-4000..4000).map(|i| i as f64 * 0.00731 + 1e-3));
+        for d in ds {
+            assert_eq!(wrap_diff(d).to_bits(), formula(d).to_bits(), "{d}");
         }
     }
 
