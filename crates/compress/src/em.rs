@@ -14,6 +14,7 @@
 //!   re-seeding of empty components at the worst-explained cell, and a stopping test on the
 //!   relative change of the weighted log-likelihood.
 
+use crate::estep;
 use crate::gaussian::{wrap_diff, Gauss2, Param, Prepared, MAX_WRAP_SD};
 use rand::SeedableRng;
 use std::f64::consts::{PI, TAU};
@@ -69,6 +70,8 @@ pub struct EmScratch {
     resp: Vec<f64>,
     /// `(cos phi, sin phi)` of every point, for the M-step's circular moments.
     phase: Vec<[f64; 2]>,
+    /// The components as the E-step reads them.
+    comps: estep::Components,
 }
 
 struct Comp {
@@ -175,20 +178,19 @@ pub fn fit_from(
             [c, s]
         }));
     }
-    let mut comps: Vec<Comp> = Vec::with_capacity(k);
     let mut prev_ll = f64::NEG_INFINITY;
     let (mut iterations, mut converged, mut ll) = (0, false, f64::NEG_INFINITY);
     while iterations < settings.max_iter {
         iterations += 1;
-        comps.clear();
-        comps.extend(
-            gauss
-                .iter()
-                .zip(&weights)
-                .map(|(g, &w)| prepare(g, w, settings.param)),
+        scratch.comps.fill(
+            gauss.iter().zip(&weights).map(|(g, &w)| {
+                let c = prepare(g, w, settings.param);
+                (c.g.em_terms(), c.log_w)
+            }),
+            settings.param.wraps(),
         );
         let worst;
-        (ll, worst) = e_step(points, &comps, &mut scratch.resp, total);
+        (ll, worst) = estep::e_step(points, &mut scratch.comps, &mut scratch.resp, total);
         for j in 0..k {
             (gauss[j], weights[j]) = m_step(
                 points,
@@ -302,6 +304,9 @@ fn data_variance(points: &[Point], settings: &EmSettings, total: f64) -> [f64; 2
 
 /// The E-step with log-sum-exp: responsibilities into `resp` (points x components); returns
 /// the weighted log-likelihood and the index of the worst-explained point of positive weight.
+/// The E-step by libm's exponential and the log-sum-exp of whole log-densities: the
+/// reference the vectorised pass ([`estep`]) is tested against.
+#[cfg(test)]
 fn e_step(points: &[Point], comps: &[Comp], resp: &mut [f64], total: f64) -> (f64, usize) {
     let k = comps.len();
     let inv_total = 1.0 / total;
@@ -452,5 +457,64 @@ pub fn responsibilities(
             r.iter_mut().for_each(|v| *v /= s);
         }
         visit(i, &r);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn e_step_agrees_with_the_library_form() {
+        // Narrow and wide components (one and two phi images), correlated and not, in the
+        // wrapped domain and the plain one, at cells near and far (up to the far tails where
+        // e^x underflows): the vectorised pass gives libm's responsibilities and likelihood.
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        for param in [Param::ThetaPhiWrapped, Param::ThetaPhi, Param::CosTheta] {
+            for k in [1, 3, 8, 32] {
+                let gauss: Vec<Gauss2> = (0..k)
+                    .map(|_| {
+                        let (a, c) = (
+                            10f64.powf(rng.random_range(-5.0..0.0)),
+                            10f64.powf(rng.random_range(-4.0..0.3)),
+                        );
+                        let b = rng.random_range(-0.9..0.9) * (a * c).sqrt();
+                        Gauss2 {
+                            mean: [rng.random_range(-1.0..3.0), rng.random_range(0.0..TAU)],
+                            cov: [a, b, c],
+                        }
+                    })
+                    .collect();
+                let weights: Vec<f64> = (0..k).map(|_| rng.random_range(0.01..1.0)).collect();
+                let points: Vec<Point> = (0..2000)
+                    .map(|_| Point {
+                        x: [rng.random_range(-1.0..3.2), rng.random_range(0.0..TAU)],
+                        w: rng.random_range(0.0..2.0),
+                        spread: [0.0, 0.0],
+                    })
+                    .collect();
+                let total: f64 = points.iter().map(|p| p.w).sum();
+                let comps: Vec<Comp> = gauss
+                    .iter()
+                    .zip(&weights)
+                    .map(|(g, &w)| prepare(g, w, param))
+                    .collect();
+                let mut want = vec![0.0; points.len() * k];
+                let (ll, worst) = e_step(&points, &comps, &mut want, total);
+                let mut arrays = estep::Components::default();
+                arrays.fill(
+                    comps.iter().map(|c| (c.g.em_terms(), c.log_w)),
+                    param.wraps(),
+                );
+                let mut got = vec![0.0; points.len() * k];
+                let (ll2, worst2) = estep::e_step(&points, &mut arrays, &mut got, total);
+                assert!((ll - ll2).abs() <= 1e-12 * ll.abs().max(1.0), "{ll} {ll2}");
+                assert_eq!(worst, worst2);
+                for (a, b) in want.iter().zip(&got) {
+                    assert!((a - b).abs() <= 1e-12, "{param:?} K {k}: {a} {b}");
+                }
+            }
+        }
     }
 }

@@ -314,6 +314,20 @@ impl Prepared {
             + self.cond.log_density(x[1] - self.mean[1] - self.slope * du)
     }
 
+    /// What EM's vectorised E-step needs ([`crate::estep`]): `(mean, inv_var_u, slope,
+    /// inv_var_phi, ln_norm, wide)`, `ln_norm` the log of the untruncated normalisers' product
+    /// and `wide` whether the phi conditional sums two images (else the nearest alone).
+    pub(crate) fn em_terms(&self) -> ([f64; 2], f64, f64, f64, f64, bool) {
+        (
+            self.mean,
+            self.inv_var_u,
+            self.slope,
+            self.cond.inv_var,
+            self.ln_norm_u + self.cond.ln_norm,
+            self.cond.wraps && self.cond.sd >= 0.5,
+        )
+    }
+
     /// The parameters of the fast evaluation path: `(mean, inv_var_u, slope, inv_var_phi,
     /// norm)` with `norm = norm_u * norm_phi`, so that
     /// `density = norm exp(-du^2 inv_var_u / 2) sum_images exp(-dp^2 inv_var_phi / 2)`.

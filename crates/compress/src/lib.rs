@@ -15,6 +15,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod em;
+mod estep;
 pub mod file;
 pub mod fit;
 pub mod gaussian;
