@@ -229,6 +229,46 @@ mod tests {
     }
 
     #[test]
+    fn the_avx2_pass_gives_the_baseline_bits() {
+        // Wide and narrow components at cells all over the domain: the pass compiled for AVX2
+        // (where the processor has it) and the baseline one agree bit for bit, so a model
+        // file does not depend on the processor that fitted it.
+        let k = 13;
+        let mut comps = Components::default();
+        comps.fill(
+            (0..k).map(|j| {
+                let f = j as f64;
+                let wide = j % 3 == 0;
+                (
+                    (
+                        [0.1 * f, 0.45 * f],
+                        1.0 + f,
+                        0.1 - 0.02 * f,
+                        if wide { 0.8 } else { 40.0 + f },
+                        -f,
+                        wide,
+                    ),
+                    -0.1 * f,
+                )
+            }),
+            true,
+        );
+        let points: Vec<Point> = (0..500)
+            .map(|i| Point {
+                x: [(i % 37) as f64 * 0.07, (i % 53) as f64 * 0.119],
+                w: 1.0 + (i % 5) as f64,
+                spread: [0.0; 2],
+            })
+            .collect();
+        let (mut a, mut b) = (vec![0.0; 500 * k], vec![0.0; 500 * k]);
+        let ra = e_step(&points, &mut comps, &mut a, 1500.0);
+        let rb = e_step_generic(&points, &mut comps, &mut b, 1500.0);
+        assert_eq!(ra.0.to_bits(), rb.0.to_bits());
+        assert_eq!(ra.1, rb.1);
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    #[test]
     fn wrap_lands_within_half_a_turn() {
         for i in -4000..4000 {
             let d = i as f64 * 0.00731 + 1e-3;
