@@ -322,10 +322,7 @@ fn e_step(points: &[Point], comps: &[Comp], resp: &mut [f64], total: f64) -> (f6
         }
         let mut s = 0.0;
         for v in r.iter_mut() {
-            // e^x is exactly 0 below -745.2: components far from the point (most of a large
-            // K's) skip libm's slow underflow path, with the same result.
-            let x = *v - mx;
-            *v = if x < -746.0 { 0.0 } else { x.exp() };
+            *v = (*v - mx).exp();
             s += *v;
         }
         let inv = 1.0 / s;
