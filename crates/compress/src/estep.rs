@@ -18,6 +18,7 @@
 //! Its results equal the libm form's to rounding (`e_step_agrees_with_the_library_form`).
 
 use crate::em::Point;
+use crate::gaussian::EmTerms;
 use std::f64::consts::{LOG2_E, TAU};
 
 /// The components of one E-step, one array per parameter.
@@ -41,11 +42,7 @@ pub(crate) struct Components {
 
 impl Components {
     /// Refills the arrays from `(terms, ln w)` per component (`Prepared::em_terms`).
-    pub(crate) fn fill(
-        &mut self,
-        comps: impl Iterator<Item = (([f64; 2], f64, f64, f64, f64, bool), f64)>,
-        wraps: bool,
-    ) {
+    pub(crate) fn fill(&mut self, comps: impl Iterator<Item = (EmTerms, f64)>, wraps: bool) {
         for v in [
             &mut self.c,
             &mut self.mu_u,
@@ -57,14 +54,14 @@ impl Components {
         ] {
             v.clear();
         }
-        for ((mean, ivu, slope, ivp, ln_norm, wide), ln_w) in comps {
-            self.c.push(ln_w + ln_norm);
-            self.mu_u.push(mean[0]);
-            self.hu.push(-0.5 * ivu);
-            self.mu_p.push(mean[1]);
-            self.slope.push(slope);
-            self.hp.push(-0.5 * ivp);
-            self.wide.push(if wide { 1.0 } else { 0.0 });
+        for (t, ln_w) in comps {
+            self.c.push(ln_w + t.ln_norm);
+            self.mu_u.push(t.mean[0]);
+            self.hu.push(-0.5 * t.inv_var_u);
+            self.mu_p.push(t.mean[1]);
+            self.slope.push(t.slope);
+            self.hp.push(-0.5 * t.inv_var_phi);
+            self.wide.push(if t.wide { 1.0 } else { 0.0 });
         }
         self.gap.resize(self.c.len(), 0.0);
         self.wraps = wraps;
@@ -239,17 +236,15 @@ mod tests {
             (0..k).map(|j| {
                 let f = j as f64;
                 let wide = j % 3 == 0;
-                (
-                    (
-                        [0.1 * f, 0.45 * f],
-                        1.0 + f,
-                        0.1 - 0.02 * f,
-                        if wide { 0.8 } else { 40.0 + f },
-                        -f,
-                        wide,
-                    ),
-                    -0.1 * f,
-                )
+                let t = EmTerms {
+                    mean: [0.1 * f, 0.45 * f],
+                    inv_var_u: 1.0 + f,
+                    slope: 0.1 - 0.02 * f,
+                    inv_var_phi: if wide { 0.8 } else { 40.0 + f },
+                    ln_norm: -f,
+                    wide,
+                };
+                (t, -0.1 * f)
             }),
             true,
         );

@@ -225,6 +225,21 @@ impl WrappedNormal {
     }
 }
 
+/// A prepared component as EM's E-step reads it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EmTerms {
+    pub(crate) mean: [f64; 2],
+    pub(crate) inv_var_u: f64,
+    /// Of phi on u.
+    pub(crate) slope: f64,
+    /// Of the phi conditional.
+    pub(crate) inv_var_phi: f64,
+    /// The log of the untruncated normalisers' product.
+    pub(crate) ln_norm: f64,
+    /// The phi conditional sums two images (else the nearest alone).
+    pub(crate) wide: bool,
+}
+
 /// A component prepared for fast evaluation and sampling: the truncated marginal in u (or t)
 /// and the wrapped conditional in phi, `N(u) / Z * WN(phi - mean_phi - slope (u - mean_u))`,
 /// which is the 2D Gaussian wrapped in phi and truncated in u.
@@ -314,18 +329,16 @@ impl Prepared {
             + self.cond.log_density(x[1] - self.mean[1] - self.slope * du)
     }
 
-    /// What EM's vectorised E-step needs ([`crate::estep`]): `(mean, inv_var_u, slope,
-    /// inv_var_phi, ln_norm, wide)`, `ln_norm` the log of the untruncated normalisers' product
-    /// and `wide` whether the phi conditional sums two images (else the nearest alone).
-    pub(crate) fn em_terms(&self) -> ([f64; 2], f64, f64, f64, f64, bool) {
-        (
-            self.mean,
-            self.inv_var_u,
-            self.slope,
-            self.cond.inv_var,
-            self.ln_norm_u + self.cond.ln_norm,
-            self.cond.wraps && self.cond.sd >= 0.5,
-        )
+    /// What EM's vectorised E-step needs of the component ([`crate::estep`]).
+    pub(crate) fn em_terms(&self) -> EmTerms {
+        EmTerms {
+            mean: self.mean,
+            inv_var_u: self.inv_var_u,
+            slope: self.slope,
+            inv_var_phi: self.cond.inv_var,
+            ln_norm: self.ln_norm_u + self.cond.ln_norm,
+            wide: self.cond.wraps && self.cond.sd >= 0.5,
+        }
     }
 
     /// The parameters of the fast evaluation path: `(mean, inv_var_u, slope, inv_var_phi,
