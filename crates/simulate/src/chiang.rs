@@ -24,10 +24,16 @@
 use crate::interface::fresnel_dielectric;
 use filum_core::{Dir, Error, Result};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Number of explicit scattering orders (R, TT, TRT); higher orders are lumped.
 pub const P_MAX: usize = 3;
+
+/// The smallest longitudinal roughness accepted. `M_p`'s exponent `ln I0(a) - b - 1/v` is a
+/// difference of terms of size `1/v`, so its rounding error is about `1e-16 / v`: at
+/// `beta_m = 1e-4` (TT's `v = 1.3e-9`) that is 1e-7 relative in `M_p`, and at `beta_m = 1e-8`
+/// it is larger than the exponent itself (the lobe evaluates to 0 or to infinity).
+pub const MIN_BETA_M: f64 = 1e-4;
 
 /// Parameters of the Chiang et al. 2016 model, as in pbrt-v4 (missing fields take pbrt's
 /// defaults when read).
@@ -36,7 +42,7 @@ pub const P_MAX: usize = 3;
 pub struct ChiangParams {
     /// Index of refraction of the fiber (pbrt's default 1.55).
     pub eta: f64,
-    /// Longitudinal roughness in (0, 1].
+    /// Longitudinal roughness in [[`MIN_BETA_M`], 1].
     pub beta_m: f64,
     /// Azimuthal roughness in (0, 1].
     pub beta_n: f64,
@@ -66,11 +72,12 @@ impl ChiangParams {
         if !(self.eta.is_finite() && self.eta > 1.0) {
             return bad("eta", self.eta, "the index of refraction must be > 1");
         }
-        if !(self.beta_m > 0.0 && self.beta_m <= 1.0) {
+        if !(self.beta_m >= MIN_BETA_M && self.beta_m <= 1.0) {
             return bad(
                 "beta_m",
                 self.beta_m,
-                "longitudinal roughness must be in (0, 1]",
+                "longitudinal roughness must be in [1e-4, 1] (a narrower lobe, under 0.004 \
+                 degrees, is past what M_p's exponent resolves in double precision)",
             );
         }
         if !(self.beta_n > 0.0 && self.beta_n <= 1.0) {
@@ -246,6 +253,22 @@ impl ChiangFiber {
         m
     }
 
+    /// `M_p(theta_i, theta_o)` of one order p: one entry of [`Self::longitudinal`].
+    pub fn longitudinal_order(&self, p: usize, t_i: f64, t_o: f64) -> f64 {
+        let (sp, cp) = self.tilted(p, t_o.cos(), t_o.sin().abs());
+        mp(t_i.sin().abs(), cp.abs(), t_i.cos(), sp, self.v[p])
+    }
+
+    /// Where order p's longitudinal lobe peaks for outgoing `t_o`, and its width: the filum
+    /// theta_i of the specular cone (pbrt's `theta_i = -theta_o'`, theta_o' tilted for p) and
+    /// `sqrt(v_p)`, the lobe's standard deviation in theta for narrow lobes (d'Eon et al. 2011:
+    /// `M_p` tends to a Gaussian of variance `v` about the cone).
+    pub fn longitudinal_peak(&self, p: usize, t_o: f64) -> (f64, f64) {
+        let (sp, cp) = self.tilted(p, t_o.cos(), t_o.sin().abs());
+        // theta_i = -atan2(sp, |cp|) in pbrt's angles, t = pi/2 - theta in filum's.
+        (FRAC_PI_2 + sp.atan2(cp.abs()), self.v[p].sqrt())
+    }
+
     /// Attenuations and azimuth centres for the camera ray at offset `h` in [-1, 1] seen from
     /// `t_o` (pbrt's `Ap`, with the transmittance of one chord through the cylinder).
     pub fn outgoing_terms(&self, t_o: f64, h: f64) -> OutgoingTerms {
@@ -366,6 +389,51 @@ mod tests {
                 assert!((v - 1.0).abs() < 2e-3, "t_i {t_i}: {s:?}");
             }
         }
+    }
+
+    #[test]
+    fn the_narrowest_lobe_accepted_is_still_normalised_and_peaks_at_its_crest() {
+        // At MIN_BETA_M the exponent's rounding is still far below the lobe: each order's
+        // M_p integrates to 1 over a window of 12 widths about the crest that
+        // `longitudinal_peak` names, and the crest is the maximum (tilted scales move it).
+        for alpha_deg in [0.0, 3.0] {
+            let fib = ChiangFiber::new(ChiangParams {
+                beta_m: MIN_BETA_M,
+                alpha_deg,
+                ..Default::default()
+            })
+            .unwrap();
+            for t_o in [0.5f64, 1.3, 2.2] {
+                for p in 0..=P_MAX {
+                    let (crest, width) = fib.longitudinal_peak(p, t_o);
+                    let n = 4000;
+                    let (lo, hi) = (crest - 6.0 * width, crest + 6.0 * width);
+                    let dt = (hi - lo) / n as f64;
+                    // M_p is symmetric in its two directions' angles up to the tilt, so the
+                    // normalisation over theta_i carries the weight sin t_i.
+                    let s: f64 = (0..n)
+                        .map(|k| {
+                            let t_i = lo + (k as f64 + 0.5) * dt;
+                            fib.longitudinal_order(p, t_i, t_o) * t_i.sin() * dt
+                        })
+                        .sum();
+                    assert!(
+                        (s - 1.0).abs() < 1e-3,
+                        "alpha {alpha_deg} t_o {t_o} p {p}: {s}"
+                    );
+                    let at = |t: f64| fib.longitudinal_order(p, t, t_o);
+                    assert!(at(crest) > at(crest + 0.5 * width));
+                    assert!(at(crest) > at(crest - 0.5 * width));
+                    assert_eq!(fib.longitudinal(crest, t_o)[p], at(crest));
+                }
+            }
+        }
+        let below = ChiangParams {
+            beta_m: 0.5 * MIN_BETA_M,
+            ..Default::default()
+        };
+        let e = ChiangFiber::new(below).unwrap_err().to_string();
+        assert!(e.contains("beta_m"), "{e}");
     }
 
     #[test]

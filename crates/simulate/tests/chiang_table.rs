@@ -1,7 +1,7 @@
 //! Physics of the tabulated Chiang fiber: white furnace in both senses, symmetries, absorption.
 
 use filum_core::check::{self, CheckReport};
-use filum_simulate::{ChiangFiber, ChiangParams};
+use filum_simulate::{tabulate_chiang, ChiangFiber, ChiangParams, Quadrature};
 
 fn table(p: ChiangParams, res: f64) -> filum_core::Table {
     let fiber = ChiangFiber::new(p).unwrap();
@@ -139,4 +139,85 @@ fn tabulation_is_identical_for_any_thread_count() {
         })
     };
     assert_eq!(run(1).values(), run(2).values());
+}
+
+#[test]
+fn glossy_fibers_keep_the_furnace() {
+    // Longitudinal lobes much narrower than a cell (TT's is 0.4 degrees at beta_m = 0.02, the
+    // cells 10): a fixed four points per cell sat on the lobes' crest in mirrored cells and
+    // gave albedo 1.95 at beta_m = 0.02 and 12.8 at 0.003. (Tilted scales move the cone, and
+    // the model's albedo then differs from 1 by the ratio of the sines: 0.85 at 35 degrees for
+    // alpha 3; `narrow_lobes_agree_with_a_dense_quadrature` checks those.)
+    for &(bm, alpha) in &[(0.02, 0.0), (0.003, 0.0)] {
+        let t = table(
+            ChiangParams {
+                beta_m: bm,
+                alpha_deg: alpha,
+                ..Default::default()
+            },
+            10.0,
+        );
+        let r = check::check(&t);
+        print_rows(&format!("beta_m {bm} alpha {alpha}"), &r);
+        for (i, &th) in r.theta_deg.iter().enumerate() {
+            if (30.0..=150.0).contains(&th) {
+                let a = r.albedo_by_theta_i[i];
+                assert!(
+                    (a - 1.0).abs() < 0.02,
+                    "beta_m {bm} alpha {alpha} theta {th}: albedo {a}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn narrow_lobes_agree_with_a_dense_quadrature() {
+    // The refined quadrature (59 points per cell near the crests, 4 elsewhere and for the
+    // azimuthal sums) against the plain rule on 150 points everywhere: 0.0066 (its error falls
+    // as the square of the knots' spacing: 0.0017 with 8), where 4 points everywhere were off
+    // by about the ratio of their spacing to the lobes' width. The tilt puts TT's crest on
+    // the pole for outgoing directions near it.
+    let fiber = ChiangFiber::new(ChiangParams {
+        beta_m: 0.03,
+        alpha_deg: 3.0,
+        sigma_a: [0.2, 0.5, 1.0],
+        ..Default::default()
+    })
+    .unwrap();
+    let grid = filum_core::Grid::from_res_deg(15.0).unwrap();
+    let q = Quadrature::default();
+    assert!(q.theta_points_for(&fiber, grid) > 50);
+    let refined = tabulate_chiang(&fiber, grid, q, &|_| {}).unwrap();
+    let dense = Quadrature {
+        theta_points: 150,
+        ..q
+    };
+    assert_eq!(dense.theta_points_for(&fiber, grid), 150);
+    let reference = tabulate_chiang(&fiber, grid, dense, &|_| {}).unwrap();
+    let e = filum_core::compare::table_nrmse(&reference, &refined).unwrap();
+    eprintln!("refined against dense: nrmse {e:.5}");
+    assert!(e < 0.01, "nrmse {e}");
+}
+
+#[test]
+fn the_polar_cells_converge_with_few_points() {
+    // The table's f carries 1 / sin t_i, singular at the poles: in the polar rows the points
+    // are weighted by sin t. With equal steps in cos t the polar albedo at 10 degrees was 2.23
+    // with 4 points and 2.54 with 256; now 4 points give the 64-point figure within 1e-3.
+    let fiber = ChiangFiber::new(ChiangParams::default()).unwrap();
+    let grid = filum_core::Grid::from_res_deg(10.0).unwrap();
+    let albedo = |theta_points| {
+        let q = Quadrature {
+            theta_points,
+            ..Quadrature::default()
+        };
+        check::check(&tabulate_chiang(&fiber, grid, q, &|_| {}).unwrap()).albedo_by_theta_i
+    };
+    let (few, many) = (albedo(4), albedo(64));
+    for row in [0, grid.n_theta - 1] {
+        let (a, b) = (few[row], many[row]);
+        eprintln!("polar row {row}: albedo {a:.5} with 4 points, {b:.5} with 64");
+        assert!((a / b - 1.0).abs() < 1e-3, "row {row}: {a} against {b}");
+    }
 }

@@ -26,7 +26,7 @@ pub struct Args {
     /// Index of refraction.
     #[arg(long, allow_hyphen_values = true, default_value_t = 1.55)]
     pub eta: f64,
-    /// Longitudinal roughness beta_m in (0, 1].
+    /// Longitudinal roughness beta_m in [1e-4, 1].
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub beta_m: f64,
     /// Azimuthal roughness beta_n in (0, 1].
@@ -38,7 +38,8 @@ pub struct Args {
     /// Absorption per unit fiber radius (pbrt convention): "r,g,b" or one value.
     #[arg(long, allow_hyphen_values = true, default_value = "0", value_parser = parse_rgb)]
     pub sigma_a: [f64; 3],
-    /// Quadrature points per theta cell.
+    /// Quadrature points per theta cell (more near the longitudinal lobes' crests where they
+    /// are narrower than a cell: `--json`'s `theta_points_near_crests`).
     #[arg(long, default_value_t = 4)]
     pub theta_points: usize,
     /// Quadrature points per phi cell.
