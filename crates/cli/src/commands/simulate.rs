@@ -189,33 +189,29 @@ impl EstimatorArg {
 }
 
 fn parse_range(s: &str) -> std::result::Result<Range<usize>, String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("{s:?}: expected A..B, e.g. 0..4050"))?;
-    let a: usize = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("{a:?} is not a cell index"))?;
-    let b: usize = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("{b:?} is not a cell index"))?;
-    Ok(a..b)
+    parse_pair(s, "..", "A..B, e.g. 0..4050", ["cell index", "cell index"]).map(|(a, b)| a..b)
 }
 
 fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
-    let (i, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/16"))?;
-    let i: usize = i
-        .trim()
-        .parse()
-        .map_err(|_| format!("{i:?} is not a shard index"))?;
-    let n: usize = n
-        .trim()
-        .parse()
-        .map_err(|_| format!("{n:?} is not a shard count"))?;
-    Ok((i, n))
+    parse_pair(s, "/", "I/N, e.g. 0/16", ["shard index", "shard count"])
+}
+
+/// Two counts joined by `sep`, each named in the error that refuses it.
+fn parse_pair(
+    s: &str,
+    sep: &str,
+    expected: &str,
+    names: [&str; 2],
+) -> std::result::Result<(usize, usize), String> {
+    let (a, b) = s
+        .split_once(sep)
+        .ok_or_else(|| format!("{s:?}: expected {expected}"))?;
+    let count = |v: &str, name: &str| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{v:?} is not a {name}"))
+    };
+    Ok((count(a, names[0])?, count(b, names[1])?))
 }
 
 /// The `--json` report of `filum simulate`: a table or a table's shard, or a recolourable
