@@ -22,33 +22,33 @@ fn print_rows(name: &str, r: &CheckReport) {
     );
 }
 
+/// Albedo and viewer-side furnace within `tol` of 1 on every row in [30, 150] degrees (the
+/// model is not reciprocal, and near the axis its lobes are wide), no NaN, nothing negative.
+fn assert_furnaces(p: ChiangParams, tol: f64) {
+    let r = check::check(&table(p, 10.0));
+    let name = format!("beta_m {} beta_n {}", p.beta_m, p.beta_n);
+    print_rows(&name, &r);
+    for (i, &th) in r.theta_deg.iter().enumerate() {
+        if (30.0..=150.0).contains(&th) {
+            let (a, f) = (r.albedo_by_theta_i[i], r.furnace_by_theta_o[i]);
+            assert!((a - 1.0).abs() < tol, "{name} theta {th}: albedo {a}");
+            assert!((f - 1.0).abs() < tol, "{name} theta {th}: furnace {f}");
+        }
+    }
+    assert_eq!(r.nan_cells + r.negative_cells, 0);
+}
+
 #[test]
 fn white_furnace_both_senses() {
-    for &(bm, bn) in &[(0.3, 0.3), (0.2, 0.6), (0.5, 0.3)] {
-        let t = table(
+    for &(beta_m, beta_n) in &[(0.3, 0.3), (0.2, 0.6), (0.5, 0.3)] {
+        assert_furnaces(
             ChiangParams {
-                beta_m: bm,
-                beta_n: bn,
+                beta_m,
+                beta_n,
                 ..Default::default()
             },
-            10.0,
+            0.05,
         );
-        let r = check::check(&t);
-        print_rows(&format!("beta_m {bm} beta_n {bn}"), &r);
-        for (i, &th) in r.theta_deg.iter().enumerate() {
-            if (30.0..=150.0).contains(&th) {
-                let (a, f) = (r.albedo_by_theta_i[i], r.furnace_by_theta_o[i]);
-                assert!(
-                    (a - 1.0).abs() < 0.05,
-                    "beta_m {bm} beta_n {bn} theta {th}: albedo {a}"
-                );
-                assert!(
-                    (f - 1.0).abs() < 0.05,
-                    "beta_m {bm} beta_n {bn} theta {th}: furnace {f}"
-                );
-            }
-        }
-        assert_eq!(r.nan_cells + r.negative_cells, 0);
     }
 }
 
@@ -148,26 +148,14 @@ fn glossy_fibers_keep_the_furnace() {
     // gave albedo 1.95 at beta_m = 0.02 and 12.8 at 0.003. (Tilted scales move the cone, and
     // the model's albedo then differs from 1 by the ratio of the sines: 0.85 at 35 degrees for
     // alpha 3; `narrow_lobes_agree_with_a_dense_quadrature` checks those.)
-    for &(bm, alpha) in &[(0.02, 0.0), (0.003, 0.0)] {
-        let t = table(
+    for beta_m in [0.02, 0.003] {
+        assert_furnaces(
             ChiangParams {
-                beta_m: bm,
-                alpha_deg: alpha,
+                beta_m,
                 ..Default::default()
             },
-            10.0,
+            0.02,
         );
-        let r = check::check(&t);
-        print_rows(&format!("beta_m {bm} alpha {alpha}"), &r);
-        for (i, &th) in r.theta_deg.iter().enumerate() {
-            if (30.0..=150.0).contains(&th) {
-                let a = r.albedo_by_theta_i[i];
-                assert!(
-                    (a - 1.0).abs() < 0.02,
-                    "beta_m {bm} alpha {alpha} theta {th}: albedo {a}"
-                );
-            }
-        }
     }
 }
 
