@@ -16,7 +16,7 @@
 
 use crate::chiang::{logistic_cdf, ChiangFiber, P_MAX};
 use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Offsets across the fiber's width used by default (midpoints of equal strips).
 pub const DEFAULT_OFFSETS: usize = 8;
@@ -136,22 +136,32 @@ impl Bcsdf for ChiangBcsdf {
     }
 
     fn albedo(&self, wi: Dir) -> Rgb {
-        // Midpoint quadrature in (cos t, phi): the lobes are smooth at the model's roughness
-        // range (beta >= 0.05 keeps them several cells wide at this resolution).
-        let (nt, np) = (128usize, 128usize);
+        // `integral f dw_o` with the azimuth integrated exactly: each trimmed logistic `N_p`
+        // integrates to 1 over a turn and the remainder is `1 / 2 pi`, so
+        // `a = (1 / n_h) sum_h integral sum_p M_p(t_i, t_o) A_p(t_o, h) sin^2 t_o / sin t_i dt_o`,
+        // a 1D integral by the midpoint rule in t_o on steps of at most a 2.5th of the
+        // narrowest longitudinal lobe (TT's `sqrt(v)`), and 512 at least. (A midpoint grid over
+        // directions, 128 x 128 in (cos t, phi), as this was first written, missed lobes
+        // narrower than its cells: 0.987 at beta_m = 0.02, 0.16 at 0.005, 0.74 at beta_n = 0.02
+        // where the sampler's mean weight is 1.000, 1.000 and 0.96 +- 0.03.)
+        let width = self.fiber.longitudinal_peak(1, FRAC_PI_2).1;
+        let n = ((2.5 * PI / width).ceil() as usize).max(512);
+        let dt = PI / n as f64;
         let mut a = [0.0f64; 3];
-        let dw = (2.0 / nt as f64) * (TAU / np as f64);
-        for i in 0..nt {
-            let ct = -1.0 + (i as f64 + 0.5) * 2.0 / nt as f64;
-            for j in 0..np {
-                let wo = Dir::new(ct.acos(), (j as f64 + 0.5) * TAU / np as f64);
-                let f = self.fiber.f(wi, wo, self.n_h);
-                for c in 0..3 {
-                    a[c] += f[c] * dw;
+        for j in 0..n {
+            let t_o = (j as f64 + 0.5) * dt;
+            let m = self.fiber.longitudinal(wi.theta, t_o);
+            let w = t_o.sin().powi(2) / wi.sin_theta().max(1e-12) * dt / self.n_h as f64;
+            for k in 0..self.n_h {
+                let o = self.fiber.outgoing_terms(t_o, self.offset(k));
+                for (p, mp) in m.iter().enumerate() {
+                    for (ac, ap) in a.iter_mut().zip(o.ap[p]) {
+                        *ac += mp * ap * w;
+                    }
                 }
             }
         }
-        Rgb([a[0] as f32, a[1] as f32, a[2] as f32])
+        Rgb(a.map(|v| v as f32))
     }
 }
 
@@ -221,6 +231,77 @@ mod tests {
                 "channel {c}: mean weight {mean} +- {se}, albedo {want}"
             );
         }
+    }
+
+    #[test]
+    fn the_albedo_follows_narrow_lobes_and_agrees_with_quadrature_on_wide_ones() {
+        // Rough: a dense midpoint quadrature over directions is accurate, and the stratified
+        // sampler's mean weight agrees with it.
+        let m = model();
+        for wi in [Dir::new(1.2, 0.0), Dir::new(0.4, 1.0)] {
+            let (nt, np) = (400usize, 400usize);
+            let mut q = [0.0f64; 3];
+            let dw = (2.0 / nt as f64) * (TAU / np as f64);
+            for i in 0..nt {
+                let ct = -1.0 + (i as f64 + 0.5) * 2.0 / nt as f64;
+                for j in 0..np {
+                    let wo = Dir::new(ct.acos(), (j as f64 + 0.5) * TAU / np as f64);
+                    let f = m.eval(wi, wo);
+                    for c in 0..3 {
+                        q[c] += f.0[c] as f64 * dw;
+                    }
+                }
+            }
+            let a = m.albedo(wi);
+            for c in 0..3 {
+                let d = (a.0[c] as f64 - q[c]).abs();
+                assert!(
+                    d < 2e-3 * q[c],
+                    "wi {wi:?} channel {c}: {} against {}",
+                    a.0[c],
+                    q[c]
+                );
+            }
+        }
+        // Glossy and clear: lobes of 0.1 degrees, which a direction grid misses; the model
+        // keeps its energy near the cone, and the albedo is the random sampler's mean weight.
+        let glossy = ChiangBcsdf::new(
+            ChiangFiber::new(ChiangParams {
+                beta_m: 0.005,
+                ..Default::default()
+            })
+            .unwrap(),
+            DEFAULT_OFFSETS,
+        );
+        let wi = Dir::new(1.2, 0.0);
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        let n = 100_000;
+        let mean: f64 = (0..n)
+            .filter_map(|_| {
+                glossy
+                    .sample(wi, [rng.random(), rng.random(), rng.random()])
+                    .ok()
+            })
+            .map(|s| s.weight.mean() as f64)
+            .sum::<f64>()
+            / n as f64;
+        let a = glossy.albedo(wi).mean() as f64;
+        assert!((a - mean).abs() < 2e-3, "albedo {a}, mean weight {mean}");
+        assert!((a - 1.0).abs() < 0.01, "albedo {a}");
+        // Neither A_p nor the azimuthal lobes' integrals depend on beta_n, so neither does
+        // the albedo: a direction grid read 0.74 at beta_n = 0.02 where it is 0.99.
+        let with_beta_n = |beta_n| {
+            ChiangBcsdf::new(
+                ChiangFiber::new(ChiangParams {
+                    beta_n,
+                    ..Default::default()
+                })
+                .unwrap(),
+                DEFAULT_OFFSETS,
+            )
+            .albedo(wi)
+        };
+        assert_eq!(with_beta_n(0.02), with_beta_n(0.3));
     }
 
     #[test]
