@@ -31,8 +31,9 @@ pub const P_MAX: usize = 3;
 
 /// The smallest longitudinal roughness accepted. `M_p`'s exponent `ln I0(a) - b - 1/v` is a
 /// difference of terms of size `1/v`, so its rounding error is about `1e-16 / v`: at
-/// `beta_m = 1e-4` (TT's `v = 1.3e-9`) that is 1e-7 relative in `M_p`, and at `beta_m = 1e-8`
-/// it is larger than the exponent itself (the lobe evaluates to 0 or to infinity).
+/// `beta_m = 1e-4` (TT's `v = 1.3e-9`) that is 1e-7 relative in `M_p`, at `beta_m = 1e-8` an
+/// error of several units in the exponent (a factor of thousands in the lobe), and at
+/// `beta_m = 1e-100` a render drew no light off the fiber.
 pub const MIN_BETA_M: f64 = 1e-4;
 
 /// Parameters of the Chiang et al. 2016 model, as in pbrt-v4 (missing fields take pbrt's
@@ -257,6 +258,12 @@ impl ChiangFiber {
     pub fn longitudinal_order(&self, p: usize, t_i: f64, t_o: f64) -> f64 {
         let (sp, cp) = self.tilted(p, t_o.cos(), t_o.sin().abs());
         mp(t_i.sin().abs(), cp.abs(), t_i.cos(), sp, self.v[p])
+    }
+
+    /// The width `sqrt(v)` of the narrowest longitudinal lobe, TT's (its variance is a quarter
+    /// of R's): what a quadrature over theta must resolve.
+    pub fn narrowest_longitudinal_width(&self) -> f64 {
+        self.v[1].sqrt()
     }
 
     /// Where order p's longitudinal lobe peaks for outgoing `t_o`, and its width: the filum

@@ -16,7 +16,7 @@
 
 use crate::chiang::{logistic_cdf, ChiangFiber, P_MAX};
 use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{PI, TAU};
 
 /// Offsets across the fiber's width used by default (midpoints of equal strips).
 pub const DEFAULT_OFFSETS: usize = 8;
@@ -144,7 +144,7 @@ impl Bcsdf for ChiangBcsdf {
         // directions, 128 x 128 in (cos t, phi), as this was first written, missed lobes
         // narrower than its cells: 0.987 at beta_m = 0.02, 0.16 at 0.005, 0.74 at beta_n = 0.02
         // where the sampler's mean weight is 1.000, 1.000 and 0.96 +- 0.03.)
-        let width = self.fiber.longitudinal_peak(1, FRAC_PI_2).1;
+        let width = self.fiber.narrowest_longitudinal_width();
         let n = ((2.5 * PI / width).ceil() as usize).max(512);
         let dt = PI / n as f64;
         let mut a = [0.0f64; 3];

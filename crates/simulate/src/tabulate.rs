@@ -29,7 +29,7 @@ use crate::chiang::{ChiangFiber, ChiangParams, P_MAX};
 use filum_core::{check, file, output, Error, Grid, Result, Source, Table, TableMeta};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::TAU;
 use std::path::PathBuf;
 
 /// Quadrature density for [`tabulate_chiang`].
@@ -99,7 +99,7 @@ pub const MAX_H_POINTS: usize = 1 << 20;
 /// Points per theta cell near a longitudinal crest: at least `theta_points`, and a spacing of
 /// at most `sqrt(v_TT) / 2.5`, the narrowest lobe's width (TT's variance is a quarter of R's).
 pub fn theta_points_for(fiber: &ChiangFiber, grid: Grid, theta_points: usize) -> usize {
-    let width = fiber.longitudinal_peak(1, FRAC_PI_2).1;
+    let width = fiber.narrowest_longitudinal_width();
     let needed = (2.5 * grid.dtheta() / width).ceil();
     // MIN_BETA_M bounds it: about 2400 at 2 degrees, 12,000 at 10.
     (needed as usize).max(theta_points)
