@@ -285,45 +285,27 @@ struct ThetaPoints {
 impl ThetaPoints {
     fn new(fiber: &ChiangFiber, grid: Grid, q: Quadrature) -> ThetaPoints {
         let fine = q.theta_points_for(fiber, grid);
-        let mut points = ThetaPoints {
-            grid,
-            coarse: Vec::new(),
-            fine,
-            fine_norm: Vec::new(),
+        let norm = |row, n| {
+            (0..n)
+                .map(|k| incoming_point(grid, row, n, k).1)
+                .sum::<f64>()
         };
-        let norm = |row, n| (0..n).map(|k| points.raw(row, n, k).1).sum::<f64>();
-        let fine_norm = (0..grid.n_theta).map(|r| norm(r, fine)).collect();
         let coarse = (0..grid.n_theta)
             .map(|r| {
-                let n = q.theta_points;
-                let total = norm(r, n);
+                let (n, total) = (q.theta_points, norm(r, q.theta_points));
                 (0..n)
                     .map(|k| {
-                        let (t, w) = points.raw(r, n, k);
+                        let (t, w) = incoming_point(grid, r, n, k);
                         (t, w / total)
                     })
                     .collect()
             })
             .collect();
-        points.coarse = coarse;
-        points.fine_norm = fine_norm;
-        points
-    }
-
-    fn polar(&self, row: usize) -> bool {
-        row == 0 || row + 1 == self.grid.n_theta
-    }
-
-    /// Point `k` of `n` in row `row` and its weight before normalisation.
-    fn raw(&self, row: usize, n: usize, k: usize) -> (f64, f64) {
-        let (a, b) = self.grid.theta_bounds(row);
-        let x = (k as f64 + 0.5) / n as f64;
-        if self.polar(row) {
-            let t = a + (b - a) * x;
-            (t, t.sin())
-        } else {
-            let (ca, cb) = (a.cos(), b.cos());
-            ((ca + (cb - ca) * x).clamp(-1.0, 1.0).acos(), 1.0)
+        ThetaPoints {
+            grid,
+            coarse,
+            fine,
+            fine_norm: (0..grid.n_theta).map(|r| norm(r, fine)).collect(),
         }
     }
 
@@ -333,7 +315,7 @@ impl ThetaPoints {
 
     /// Fine point `k` of row `row` and its weight.
     fn fine_point(&self, row: usize, k: usize) -> (f64, f64) {
-        let (t, w) = self.raw(row, self.fine, k);
+        let (t, w) = incoming_point(self.grid, row, self.fine, k);
         (t, w / self.fine_norm[row])
     }
 
@@ -343,7 +325,7 @@ impl ThetaPoints {
         let n = self.fine as f64;
         let index = |t: f64| {
             let t = t.clamp(a, b);
-            let x = if self.polar(row) {
+            let x = if polar(self.grid, row) {
                 (t - a) / (b - a)
             } else {
                 (a.cos() - t.cos()) / (a.cos() - b.cos())
@@ -353,6 +335,25 @@ impl ThetaPoints {
         let first = (index(lo).floor() - 1.0).max(0.0) as usize;
         let last = ((index(hi).ceil() + 1.0).max(0.0) as usize).min(self.fine - 1);
         first..last + 1
+    }
+}
+
+/// The first and last theta rows, which touch the poles.
+fn polar(grid: Grid, row: usize) -> bool {
+    row == 0 || row + 1 == grid.n_theta
+}
+
+/// Incoming point `k` of `n` in theta row `row` and its weight before normalisation
+/// (`ThetaPoints`: equal steps in `t` weighted by `sin t` at the poles, in `cos t` elsewhere).
+fn incoming_point(grid: Grid, row: usize, n: usize, k: usize) -> (f64, f64) {
+    let (a, b) = grid.theta_bounds(row);
+    let x = (k as f64 + 0.5) / n as f64;
+    if polar(grid, row) {
+        let t = a + (b - a) * x;
+        (t, t.sin())
+    } else {
+        let (ca, cb) = (a.cos(), b.cos());
+        ((ca + (cb - ca) * x).clamp(-1.0, 1.0).acos(), 1.0)
     }
 }
 
@@ -405,9 +406,8 @@ fn outgoing_row(
     to: usize,
 ) -> Vec<f64> {
     let (nt, np) = (grid.n_theta, grid.n_phi);
-    let knots = cos_midpoints(grid, to, points.coarse[0].len());
+    let knots = &cos_midpoints(grid, to, points.coarse[0].len());
     let outgoing = cos_midpoints(grid, to, points.fine);
-    let knots = &knots;
     // w[knot][ti][p]: the longitudinal weight of each knot's azimuthal sums.
     let mut w = vec![0.0f64; knots.len() * nt * (P_MAX + 1)];
     let mut m = vec![0.0f64; nt * (P_MAX + 1)];
