@@ -235,8 +235,8 @@ mod tests {
 
     #[test]
     fn the_albedo_follows_narrow_lobes_and_agrees_with_quadrature_on_wide_ones() {
-        // Rough: a dense midpoint quadrature over directions is accurate, and the stratified
-        // sampler's mean weight agrees with it.
+        // Rough: a dense midpoint quadrature over directions is accurate, and the albedo's
+        // exact azimuth and 1D theta integral agree with it.
         let m = model();
         for wi in [Dir::new(1.2, 0.0), Dir::new(0.4, 1.0)] {
             let (nt, np) = (400usize, 400usize);
