@@ -285,9 +285,9 @@ pub struct NoiseCurve {
 }
 
 /// Time to a table noise of `target` for every preset at `grid`, by splatting, by binning
-/// and by splitting, extrapolated from six incoming cells (noise^2 x paths is constant): the
-/// whole table without symmetry takes `cells / 6` times their seconds, times
-/// `(noise / target)^2`.
+/// and by splitting, extrapolated from six incoming cells at the Monte Carlo rate: the whole
+/// table without symmetry takes `cells / 6` times their seconds, times
+/// [`crate::rounds::paths_factor_to_noise`].
 fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result<Vec<TimeToNoise>> {
     use Estimator;
     let cells: Vec<usize> = (0..6)
@@ -303,7 +303,7 @@ fn time_to_noise(grid: Grid, samples: u64, target: f64, hooks: &Hooks) -> Result
         let cost = |e, sampler| -> Result<(EstimatorCost, f64)> {
             let setup = bench_setup(&cs, &optics, grid, samples, e, sampler);
             let (seconds, noise) = cells_noise(hooks.cancel, &setup, &cells)?;
-            let t = seconds * scale * (noise / target).powi(2);
+            let t = seconds * scale * crate::rounds::paths_factor_to_noise(noise, target);
             let time_to_noise = BTreeMap::from([(format!("time_to_noise_{target}_s"), t)]);
             let c = EstimatorCost {
                 seconds,
@@ -400,8 +400,8 @@ fn interface_costs(s: &Settings, hooks: &Hooks) -> Result<Vec<InterfaceCost>> {
 
 /// Noise against time of the settings' fiber at its grid for growing sample counts, traced
 /// as `filum simulate` traces a whole table by default (its preferred estimator, reciprocal
-/// estimates), extrapolated to the target from the largest run (noise^2 * samples is constant
-/// for a Monte Carlo mean).
+/// estimates), extrapolated to the target from the largest run at the Monte Carlo rate
+/// ([`crate::rounds::paths_factor_to_noise`]).
 fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
     let (f, grid) = (&s.fiber, s.grid);
     let (cs, optics) = f.build(0.0)?;
@@ -440,7 +440,8 @@ fn noise_curve(s: &Settings, hooks: &Hooks) -> Result<NoiseCurve> {
         });
     }
     let last = points.last().expect("checked: at least one sample count");
-    let need = last.samples as f64 * (last.split_half_nrmse / s.target).powi(2);
+    let need =
+        last.samples as f64 * crate::rounds::paths_factor_to_noise(last.split_half_nrmse, s.target);
     Ok(NoiseCurve {
         fiber: f.name.clone(),
         res_deg: grid.res_deg(),

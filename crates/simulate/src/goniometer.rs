@@ -1449,7 +1449,7 @@ mod tests {
                 ..Setup::plain(&cs, &o, grid, 500, seed)
             };
             let plan = crate::rounds::Plan {
-                next: &|_, total, _, _, _, _| total,
+                next: &|s: &crate::rounds::SoFar, _| s.total,
                 target: 0.03,
                 max_seconds: None,
             };

@@ -27,6 +27,15 @@
 //! degrees, where Sobol points gain 1-2%, needs the same paths either way), whence the 80%. A
 //! round also has a fixed cost (about 5 s at 2 degrees, whatever its paths). The second round
 //! is at most 256 times the first: what a wild first estimate (a norm near 0) can cost.
+//!
+//! The same gain makes a top-up's paths worth less than the long round's: a round of `n`
+//! paths per cell adds `n c_n` to `N^2 D` (`c_n = n diff2_n`, its noise per path), and a short
+//! round's `c_n` is nearer the first round's than the mean's (2-degree silk: 263 for the first
+//! round of 4000, 244 for the long round of 80,754, 260 for the top-up of 13,058; the mean's
+//! rate predicted the top-up to land at 0.0500 and it landed at 0.0502). So a top-up is sized
+//! with the larger of the first round's and the mean's rate, 2% above it for the rounds'
+//! scatter: the smallest `n` with `(N^2 D + n c) <= D_t (N + n)^2`, `D_t = 2 t^2 F_est / (1 -
+//! t^2)` the mean's squared difference at the target, a quadratic in `n` ([`top_up`]).
 //! Under a time cap the round that would end after it is shortened to what fits in the time
 //! left, so the cap's time goes into paths rather than being left unused.
 
@@ -126,9 +135,26 @@ pub fn simulate_to_noise(
 
 /// When a run in rounds stops and how long its next round is: [`next_round`]'s arguments.
 pub(crate) struct Plan<'a> {
-    pub next: &'a dyn Fn(u64, u64, usize, f64, f64, f64) -> u64,
+    pub next: &'a dyn Fn(&SoFar, f64) -> u64,
     pub target: f64,
     pub max_seconds: Option<f64>,
+}
+
+/// What a run in rounds has measured when it sizes its next round ([`next_round`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoFar {
+    /// Paths per cell of the first round, every round's floor.
+    pub first: u64,
+    /// Paths per cell traced in all.
+    pub total: u64,
+    /// Rounds traced.
+    pub done: usize,
+    /// The mean's squared difference of its halves (module docs).
+    pub diff2: f64,
+    /// The mean's squared norm, inflated by its noise as one run's would be.
+    pub full2: f64,
+    /// The first round's own squared difference of its halves.
+    pub first_diff2: f64,
 }
 
 /// [`simulate_to_noise`] with the rounds' lengths from `plan.next` (tests drive many short
@@ -150,6 +176,7 @@ pub(crate) fn trace_in_rounds(
     let mut total = 0u64;
     let mut noise = MeanNoise::default();
     let mut e2 = 0.0f64;
+    let mut first_diff2 = 0.0f64;
     let mut next = setup.samples;
     loop {
         let r = rounds.len();
@@ -167,6 +194,9 @@ pub(crate) fn trace_in_rounds(
         let n_new = total + next;
         let (a, b) = (total as f64 / n_new as f64, next as f64 / n_new as f64);
         let (diff2, full2) = noise.add(next, &part.sums);
+        if r == 0 {
+            first_diff2 = part.sums.diff2;
+        }
         e2 = if full2 > 0.0 {
             diff2 / full2 / 2.0
         } else {
@@ -205,7 +235,15 @@ pub(crate) fn trace_in_rounds(
         if e <= target {
             return finish(acc, rounds, true, start);
         }
-        next = (plan.next)(setup.samples, total, rounds.len(), diff2, full2, target);
+        let so_far = SoFar {
+            first: setup.samples,
+            total,
+            done: rounds.len(),
+            diff2,
+            full2,
+            first_diff2,
+        };
+        next = (plan.next)(&so_far, target);
         if let Some(m) = max_seconds {
             match fit_in_time(next, total, start.elapsed().as_secs_f64(), m, setup.samples) {
                 Some(n) => next = n,
@@ -215,26 +253,63 @@ pub(crate) fn trace_in_rounds(
     }
 }
 
-/// The paths per cell of the next round (module docs), after `done` rounds of `total` paths
-/// per cell in all whose mean has split-half sums `diff2` and `full2`: what the Monte Carlo
-/// rate predicts for `target`, 80% of it (at most 256 times `total`) after the first round and
-/// at most `total` after later ones, and never under `first`. Where the sums cannot predict
-/// (no noise or no signal measured), a doubling.
-pub fn next_round(first: u64, total: u64, done: usize, diff2: f64, full2: f64, target: f64) -> u64 {
+/// The paths per cell of the next round (module docs), after `s.done` rounds of `s.total`
+/// paths per cell in all: what the Monte Carlo rate predicts for `target`, 80% of it (at most
+/// 256 times `total`) after the first round; after later ones a top-up at the first round's
+/// rate (or the mean's, if larger) with [`TOP_UP_MARGIN`], at most `total`; never under
+/// `first`. Where the sums cannot predict (no noise or no signal measured), a doubling.
+pub fn next_round(s: &SoFar, target: f64) -> u64 {
     // The noise-free squared norm, estimated without the noise that inflates `full2`.
-    let norm = full2 - diff2 / 2.0;
-    if !(diff2 > 0.0 && norm > 0.0) {
-        return total.max(first);
+    let norm = s.full2 - s.diff2 / 2.0;
+    if !(s.diff2 > 0.0 && norm > 0.0) {
+        return s.total.max(s.first);
     }
     let t2 = target * target;
-    let want = total as f64 * diff2 * (1.0 - t2) / (2.0 * t2 * norm);
-    let rest = (want - total as f64).max(0.0);
-    let next = if done == 1 {
-        ((0.8 * rest).ceil() as u64).min(total.saturating_mul(256))
+    let n = s.total as f64;
+    // The mean's squared difference at the target: e^2 = D / (2 F + D) = t^2.
+    let at_target = 2.0 * t2 * norm / (1.0 - t2);
+    let next = if s.done == 1 {
+        let rest = (n * s.diff2 / at_target - n).max(0.0);
+        ((0.8 * rest).ceil() as u64).min(s.total.saturating_mul(256))
     } else {
-        (rest.ceil() as u64).min(total)
+        let rate = TOP_UP_MARGIN * (s.first as f64 * s.first_diff2).max(n * s.diff2);
+        (top_up(n * n * s.diff2, n, rate, at_target).ceil() as u64).min(s.total)
     };
-    next.max(first)
+    next.max(s.first)
+}
+
+/// How much above the rate it is sized with a top-up is planned: the noise per path of two
+/// rounds of one length differs by a few tenths of a percent at 2 degrees (cotton: 688.5 and
+/// 689.4), and the margin costs only its share of the top-up's own paths (a 2% higher rate
+/// lengthens a top-up by 2%), where falling short costs a whole round of `first` paths.
+pub const TOP_UP_MARGIN: f64 = 1.02;
+
+/// The smallest `x >= 0` paths per cell with `(sum + x rate) <= at_target (n + x)^2`: after
+/// `n` paths per cell whose mean has `n^2 D = sum`, a round of `x` paths per cell at `rate`
+/// noise per path brings the mean's `D` to `at_target` (module docs).
+pub fn top_up(sum: f64, n: f64, rate: f64, at_target: f64) -> f64 {
+    // at_target x^2 + b x - c >= 0 with c = sum - at_target n^2 > 0 where the target is not
+    // yet met; the positive root, in the form that does not cancel when b > 0.
+    let c = sum - at_target * n * n;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let b = 2.0 * at_target * n - rate;
+    let root = (b * b + 4.0 * at_target * c).sqrt();
+    if b > 0.0 {
+        2.0 * c / (b + root)
+    } else {
+        (root - b) / (2.0 * at_target)
+    }
+}
+
+/// The factor on a run's paths that takes its split-half noise from `noise` to `target` at the
+/// Monte Carlo rate: `u(noise) / u(target)` with `u(e) = e^2 / (1 - e^2)`, since a run's figure
+/// is `e^2 = u / (1 + u)` with `u = 2 V / F` falling as `1 / N` (module docs: its norm carries
+/// its noise). The naive `(noise / target)^2` is low by `1 + u(noise)`: 4% at 0.2, 19% at 0.4.
+pub fn paths_factor_to_noise(noise: f64, target: f64) -> f64 {
+    let u = |e: f64| e * e / (1.0 - e * e);
+    u(noise) / u(target)
 }
 
 /// The split-half sums of the mean of the rounds so far (module docs): `sum n_r^2 diff2_r`,
@@ -293,7 +368,9 @@ fn finish(
 
 #[cfg(test)]
 mod tests {
-    use super::{fit_in_time, next_round, MeanNoise, PartSums};
+    use super::{
+        fit_in_time, next_round, paths_factor_to_noise, top_up, MeanNoise, PartSums, SoFar,
+    };
 
     fn sums(diff2: f64, full2: f64) -> PartSums {
         PartSums {
@@ -332,6 +409,18 @@ mod tests {
         assert!(quadrature < 0.99 * (run(8.0).diff2 / run(8.0).full2 / 2.0));
     }
 
+    /// What the planner sees after rounds whose mean has sums `(diff2, full2)`.
+    fn so_far(first: u64, total: u64, done: usize, (diff2, full2): (f64, f64), d1: f64) -> SoFar {
+        SoFar {
+            first,
+            total,
+            done,
+            diff2,
+            full2,
+            first_diff2: d1,
+        }
+    }
+
     #[test]
     fn the_next_round_asks_for_what_the_monte_carlo_rate_predicts() {
         // A table of squared norm 1 whose noise variance is 600 / n at n paths per cell (a
@@ -346,31 +435,113 @@ mod tests {
         };
         let exact = 2.0 * v * (1.0 - t * t) / (t * t);
         assert!((e_at(exact) - t).abs() < 1e-12);
+        let d1 = sums(4000).0;
         // After the first round, 80% of what is left: 379,840.
-        let (d, g) = sums(4000);
-        let second = next_round(4000, 4000, 1, d, g, t);
+        let second = next_round(&so_far(4000, 4000, 1, sums(4000), d1), t);
         assert!(
             (second as f64 - 0.8 * (exact - 4000.0)).abs() <= 1.0,
             "{second}"
         );
         // `N (e / t)^2` would have asked for 23% too little: the first norm carries its noise.
         assert!(4000.0 * (at(4000) / t).powi(2) < 0.78 * exact);
-        // The top-up lands on the target.
+        // The top-up lands on the target, past it by its margin only: 2% more noise per path
+        // than it will carry asks for 2% more of its own paths (near the target the mean's
+        // `D (N + x)^2` grows by `2 D N` a path, twice the `D N` a path of its rate adds).
         let total = 4000 + second;
-        let (d, g) = sums(total);
-        let top = next_round(4000, total, 2, d, g, t);
-        assert!(((total + top) as f64 - exact).abs() <= 1.0, "{top}");
-        assert!(at(total + top) <= t * (1.0 + 1e-6));
+        let top = next_round(&so_far(4000, total, 2, sums(total), d1), t);
+        let over = (total + top) as f64 - exact;
+        assert!(
+            over >= 0.0 && over <= 0.021 * top as f64,
+            "{top}: {over} over"
+        );
+        assert!(at(total + top) <= t);
         // A later round is at most a doubling, every round at least the first.
-        let (d, g) = sums(8000);
-        assert_eq!(next_round(4000, 8000, 2, d, g, t), 8000);
-        let (d, g) = sums(exact as u64 - 10);
-        assert_eq!(next_round(4000, exact as u64 - 10, 3, d, g, t), 4000);
+        assert_eq!(next_round(&so_far(4000, 8000, 2, sums(8000), d1), t), 8000);
+        let near = exact as u64 - 10;
+        assert_eq!(next_round(&so_far(4000, near, 3, sums(near), d1), t), 4000);
         // A wild first estimate (a norm near 0) costs at most 256 first rounds; no measured
         // noise or signal, a doubling.
-        assert_eq!(next_round(4000, 4000, 1, 1.0, 0.5 + 1e-12, t), 256 * 4000);
-        assert_eq!(next_round(4000, 4000, 1, 0.0, 1.0, t), 4000);
-        assert_eq!(next_round(4000, 6000, 2, 1.0, 0.5, t), 6000);
+        let wild = (1.0, 0.5 + 1e-12);
+        assert_eq!(next_round(&so_far(4000, 4000, 1, wild, 1.0), t), 256 * 4000);
+        assert_eq!(next_round(&so_far(4000, 4000, 1, (0.0, 1.0), 0.0), t), 4000);
+        assert_eq!(next_round(&so_far(4000, 6000, 2, (1.0, 0.5), 1.0), t), 6000);
+    }
+
+    #[test]
+    fn a_top_up_is_sized_for_a_short_rounds_noise_per_path() {
+        // The rounds of 2-degree silk (docs/simulate.md): noise per path `n diff2_n` 2 x 263
+        // for the first round of 4000, 2 x 244 for the long round, 2 x 260 for the top-up (a
+        // short round's Sobol points gain less). Squared norm 1.
+        let t = 0.05;
+        let rate = |n: u64| {
+            2.0 * if n == 4000 {
+                263.0
+            } else if n > 50_000 {
+                244.0
+            } else {
+                260.0
+            }
+        };
+        let mut m = MeanNoise::default();
+        let mut total = 0;
+        let round = |n: u64, m: &mut MeanNoise| {
+            let c = rate(n);
+            m.add(n, &sums(c / n as f64, 1.0 + c / n as f64 / 2.0))
+        };
+        let first = round(4000, &mut m);
+        total += 4000;
+        let second = next_round(&so_far(4000, total, 1, first, first.0), t);
+        let mean = round(second, &mut m);
+        total += second;
+        let e = |(d, g): (f64, f64)| (d / g / 2.0).sqrt();
+        assert!(e(mean) > t, "the long round is 80% of the prediction");
+        let top = next_round(&so_far(4000, total, 2, mean, first.0), t);
+        let after = round(top, &mut m);
+        assert!(e(after) <= t, "{top}: {}", e(after));
+        // Sized at the mean's rate it would land short, as it did before (0.0502).
+        let (d, g) = mean;
+        let norm = g - d / 2.0;
+        let at_target = 2.0 * t * t * norm / (1.0 - t * t);
+        let n = total as f64;
+        let naive = top_up(n * n * d, n, n * d, at_target).ceil() as u64;
+        assert!(naive < top);
+        let mut m2 = MeanNoise::default();
+        round(4000, &mut m2);
+        round(second, &mut m2);
+        assert!(e(round(naive, &mut m2)) > t);
+        // The top-up costs the margin's 2% of its paths and the shortfall it no longer has
+        // more than the silk run's own 13,058, not a fourth round of 4000.
+        assert!((top as f64) < 1.12 * 13_058.0, "{top}");
+    }
+
+    #[test]
+    fn the_paths_to_a_noise_follow_the_runs_own_figure() {
+        // One run of n paths per cell of a table of norm 1 and noise variance 600 / n.
+        let e = |n: f64| (1200.0 / (n + 1200.0)).sqrt();
+        for (n, t) in [(4000.0, 0.05), (65_536.0, 0.05), (1000.0, 0.3)] {
+            let k = paths_factor_to_noise(e(n), t);
+            assert!((e(k * n) - t).abs() < 1e-12, "{n} {t}");
+            assert!(k > (e(n) / t).powi(2));
+        }
+    }
+
+    #[test]
+    fn the_top_up_root_solves_its_quadratic() {
+        for (sum, n, rate, at) in [
+            (10.0, 100.0, 0.02, 1e-4),
+            (5.0, 10.0, 1.0, 1e-3),
+            (1e6, 1e5, 300.0, 1e-6),
+        ] {
+            let x = top_up(sum, n, rate, at);
+            assert!(x > 0.0);
+            let lhs = sum + x * rate;
+            let rhs = at * (n + x) * (n + x);
+            assert!(
+                (lhs - rhs).abs() <= 1e-9 * lhs,
+                "{sum} {n} {rate} {at}: {lhs} {rhs}"
+            );
+        }
+        assert_eq!(top_up(1.0, 100.0, 1.0, 1.0), 0.0);
     }
 
     #[test]
