@@ -86,6 +86,10 @@ pub struct DatasetEntry {
     /// before it was recorded).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub made_by: Option<String>,
+    /// The rounds it was traced in, each with its own and the mean's noise (absent in
+    /// manifests before they were recorded): what a planner's choices cost, without the log.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<Vec<crate::rounds::Round>>,
 }
 
 /// What a dataset's folder holds.
@@ -491,6 +495,7 @@ impl DatasetJob {
                 estimator: Some(r.traced.estimator),
                 reciprocal: Some(r.traced.reciprocal),
                 made_by: Some(self.made_by.clone()),
+                rounds: r.rounds,
             });
             self.write_manifest(&done, &fibers)?;
         }
@@ -553,6 +558,12 @@ mod tests {
             let t = file::open_table_checked(&dir.path().join(&e.file)).unwrap();
             assert_eq!(t.meta().depth_of_shade, Some(e.dos));
             assert_eq!(t.meta().seed, Some(e.seed));
+            // The rounds add up to the entry, the last one's mean is the table's noise.
+            let rounds = e.rounds.as_ref().expect("a dataset records its rounds");
+            let last = rounds.last().unwrap();
+            assert_eq!(last.split_half_nrmse, e.split_half_nrmse);
+            assert_eq!(last.total_samples, e.samples_per_cell);
+            assert_eq!(rounds.iter().map(|r| r.paths).sum::<u64>(), e.paths);
         }
         // Two seeds are independent simulations: their tables differ.
         assert_ne!(m.tables[0].sha256, m.tables[1].sha256);
@@ -585,6 +596,25 @@ mod tests {
             hashes(&m),
             "the same seed makes the same table"
         );
+    }
+
+    #[test]
+    fn every_committed_manifest_still_reads() {
+        // The manifests docs/ keeps were written by older builds, without the fields added
+        // since (estimator, reciprocal, made_by, rounds): they must stay readable, or
+        // `filum dataset verify --against` would refuse the project's own records.
+        let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/datasets");
+        let mut read = 0;
+        for f in std::fs::read_dir(&docs).unwrap() {
+            let p = f.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if name.starts_with("manifest_") && name.ends_with(".json") {
+                let m = read_manifest(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert!(!m.tables.is_empty(), "{name}");
+                read += 1;
+            }
+        }
+        assert!(read >= 5, "{read} manifests under {}", docs.display());
     }
 
     #[test]

@@ -50,7 +50,7 @@ use std::time::Instant;
 pub const MIN_TARGET: f64 = 1e-4;
 
 /// One round's figures.
-#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Round {
     /// Paths per incoming cell in this round.
     pub samples: u64,
