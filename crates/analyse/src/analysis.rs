@@ -10,6 +10,12 @@ use std::collections::BTreeMap;
 /// Error thresholds reported in `levels_for_nrmse`.
 pub const THRESHOLDS: [(&str, f64); 3] = [("0.1", 0.1), ("0.05", 0.05), ("0.01", 0.01)];
 
+/// The levels a spectrum goes to unless asked otherwise: 30 (past what the paper's fibers
+/// need but silk's), or all a coarser grid resolves (`180 / res`).
+pub fn default_levels(grid: filum_core::Grid) -> usize {
+    grid.n_theta.min(30)
+}
+
 /// The result of [`analyse_table`]. Every figure is for the least-squares fit of each slice's
 /// cell averages with `L` levels (degrees `0..L`, `L^2` coefficients per slice and channel).
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]

@@ -16,6 +16,6 @@ pub mod legendre;
 pub mod project;
 pub mod sh;
 
-pub use analysis::{analyse_table, ShAnalysis};
+pub use analysis::{analyse_table, default_levels, ShAnalysis};
 pub use bcsdf::ShBcsdf;
 pub use project::ShProjector;

@@ -68,15 +68,22 @@ pub struct Workspace {
 }
 
 impl ShProjector {
-    /// The transform for `levels` levels (degrees `0..levels`) on `grid`.
-    pub fn new(grid: Grid, levels: usize) -> Result<Self> {
-        let (nt, np) = (grid.n_theta, grid.n_phi);
-        if levels == 0 || levels > nt {
+    /// Refuses a number of levels that `grid` cannot resolve: one row of theta per degree.
+    pub fn check_levels(grid: Grid, levels: usize) -> Result<()> {
+        if levels == 0 || levels > grid.n_theta {
             return Err(Error::input(format!(
-                "max_level = {levels}: a {} degree grid supports 1 to {nt} levels",
-                grid.res_deg()
+                "max_level = {levels}: a {} degree grid supports 1 to {} levels",
+                grid.res_deg(),
+                grid.n_theta
             )));
         }
+        Ok(())
+    }
+
+    /// The transform for `levels` levels (degrees `0..levels`) on `grid`.
+    pub fn new(grid: Grid, levels: usize) -> Result<Self> {
+        Self::check_levels(grid, levels)?;
+        let (nt, np) = (grid.n_theta, grid.n_phi);
         let dp = grid.dphi();
         let sqrt_omega: Vec<f64> = (0..nt).map(|i| grid.cell_solid_angle(i).sqrt()).collect();
         // Theta integrals of P̄_lm(cos t) sin t over each row, Gauss-Legendre in t.

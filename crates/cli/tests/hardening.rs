@@ -476,3 +476,136 @@ fn a_damaged_length_near_2_64_is_refused_not_wrapped() {
         "truncated: metadata",
     );
 }
+
+#[test]
+fn folder_study_and_fit_mistakes_are_refused_by_name_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    // A coarse table has fewer rows than the default 30 levels: `sh` takes all it resolves.
+    let coarse = d("coarse.filum");
+    assert!(filum(&["tabulate", "--res", "20", "-o", &coarse])
+        .status
+        .success());
+    let v = json(&filum(&["sh", &coarse, "--json", "-q"]));
+    assert_eq!(v["levels"].as_array().unwrap().len(), 9, "{v}");
+    // A model or a folder where a table is read is told as what it is.
+    let model = d("m.gmm");
+    assert!(filum(&["fit", &coarse, "-k", "1", "-o", &model, "-q"])
+        .status
+        .success());
+    expect_input_error(
+        &filum(&["sh", &model]),
+        "a Gaussian-mixture model, not a table",
+    );
+    expect_input_error(
+        &filum(&["info", dir.path().to_str().unwrap()]),
+        "is a folder, not a filum file",
+    );
+    // Folders that a command writes as a whole: missing, or without their manifest.
+    expect_input_error(
+        &filum(&["dos", "study", &d("nothing")]),
+        "does not exist: a sweep's folder",
+    );
+    expect_input_error(
+        &filum(&["dataset", "study", dir.path().to_str().unwrap()]),
+        "no manifest.json here, so not a dataset's folder",
+    );
+    // A sweep's range and count under their own flags, once each.
+    let out = filum(&[
+        "dos",
+        "sweep",
+        "--fiber",
+        "polyester",
+        "--count",
+        "0",
+        "-o",
+        &d("s"),
+    ]);
+    expect_input_error(&out, "--count 0: a sweep needs at least its two ends");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr)
+            .matches("count")
+            .count(),
+        1
+    );
+    expect_input_error(
+        &filum(&[
+            "dos",
+            "sweep",
+            "--fiber",
+            "polyester",
+            "--dos-range",
+            "0..2",
+            "-o",
+            &d("s"),
+        ]),
+        "--dos-range 0..2: geometric --spacing needs A > 0",
+    );
+    // Three DoS are all anchors: no DoS is left to measure, so no study (it printed a mean
+    // of nothing, -0).
+    let three = d("three");
+    assert!(filum(&[
+        "dos",
+        "sweep",
+        "--fiber",
+        "polyester",
+        "--count",
+        "3",
+        "--res",
+        "30",
+        "--samples",
+        "20",
+        "-q",
+        "-o",
+        &three,
+    ])
+    .status
+    .success());
+    expect_input_error(
+        &filum(&["dos", "study", &three]),
+        "a study needs at least 4 of each (three anchors and one to measure)",
+    );
+    // A family's anchors, each checked before the first fit.
+    let rec = d("r.frec");
+    assert!(filum(&[
+        "simulate",
+        "--fiber",
+        "polyester",
+        "--res",
+        "30",
+        "--samples",
+        "20",
+        "--recolourable",
+        "-q",
+        "-o",
+        &rec,
+    ])
+    .status
+    .success());
+    for (anchors, says) in [
+        ("1,-2", "--anchors[1] -2: a depth of shade"),
+        ("0.5,2,0.5", "--anchors[2] 0.5: given twice"),
+    ] {
+        let out = filum(&["dos", "family", &rec, "--anchors", anchors, "-o", &d("fam")]);
+        expect_input_error(&out, says);
+        assert!(!dir.path().join("fam").exists());
+    }
+    // No EM iteration is no fit; a sweep's every option is checked before its first fit.
+    expect_input_error(
+        &filum(&["fit", &coarse, "--max-iter", "0", "-o", &d("x.gmm")]),
+        "--max-iter 0: at least one EM iteration",
+    );
+    for (flag, value, says) in [
+        ("--incoming-res", "20,7", "--incoming-res 7"),
+        ("--joint", "0", "--joint 0: must be in 1..="),
+    ] {
+        let out = filum(&["fit", &coarse, "--sweep", "-k", "1,2", flag, value]);
+        expect_input_error(&out, says);
+        assert!(out.stdout.is_empty(), "a fit ran first");
+    }
+    // A benchmark's target noise is a split-half figure, below 1.
+    expect_input_error(
+        &filum(&["bench", "simulate", "--target", "2"]),
+        "--target 2: need a split_half_nrmse in (0, 1)",
+    );
+}

@@ -201,19 +201,23 @@ fn every_commands_json_is_its_report_type() {
         check::<reports::DatasetStudy>(&["dataset", "study", &ds, "-k", "2", "--max-level", "4"]);
     assert_eq!(s["fibers"][0]["max_level"], 4);
     assert_eq!(s["fibers"][0]["sh_nrmse"].as_array().unwrap().len(), 4);
+    let too_many = filum(&[
+        "dataset",
+        "study",
+        &ds,
+        "-k",
+        "2",
+        "--max-level",
+        "7",
+        "--json",
+    ]);
     common::expect_input_error(
-        &filum(&[
-            "dataset",
-            "study",
-            &ds,
-            "-k",
-            "2",
-            "--max-level",
-            "7",
-            "--json",
-        ]),
+        &too_many,
         "--max-level 7: a 30 degree grid supports 1 to 6 levels",
     );
+    // Refused before the first spectrum, not after it.
+    let err = String::from_utf8_lossy(&too_many.stderr);
+    assert!(!err.contains("SH spectrum"), "{err}");
     // Mixtures at coarser incoming nodes: recorded, and blended between nodes, so no closer
     // to the table than mixtures at every cell's node; nodes finer than the cells refused
     // by the flag's name.

@@ -224,6 +224,11 @@ fn check_inputs(table: &Table, opts: &FitOptions) -> Result<(f64, usize)> {
             opts.components
         )));
     }
+    if opts.max_iter == 0 {
+        return Err(Error::input(
+            "max_iter = 0: at least one EM iteration (none would keep the initial guess)",
+        ));
+    }
     let g = table.grid();
     let res_in = opts.incoming_res.unwrap_or(g.res_deg());
     let n_theta_nodes = filum_core::Grid::from_res_deg(res_in)

@@ -83,10 +83,14 @@ pub struct SweepReport {
 /// energy, a grid the nodes cannot tile) is retold as the file's, unless it is about one of
 /// the options (`components = ...`, `incoming_res = ...`), which stays the caller's.
 fn table_error(path: &Path, e: Error) -> Error {
+    const OPTIONS: [&str; 4] = [
+        "components = ",
+        "incoming_res = ",
+        "max_iter = ",
+        "joint = ",
+    ];
     match e {
-        Error::Input(m) if !m.starts_with("components = ") && !m.starts_with("incoming_res = ") => {
-            Error::bad_file(path, m)
-        }
+        Error::Input(m) if !OPTIONS.iter().any(|o| m.starts_with(o)) => Error::bad_file(path, m),
         e => e,
     }
 }
@@ -176,6 +180,20 @@ impl Sweep {
         step: &mut dyn FnMut(SweepStep),
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<SweepReport> {
+        // Every fit's options checked before the first fit, which may take minutes.
+        for &res in &self.incoming_res {
+            for &k in &self.components {
+                let opts = FitOptions {
+                    components: k,
+                    incoming_res: res,
+                    ..self.base
+                };
+                opts.check(table).map_err(|e| table_error(path, e))?;
+            }
+        }
+        for &k in &self.joint {
+            JointMixture::check(table, k, self.base.max_iter).map_err(|e| table_error(path, e))?;
+        }
         let mut sweep = Vec::new();
         for &res in &self.incoming_res {
             for &k in &self.components {

@@ -31,6 +31,11 @@ pub struct Joint3 {
     pub cov: [[f64; 3]; 3],
 }
 
+/// Most components of one joint mixture: it models the whole table (not one incoming node),
+/// so it may take many more than a node's mixture, but each EM iteration visits every table
+/// point once per component.
+pub const MAX_JOINT_COMPONENTS: usize = 1024;
+
 /// A joint mixture BCSDF for circular fibers.
 pub struct JointMixture {
     comps: Vec<Joint3>,
@@ -249,17 +254,38 @@ fn channel_weights(pts: &JointPoints, comps: &[Joint3], columns: f64) -> Vec<[f6
 }
 
 impl JointMixture {
-    /// Fits K components to a circular RGB table (checked: `circular_nrmse` must be small).
-    pub fn fit(table: &Table, k: usize, seed: u64, max_iter: usize) -> Result<Self> {
-        if table.channels() != 3 || k == 0 {
+    /// Refuses what [`JointMixture::fit`] cannot fit, before any work: a table that is not RGB
+    /// or not of a circular fiber, no components, no EM iteration.
+    pub fn check(table: &Table, k: usize, max_iter: usize) -> Result<()> {
+        if table.channels() != 3 {
+            return Err(Error::input(format!(
+                "a joint mixture needs an RGB table; this one has {} channels",
+                table.channels()
+            )));
+        }
+        if k == 0 || k > MAX_JOINT_COMPONENTS {
+            return Err(Error::input(format!(
+                "joint = {k}: must be in 1..={MAX_JOINT_COMPONENTS}"
+            )));
+        }
+        if max_iter == 0 {
             return Err(Error::input(
-                "a joint mixture needs an RGB table and at least one component",
+                "max_iter = 0: at least one EM iteration (none would keep the initial guess)",
             ));
         }
         let circ = filum_core::check::circular_nrmse(table);
         if circ > 1e-3 {
-            return Err(Error::input(format!("the joint mixture is for circular fibers; this table's circular_nrmse is {circ:.3e}")));
+            return Err(Error::input(format!(
+                "the joint mixture (`joint`) is for circular fibers; this table's \
+                 circular_nrmse is {circ:.3e}"
+            )));
         }
+        Ok(())
+    }
+
+    /// Fits K components to a circular RGB table (checked: `circular_nrmse` must be small).
+    pub fn fit(table: &Table, k: usize, seed: u64, max_iter: usize) -> Result<Self> {
+        Self::check(table, k, max_iter)?;
         let g = table.grid();
         let (dt, dp) = (g.dtheta(), g.dphi());
         let pts = JointPoints::of(table);

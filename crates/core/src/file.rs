@@ -97,6 +97,37 @@ pub fn read_input(path: &Path, max_bytes: u64, what: &str) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// Reads the manifest `name` of a folder that a command writes as a whole (a sweep, a family,
+/// a dataset), at most `max_bytes`: a missing folder or a folder without it is told as what the
+/// user gave, `what` ("a sweep's"), and the command that writes one (`made_by`).
+pub fn read_folder_manifest(
+    dir: &Path,
+    name: &str,
+    what: &str,
+    made_by: &str,
+) -> Result<(std::path::PathBuf, Vec<u8>)> {
+    let path = dir.join(name);
+    if !dir.is_dir() {
+        let why = if dir.exists() {
+            "is a file"
+        } else {
+            "does not exist"
+        };
+        return Err(Error::bad_file(
+            dir,
+            format!("{why}: {what} folder is what `{made_by}` writes"),
+        ));
+    }
+    if !path.exists() {
+        return Err(Error::bad_file(
+            dir,
+            format!("no {name} here, so not {what} folder (`{made_by}` writes one)"),
+        ));
+    }
+    let text = read_input(&path, 64 << 20, name)?;
+    Ok((path, text))
+}
+
 /// Writes `path` atomically: `write` fills a temporary file in the same folder, which is then
 /// flushed, synced and renamed over `path`. On any error the temporary file is removed.
 pub fn atomic_write(
@@ -334,6 +365,9 @@ pub fn open_trailed(path: &Path, magic: &[u8; 8], what: &str) -> Result<Trailed>
 /// Recognises a file by its first and last bytes.
 pub fn detect(path: &Path) -> Result<FileKind> {
     use std::io::{Read, Seek, SeekFrom};
+    if path.is_dir() {
+        return Err(Error::bad_file(path, "is a folder, not a filum file"));
+    }
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = f.metadata().map_err(|e| Error::io(path, e))?.len();
     let mut head = [0u8; 8];
@@ -378,6 +412,13 @@ pub fn open_table(path: &Path) -> Result<Table> {
                 path,
                 "a recolourable record, not a table: write the table of a depth of shade with \
                  `filum dos recolour FILE --dos X -o TABLE`",
+            ))
+        }
+        FileKind::GmmModel => {
+            return Err(Error::bad_file(
+                path,
+                "a Gaussian-mixture model, not a table: this needs the table (a model is \
+                 compared with its table by `filum compare TABLE MODEL`)",
             ))
         }
         _ => {}

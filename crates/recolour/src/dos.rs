@@ -25,7 +25,7 @@ pub enum Spacing {
 pub fn dos_values(a: f64, b: f64, count: usize, spacing: Spacing) -> Result<Vec<f64>> {
     if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
         return Err(Error::input(format!(
-            "DoS range {a}..{b}: need 0 <= A < B, finite (% owf)"
+            "dos_range = {a}..{b}: need 0 <= A < B, finite (% owf)"
         )));
     }
     if count < 2 {
@@ -40,7 +40,7 @@ pub fn dos_values(a: f64, b: f64, count: usize, spacing: Spacing) -> Result<Vec<
     }
     if spacing == Spacing::Geometric && a <= 0.0 {
         return Err(Error::input(format!(
-            "DoS range {a}..{b}: geometric spacing needs A > 0 (use linear spacing from 0)"
+            "dos_range = {a}..{b}: geometric `spacing` needs A > 0 (use linear spacing from 0)"
         )));
     }
     let s = |i: usize| i as f64 / (count - 1) as f64;

@@ -103,6 +103,19 @@ impl DosFamily {
                 "anchors = {anchors:?}: a family needs at least two DoS"
             )));
         }
+        // Checked before the first fit, which takes seconds to minutes per anchor.
+        for (i, &d) in anchors.iter().enumerate() {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(Error::input(format!(
+                    "anchors[{i}] = {d}: a depth of shade is a dye concentration in % owf, >= 0"
+                )));
+            }
+            if anchors[..i].contains(&d) {
+                return Err(Error::input(format!(
+                    "anchors[{i}] = {d}: given twice; anchors need distinct depths of shade"
+                )));
+            }
+        }
         let mut models = Vec::with_capacity(anchors.len());
         let mut seconds = Vec::with_capacity(anchors.len());
         for (i, &d) in anchors.iter().enumerate() {
@@ -151,8 +164,8 @@ impl DosFamily {
 
     /// Opens a family folder written by [`DosFamily::write`].
     pub fn open(dir: &Path) -> Result<DosFamily> {
-        let path = dir.join(MANIFEST);
-        let text = file::read_input(&path, 64 << 20, "family manifest")?;
+        let (path, text) =
+            file::read_folder_manifest(dir, MANIFEST, "a family's", "filum dos family -o DIR")?;
         let m: FamilyManifest =
             serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e.to_string()))?;
         if m.kind != "filum dos family" {

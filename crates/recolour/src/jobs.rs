@@ -221,9 +221,7 @@ impl SweepJob {
             ));
         }
         let (a, b) = self.dos_range;
-        let dos = dos_values(a, b, self.count, self.spacing).map_err(|e| {
-            Error::input(format!("dos_range = {a}..{b}, count = {}: {e}", self.count))
-        })?;
+        let dos = dos_values(a, b, self.count, self.spacing)?;
         let (g, cells) = t.check()?;
         output::check_new_folder("output", &self.output, sweep::MANIFEST, "a sweep")?;
         let (cs, optics) = t.fiber.build(dos[0])?;

@@ -170,9 +170,12 @@ fn check_study_inputs(
             )));
         }
     }
-    if n < 3 || dos.len() != n || split_half.len() != n {
+    // Three anchors and at least one DoS between them that is not an anchor: the figure is a
+    // mean over the non-anchor DoS, which three tables leave empty.
+    if n < 4 || dos.len() != n || split_half.len() != n {
         return Err(Error::input(format!(
-            "a study needs at least 3 tables with their DoS and noise ({n} tables, {} DoS)",
+            "a study needs at least 4 tables with their DoS and noise, three anchors and one to \
+             measure ({n} tables, {} DoS)",
             dos.len()
         )));
     }

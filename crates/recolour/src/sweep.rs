@@ -166,8 +166,8 @@ pub fn run(
 /// Reads a sweep's manifest and opens its tables (structure and values checked; each must
 /// be the fiber's table at the manifest's DoS).
 pub fn open(dir: &Path) -> Result<(Manifest, Vec<Table>)> {
-    let path = dir.join(MANIFEST);
-    let text = file::read_input(&path, 64 << 20, "sweep manifest")?;
+    let (path, text) =
+        file::read_folder_manifest(dir, MANIFEST, "a sweep's", "filum dos sweep -o DIR")?;
     let m: Manifest =
         serde_json::from_slice(&text).map_err(|e| Error::bad_file(&path, e.to_string()))?;
     if m.kind != "filum dos sweep" {
@@ -176,12 +176,12 @@ pub fn open(dir: &Path) -> Result<(Manifest, Vec<Table>)> {
             format!("kind {:?}: not a sweep manifest", m.kind),
         ));
     }
-    if m.tables.len() != m.dos.len() || m.dos.len() < 3 {
+    if m.tables.len() != m.dos.len() || m.dos.len() < 4 {
         return Err(Error::bad_file(
             &path,
             format!(
-                "{} tables for {} DoS values: a study needs at least 3 of each, as many tables \
-                 as values",
+                "{} tables for {} DoS values: a study needs at least 4 of each (three anchors \
+                 and one to measure), as many tables as values",
                 m.tables.len(),
                 m.dos.len()
             ),

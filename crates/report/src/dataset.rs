@@ -156,11 +156,14 @@ pub fn study(
         for &k in &opts.components {
             fit_options(opts, k).check(&table)?;
         }
+        if let Some(l) = opts.max_level {
+            filum_analyse::ShProjector::check_levels(table.grid(), l)?;
+        }
     }
     let mut fibers = Vec::new();
     for g in &mut groups {
         g.sort_by_key(|(_, e)| e.seed);
-        fibers.push(study_fiber(g, opts, m.res_deg, log)?);
+        fibers.push(study_fiber(g, opts, log)?);
     }
     let mut written = Vec::new();
     if let Some(p) = plots {
@@ -283,7 +286,6 @@ fn fit_options(opts: &StudyOptions, k: usize) -> FitOptions {
 fn study_fiber(
     g: &[(&Path, &DatasetEntry)],
     opts: &StudyOptions,
-    res_deg: f64,
     log: &dyn Fn(&str),
 ) -> Result<FiberStudy> {
     let ((dir, e), other) = (g[0], g.get(1).copied());
@@ -293,7 +295,7 @@ fn study_fiber(
         .transpose()?;
     let max_level = opts
         .max_level
-        .unwrap_or(((180.0 / res_deg).round() as usize).min(30));
+        .unwrap_or_else(|| filum_analyse::default_levels(table.grid()));
     log(&format!("{}: SH spectrum to level {max_level}", e.file));
     let sh = analyse_table(&table, max_level, &|_| {})?;
     // The second table as a BCSDF read at cell centres (nearest: its own cell values); the

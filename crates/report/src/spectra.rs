@@ -30,11 +30,12 @@ pub struct ShList {
     pub tables: Vec<ShReport>,
 }
 
-/// The spectrum of the table at `path` up to `max_level` levels. `begin(rows)` is called once
-/// the table is open, then `progress(1)` per finished incoming theta row.
+/// The spectrum of the table at `path` up to `max_level` levels
+/// ([`filum_analyse::default_levels`] if `None`). `begin(rows)` is called once the table is
+/// open, then `progress(1)` per finished incoming theta row.
 pub fn analyse_file(
     path: &Path,
-    max_level: usize,
+    max_level: Option<usize>,
     begin: &mut dyn FnMut(u64),
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<ShReport> {
@@ -44,7 +45,11 @@ pub fn analyse_file(
         file: path.to_path_buf(),
         table_bytes: output::file_bytes(path)?,
         res_deg: t.grid().res_deg(),
-        analysis: analyse_table(&t, max_level, progress)?,
+        analysis: analyse_table(
+            &t,
+            max_level.unwrap_or_else(|| filum_analyse::default_levels(t.grid())),
+            progress,
+        )?,
     })
 }
 

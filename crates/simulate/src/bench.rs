@@ -57,9 +57,10 @@ impl Settings {
         if self.samples.is_empty() {
             return Err(Error::input("samples = []: give at least one sample count"));
         }
-        if !(self.target.is_finite() && self.target > 0.0) {
+        // A split-half figure is below 1 by construction (`rounds::paths_factor_to_noise`).
+        if !(self.target > 0.0 && self.target < 1.0) {
             return Err(Error::input(format!(
-                "target = {}: need a positive split_half_nrmse",
+                "target = {}: need a split_half_nrmse in (0, 1) (0.05 is a converged table)",
                 self.target
             )));
         }

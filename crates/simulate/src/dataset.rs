@@ -164,13 +164,19 @@ pub fn sha256_file(path: &Path) -> Result<String> {
 
 /// Reads a dataset's manifest.
 pub fn open_manifest(dir: &Path) -> Result<DatasetManifest> {
-    read_manifest(&dir.join(MANIFEST))
+    let (path, text) =
+        file::read_folder_manifest(dir, MANIFEST, "a dataset's", "filum dataset make -o DIR")?;
+    parse_manifest(&path, &text)
 }
 
 /// Reads a manifest file, wherever it is (a committed copy included).
 pub fn read_manifest(path: &Path) -> Result<DatasetManifest> {
-    let text = file::read_input(path, 64 << 20, "dataset manifest")?;
-    let m: DatasetManifest = serde_json::from_slice(&text).map_err(|e| Error::bad_file(path, e))?;
+    parse_manifest(path, &file::read_input(path, 64 << 20, "dataset manifest")?)
+}
+
+/// A manifest's text, checked.
+fn parse_manifest(path: &Path, text: &[u8]) -> Result<DatasetManifest> {
+    let m: DatasetManifest = serde_json::from_slice(text).map_err(|e| Error::bad_file(path, e))?;
     if m.kind != "filum dataset" {
         return Err(Error::bad_file(
             path,

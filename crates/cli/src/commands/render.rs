@@ -102,8 +102,9 @@ pub struct Args {
     /// Print one JSON object with every figure on stdout (progress still goes to stderr).
     #[arg(long)]
     pub json: bool,
-    /// No progress on stderr. (Not flattened from `Print`: clap tells a present `Option<Args>`
-    /// from an absent one only by its own arguments.)
+    // Not flattened from `Print`: clap tells a present `Option<Args>` from an absent one only
+    // by its own arguments.
+    /// No progress on stderr.
     #[arg(long, short)]
     pub quiet: bool,
 }

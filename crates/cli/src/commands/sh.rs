@@ -12,9 +12,10 @@ pub struct Args {
     /// One or more table files (one curve each on the plot).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
-    /// Largest number of levels L (degrees 0..L-1, L^2 coefficients); at most 180/res.
-    #[arg(long, default_value_t = 30)]
-    pub max_level: usize,
+    /// Largest number of levels L (degrees 0..L-1, L^2 coefficients); at most 180/res
+    /// [default: 30, or 180/res on a coarser grid].
+    #[arg(long)]
+    pub max_level: Option<usize>,
     /// Write the error-against-levels plot here (PNG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
