@@ -180,33 +180,30 @@ impl Sweep {
         step: &mut dyn FnMut(SweepStep),
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<SweepReport> {
-        // Every fit's options checked before the first fit, which may take minutes.
-        for &res in &self.incoming_res {
-            for &k in &self.components {
-                let opts = FitOptions {
+        let fits: Vec<FitOptions> = self
+            .incoming_res
+            .iter()
+            .flat_map(|&res| {
+                self.components.iter().map(move |&k| FitOptions {
                     components: k,
                     incoming_res: res,
                     ..self.base
-                };
-                opts.check(table).map_err(|e| table_error(path, e))?;
-            }
+                })
+            })
+            .collect();
+        // Every fit's options checked before the first fit, which may take minutes.
+        for opts in &fits {
+            opts.check(table).map_err(|e| table_error(path, e))?;
         }
         for &k in &self.joint {
             JointMixture::check(table, k, self.base.max_iter).map_err(|e| table_error(path, e))?;
         }
         let mut sweep = Vec::new();
-        for &res in &self.incoming_res {
-            for &k in &self.components {
-                let opts = FitOptions {
-                    components: k,
-                    incoming_res: res,
-                    ..self.base
-                };
-                step(SweepStep::Begin(nodes(table, &opts)));
-                let v = fit_file(table, path, &opts, None, None, self.edge_deg, progress)?;
-                step(SweepStep::Fit(&v));
-                sweep.push(v);
-            }
+        for opts in &fits {
+            step(SweepStep::Begin(nodes(table, opts)));
+            let v = fit_file(table, path, opts, None, None, self.edge_deg, progress)?;
+            step(SweepStep::Fit(&v));
+            sweep.push(v);
         }
         let mut joint = Vec::new();
         for &k in &self.joint {
