@@ -83,9 +83,8 @@ struct AnalyticFile {
 
 /// An analytic fiber from its parameters.
 pub fn analytic(params: ChiangParams) -> Result<Loaded> {
-    Ok(Loaded::Analytic(ChiangBcsdf::new(
+    Ok(Loaded::Analytic(ChiangBcsdf::with_default_offsets(
         ChiangFiber::new(params)?,
-        filum_simulate::chiang_bcsdf::DEFAULT_OFFSETS,
     )))
 }
 

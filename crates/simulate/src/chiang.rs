@@ -326,7 +326,12 @@ impl ChiangFiber {
 
     /// pbrt's `fsum` (its `f * |cos theta_i|`) at offset h: the radiance kernel of one camera ray.
     pub fn fsum(&self, h: f64, wi: Dir, wo: Dir) -> [f64; 3] {
-        let m = self.longitudinal(wi.theta, wo.theta);
+        self.fsum_given(&self.longitudinal(wi.theta, wo.theta), h, wi, wo)
+    }
+
+    /// [`Self::fsum`] with its longitudinal lobes `m = longitudinal(t_i, t_o)` given: they do
+    /// not depend on `h`, so a mean over offsets computes them once.
+    fn fsum_given(&self, m: &[f64; P_MAX + 1], h: f64, wi: Dir, wo: Dir) -> [f64; 3] {
         let o = self.outgoing_terms(wo.theta, h);
         let dphi = wi.phi - wo.phi;
         let mut out = [0.0; 3];
@@ -342,18 +347,19 @@ impl ChiangFiber {
         out
     }
 
-    /// filum's `f(wi, wo)`: fsum averaged over h (midpoint rule, `n_h` points) times
-    /// `sin t_o / sin t_i` (module docs).
-    pub fn f(&self, wi: Dir, wo: Dir, n_h: usize) -> [f64; 3] {
+    /// filum's `f(wi, wo)`: fsum averaged over the offsets `(h_k, w_k)` (weights summing to
+    /// 1, a quadrature of `integral dh / 2` over [-1, 1]) times `sin t_o / sin t_i` (module
+    /// docs).
+    pub fn f(&self, wi: Dir, wo: Dir, offsets: &[(f64, f64)]) -> [f64; 3] {
+        let m = self.longitudinal(wi.theta, wo.theta);
         let mut acc = [0.0; 3];
-        for k in 0..n_h {
-            let h = -1.0 + (2.0 * k as f64 + 1.0) / n_h as f64;
-            let v = self.fsum(h, wi, wo);
+        for &(h, w) in offsets {
+            let v = self.fsum_given(&m, h, wi, wo);
             for c in 0..3 {
-                acc[c] += v[c];
+                acc[c] += w * v[c];
             }
         }
-        let ratio = wo.sin_theta() / wi.sin_theta().max(1e-12) / n_h as f64;
+        let ratio = wo.sin_theta() / wi.sin_theta().max(1e-12);
         acc.map(|v| v * ratio)
     }
 }

@@ -1,14 +1,27 @@
 //! The analytic Chiang fiber behind the common [`Bcsdf`] interface, so that a renderer can
 //! use it without a table.
 //!
-//! `eval` is filum's `f(wi, wo) = <fsum>_h sin t_o / sin t_i` ([`crate::chiang`]), the mean over
-//! `n_h` offsets at the midpoints of `n_h` equal strips of [-1, 1]. Sampling is pbrt-v4's
-//! `HairBxDF::Sample_f` with the fixed direction in pbrt's camera role, made a mixture over the
-//! same offsets: `u[2]` picks a strip's offset `h_k` (probability `1/n_h`), then, remapped, the
-//! lobe `p` with probability proportional to the channel mean of `A_p(h_k)`, then, remapped
-//! again, the azimuth from the trimmed logistic around `Phi(p, h_k)`; `u[0]`, `u[1]` sample the
-//! longitudinal lobe `M_p` (d'Eon et al. 2011, as pbrt). The density of the whole mixture is
-//! `pdf = (1/n_h) sum_k pdf_pbrt(w | h_k)`, exact, so `weight = f / pdf` is unbiased.
+//! `eval` is filum's `f(wi, wo) = <fsum>_h sin t_o / sin t_i` ([`crate::chiang`]), the far
+//! field's mean over the offset `h` across the width, `integral fsum dh / 2`, by a quadrature
+//! over `n_h` offsets. The offsets are midpoints in `gamma = asin h` (`h_k = sin gamma_k`,
+//! weights `w_k` proportional to `cos gamma_k`, summing to 1): each lobe's azimuth
+//! `Phi(p, h)` moves at a bounded rate in `gamma` (`dPhi/dgamma` is -2 for R and within
+//! [-2, 2p/eta' - 2] through the fiber), so the `n_h` shifted lobes are evenly spread, where
+//! midpoints in `h` crowd them at the centre and leave gaps at the edges (`dgamma/dh` grows
+//! without bound there). Measured against 4096 offsets (default parameters, `beta_n` 0.3,
+//! green channel, 3000 random direction pairs, relative L2): 16 offsets give 0.013 where `h`
+//! midpoints give 0.049, 32 give 0.0014 against 0.025. By default `n_h` follows the lobes'
+//! logistic scale `s`, `clamp(ceil(2 / s), 8, 64)` ([`ChiangBcsdf::offsets_for`]; 18 at the
+//! default, about 1%): fewer leave one glint per offset where the model is smooth. `M_p` does
+//! not depend on `h`: it is computed once per evaluation, not once per offset.
+//!
+//! Sampling is pbrt-v4's `HairBxDF::Sample_f` with the fixed direction in pbrt's camera role,
+//! made a mixture over the same offsets: `u[2]` picks an offset `h_k` (probability `w_k`),
+//! then, remapped, the lobe `p` with probability proportional to the channel mean of
+//! `A_p(h_k)`, then, remapped again, the azimuth from the trimmed logistic around
+//! `Phi(p, h_k)`; `u[0]`, `u[1]` sample the longitudinal lobe `M_p` (d'Eon et al. 2011, as
+//! pbrt). The density of the whole mixture is `pdf = sum_k w_k pdf_pbrt(w | h_k)`, exact, so
+//! `weight = f / pdf` is unbiased.
 //!
 //! pbrt's sampler follows `fsum` with the *sampled* direction as the light; filum's `f(wi, ·)`
 //! has the fixed one as the light. The two agree where the model is reciprocal (the Chiang
@@ -18,32 +31,73 @@ use crate::chiang::{logistic_cdf, ChiangFiber, P_MAX};
 use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
 use std::f64::consts::{PI, TAU};
 
-/// Offsets across the fiber's width used by default (midpoints of equal strips).
-pub const DEFAULT_OFFSETS: usize = 8;
+/// Fewest offsets across the width of the default quadrature ([`ChiangBcsdf::offsets_for`]).
+pub const MIN_OFFSETS: usize = 8;
+
+/// Most offsets of the default quadrature: an evaluation costs one `fsum` per offset, and a
+/// narrower azimuthal roughness (`beta_n` under about 0.12) is resolved by tabulating the
+/// fiber (`filum tabulate` takes `max(64, 6 / s)` offsets) rather than at every shading point.
+pub const MAX_OFFSETS: usize = 64;
 
 /// The Chiang et al. 2016 fiber as a [`Bcsdf`].
 #[derive(Debug, Clone)]
 pub struct ChiangBcsdf {
     fiber: ChiangFiber,
-    n_h: usize,
+    /// `(h_k, w_k)`: the offsets and their weights (module docs).
+    offsets: Vec<(f64, f64)>,
+    /// `w_0 + ... + w_k`, for picking an offset.
+    cumulative: Vec<f64>,
 }
 
 impl ChiangBcsdf {
-    /// The model averaged over `n_h >= 1` offsets across the width.
+    /// The model averaged over `n_h >= 1` offsets across the width (midpoints in `asin h`).
     pub fn new(fiber: ChiangFiber, n_h: usize) -> Self {
+        let n = n_h.max(1);
+        let gamma = |k: usize| -PI / 2.0 + (k as f64 + 0.5) * PI / n as f64;
+        let total: f64 = (0..n).map(|k| gamma(k).cos()).sum();
+        let offsets: Vec<(f64, f64)> = (0..n)
+            .map(|k| (gamma(k).sin(), gamma(k).cos() / total))
+            .collect();
+        let cumulative = offsets
+            .iter()
+            .scan(0.0, |acc, &(_, w)| {
+                *acc += w;
+                Some(*acc)
+            })
+            .collect();
         ChiangBcsdf {
             fiber,
-            n_h: n_h.max(1),
+            offsets,
+            cumulative,
         }
+    }
+
+    /// The model with as many offsets as its azimuthal lobes need ([`Self::offsets_for`]).
+    pub fn with_default_offsets(fiber: ChiangFiber) -> Self {
+        let n = Self::offsets_for(&fiber);
+        Self::new(fiber, n)
+    }
+
+    /// The default number of offsets: `clamp(ceil(2 / s), 8, 64)` for the azimuthal logistic
+    /// scale `s` (about 1% from the converged far field where the clamp leaves it: module
+    /// docs).
+    pub fn offsets_for(fiber: &ChiangFiber) -> usize {
+        let n = (2.0 / fiber.azimuthal_scale()).ceil();
+        if n.is_finite() {
+            (n as usize).clamp(MIN_OFFSETS, MAX_OFFSETS)
+        } else {
+            MAX_OFFSETS
+        }
+    }
+
+    /// The number of offsets across the width.
+    pub fn n_offsets(&self) -> usize {
+        self.offsets.len()
     }
 
     /// The underlying model.
     pub fn fiber(&self) -> &ChiangFiber {
         &self.fiber
-    }
-
-    fn offset(&self, k: usize) -> f64 {
-        -1.0 + (2.0 * k as f64 + 1.0) / self.n_h as f64
     }
 
     /// Lobe probabilities at offset `h` seen from the fixed direction `a` (channel means of
@@ -60,11 +114,11 @@ impl ChiangBcsdf {
         w
     }
 
-    /// pbrt's sampling density of `b` with `a` in the camera role, at offset `h`.
-    fn pdf_at(&self, h: f64, a: Dir, b: Dir) -> f64 {
+    /// pbrt's sampling density of `b` with `a` in the camera role, at offset `h`, given the
+    /// longitudinal lobes `m = longitudinal(t_b, t_a)` (the same at every offset).
+    fn pdf_at(&self, h: f64, a: Dir, b: Dir, m: &[f64; P_MAX + 1]) -> f64 {
         let o = self.fiber.outgoing_terms(a.theta, h);
         let lobe = Self::lobe_pdf(&o.ap);
-        let m = self.fiber.longitudinal(b.theta, a.theta);
         let dphi = b.phi - a.phi;
         let mut pdf = 0.0;
         for p in 0..P_MAX {
@@ -97,14 +151,16 @@ fn sample_trimmed_logistic(u: f64, s: f64) -> f64 {
 
 impl Bcsdf for ChiangBcsdf {
     fn eval(&self, wi: Dir, wo: Dir) -> Rgb {
-        let f = self.fiber.f(wi, wo, self.n_h);
+        let f = self.fiber.f(wi, wo, &self.offsets);
         Rgb([f[0] as f32, f[1] as f32, f[2] as f32])
     }
 
     fn sample(&self, wi: Dir, u: [f64; 3]) -> Result<BcsdfSample, SampleError> {
-        let k = ((u[2] * self.n_h as f64) as usize).min(self.n_h - 1);
-        let uc = u[2] * self.n_h as f64 - k as f64;
-        let h = self.offset(k);
+        let last = self.offsets.len() - 1;
+        let k = self.cumulative.partition_point(|&c| c <= u[2]).min(last);
+        let (h, w) = self.offsets[k];
+        let below = if k == 0 { 0.0 } else { self.cumulative[k - 1] };
+        let uc = ((u[2] - below) / w).clamp(0.0, 1.0 - f64::EPSILON);
         let o = self.fiber.outgoing_terms(wi.theta, h);
         let lobe = Self::lobe_pdf(&o.ap);
         if lobe.iter().all(|&p| p <= 0.0) {
@@ -129,16 +185,17 @@ impl Bcsdf for ChiangBcsdf {
     }
 
     fn pdf(&self, wi: Dir, wo: Dir) -> f64 {
-        (0..self.n_h)
-            .map(|k| self.pdf_at(self.offset(k), wi, wo))
+        let m = self.fiber.longitudinal(wo.theta, wi.theta);
+        self.offsets
+            .iter()
+            .map(|&(h, w)| w * self.pdf_at(h, wi, wo, &m))
             .sum::<f64>()
-            / self.n_h as f64
     }
 
     fn albedo(&self, wi: Dir) -> Rgb {
         // `integral f dw_o` with the azimuth integrated exactly: each trimmed logistic `N_p`
         // integrates to 1 over a turn and the remainder is `1 / 2 pi`, so
-        // `a = (1 / n_h) sum_h integral sum_p M_p(t_i, t_o) A_p(t_o, h) sin^2 t_o / sin t_i dt_o`,
+        // `a = sum_k w_k integral sum_p M_p(t_i, t_o) A_p(t_o, h_k) sin^2 t_o / sin t_i dt_o`,
         // a 1D integral by the midpoint rule in t_o on steps of at most a 2.5th of the
         // narrowest longitudinal lobe (TT's `sqrt(v)`), and 512 at least. (A midpoint grid over
         // directions, 128 x 128 in (cos t, phi), as this was first written, missed lobes
@@ -151,12 +208,12 @@ impl Bcsdf for ChiangBcsdf {
         for j in 0..n {
             let t_o = (j as f64 + 0.5) * dt;
             let m = self.fiber.longitudinal(wi.theta, t_o);
-            let w = t_o.sin().powi(2) / wi.sin_theta().max(1e-12) * dt / self.n_h as f64;
-            for k in 0..self.n_h {
-                let o = self.fiber.outgoing_terms(t_o, self.offset(k));
+            let w = t_o.sin().powi(2) / wi.sin_theta().max(1e-12) * dt;
+            for &(h, wk) in &self.offsets {
+                let o = self.fiber.outgoing_terms(t_o, h);
                 for (p, mp) in m.iter().enumerate() {
                     for (ac, ap) in a.iter_mut().zip(o.ap[p]) {
-                        *ac += mp * ap * w;
+                        *ac += mp * ap * w * wk;
                     }
                 }
             }
@@ -271,7 +328,7 @@ mod tests {
                 ..Default::default()
             })
             .unwrap(),
-            DEFAULT_OFFSETS,
+            MIN_OFFSETS,
         );
         let wi = Dir::new(1.2, 0.0);
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
@@ -289,7 +346,8 @@ mod tests {
         assert!((a - mean).abs() < 2e-3, "albedo {a}, mean weight {mean}");
         assert!((a - 1.0).abs() < 0.01, "albedo {a}");
         // Neither A_p nor the azimuthal lobes' integrals depend on beta_n, so neither does
-        // the albedo: a direction grid read 0.74 at beta_n = 0.02 where it is 0.99.
+        // the albedo (for the same offsets): a direction grid read 0.74 at beta_n = 0.02 where
+        // it is 0.99.
         let with_beta_n = |beta_n| {
             ChiangBcsdf::new(
                 ChiangFiber::new(ChiangParams {
@@ -297,11 +355,65 @@ mod tests {
                     ..Default::default()
                 })
                 .unwrap(),
-                DEFAULT_OFFSETS,
+                16,
             )
             .albedo(wi)
         };
         assert_eq!(with_beta_n(0.02), with_beta_n(0.3));
+    }
+
+    #[test]
+    fn the_default_offsets_resolve_the_far_field_where_midpoints_in_h_left_glints() {
+        // The far field `integral fsum dh / 2` by 1024 offsets, against the default quadrature
+        // and against as many midpoints in h, over random direction pairs (relative L2).
+        let fib = ChiangFiber::new(ChiangParams {
+            alpha_deg: 2.0,
+            sigma_a: [0.1, 0.2, 0.4],
+            ..Default::default()
+        })
+        .unwrap();
+        let m = ChiangBcsdf::with_default_offsets(fib.clone());
+        let n = m.n_offsets();
+        assert_eq!(n, 18, "2 / s at beta_n 0.3");
+        let reference = ChiangBcsdf::new(fib.clone(), 1024);
+        let h_midpoints: Vec<(f64, f64)> = (0..n)
+            .map(|k| (-1.0 + (2 * k + 1) as f64 / n as f64, 1.0 / n as f64))
+            .collect();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+        let (mut d_default, mut d_h, mut norm) = (0.0, 0.0, 0.0);
+        for _ in 0..1000 {
+            let mut dir = || {
+                Dir::new(
+                    (1.0 - 2.0 * rng.random::<f64>()).acos(),
+                    TAU * rng.random::<f64>(),
+                )
+            };
+            let (wi, wo) = (dir(), dir());
+            let r = reference.eval(wi, wo).0[1] as f64;
+            let g = m.eval(wi, wo).0[1] as f64;
+            let h = fib.f(wi, wo, &h_midpoints)[1];
+            d_default += (g - r).powi(2);
+            d_h += (h - r).powi(2);
+            norm += r * r;
+        }
+        let (e_default, e_h) = ((d_default / norm).sqrt(), (d_h / norm).sqrt());
+        assert!(e_default < 0.015, "default offsets: {e_default}");
+        assert!(
+            e_h > 2.0 * e_default,
+            "midpoints in h: {e_h}, in asin h: {e_default}"
+        );
+        // Narrower lobes take more offsets, up to the cap.
+        let narrow = |beta_n| {
+            ChiangBcsdf::offsets_for(
+                &ChiangFiber::new(ChiangParams {
+                    beta_n,
+                    ..Default::default()
+                })
+                .unwrap(),
+            )
+        };
+        assert_eq!(narrow(1.0), MIN_OFFSETS);
+        assert_eq!(narrow(0.01), MAX_OFFSETS);
     }
 
     #[test]
