@@ -108,6 +108,22 @@ impl ChiangParams {
     }
 }
 
+/// The quadrature of the far field's mean over the offset across the width,
+/// `integral g(h) dh / 2` over [-1, 1], by `n` midpoints in `gamma = asin h`: `(h_k, w_k)` with
+/// `h_k = sin gamma_k`, weights proportional to `cos gamma_k` and summing to 1. Each lobe's
+/// azimuth `Phi(p, h)` moves at a bounded rate in `gamma` (-2 for R, within [-2, 2p/eta' - 2]
+/// through the fiber), so the shifted lobes are evenly spread; midpoints in `h` crowd them at
+/// the centre and leave gaps towards the edges, where `dgamma / dh` grows without bound
+/// (docs/render.md has the measured errors of both).
+pub fn width_offsets(n: usize) -> Vec<(f64, f64)> {
+    let n = n.max(1);
+    let gamma = |k: usize| -FRAC_PI_2 + (k as f64 + 0.5) * PI / n as f64;
+    let total: f64 = (0..n).map(|k| gamma(k).cos()).sum();
+    (0..n)
+        .map(|k| (gamma(k).sin(), gamma(k).cos() / total))
+        .collect()
+}
+
 /// The model with its derived constants (pbrt's `HairBxDF` constructor, without h).
 #[derive(Debug, Clone)]
 pub struct ChiangFiber {

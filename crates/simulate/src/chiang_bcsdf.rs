@@ -52,12 +52,7 @@ pub struct ChiangBcsdf {
 impl ChiangBcsdf {
     /// The model averaged over `n_h >= 1` offsets across the width (midpoints in `asin h`).
     pub fn new(fiber: ChiangFiber, n_h: usize) -> Self {
-        let n = n_h.max(1);
-        let gamma = |k: usize| -PI / 2.0 + (k as f64 + 0.5) * PI / n as f64;
-        let total: f64 = (0..n).map(|k| gamma(k).cos()).sum();
-        let offsets: Vec<(f64, f64)> = (0..n)
-            .map(|k| (gamma(k).sin(), gamma(k).cos() / total))
-            .collect();
+        let offsets = crate::chiang::width_offsets(n_h);
         let cumulative = offsets
             .iter()
             .scan(0.0, |acc, &(_, w)| {

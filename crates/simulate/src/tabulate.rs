@@ -64,8 +64,10 @@ impl Quadrature {
         if self.h_points > 0 {
             self.h_points
         } else {
-            // The R lobe's centre moves by 2 dh / sqrt(1 - h^2) per dh: keep the step near the
-            // middle of the fiber under a third of the logistic scale s. (An upper clamp at
+            // The offsets are midpoints in asin h (`chiang::width_offsets`), where the R lobe's
+            // centre moves by 2 pi / n per point everywhere: about s at 6 / s points. At the
+            // default parameters (64 points) a 4-degree table is 0.0003 nrmse from one with
+            // 1024; with midpoints in h, as first written, it was 0.0097. (An upper clamp at
             // 2048 points left beta_n < 0.006 under-resolved: at beta_n = 0.001 its table was
             // 0.17 nrmse from one with the 36,000 points this asks for.)
             ((6.0 / fiber.azimuthal_scale()).ceil() as usize).max(64)
@@ -217,13 +219,14 @@ pub fn tabulate_chiang(
     q.check(fiber)?;
     let (nt, np) = (grid.n_theta, grid.n_phi);
     let n_h = q.h_points_for(fiber);
+    let offsets = crate::chiang::width_offsets(n_h);
     let xs = triangle_weights(q.phi_points);
     let points = ThetaPoints::new(fiber, grid, q);
     // g[to][ti][k][c]: one Vec per outgoing row.
     let g: Vec<Vec<f64>> = (0..nt)
         .into_par_iter()
         .map(|to| {
-            let row = outgoing_row(fiber, grid, &points, n_h, &xs, to);
+            let row = outgoing_row(fiber, grid, &points, &offsets, &xs, to);
             progress(1);
             row
         })
@@ -395,13 +398,14 @@ fn longitudinal_means(fiber: &ChiangFiber, points: &ThetaPoints, t_o: f64, m: &m
 }
 
 /// The cell averages of outgoing theta row `to`, as `[ti][k][c]` with `k` the azimuth
-/// difference in cells: the h average of each lobe's attenuation times its triangle-averaged
-/// azimuthal term, weighted by the longitudinal term averaged over the cell pair.
+/// difference in cells: the h average (over `offsets`, [`crate::chiang::width_offsets`]) of
+/// each lobe's attenuation times its triangle-averaged azimuthal term, weighted by the
+/// longitudinal term averaged over the cell pair.
 fn outgoing_row(
     fiber: &ChiangFiber,
     grid: Grid,
     points: &ThetaPoints,
-    n_h: usize,
+    offsets: &[(f64, f64)],
     xs: &[(f64, f64)],
     to: usize,
 ) -> Vec<f64> {
@@ -426,11 +430,11 @@ fn outgoing_row(
         }
     }
     let mut acc = vec![0.0f64; nt * np * 3];
-    // b[p][k][c]: sum over h of A_p(c) * (triangle-averaged N_p at k); p = P_MAX is the
+    // b[p][k][c]: the h average of A_p(c) * (triangle-averaged N_p at k); p = P_MAX is the
     // isotropic remainder A_p / 2 pi.
     let mut b = vec![0.0f64; (P_MAX + 1) * np * 3];
     for (knot, &t_o) in knots.iter().enumerate() {
-        azimuthal_sums(fiber, t_o, n_h, grid, xs, &mut b);
+        azimuthal_sums(fiber, t_o, offsets, grid, xs, &mut b);
         for ti in 0..nt {
             let row = &mut acc[ti * np * 3..(ti + 1) * np * 3];
             let wt = &w[(knot * nt + ti) * (P_MAX + 1)..(knot * nt + ti + 1) * (P_MAX + 1)];
@@ -441,8 +445,6 @@ fn outgoing_row(
             }
         }
     }
-    let norm = 1.0 / n_h as f64;
-    acc.iter_mut().for_each(|v| *v *= norm);
     acc
 }
 
@@ -460,20 +462,19 @@ fn knot_shares(knots: &[f64], t_o: f64) -> [(usize, f64); 2] {
     }
 }
 
-/// `b[p][k][c]` at outgoing theta `t_o`: the sum over `n_h` offsets of each lobe's attenuation
-/// times its azimuthal term averaged over the triangle `xs` of azimuth differences.
+/// `b[p][k][c]` at outgoing theta `t_o`: the weighted mean over `offsets` of each lobe's
+/// attenuation times its azimuthal term averaged over the triangle `xs` of azimuth differences.
 fn azimuthal_sums(
     fiber: &ChiangFiber,
     t_o: f64,
-    n_h: usize,
+    offsets: &[(f64, f64)],
     grid: Grid,
     xs: &[(f64, f64)],
     b: &mut [f64],
 ) {
     let (np, dp) = (grid.n_phi, grid.dphi());
     b.iter_mut().for_each(|v| *v = 0.0);
-    for kh in 0..n_h {
-        let h = -1.0 + (2.0 * kh as f64 + 1.0) / n_h as f64;
+    for &(h, wh) in offsets {
         let terms = fiber.outgoing_terms(t_o, h);
         for k in 0..np {
             for p in 0..P_MAX {
@@ -483,11 +484,11 @@ fn azimuthal_sums(
                     n += w * fiber.azimuthal(-(k as f64 + x) * dp, terms.phi[p]);
                 }
                 for c in 0..3 {
-                    b[(p * np + k) * 3 + c] += terms.ap[p][c] * n;
+                    b[(p * np + k) * 3 + c] += wh * terms.ap[p][c] * n;
                 }
             }
             for c in 0..3 {
-                b[(P_MAX * np + k) * 3 + c] += terms.ap[P_MAX][c] / TAU;
+                b[(P_MAX * np + k) * 3 + c] += wh * terms.ap[P_MAX][c] / TAU;
             }
         }
     }

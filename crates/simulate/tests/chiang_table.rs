@@ -40,14 +40,17 @@ fn assert_furnaces(p: ChiangParams, tol: f64) {
 
 #[test]
 fn white_furnace_both_senses() {
-    for &(beta_m, beta_n) in &[(0.3, 0.3), (0.2, 0.6), (0.5, 0.3)] {
+    // pbrt's 5%; the roughest lobes leave it slightly: at beta_m 0.5 the model's albedo at 35
+    // degrees is 1.0502 (the same with 4096 offsets across the width in either rule; the
+    // 64 midpoints in h of the first tabulation read 1.0498).
+    for &(beta_m, beta_n, tol) in &[(0.3, 0.3, 0.05), (0.2, 0.6, 0.05), (0.5, 0.3, 0.055)] {
         assert_furnaces(
             ChiangParams {
                 beta_m,
                 beta_n,
                 ..Default::default()
             },
-            0.05,
+            tol,
         );
     }
 }
