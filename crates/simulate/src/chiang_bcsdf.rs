@@ -3,17 +3,14 @@
 //!
 //! `eval` is filum's `f(wi, wo) = <fsum>_h sin t_o / sin t_i` ([`crate::chiang`]), the far
 //! field's mean over the offset `h` across the width, `integral fsum dh / 2`, by a quadrature
-//! over `n_h` offsets. The offsets are midpoints in `gamma = asin h` (`h_k = sin gamma_k`,
-//! weights `w_k` proportional to `cos gamma_k`, summing to 1): each lobe's azimuth
-//! `Phi(p, h)` moves at a bounded rate in `gamma` (`dPhi/dgamma` is -2 for R and within
-//! [-2, 2p/eta' - 2] through the fiber), so the `n_h` shifted lobes are evenly spread, where
-//! midpoints in `h` crowd them at the centre and leave gaps at the edges (`dgamma/dh` grows
-//! without bound there). Measured against 4096 offsets (default parameters, `beta_n` 0.3,
-//! green channel, 3000 random direction pairs, relative L2): 16 offsets give 0.013 where `h`
-//! midpoints give 0.049, 32 give 0.0014 against 0.025. By default `n_h` follows the lobes'
-//! logistic scale `s`, `clamp(ceil(2 / s), 8, 64)` ([`ChiangBcsdf::offsets_for`]; 18 at the
-//! default, about 1%): fewer leave one glint per offset where the model is smooth. `M_p` does
-//! not depend on `h`: it is computed once per evaluation, not once per offset.
+//! over `n_h` offsets `(h_k, w_k)`, midpoints in `asin h` ([`crate::chiang::width_offsets`],
+//! which says why not in `h`). Measured against 4096 offsets (`beta_n` 0.3, `alpha` 2 degrees,
+//! `sigma_a` (0.1, 0.2, 0.4), green channel, 3000 random direction pairs, relative L2): 16
+//! offsets give 0.013 where midpoints in `h` give 0.049, 32 give 0.0014 against 0.025. By
+//! default `n_h` follows the lobes' logistic scale `s`, `clamp(ceil(2 / s), 8, 64)`
+//! ([`ChiangBcsdf::offsets_for`]; 18 at the default, about 1%): fewer leave one glint per
+//! offset where the model is smooth. `M_p` does not depend on `h`: it is computed once per
+//! evaluation, not once per offset.
 //!
 //! Sampling is pbrt-v4's `HairBxDF::Sample_f` with the fixed direction in pbrt's camera role,
 //! made a mixture over the same offsets: `u[2]` picks an offset `h_k` (probability `w_k`),
