@@ -497,6 +497,10 @@ fn folder_study_and_fit_mistakes_are_refused_by_name_before_any_work() {
         &filum(&["sh", &model]),
         "a Gaussian-mixture model, not a table",
     );
+    // Among several tables, before the first spectrum.
+    let out = filum(&["sh", &coarse, &model]);
+    expect_input_error(&out, "a Gaussian-mixture model, not a table");
+    assert!(out.stdout.is_empty(), "a spectrum was printed first");
     expect_input_error(
         &filum(&["info", dir.path().to_str().unwrap()]),
         "is a folder, not a filum file",

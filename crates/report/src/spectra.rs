@@ -53,6 +53,15 @@ pub fn analyse_file(
     })
 }
 
+/// Opens every table's structure (not its values) before the first spectrum, so that a
+/// damaged or mistaken file among several is refused before minutes of work on the others.
+pub fn check_tables(files: &[PathBuf]) -> Result<()> {
+    for f in files {
+        file::open_table(f)?;
+    }
+    Ok(())
+}
+
 /// Refuses a plot that would overwrite one of the tables.
 pub fn check_plot(files: &[PathBuf], plot: &Path) -> Result<()> {
     let inputs: Vec<&Path> = files.iter().map(|f| f.as_path()).collect();

@@ -29,6 +29,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.plot {
         spectra::check_plot(&a.files, p).map_err(fl)?;
     }
+    spectra::check_tables(&a.files)?;
     let mut results = Vec::new();
     for f in &a.files {
         let pb = progress::bar(0, "sh", a.print.hide_progress());
