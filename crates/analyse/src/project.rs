@@ -68,7 +68,7 @@ pub struct Workspace {
 }
 
 impl ShProjector {
-    /// Refuses a number of levels that `grid` cannot resolve: one row of theta per degree.
+    /// Refuses a number of levels that `grid` cannot resolve: at most one per theta row.
     pub fn check_levels(grid: Grid, levels: usize) -> Result<()> {
         if levels == 0 || levels > grid.n_theta {
             return Err(Error::input(format!(

@@ -97,8 +97,8 @@ pub fn read_input(path: &Path, max_bytes: u64, what: &str) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Reads the manifest `name` of a folder that a command writes as a whole (a sweep, a family,
-/// a dataset), at most `max_bytes`: a missing folder or a folder without it is told as what the
+/// Reads the manifest `name` (64 MB at most) of a folder that a command writes as a whole (a
+/// sweep, a family, a dataset): a missing folder, or a folder without it, is told as what the
 /// user gave, `what` ("a sweep's"), and the command that writes one (`made_by`).
 pub fn read_folder_manifest(
     dir: &Path,
