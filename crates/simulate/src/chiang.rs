@@ -131,6 +131,9 @@ pub struct ChiangFiber {
     pub params: ChiangParams,
     pub(crate) v: [f64; P_MAX + 1],
     s: f64,
+    /// The logistic's mass on [-pi, pi], the trimmed lobe's normalisation: it depends on `s`
+    /// only, so it is computed once here (two exponentials per lobe and offset otherwise).
+    trimmed_mass: f64,
     sin2k_alpha: [f64; 3],
     cos2k_alpha: [f64; 3],
 }
@@ -173,10 +176,6 @@ fn logistic(x: f64, s: f64) -> f64 {
 
 pub(crate) fn logistic_cdf(x: f64, s: f64) -> f64 {
     1.0 / (1.0 + (-x / s).exp())
-}
-
-fn trimmed_logistic(x: f64, s: f64) -> f64 {
-    logistic(x, s) / (logistic_cdf(PI, s) - logistic_cdf(-PI, s))
 }
 
 /// Longitudinal scattering `M_p` (d'Eon et al. 2011), in pbrt's angles.
@@ -226,6 +225,7 @@ impl ChiangFiber {
             params,
             v,
             s,
+            trimmed_mass: logistic_cdf(PI, s) - logistic_cdf(-PI, s),
             sin2k_alpha,
             cos2k_alpha,
         })
@@ -337,7 +337,7 @@ impl ChiangFiber {
     pub fn azimuthal(&self, dphi: f64, centre: f64) -> f64 {
         let mut d = dphi - centre;
         d = (d + PI).rem_euclid(TAU) - PI;
-        trimmed_logistic(d, self.s)
+        logistic(d, self.s) / self.trimmed_mass
     }
 
     /// pbrt's `fsum` (its `f * |cos theta_i|`) at offset h: the radiance kernel of one camera ray.

@@ -7,9 +7,9 @@
 //! which says why not in `h`). Measured against 4096 offsets (`beta_n` 0.3, `alpha` 2 degrees,
 //! `sigma_a` (0.1, 0.2, 0.4), green channel, 3000 random direction pairs, relative L2): 16
 //! offsets give 0.013 where midpoints in `h` give 0.049, 32 give 0.0014 against 0.025. By
-//! default `n_h` follows the lobes' logistic scale `s`, `clamp(ceil(2 / s), 8, 64)`
-//! ([`ChiangBcsdf::offsets_for`]; 18 at the default, about 1%): fewer leave one glint per
-//! offset where the model is smooth. `M_p` does not depend on `h`: it is computed once per
+//! default `n_h` follows the lobes' logistic scale `s`, `clamp(ceil(2 / s), 8, 256)`
+//! ([`ChiangBcsdf::offsets_for`]; 18 at the default, about 1%; 84 at `beta_n` 0.1, 197 at
+//! 0.05, 0.3-0.4% each): fewer leave one glint per offset where the model is smooth. `M_p` does not depend on `h`: it is computed once per
 //! evaluation, not once per offset.
 //!
 //! Sampling is pbrt-v4's `HairBxDF::Sample_f` with the fixed direction in pbrt's camera role,
@@ -31,10 +31,12 @@ use std::f64::consts::{PI, TAU};
 /// Fewest offsets across the width of the default quadrature ([`ChiangBcsdf::offsets_for`]).
 pub const MIN_OFFSETS: usize = 8;
 
-/// Most offsets of the default quadrature: an evaluation costs one `fsum` per offset, and a
-/// narrower azimuthal roughness (`beta_n` under about 0.12) is resolved by tabulating the
-/// fiber (`filum tabulate` takes `max(64, 6 / s)` offsets) rather than at every shading point.
-pub const MAX_OFFSETS: usize = 64;
+/// Most offsets of the default quadrature: an evaluation costs one `fsum` per offset (about
+/// 0.2 us each; 4-5 us at the default 18, 50-70 us at 200-256), and a narrower azimuthal
+/// roughness (`beta_n` under about 0.04, where 256 leave 2% at 0.03) is resolved by tabulating
+/// the fiber (`filum tabulate` takes `max(64, 6 / s)` offsets) rather than at every shading
+/// point.
+pub const MAX_OFFSETS: usize = 256;
 
 /// The Chiang et al. 2016 fiber as a [`Bcsdf`].
 #[derive(Debug, Clone)]
@@ -70,7 +72,7 @@ impl ChiangBcsdf {
         Self::new(fiber, n)
     }
 
-    /// The default number of offsets: `clamp(ceil(2 / s), 8, 64)` for the azimuthal logistic
+    /// The default number of offsets: `clamp(ceil(2 / s), 8, 256)` for the azimuthal logistic
     /// scale `s` (about 1% from the converged far field where the clamp leaves it: module
     /// docs).
     pub fn offsets_for(fiber: &ChiangFiber) -> usize {
@@ -393,6 +395,34 @@ mod tests {
         assert!(
             e_h > 2.0 * e_default,
             "midpoints in h: {e_h}, in asin h: {e_default}"
+        );
+        // A glossy fiber takes more offsets (197 at beta_n 0.05), and they resolve it too;
+        // 64, the first cap, left 0.197.
+        let glossy = ChiangFiber::new(ChiangParams {
+            beta_n: 0.05,
+            ..fib.params
+        })
+        .unwrap();
+        let m = ChiangBcsdf::with_default_offsets(glossy.clone());
+        assert_eq!(m.n_offsets(), 197);
+        let reference = ChiangBcsdf::new(glossy, 1024);
+        let (mut d, mut norm) = (0.0, 0.0);
+        for _ in 0..300 {
+            let mut dir = || {
+                Dir::new(
+                    (1.0 - 2.0 * rng.random::<f64>()).acos(),
+                    TAU * rng.random::<f64>(),
+                )
+            };
+            let (wi, wo) = (dir(), dir());
+            let r = reference.eval(wi, wo).0[1] as f64;
+            d += (m.eval(wi, wo).0[1] as f64 - r).powi(2);
+            norm += r * r;
+        }
+        assert!(
+            (d / norm).sqrt() < 0.015,
+            "beta_n 0.05: {}",
+            (d / norm).sqrt()
         );
         // Narrower lobes take more offsets, up to the cap.
         let narrow = |beta_n| {
