@@ -356,10 +356,34 @@ mod tests {
         assert_eq!(with_beta_n(0.02), with_beta_n(0.3));
     }
 
+    /// The relative L2 distance of `f` from `reference` (green channel) over `n` random
+    /// direction pairs.
+    fn relative_l2(
+        reference: &ChiangBcsdf,
+        f: impl Fn(Dir, Dir) -> f64,
+        n: usize,
+        rng: &mut rand_pcg::Pcg64Mcg,
+    ) -> f64 {
+        let (mut d, mut norm) = (0.0, 0.0);
+        for _ in 0..n {
+            let mut dir = || {
+                Dir::new(
+                    (1.0 - 2.0 * rng.random::<f64>()).acos(),
+                    TAU * rng.random::<f64>(),
+                )
+            };
+            let (wi, wo) = (dir(), dir());
+            let r = reference.eval(wi, wo).0[1] as f64;
+            d += (f(wi, wo) - r).powi(2);
+            norm += r * r;
+        }
+        (d / norm).sqrt()
+    }
+
     #[test]
     fn the_default_offsets_resolve_the_far_field_where_midpoints_in_h_left_glints() {
         // The far field `integral fsum dh / 2` by 1024 offsets, against the default quadrature
-        // and against as many midpoints in h, over random direction pairs (relative L2).
+        // and against as many midpoints in h, over random direction pairs.
         let fib = ChiangFiber::new(ChiangParams {
             alpha_deg: 2.0,
             sigma_a: [0.1, 0.2, 0.4],
@@ -374,23 +398,13 @@ mod tests {
             .map(|k| (-1.0 + (2 * k + 1) as f64 / n as f64, 1.0 / n as f64))
             .collect();
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
-        let (mut d_default, mut d_h, mut norm) = (0.0, 0.0, 0.0);
-        for _ in 0..1000 {
-            let mut dir = || {
-                Dir::new(
-                    (1.0 - 2.0 * rng.random::<f64>()).acos(),
-                    TAU * rng.random::<f64>(),
-                )
-            };
-            let (wi, wo) = (dir(), dir());
-            let r = reference.eval(wi, wo).0[1] as f64;
-            let g = m.eval(wi, wo).0[1] as f64;
-            let h = fib.f(wi, wo, &h_midpoints)[1];
-            d_default += (g - r).powi(2);
-            d_h += (h - r).powi(2);
-            norm += r * r;
-        }
-        let (e_default, e_h) = ((d_default / norm).sqrt(), (d_h / norm).sqrt());
+        let e_default = relative_l2(&reference, |a, b| m.eval(a, b).0[1] as f64, 1000, &mut rng);
+        let e_h = relative_l2(
+            &reference,
+            |a, b| fib.f(a, b, &h_midpoints)[1],
+            1000,
+            &mut rng,
+        );
         assert!(e_default < 0.015, "default offsets: {e_default}");
         assert!(
             e_h > 2.0 * e_default,
@@ -406,24 +420,8 @@ mod tests {
         let m = ChiangBcsdf::with_default_offsets(glossy.clone());
         assert_eq!(m.n_offsets(), 197);
         let reference = ChiangBcsdf::new(glossy, 1024);
-        let (mut d, mut norm) = (0.0, 0.0);
-        for _ in 0..300 {
-            let mut dir = || {
-                Dir::new(
-                    (1.0 - 2.0 * rng.random::<f64>()).acos(),
-                    TAU * rng.random::<f64>(),
-                )
-            };
-            let (wi, wo) = (dir(), dir());
-            let r = reference.eval(wi, wo).0[1] as f64;
-            d += (m.eval(wi, wo).0[1] as f64 - r).powi(2);
-            norm += r * r;
-        }
-        assert!(
-            (d / norm).sqrt() < 0.015,
-            "beta_n 0.05: {}",
-            (d / norm).sqrt()
-        );
+        let e = relative_l2(&reference, |a, b| m.eval(a, b).0[1] as f64, 300, &mut rng);
+        assert!(e < 0.015, "beta_n 0.05: {e}");
         // Narrower lobes take more offsets, up to the cap.
         let narrow = |beta_n| {
             ChiangBcsdf::offsets_for(
