@@ -22,6 +22,7 @@ pub mod info;
 pub mod interrupt;
 pub mod npy;
 pub mod output;
+pub mod quadrature;
 pub mod sampling;
 pub mod table;
 pub mod tabulated;

@@ -29,6 +29,14 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 /// Number of explicit scattering orders (R, TT, TRT); higher orders are lumped.
 pub const P_MAX: usize = 3;
 
+/// The azimuthal lobes' half-width in logistic scales: each lobe is the logistic of scale `s`
+/// trimmed to `[-min(pi, 20 s), min(pi, 20 s)]` and renormalised there. pbrt trims at `pi`; the
+/// logistic's mass beyond `20 s` is `2 / (1 + e^20)`, 4e-9, so the model is pbrt's to that
+/// relative amount, and a lobe is then exactly zero beyond a known distance from its centre,
+/// which lets a far-field sum over thousands of offsets across the width skip exactly the
+/// offsets whose lobes cannot reach a direction ([`crate::ChiangBcsdf`]).
+pub const AZIMUTHAL_TRIM_SCALES: f64 = 20.0;
+
 /// The smallest longitudinal roughness accepted. `M_p`'s exponent `ln I0(a) - b - 1/v` is a
 /// difference of terms of size `1/v`, so its rounding error is about `1e-16 / v`: at
 /// `beta_m = 1e-4` (TT's `v = 1.3e-9`) that is 1e-7 relative in `M_p`, at `beta_m = 1e-8` an
@@ -131,8 +139,10 @@ pub struct ChiangFiber {
     pub params: ChiangParams,
     pub(crate) v: [f64; P_MAX + 1],
     s: f64,
-    /// The logistic's mass on [-pi, pi], the trimmed lobe's normalisation: it depends on `s`
-    /// only, so it is computed once here (two exponentials per lobe and offset otherwise).
+    /// Where the azimuthal lobes are trimmed, `min(pi, 20 s)` ([`AZIMUTHAL_TRIM_SCALES`]).
+    trim: f64,
+    /// The logistic's mass on `[-trim, trim]`, the trimmed lobe's normalisation: it depends on
+    /// `s` only, so it is computed once here (two exponentials per lobe and offset otherwise).
     trimmed_mass: f64,
     sin2k_alpha: [f64; 3],
     cos2k_alpha: [f64; 3],
@@ -189,9 +199,27 @@ pub fn mp(cos_i: f64, cos_o: f64, sin_i: f64, sin_o: f64, v: f64) -> f64 {
     }
 }
 
+/// An angle brought into [-pi, pi).
+pub(crate) fn wrapped(x: f64) -> f64 {
+    (x + PI).rem_euclid(TAU) - PI
+}
+
 /// The azimuthal angle of order p's outgoing direction relative to the incoming one.
-fn big_phi(p: usize, gamma_o: f64, gamma_t: f64) -> f64 {
+pub(crate) fn big_phi(p: usize, gamma_o: f64, gamma_t: f64) -> f64 {
     2.0 * p as f64 * gamma_t - 2.0 * gamma_o + p as f64 * PI
+}
+
+/// The part of [`ChiangFiber::outgoing_terms`] that depends on the direction alone.
+#[derive(Debug, Clone, Copy)]
+pub struct SeenFrom {
+    /// `|cos theta|` in pbrt's angles (`sin t`), at least 1e-12.
+    pub cos_o: f64,
+    /// The refracted ray's `cos theta_t`.
+    pub cos_t: f64,
+    /// Bravais' index `eta' = sqrt(eta^2 - cos^2 t) / sin t` of the cross-section seen from
+    /// filum's `t` (pbrt's `sqrt(eta^2 - sin^2 theta) / cos theta`): at least `eta > 1`, so
+    /// `sin gamma_t = h / eta'` and `Phi(p, h)` moves at most 2 radians per radian of `asin h`.
+    pub eta_prime: f64,
 }
 
 /// Per-(theta_o, h) terms: attenuations `A_p` per channel and the azimuth centres of p < P_MAX.
@@ -221,11 +249,13 @@ impl ChiangFiber {
             sin2k_alpha[i] = 2.0 * cos2k_alpha[i - 1] * sin2k_alpha[i - 1];
             cos2k_alpha[i] = cos2k_alpha[i - 1].powi(2) - sin2k_alpha[i - 1].powi(2);
         }
+        let trim = (AZIMUTHAL_TRIM_SCALES * s).min(PI);
         Ok(ChiangFiber {
             params,
             v,
             s,
-            trimmed_mass: logistic_cdf(PI, s) - logistic_cdf(-PI, s),
+            trim,
+            trimmed_mass: logistic_cdf(trim, s) - logistic_cdf(-trim, s),
             sin2k_alpha,
             cos2k_alpha,
         })
@@ -234,6 +264,12 @@ impl ChiangFiber {
     /// The logistic scale s of the azimuthal lobes (radians).
     pub fn azimuthal_scale(&self) -> f64 {
         self.s
+    }
+
+    /// The azimuthal lobes' half-width, `min(pi, 20 s)`: each is zero farther than this from
+    /// its centre ([`AZIMUTHAL_TRIM_SCALES`]).
+    pub fn azimuthal_trim(&self) -> f64 {
+        self.trim
     }
 
     /// `(sin, cos)` of pbrt's theta_o for order p after the scale tilt (`sin = cos t_o`,
@@ -292,15 +328,34 @@ impl ChiangFiber {
         (FRAC_PI_2 + sp.atan2(cp.abs()), self.v[p].sqrt())
     }
 
-    /// Attenuations and azimuth centres for the camera ray at offset `h` in [-1, 1] seen from
-    /// `t_o` (pbrt's `Ap`, with the transmittance of one chord through the cylinder).
-    pub fn outgoing_terms(&self, t_o: f64, h: f64) -> OutgoingTerms {
+    /// What [`Self::outgoing_terms`] needs of the direction `t_o` alone, computed once for a
+    /// sum over offsets.
+    pub fn seen_from(&self, t_o: f64) -> SeenFrom {
         let eta = self.params.eta;
         let sin_o = t_o.cos();
         let cos_o = t_o.sin().abs().max(1e-12);
         let sin_t = sin_o / eta;
-        let cos_t = (1.0 - sin_t * sin_t).max(0.0).sqrt();
-        let etap = (eta * eta - sin_o * sin_o).max(0.0).sqrt() / cos_o;
+        SeenFrom {
+            cos_o,
+            cos_t: (1.0 - sin_t * sin_t).max(0.0).sqrt(),
+            eta_prime: (eta * eta - sin_o * sin_o).max(0.0).sqrt() / cos_o,
+        }
+    }
+
+    /// Attenuations and azimuth centres for the camera ray at offset `h` in [-1, 1] seen from
+    /// `t_o` (pbrt's `Ap`, with the transmittance of one chord through the cylinder).
+    pub fn outgoing_terms(&self, t_o: f64, h: f64) -> OutgoingTerms {
+        self.terms_at(&self.seen_from(t_o), h)
+    }
+
+    /// [`Self::outgoing_terms`] with the direction's part given.
+    pub fn terms_at(&self, seen: &SeenFrom, h: f64) -> OutgoingTerms {
+        let eta = self.params.eta;
+        let SeenFrom {
+            cos_o,
+            cos_t,
+            eta_prime: etap,
+        } = *seen;
         let sin_gt = (h / etap).clamp(-1.0, 1.0);
         let cos_gt = (1.0 - sin_gt * sin_gt).max(0.0).sqrt();
         let gamma_t = sin_gt.asin();
@@ -333,22 +388,32 @@ impl ChiangFiber {
     }
 
     /// The trimmed-logistic azimuthal lobe of order p at azimuth difference `dphi` (pbrt's
-    /// `phi_i - phi_o`).
+    /// `phi_i - phi_o`), zero beyond [`Self::azimuthal_trim`].
     pub fn azimuthal(&self, dphi: f64, centre: f64) -> f64 {
-        let mut d = dphi - centre;
-        d = (d + PI).rem_euclid(TAU) - PI;
+        let d = wrapped(dphi - centre);
+        if d.abs() > self.trim {
+            return 0.0;
+        }
         logistic(d, self.s) / self.trimmed_mass
     }
 
     /// pbrt's `fsum` (its `f * |cos theta_i|`) at offset h: the radiance kernel of one camera ray.
     pub fn fsum(&self, h: f64, wi: Dir, wo: Dir) -> [f64; 3] {
-        self.fsum_given(&self.longitudinal(wi.theta, wo.theta), h, wi, wo)
+        let seen = self.seen_from(wo.theta);
+        self.fsum_given(&self.longitudinal(wi.theta, wo.theta), &seen, h, wi, wo)
     }
 
-    /// [`Self::fsum`] with its longitudinal lobes `m = longitudinal(t_i, t_o)` given: they do
-    /// not depend on `h`, so a mean over offsets computes them once.
-    fn fsum_given(&self, m: &[f64; P_MAX + 1], h: f64, wi: Dir, wo: Dir) -> [f64; 3] {
-        let o = self.outgoing_terms(wo.theta, h);
+    /// [`Self::fsum`] with its longitudinal lobes `m = longitudinal(t_i, t_o)` and `wo`'s
+    /// [`SeenFrom`] given: they do not depend on `h`, so a mean over offsets computes them once.
+    fn fsum_given(
+        &self,
+        m: &[f64; P_MAX + 1],
+        seen: &SeenFrom,
+        h: f64,
+        wi: Dir,
+        wo: Dir,
+    ) -> [f64; 3] {
+        let o = self.terms_at(seen, h);
         let dphi = wi.phi - wo.phi;
         let mut out = [0.0; 3];
         for p in 0..P_MAX {
@@ -368,9 +433,10 @@ impl ChiangFiber {
     /// docs).
     pub fn f(&self, wi: Dir, wo: Dir, offsets: &[(f64, f64)]) -> [f64; 3] {
         let m = self.longitudinal(wi.theta, wo.theta);
+        let seen = self.seen_from(wo.theta);
         let mut acc = [0.0; 3];
         for &(h, w) in offsets {
-            let v = self.fsum_given(&m, h, wi, wo);
+            let v = self.fsum_given(&m, &seen, h, wi, wo);
             for c in 0..3 {
                 acc[c] += w * v[c];
             }

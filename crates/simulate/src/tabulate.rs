@@ -474,8 +474,9 @@ fn azimuthal_sums(
 ) {
     let (np, dp) = (grid.n_phi, grid.dphi());
     b.iter_mut().for_each(|v| *v = 0.0);
+    let seen = fiber.seen_from(t_o);
     for &(h, wh) in offsets {
-        let terms = fiber.outgoing_terms(t_o, h);
+        let terms = fiber.terms_at(&seen, h);
         for k in 0..np {
             for p in 0..P_MAX {
                 let mut n = 0.0;
