@@ -613,3 +613,45 @@ fn folder_study_and_fit_mistakes_are_refused_by_name_before_any_work() {
         "--target 2: need a split_half_nrmse in (0, 1)",
     );
 }
+
+#[test]
+fn an_analytic_fiber_too_glossy_to_resolve_is_refused_not_rendered_as_glints() {
+    // Its lobes would need 12 million offsets across the width; the most an analytic fiber
+    // takes is 2^20, which would leave one glint per offset instead of the far field.
+    let dir = tempfile::tempdir().unwrap();
+    let an = dir.path().join("glossy.toml");
+    std::fs::write(
+        &an,
+        "[chiang]\neta = 1.55\nbeta_m = 0.3\nbeta_n = 1e-6\nalpha_deg = 2.0\n",
+    )
+    .unwrap();
+    let an = an.to_str().unwrap();
+    let out = dir.path().join("r.exr");
+    for args in [
+        vec![
+            "eval",
+            an,
+            an,
+            "--query",
+            "albedo",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        vec![
+            "render",
+            "--scene",
+            "cotton-patch",
+            "--bcsdf",
+            an,
+            "--spp",
+            "1",
+            "--size",
+            "8x6",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        expect_input_error(&filum(&args), "beta_n = 1e-6: azimuthal lobes this narrow");
+    }
+    assert!(!out.exists());
+}

@@ -83,9 +83,9 @@ struct AnalyticFile {
 
 /// An analytic fiber from its parameters.
 pub fn analytic(params: ChiangParams) -> Result<Loaded> {
-    Ok(Loaded::Analytic(ChiangBcsdf::with_default_offsets(
-        ChiangFiber::new(params)?,
-    )))
+    Ok(Loaded::Analytic(ChiangBcsdf::resolving(ChiangFiber::new(
+        params,
+    )?)?))
 }
 
 /// Opens a table (values checked), a model, or an analytic fiber, whichever the file holds.

@@ -50,7 +50,7 @@
 
 use crate::chiang::{big_phi, logistic_cdf, wrapped, ChiangFiber, OutgoingTerms, P_MAX};
 use filum_core::quadrature::gauss_legendre;
-use filum_core::{Bcsdf, BcsdfSample, Dir, Rgb, SampleError};
+use filum_core::{Bcsdf, BcsdfSample, Dir, Error, Result, Rgb, SampleError};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Fewest offsets across the width of the default quadrature ([`ChiangBcsdf::offsets_for`]).
@@ -144,10 +144,27 @@ impl ChiangBcsdf {
         m
     }
 
-    /// The model with as many offsets as its azimuthal lobes need ([`Self::offsets_for`]).
+    /// The model with as many offsets as its azimuthal lobes need ([`Self::offsets_for`],
+    /// clamped at [`MAX_OFFSETS`]; [`Self::resolving`] refuses a fiber the clamp would leave
+    /// unresolved).
     pub fn with_default_offsets(fiber: ChiangFiber) -> Self {
         let n = Self::offsets_for(&fiber);
         Self::new(fiber, n)
+    }
+
+    /// [`Self::with_default_offsets`], refused with `beta_n` named where its lobes need more
+    /// than [`MAX_OFFSETS`] offsets (`beta_n` under about 1.2e-5), which would leave one glint
+    /// per offset instead of the far field.
+    pub fn resolving(fiber: ChiangFiber) -> Result<Self> {
+        let need = (2.0 / fiber.azimuthal_scale()).ceil();
+        if !(need <= MAX_OFFSETS as f64) {
+            return Err(Error::input(format!(
+                "beta_n = {:?}: azimuthal lobes this narrow need {need:.0} offsets across the \
+                 width, more than the {MAX_OFFSETS} an analytic fiber takes (beta_n >= 1.2e-5 fits)",
+                fiber.params.beta_n
+            )));
+        }
+        Ok(Self::with_default_offsets(fiber))
     }
 
     /// The default number of offsets: `clamp(ceil(2 / s), 8, 2^20)` for the azimuthal logistic
@@ -686,6 +703,20 @@ mod tests {
         assert_eq!(narrow(1.0), MIN_OFFSETS);
         assert_eq!(narrow(0.01), 1153);
         assert_eq!(narrow(1e-6), MAX_OFFSETS);
+        // The clamp would leave such a fiber unresolved: `resolving` refuses it by name.
+        let fiber = |beta_n| {
+            ChiangFiber::new(ChiangParams {
+                beta_n,
+                ..Default::default()
+            })
+            .unwrap()
+        };
+        let e = ChiangBcsdf::resolving(fiber(1e-6)).unwrap_err().to_string();
+        assert!(e.contains("beta_n = 1e-6") && e.contains("12043"), "{e}");
+        assert_eq!(
+            ChiangBcsdf::resolving(fiber(1.2e-5)).unwrap().n_offsets(),
+            1_003_575
+        );
     }
 
     /// A glossy, absorbing, tilted fiber of azimuthal roughness `beta_n`.

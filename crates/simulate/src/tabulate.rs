@@ -84,8 +84,9 @@ impl Quadrature {
         if n_h > MAX_H_POINTS {
             return Err(Error::input(format!(
                 "beta_n = {:?}: its azimuthal lobes need {n_h} points across the width, more \
-                 than the {MAX_H_POINTS} a tabulation takes (beta_n >= 2e-5 fits; the model \
-                 itself evaluates any beta_n without a table)",
+                 than the {MAX_H_POINTS} a tabulation takes (beta_n >= 2e-5 fits; the analytic \
+                 fiber itself, rendered or evaluated without a table, resolves beta_n down to \
+                 1.2e-5)",
                 fiber.params.beta_n
             )));
         }
