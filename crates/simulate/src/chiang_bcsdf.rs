@@ -157,7 +157,7 @@ impl ChiangBcsdf {
     /// per offset instead of the far field.
     pub fn resolving(fiber: ChiangFiber) -> Result<Self> {
         let need = (2.0 / fiber.azimuthal_scale()).ceil();
-        if !(need <= MAX_OFFSETS as f64) {
+        if need > MAX_OFFSETS as f64 {
             return Err(Error::input(format!(
                 "beta_n = {:?}: azimuthal lobes this narrow need {need:.0} offsets across the \
                  width, more than the {MAX_OFFSETS} an analytic fiber takes (beta_n >= 1.2e-5 fits)",
