@@ -95,8 +95,9 @@ impl Quadrature {
 }
 
 /// The most points across the width [`tabulate_chiang`] takes: `beta_n` down to 2e-5. The work
-/// grows with the points and with `1 / res^2`: `beta_n = 0.001` (36,000 points) takes 19 s at 10
-/// degrees on 2 cores, and would take about 8 minutes at 2.
+/// grows with the points and with `1 / res^2`: `beta_n = 0.001` (36,000 points) takes 1.2 s at
+/// 10 degrees on 2 cores and 23 s at 2 (18 s at 10 before each lobe visited only the cells its
+/// trim reaches, `azimuthal_sums`).
 pub const MAX_H_POINTS: usize = 1 << 20;
 
 /// Points per theta cell near a longitudinal crest: at least `theta_points`, and a spacing of
@@ -465,6 +466,11 @@ fn knot_shares(knots: &[f64], t_o: f64) -> [(usize, f64); 2] {
 
 /// `b[p][k][c]` at outgoing theta `t_o`: the weighted mean over `offsets` of each lobe's
 /// attenuation times its azimuthal term averaged over the triangle `xs` of azimuth differences.
+///
+/// A lobe is zero farther than [`ChiangFiber::azimuthal_trim`] from its centre, so each offset's
+/// lobe visits only the cells `k` whose triangle `(k + x) dp`, `|x| < 1`, can meet it: the
+/// same sums without their zero terms, bit for bit (test `glossy_tables_skip_only_zero_terms`),
+/// a few cells of a glossy fiber's row instead of all of them.
 fn azimuthal_sums(
     fiber: &ChiangFiber,
     t_o: f64,
@@ -476,19 +482,35 @@ fn azimuthal_sums(
     let (np, dp) = (grid.n_phi, grid.dphi());
     b.iter_mut().for_each(|v| *v = 0.0);
     let seen = fiber.seen_from(t_o);
+    // Cells either side of the one nearest a lobe's centre that its trim can reach: the centre
+    // is within half a cell of it and the triangle one cell wide.
+    let span = (fiber.azimuthal_trim() / dp + 1.5).ceil() as usize;
+    let windowed = 2 * span + 1 < np;
     for &(h, wh) in offsets {
         let terms = fiber.terms_at(&seen, h);
-        for k in 0..np {
-            for p in 0..P_MAX {
+        for p in 0..P_MAX {
+            // pbrt's azimuth argument is phi_i - phi_o = -(k + x) dp, so the lobe is centred
+            // at k = -Phi / dp.
+            let (first, count) = if windowed {
+                (
+                    (-terms.phi[p] / dp).round() as i64 - span as i64,
+                    2 * span + 1,
+                )
+            } else {
+                (0, np)
+            };
+            for j in 0..count {
+                let k = (first + j as i64).rem_euclid(np as i64) as usize;
                 let mut n = 0.0;
                 for &(x, w) in xs {
-                    // pbrt's azimuth argument is phi_i - phi_o = -(k + x) dp.
                     n += w * fiber.azimuthal(-(k as f64 + x) * dp, terms.phi[p]);
                 }
                 for c in 0..3 {
                     b[(p * np + k) * 3 + c] += wh * terms.ap[p][c] * n;
                 }
             }
+        }
+        for k in 0..np {
             for c in 0..3 {
                 b[(P_MAX * np + k) * 3 + c] += wh * terms.ap[P_MAX][c] / TAU;
             }
@@ -552,6 +574,58 @@ mod tests {
             ..q
         };
         assert!(none.check(&fiber(0.3)).is_err());
+    }
+
+    #[test]
+    fn glossy_tables_skip_only_zero_terms() {
+        // The windowed sums against every cell's, written out here, bit for bit: a glossy
+        // fiber (lobes of a few cells) and the default one, on a 2-degree row, across theta.
+        for beta_n in [0.01, 0.3] {
+            let fiber = ChiangFiber::new(ChiangParams {
+                beta_n,
+                alpha_deg: 2.0,
+                sigma_a: [0.1, 0.2, 0.4],
+                ..Default::default()
+            })
+            .unwrap();
+            let grid = Grid::from_res_deg(2.0).unwrap();
+            let q = Quadrature::default();
+            let offsets = crate::chiang::width_offsets(q.h_points_for(&fiber));
+            let xs = triangle_weights(q.phi_points);
+            let (np, dp) = (grid.n_phi, grid.dphi());
+            let mut b = vec![0.0; (P_MAX + 1) * np * 3];
+            let mut nonzero = 0;
+            for t_o in [0.1, 0.9, 1.6, 2.5] {
+                azimuthal_sums(&fiber, t_o, &offsets, grid, &xs, &mut b);
+                let mut every = vec![0.0; b.len()];
+                for &(h, wh) in &offsets {
+                    let terms = fiber.outgoing_terms(t_o, h);
+                    for k in 0..np {
+                        for p in 0..P_MAX {
+                            let mut n = 0.0;
+                            for &(x, w) in &xs {
+                                n += w * fiber.azimuthal(-(k as f64 + x) * dp, terms.phi[p]);
+                            }
+                            for c in 0..3 {
+                                every[(p * np + k) * 3 + c] += wh * terms.ap[p][c] * n;
+                            }
+                        }
+                        for c in 0..3 {
+                            every[(P_MAX * np + k) * 3 + c] += wh * terms.ap[P_MAX][c] / TAU;
+                        }
+                    }
+                }
+                for (i, (a, e)) in b.iter().zip(&every).enumerate() {
+                    assert_eq!(
+                        a.to_bits(),
+                        e.to_bits(),
+                        "beta_n {beta_n}, t_o {t_o}, entry {i}"
+                    );
+                }
+                nonzero += b[..P_MAX * np * 3].iter().filter(|&&v| v > 0.0).count();
+            }
+            assert!(nonzero > 100, "beta_n {beta_n}: {nonzero} nonzero entries");
+        }
     }
 
     #[test]
