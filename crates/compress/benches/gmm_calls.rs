@@ -7,9 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use filum_compress::{fit_table, FitOptions};
-use filum_core::{Bcsdf, Dir, Interp, SamplerKind, TabulatedBcsdf};
+use filum_core::{Bcsdf, Interp, SamplerKind, TabulatedBcsdf};
 use filum_simulate::{ChiangFiber, ChiangParams};
-use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
@@ -31,18 +30,7 @@ fn bench(c: &mut Criterion) {
     let table = fiber.table(res).unwrap();
     let (model, _) = fit_table(&table, &FitOptions::with_components(k), &|_| {}).unwrap();
     let tab = TabulatedBcsdf::new(table, SamplerKind::Cdf, Interp::Nearest).unwrap();
-    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
-    let dirs: Vec<Dir> = (0..4096)
-        .map(|_| {
-            Dir::new(
-                (1.0 - 2.0 * rng.random::<f64>()).acos(),
-                rng.random::<f64>() * std::f64::consts::TAU,
-            )
-        })
-        .collect();
-    let us: Vec<[f64; 3]> = (0..4096)
-        .map(|_| [rng.random(), rng.random(), rng.random()])
-        .collect();
+    let (dirs, us) = filum_testing::random_queries(4096, 5);
     // Warm the table sampler's lazily built distributions for the incoming directions used.
     for d in &dirs {
         let _ = tab.sample(*d, [0.5, 0.5, 0.5]);

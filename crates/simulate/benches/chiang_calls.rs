@@ -6,24 +6,34 @@
 //! Run: `cargo bench -p filum-simulate --bench chiang_calls` (docs/render.md quotes it).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use filum_core::{Bcsdf, Dir};
+use filum_core::Bcsdf;
 use filum_simulate::{ChiangBcsdf, ChiangFiber, ChiangParams};
-use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
-    let dirs: Vec<Dir> = (0..4096)
-        .map(|_| {
-            Dir::new(
-                (1.0 - 2.0 * rng.random::<f64>()).acos(),
-                rng.random::<f64>() * std::f64::consts::TAU,
-            )
-        })
-        .collect();
-    let us: Vec<[f64; 3]> = (0..4096)
-        .map(|_| [rng.random(), rng.random(), rng.random()])
-        .collect();
+    let (dirs, us) = filum_testing::random_queries(4096, 5);
+    // The three calls, each on index i of the direction (and uniform) lists.
+    type Call<'a> = Box<dyn Fn(&ChiangBcsdf, usize) + 'a>;
+    let calls: [(&str, Call); 3] = [
+        (
+            "eval",
+            Box::new(|b, i| {
+                black_box(b.eval(dirs[i], dirs[(i * 13) & 4095]));
+            }),
+        ),
+        (
+            "pdf",
+            Box::new(|b, i| {
+                black_box(b.pdf(dirs[i], dirs[(i * 13) & 4095]));
+            }),
+        ),
+        (
+            "sample",
+            Box::new(|b, i| {
+                let _ = black_box(b.sample(dirs[i], us[(i * 7) & 4095]));
+            }),
+        ),
+    ];
     let mut g = c.benchmark_group("chiang");
     // Short runs: the figures quoted are ratios within one run.
     g.sample_size(20)
@@ -38,25 +48,15 @@ fn bench(c: &mut Criterion) {
         .unwrap();
         let b = ChiangBcsdf::with_default_offsets(fiber);
         eprintln!("beta_n {beta_n}: {} offsets", b.n_offsets());
-        let mut i = 0usize;
-        g.bench_function(format!("eval_beta_n_{beta_n}"), |bn| {
-            bn.iter(|| {
-                i = (i + 1) & 4095;
-                black_box(b.eval(dirs[i], dirs[(i * 13) & 4095]))
-            })
-        });
-        g.bench_function(format!("pdf_beta_n_{beta_n}"), |bn| {
-            bn.iter(|| {
-                i = (i + 1) & 4095;
-                black_box(b.pdf(dirs[i], dirs[(i * 13) & 4095]))
-            })
-        });
-        g.bench_function(format!("sample_beta_n_{beta_n}"), |bn| {
-            bn.iter(|| {
-                i = (i + 1) & 4095;
-                black_box(b.sample(dirs[i], us[(i * 7) & 4095]))
-            })
-        });
+        for (call, run) in &calls {
+            let mut i = 0usize;
+            g.bench_function(format!("{call}_beta_n_{beta_n}"), |bn| {
+                bn.iter(|| {
+                    i = (i + 1) & 4095;
+                    run(&b, i)
+                })
+            });
+        }
     }
     g.finish();
 }

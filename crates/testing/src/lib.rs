@@ -159,6 +159,24 @@ pub fn sidak(alpha: f64, tests: usize) -> f64 {
     1.0 - (1.0 - alpha).powf(1.0 / tests as f64)
 }
 
+/// `n` directions uniform on the sphere and `n` triples of uniforms in [0, 1), from `seed`:
+/// the queries of the BCSDF call benchmarks and of direction-pair comparisons.
+pub fn random_queries(n: usize, seed: u64) -> (Vec<Dir>, Vec<[f64; 3]>) {
+    let mut r = rng(seed, 0);
+    let dirs = (0..n)
+        .map(|_| {
+            Dir::new(
+                (1.0 - 2.0 * r.random::<f64>()).acos(),
+                TAU * r.random::<f64>(),
+            )
+        })
+        .collect();
+    let us = (0..n)
+        .map(|_| [r.random(), r.random(), r.random()])
+        .collect();
+    (dirs, us)
+}
+
 /// Worst relative errors over `n` samples: `(weight vs eval/pdf, sample pdf vs pdf())`.
 pub fn sample_weights(b: &dyn Bcsdf, wi: Dir, n: usize, seed: u64) -> (f64, f64) {
     let mut r = rng(seed, 0);
