@@ -65,7 +65,7 @@ impl Loaded {
         match self {
             Loaded::Table(t) => t.table().value_bytes() + t.sampler_bytes_built(),
             Loaded::Model(m) => std::mem::size_of_val(m.components()),
-            Loaded::Analytic(_) => std::mem::size_of::<ChiangBcsdf>(),
+            Loaded::Analytic(a) => a.memory_bytes(),
             Loaded::Family(f) => f
                 .models()
                 .iter()

@@ -184,6 +184,15 @@ impl ChiangBcsdf {
         self.n
     }
 
+    /// Bytes held in memory: the struct, the stored offsets, the smooth rule and the table of
+    /// the sampler's remainder probability (at most about 70 KB).
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + std::mem::size_of_val(self.stored.as_slice())
+            + std::mem::size_of_val(self.smooth.as_slice())
+            + std::mem::size_of_val(self.q3.as_slice())
+    }
+
     /// The underlying model.
     pub fn fiber(&self) -> &ChiangFiber {
         &self.fiber
