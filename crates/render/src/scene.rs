@@ -752,10 +752,9 @@ fn open_material(
         .ok_or_else(|| Error::input(format!("{}: material.{key} missing", src.name)))?;
     if m.bcsdf == "chiang" {
         let p = m.chiang.unwrap_or_default();
-        return Ok(Material::new(
-            Arc::new(bcsdf_file::analytic(p)?),
-            "chiang".into(),
-        ));
+        let analytic = bcsdf_file::analytic(p)
+            .map_err(|e| Error::input(format!("{}: material.{key}.chiang: {e}", src.name)))?;
+        return Ok(Material::new(Arc::new(analytic), "chiang".into()));
     }
     let path = src.dir.join(&m.bcsdf);
     let loaded = bcsdf_file::open(&path, opts.sampler)

@@ -581,4 +581,12 @@ fn dyed_materials_are_checked_against_their_family() {
     assert!(err("bcsdf = \"family/anchor_00.gmm\"\ndos = 1.0").contains("not a family"));
     assert!(err("bcsdf = \"chiang\"\ndos = 1.0").contains("needs a family"));
     assert!(err("bcsdf = \"family\"\ndos_texture = \"x.png\"").contains("dos_range"));
+    // An inline analytic fiber's mistakes name the material too.
+    for (chiang, needle) in [
+        ("{ beta_n = 1e-6 }", "material.fiber.chiang: beta_n = 1e-6"),
+        ("{ eta = 0.5 }", "material.fiber.chiang.eta = 0.5"),
+    ] {
+        let e = err(&format!("bcsdf = \"chiang\"\nchiang = {chiang}"));
+        assert!(e.contains(needle), "{e}");
+    }
 }
