@@ -8,11 +8,11 @@
 //! not in `h`). Measured against 4096 offsets (`beta_n` 0.3, `alpha` 2 degrees, `sigma_a`
 //! (0.1, 0.2, 0.4), green channel, 3000 random direction pairs, relative L2): 16 offsets give
 //! 0.013 where midpoints in `h` give 0.049, 32 give 0.0014 against 0.025. By default `n_h`
-//! follows the lobes' logistic scale `s`, `max(ceil(2 / s), 8)` ([`ChiangBcsdf::offsets_for`];
-//! 18 at the default, about 1%; 84 at `beta_n` 0.1, 553 at 0.02, 2,356 at 0.005, 0.3-0.6%
-//! each against 8 times as many): fewer
-//! leave one glint per offset where the model is smooth. `M_p` does not depend on `h`: it is
-//! computed once per evaluation, not once per offset.
+//! follows the lobes' logistic scale `s`, `clamp(ceil(2 / s), 8, 2^20)`
+//! ([`ChiangBcsdf::offsets_for`]; 18 at the default, about 1%; 84 at `beta_n` 0.1 and 197 at
+//! 0.05, 0.3-0.4% from 4096; 553 at 0.02 and 2,356 at 0.005, 0.5-0.6% from 8 times as many):
+//! fewer leave one glint per offset where the model is smooth. `M_p` does not depend on `h`:
+//! it is computed once per evaluation, not once per offset.
 //!
 //! **Only the offsets whose lobes reach.** A glossy fiber's sum runs over thousands of
 //! offsets, but one direction sees few of them. Each lobe is exactly zero farther than
