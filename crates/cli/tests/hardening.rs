@@ -571,21 +571,13 @@ fn folder_study_and_fit_mistakes_are_refused_by_name_before_any_work() {
     );
     // A family's anchors, each checked before the first fit.
     let rec = d("r.frec");
-    assert!(filum(&[
-        "simulate",
-        "--fiber",
-        "polyester",
-        "--res",
-        "30",
-        "--samples",
-        "20",
-        "--recolourable",
-        "-q",
-        "-o",
-        &rec,
-    ])
-    .status
-    .success());
+    assert!(
+        cmd("simulate --fiber polyester --res 30 --samples 20 --recolourable -q -o")
+            .arg(&rec)
+            .run()
+            .status
+            .success()
+    );
     for (anchors, says) in [
         ("1,-2", "--anchors[1] -2: a depth of shade"),
         ("0.5,2,0.5", "--anchors[2] 0.5: given twice"),
