@@ -156,7 +156,7 @@ impl ChiangBcsdf {
     /// than [`MAX_OFFSETS`] offsets (`beta_n` under about 1.2e-5), which would leave one glint
     /// per offset instead of the far field.
     pub fn resolving(fiber: ChiangFiber) -> Result<Self> {
-        let need = (2.0 / fiber.azimuthal_scale()).ceil();
+        let need = Self::offsets_wanted(&fiber);
         if need > MAX_OFFSETS as f64 {
             return Err(Error::input(format!(
                 "beta_n = {:?}: azimuthal lobes this narrow need {need:.0} offsets across the \
@@ -171,12 +171,17 @@ impl ChiangBcsdf {
     /// scale `s` (about 1% from the converged far field where the lower clamp leaves it: module
     /// docs).
     pub fn offsets_for(fiber: &ChiangFiber) -> usize {
-        let n = (2.0 / fiber.azimuthal_scale()).ceil();
+        let n = Self::offsets_wanted(fiber);
         if n.is_finite() {
             (n as usize).clamp(MIN_OFFSETS, MAX_OFFSETS)
         } else {
             MAX_OFFSETS
         }
+    }
+
+    /// `ceil(2 / s)`, the offsets the lobes ask for before any clamp.
+    fn offsets_wanted(fiber: &ChiangFiber) -> f64 {
+        (2.0 / fiber.azimuthal_scale()).ceil()
     }
 
     /// The number of offsets across the width.
