@@ -6,17 +6,49 @@ use super::{Hit, Outline, P2};
 
 /// A uniform grid over the edges (about two cells per edge along each axis's square root),
 /// walked by a 2D DDA so that a ray tests only the edges near its path. Written here because
-/// it is forty lines; no 2D BVH crate handles segments with per-edge boundary ids.
+/// it is short; no 2D BVH crate handles segments with per-edge boundary ids.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct EdgeGrid {
     pub(super) lo: P2,
     pub(super) cell: f64,
     pub(super) nx: usize,
     pub(super) ny: usize,
-    /// Cell c's edges are `items[starts[c]..starts[c + 1]]` (flat, one allocation).
+    /// Cell c's edges are `blocks[starts[c]..starts[c + 1]]`, four to a block (flat, one
+    /// allocation).
     pub(super) starts: Vec<u32>,
-    pub(super) items: Vec<u32>,
+    pub(super) blocks: Vec<Block>,
     pub(super) edges: Vec<Edge>,
+}
+
+/// Up to four edges of one grid cell, what the crossing test reads of them as structure of
+/// arrays: the four tests are computed side by side and only the edges the ray's line crosses
+/// branch (a cotton ray tests 19 edges in 8 cells, of which 2-4 cross its line). A padding
+/// lane has `e = 0`, which never crosses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Block {
+    pub(super) px: [f64; 4],
+    pub(super) py: [f64; 4],
+    pub(super) ex: [f64; 4],
+    pub(super) ey: [f64; 4],
+    /// Index into `edges`.
+    pub(super) edge: [u32; 4],
+}
+
+impl Block {
+    /// The lanes whose edge the line through `o` along `dir` crosses (bit `k` for lane `k`),
+    /// and for each lane `cross(dir, e)` and `cross(p - o, dir)`: the crossing is at `s =
+    /// ns / den` along the edge, tested as `0 <= s <= 1` without dividing.
+    #[inline]
+    pub(super) fn crossed(&self, o: P2, dir: P2) -> (u32, [f64; 4], [f64; 4]) {
+        let (mut mask, mut den, mut ns) = (0u32, [0.0; 4], [0.0; 4]);
+        for k in 0..4 {
+            den[k] = dir[0] * self.ey[k] - dir[1] * self.ex[k];
+            ns[k] = (self.px[k] - o[0]) * dir[1] - (self.py[k] - o[1]) * dir[0];
+            let on = (ns[k] >= den[k].min(0.0)) & (ns[k] <= den[k].max(0.0));
+            mask |= ((on & (den[k].abs() >= 1e-300)) as u32) << k;
+        }
+        (mask, den, ns)
+    }
 }
 
 /// One polygon edge, prepared for the intersection test.
@@ -92,14 +124,7 @@ impl EdgeGrid {
                 }
             }
         }
-        let mut starts = Vec::with_capacity(cells.len() + 1);
-        let mut items = Vec::new();
-        for c in &cells {
-            starts.push(items.len() as u32);
-            items.extend_from_slice(c);
-        }
-        starts.push(items.len() as u32);
-        let edges = edges
+        let edges: Vec<Edge> = edges
             .into_iter()
             .map(|(p, q, b, smooth)| {
                 let e = sub(q, p);
@@ -113,13 +138,34 @@ impl EdgeGrid {
                 }
             })
             .collect();
+        let mut starts = Vec::with_capacity(cells.len() + 1);
+        let mut blocks = Vec::new();
+        for c in &cells {
+            starts.push(blocks.len() as u32);
+            blocks.extend(c.chunks(4).map(|four| {
+                let mut b = Block {
+                    px: [0.0; 4],
+                    py: [0.0; 4],
+                    ex: [0.0; 4],
+                    ey: [0.0; 4],
+                    edge: [0; 4],
+                };
+                for (k, &i) in four.iter().enumerate() {
+                    let ed = &edges[i as usize];
+                    (b.px[k], b.py[k], b.ex[k], b.ey[k]) = (ed.p[0], ed.p[1], ed.e[0], ed.e[1]);
+                    b.edge[k] = i;
+                }
+                b
+            }));
+        }
+        starts.push(blocks.len() as u32);
         EdgeGrid {
             lo,
             cell,
             nx,
             ny,
             starts,
-            items,
+            blocks,
             edges,
         }
     }

@@ -20,7 +20,7 @@ pub mod shapes;
 
 use edge_grid::{edge_hit, EdgeGrid};
 use filum_core::{Error, Result};
-use polygon::{check_outline, convex_hull, cross, is_convex, segments_cross, signed_area, sub};
+use polygon::{check_outline, convex_hull, is_convex, segments_cross, signed_area, sub};
 use std::f64::consts::{PI, TAU};
 
 /// A 2D point or vector in micrometres.
@@ -430,30 +430,20 @@ impl CrossSection {
         let found = |t: f64, s: f64, e: usize| (e != usize::MAX).then(|| g.edges[e].hit(t, s));
         loop {
             let c = iy as usize * g.nx + ix as usize;
-            for &i in &g.items[g.starts[c] as usize..g.starts[c + 1] as usize] {
-                let ed = &g.edges[i as usize];
-                let den = cross(dir, ed.e);
-                if den.abs() < 1e-300 {
-                    continue;
-                }
-                // Most edges of a cell miss: test s along the edge before dividing, with the
-                // numerator's sign taken against den's (0 <= s <= 1 is 0 <= ns/den <= 1).
-                let w = sub(ed.p, o);
-                let ns = cross(w, dir);
-                let on_edge = if den > 0.0 {
-                    (0.0..=den).contains(&ns)
-                } else {
-                    (den..=0.0).contains(&ns)
-                };
-                if !on_edge {
-                    continue;
-                }
-                let inv = 1.0 / den;
-                let t = cross(w, ed.e) * inv;
-                if t > t_min && t < best_t {
-                    best_t = t;
-                    best_s = (ns * inv).clamp(0.0, 1.0);
-                    best_e = i as usize;
+            for block in &g.blocks[g.starts[c] as usize..g.starts[c + 1] as usize] {
+                // Most edges of a cell miss the ray's line: only those that cross it divide.
+                let (mut mask, den, ns) = block.crossed(o, dir);
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let inv = 1.0 / den[k];
+                    let w = [block.px[k] - o[0], block.py[k] - o[1]];
+                    let t = (w[0] * block.ey[k] - w[1] * block.ex[k]) * inv;
+                    if t > t_min && t < best_t {
+                        best_t = t;
+                        best_s = (ns[k] * inv).clamp(0.0, 1.0);
+                        best_e = block.edge[k] as usize;
+                    }
                 }
             }
             let t_exit = tx.min(ty);
