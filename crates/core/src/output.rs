@@ -102,17 +102,38 @@ pub fn check_memory(bytes: u128, what: &str, hint: &str) -> Result<()> {
     let avail = memory_available().unwrap_or(u128::MAX);
     if bytes > avail {
         return Err(Error::input(format!(
-            "{what} needs about {:.1} GB of memory, and this machine has {:.1} GB available: {hint}",
-            bytes as f64 / 1e9,
-            avail as f64 / 1e9
+            "{what} needs about {} of memory, and this machine has {} available: {hint}",
+            gigabytes(bytes),
+            gigabytes(avail)
         )));
     }
     Ok(())
 }
 
+/// A byte count in GB, one decimal; past a million GB in powers of ten (a mistyped
+/// resolution asks for 1.5e18 GB, which 19 digits only hide).
+fn gigabytes(bytes: u128) -> String {
+    let gb = bytes as f64 / 1e9;
+    if gb < 1e6 {
+        format!("{gb:.1} GB")
+    } else {
+        format!("{gb:.1e} GB")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn memory_is_told_in_readable_gigabytes() {
+        assert_eq!(gigabytes(3_140_000_000), "3.1 GB");
+        assert_eq!(gigabytes(999_000_000_000_000), "999000.0 GB");
+        assert_eq!(
+            gigabytes(1_511_654_400_002_488_320_000_000_000),
+            "1.5e18 GB"
+        );
+    }
 
     #[test]
     fn outputs_that_cannot_be_written_are_named() {
