@@ -46,7 +46,7 @@ pub mod reports {
     pub use filum_simulate::tabulate::TabulateReport as Tabulate;
 }
 
-use clap::{CommandFactory, Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// This build of filum: the package version and, where it was built from a git checkout, the
 /// commit, e.g. `0.1.0 (git 3e94517c2a1f)` (`build.rs`). `filum --version` prints it and a
@@ -110,6 +110,33 @@ enum Command {
 }
 
 impl Cli {
+    /// The grammar of every command: the derived one, with a number that starts with `-`
+    /// taken as a value everywhere, so that `--target-noise -0.5` reaches the check that says
+    /// why it is refused instead of clap's "unexpected argument '-0'".
+    pub fn grammar() -> clap::Command {
+        fn negatives(c: clap::Command) -> clap::Command {
+            c.allow_negative_numbers(true).mut_subcommands(negatives)
+        }
+        negatives(Cli::command())
+    }
+
+    /// Parses `args` (the program name first) by [`Self::grammar`].
+    pub fn try_parse_args<I, T>(args: I) -> Result<Cli, clap::Error>
+    where
+        I: IntoIterator<Item = T>,
+        T: Into<std::ffi::OsString> + Clone,
+    {
+        let mut grammar = Self::grammar();
+        let matches = grammar.try_get_matches_from_mut(args)?;
+        Cli::from_arg_matches(&matches).map_err(|e| e.format(&mut grammar))
+    }
+
+    /// Parses the process's arguments by [`Self::grammar`], exiting as clap does (status 2,
+    /// or 0 for `--help` and `--version`) where they do not parse.
+    pub fn parse_args() -> Cli {
+        Self::try_parse_args(std::env::args_os()).unwrap_or_else(|e| e.exit())
+    }
+
     /// Runs the parsed command (what the binary does after parsing).
     pub fn run(self) -> filum_core::Result<()> {
         match self.command {
@@ -169,7 +196,7 @@ pub fn run_json<S: AsRef<str>>(args: &[S]) -> Result<serde_json::Value, RunError
     if !argv.iter().any(|a| a == "--json") {
         argv.push("--json".to_string());
     }
-    let cli = Cli::try_parse_from(&argv).map_err(|e| RunError::Usage {
+    let cli = Cli::try_parse_args(&argv).map_err(|e| RunError::Usage {
         message: usage_message(&e),
         kind: e.kind(),
     })?;
@@ -200,7 +227,7 @@ fn usage_message(e: &clap::Error) -> String {
 /// The built definition of the command at `path` (`[]`: the top level, `["dos", "study"]`:
 /// a nested one); `None` for an unknown name.
 fn command_at(path: &[&str]) -> Option<clap::Command> {
-    let mut cmd = Cli::command();
+    let mut cmd = Cli::grammar();
     cmd.build();
     let mut c = cmd;
     for name in path {

@@ -5,7 +5,6 @@
 //! The grammar and the handlers live in the library (`filum_cli`); this file owns only what a
 //! process owns: its arguments, its signals and its exit status.
 
-use clap::Parser;
 use filum_cli::Cli;
 use std::process::ExitCode;
 
@@ -45,7 +44,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     install_signal_handlers();
-    let result = Cli::parse().run();
+    let result = Cli::parse_args().run();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -179,6 +179,30 @@ fn bad_arguments_exit_2() {
         &filum(&["sample", t, "--theta-i", "30", "-n", "0", "-o", o]),
         "-n 0",
     );
+    // A negative number is a value wherever it is given, so the check that refuses it says
+    // why (clap alone would take `-0.5` for an unknown short flag `-0`).
+    for (args, told) in [
+        (
+            &[
+                "simulate",
+                "--fiber",
+                "cotton",
+                "--target-noise",
+                "-0.5",
+                "-o",
+                o,
+            ][..],
+            "--target-noise -0.5: need a split_half_nrmse in (0, 1)",
+        ),
+        (
+            &["slice", t, "--theta-i", "-30", "-o", o][..],
+            "--theta-i -30",
+        ),
+        (&["tabulate", "--res", "-10", "-o", o][..], "--res -10"),
+    ] {
+        expect_input_error(&filum(args), told);
+    }
+    assert!(!Path::new(o).exists(), "a failed command left a file");
 }
 
 #[test]
