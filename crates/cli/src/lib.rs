@@ -107,6 +107,8 @@ enum Command {
     Demo(commands::demo::Args),
     /// One static HTML page (no server, no network) from what `filum demo` wrote.
     Report(commands::report::Args),
+    /// Tab completion for bash, zsh, fish, elvish or PowerShell: a script on stdout.
+    Completions(commands::completions::Args),
 }
 
 impl Cli {
@@ -160,6 +162,7 @@ impl Cli {
             Command::Dos(a) => commands::dos::run(a),
             Command::Dataset(a) => commands::dataset::run(a),
             Command::Bench(a) => commands::bench::run(a),
+            Command::Completions(a) => commands::completions::run(a),
         }
     }
 }
@@ -242,12 +245,13 @@ pub fn help(path: &[&str]) -> Option<String> {
     Some(command_at(path)?.render_long_help().to_string())
 }
 
-/// The names of the subcommands under `path` (`[]` for the top level).
+/// The names of the subcommands under `path` (`[]` for the top level) that print a report:
+/// `help` and `completions` (a shell script) are left out.
 pub fn subcommands(path: &[&str]) -> Option<Vec<String>> {
     let c = command_at(path)?;
     Some(
         c.get_subcommands()
-            .filter(|s| s.get_name() != "help")
+            .filter(|s| !matches!(s.get_name(), "help" | "completions"))
             .map(|s| s.get_name().to_string())
             .collect(),
     )

@@ -761,3 +761,68 @@ fn the_library_runs_a_command_in_process_with_the_binarys_report() {
         .unwrap()
         .contains(&"eval".to_string()));
 }
+
+/// What bash offers after `words` (the last one being completed), with the script of `filum
+/// completions bash` loaded, as a user's shell would run it.
+fn bash_completes(script: &Path, words: &[&str]) -> Vec<String> {
+    let line = words.join(" ");
+    let quoted: Vec<String> = words.iter().map(|w| format!("'{w}'")).collect();
+    let program = format!(
+        "source '{}'; COMP_WORDS=({}); COMP_CWORD={}; COMP_LINE='{line}'; COMP_POINT={}; \
+         _filum filum '{}' '{}'; printf '%s\\n' \"${{COMPREPLY[@]}}\"",
+        script.display(),
+        quoted.join(" "),
+        words.len() - 1,
+        line.len(),
+        words[words.len() - 1],
+        words[words.len().saturating_sub(2)],
+    );
+    let out = std::process::Command::new("bash")
+        .args(["--norc", "-c", &program])
+        .output()
+        .expect("bash runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn completions_complete_commands_options_and_values_in_bash() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let out = filum(&["completions", shell]);
+        assert!(out.status.success(), "{shell}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            text.contains("simulate") && text.contains("target-noise"),
+            "{shell}"
+        );
+    }
+    expect_input_error(&filum(&["completions", "tcsh"]), "tcsh");
+    if std::process::Command::new("bash")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("skipped the bash run: no bash");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("filum.bash");
+    std::fs::write(&script, filum(&["completions", "bash"]).stdout).unwrap();
+    let offered = bash_completes(&script, &["filum", "sim"]);
+    assert_eq!(offered, ["simulate"], "commands");
+    let offered = bash_completes(&script, &["filum", "simulate", "--target-n"]);
+    assert_eq!(offered, ["--target-noise"], "options");
+    let offered = bash_completes(&script, &["filum", "simulate", "--estimator", ""]);
+    for e in ["auto", "bin", "split", "splat"] {
+        assert!(offered.contains(&e.to_string()), "values: {offered:?}");
+    }
+    let offered = bash_completes(&script, &["filum", "dos", "rec"]);
+    assert_eq!(offered, ["recolour"], "nested commands");
+}
