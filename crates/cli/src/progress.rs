@@ -2,21 +2,27 @@
 
 use std::io::IsTerminal;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use std::fmt::Write;
+
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 
 /// A bar of `len` steps with a message; `quiet` hides it.
 pub fn bar(len: u64, msg: &str, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {per_sec} ETA {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    pb.set_message(msg.to_string());
-    pb
+    // Built, not set: `set_message` would draw a bar whose length is not known yet (a full bar
+    // of "0/0" where a caller sets the length later).
+    ProgressBar::new(len)
+        .with_style(
+            ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {rate} ETA {eta}")
+                .expect("valid template")
+                .with_key("rate", |s: &ProgressState, w: &mut dyn Write| {
+                    let _ = write!(w, "{:.2}/s", s.per_sec());
+                })
+                .progress_chars("=> "),
+        )
+        .with_message(msg.to_string())
 }
 
 /// A bar over `paths` Monte Carlo paths, showing paths per second and the time left.
@@ -24,16 +30,19 @@ pub fn paths_bar(paths: u64, msg: &str, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }
-    let pb = ProgressBar::new(paths);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "{msg:>12} [{bar:40}] {human_pos}/{human_len} paths, {per_sec}, ETA {eta}",
+    ProgressBar::new(paths)
+        .with_style(
+            ProgressStyle::with_template(
+                "{msg:>12} [{bar:40}] {human_pos}/{human_len} paths, {rate}, ETA {eta}",
+            )
+            .expect("valid template")
+            // In the unit `filum simulate` and its bench report speeds in.
+            .with_key("rate", |s: &ProgressState, w: &mut dyn Write| {
+                let _ = write!(w, "{:.2} M/s", s.per_sec() / 1e6);
+            })
+            .progress_chars("=> "),
         )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    pb.set_message(msg.to_string());
-    pb
+        .with_message(msg.to_string())
 }
 
 /// Restarts `bar` for the next pass of a long job (a round towards a target noise, the next
