@@ -1,7 +1,9 @@
 //! Standard output that never panics. `std`'s `println!` panics when stdout is a closed pipe
-//! (`filum check t.filum | (exec 0<&-; true)`) or a full device (`> /dev/full`); filum's
-//! `println!` (see `main.rs`) comes here, and a failed write ends the process with one line
-//! naming the problem and exit status 2, as for any other unusable output.
+//! (`filum fibers | head -1`) or a full device (`> /dev/full`); filum's `println!` (see
+//! `lib.rs`) comes here. A reader that closed the pipe wanted no more, so filum then stops
+//! quietly with status 0, as ripgrep does (Rust ignores SIGPIPE, which would end a C tool
+//! silently); any other failed write ends the process with one line naming the problem and
+//! exit status 2, as for any other unusable output.
 //!
 //! A caller in the same process ([`crate::run_json`]) may instead capture what a command
 //! prints, on its own thread, to read the report without a pipe.
@@ -44,6 +46,9 @@ pub fn write(args: std::fmt::Arguments<'_>, newline: bool) {
         .and_then(|_| if newline { o.write_all(b"\n") } else { Ok(()) })
         .and_then(|_| o.flush());
     if let Err(e) = r {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
         eprintln!("filum: error: cannot write to standard output: {e}");
         std::process::exit(2);
     }

@@ -121,7 +121,8 @@ fn unusable_standard_output_is_an_error_not_a_panic() {
         err.contains("standard output") && !err.contains("panicked"),
         "{err}"
     );
-    // A pipe closed by the reader before filum writes.
+    // A pipe closed by the reader (`filum fibers | head -1`): the reader wants no more, so
+    // filum stops quietly and succeeds. What it printed first is the first line.
     let mut child = Command::new(env!("CARGO_BIN_EXE_filum"))
         .args(["fibers", "cotton", "--toml"])
         .stdout(Stdio::piped())
@@ -131,11 +132,26 @@ fn unusable_standard_output_is_an_error_not_a_panic() {
     drop(child.stdout.take());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!err.contains("panicked"), "{err}");
     assert!(
-        out.status.code() == Some(2) || out.status.success(),
+        out.status.success() && err.is_empty(),
         "{:?} {err}",
         out.status
+    );
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "'{}' fibers | head -n 1",
+            env!("CARGO_BIN_EXE_filum")
+        ))
+        .output()
+        .unwrap();
+    let (text, err) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        text.starts_with("cotton") && err.is_empty(),
+        "{text} / {err}"
     );
 }
 

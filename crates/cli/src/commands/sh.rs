@@ -53,11 +53,10 @@ pub fn run(a: Args) -> Result<()> {
     for r in &results {
         let s = &r.analysis;
         let lf = |k: &str| {
-            s.levels_for_nrmse
-                .get(k)
-                .copied()
-                .flatten()
-                .map_or_else(|| "null".to_string(), |l| l.to_string())
+            s.levels_for_nrmse.get(k).copied().flatten().map_or_else(
+                || format!("more than {}", s.levels.last().copied().unwrap_or(0)),
+                |l| l.to_string(),
+            )
         };
         println!(
             "{}: levels for nrmse 0.1: {}, 0.05: {}, 0.01: {}; most negative value {:.3e} (max {:.3}); {:.2} s",
