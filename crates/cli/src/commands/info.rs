@@ -118,7 +118,11 @@ fn print_record(v: &RecordInfo) {
     );
 }
 
-/// A value as the JSON report shows it (`null` for none).
+/// A value as the JSON report shows it, "none" where it has none (a tabulated table has no
+/// seed).
 fn show<T: serde::Serialize>(v: &T) -> String {
-    serde_json::to_string(v).expect("a value serialises")
+    match serde_json::to_value(v).expect("a value serialises") {
+        serde_json::Value::Null => "none".to_string(),
+        v => v.to_string(),
+    }
 }
