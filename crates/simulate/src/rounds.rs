@@ -21,7 +21,7 @@
 //! second round asks for 80% of what is left, and later rounds top up (at most as many paths
 //! as traced so far; every round at least the first's). Few long rounds, because one run of
 //! scrambled Sobol points converges faster than the Monte Carlo rate and rounds, each its own
-//! scramble, do not share that gain: measured (docs/simulate.md), one round reaches a noise
+//! scramble, do not share that gain: measured (docs/simulate-measurements.md), one round reaches a noise
 //! with 8-9% fewer paths than rounds doubling to the same count, and one round needs 79-80%
 //! of the paths a first round predicts (polyester at 2 degrees, cotton at 10; cotton at 2
 //! degrees, where Sobol points gain 1-2%, needs the same paths either way), whence the 80%. A
@@ -469,7 +469,7 @@ mod tests {
 
     #[test]
     fn a_top_up_is_sized_for_a_short_rounds_noise_per_path() {
-        // The rounds of 2-degree silk (docs/simulate.md): noise per path `n diff2_n` 2 x 263
+        // The rounds of 2-degree silk (docs/simulate-measurements.md): noise per path `n diff2_n` 2 x 263
         // for the first round of 4000, 2 x 244 for the long round, 2 x 260 for the top-up (a
         // short round's Sobol points gain less). Squared norm 1.
         let t = 0.05;
