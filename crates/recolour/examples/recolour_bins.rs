@@ -22,7 +22,7 @@ fn main() -> filum_core::Result<()> {
     let grid = Grid::from_res_deg(res)?;
     let (cs, base) = fiber.build(0.0)?;
     let optics = filum_simulate::transport::Optics {
-        roulette: false,
+        roulette: filum_simulate::transport::Roulette::Off,
         ..base
     };
     let dos_list = [0.3, 1.0, 3.0, 8.0];

@@ -2,14 +2,18 @@
 //!
 //! Every DoS is simulated with the **same seed** (common random numbers): the paths of one
 //! incoming cell start from the same uniforms at every DoS, and differ only where Russian
-//! roulette (which looks at the weight, hence at the absorption) consumes a uniform. The
-//! sweep's tables are then correlated, so the difference between an interpolated table and
+//! roulette (which looks at the weight, hence at the absorption) consumes a uniform. So a
+//! sweep plays the faint rule ([`Roulette::Faint`]: only paths below 0.05 in every channel),
+//! not `filum simulate`'s default, which ends dimmed paths much sooner and at a different
+//! point at each DoS (measured on cotton at 10 degrees, 4000 paths: the study's best mean
+//! nrmse in DoS space 0.061 with the faint rule, 0.101 with the default). The sweep's tables
+//! are then correlated, so the difference between an interpolated table and
 //! the brute-force one at the same DoS is mostly the interpolation's bias, not the noise of
 //! two independent simulations; the study (`crate::study`) still quotes each table's own noise
 //! (`split_half_nrmse`) as the floor below which its figures mean nothing. Independent seeds
 //! would add that noise to every figure of the study.
 //!
-//! Each table is traced as `filum simulate` traces a whole table by default (the estimator
+//! Otherwise each table is traced as `filum simulate` traces a whole table by default (the estimator
 //! measured faster for the fiber and grid, with reciprocal estimates), so that a sweep and a
 //! recolourable record of the same settings have the same noise per path; a reciprocal table
 //! is still traced on the same paths at every DoS, and stays correlated the same way.
@@ -21,6 +25,7 @@ use filum_simulate::goniometer::{
     assemble, simulate_cells, Estimator, Record, Setup, SimulationReport,
 };
 use filum_simulate::job::Tracing;
+use filum_simulate::transport::{Optics, Roulette};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -88,7 +93,8 @@ pub fn setup<'a>(
     s.setup(cs, optics, Record::Rgb)
 }
 
-/// Simulates the table of `fiber` at depth of shade `dos` (what `filum simulate` does).
+/// Simulates the table of `fiber` at depth of shade `dos` (what `filum simulate` does, with
+/// the sweep's faint roulette).
 pub fn simulate_at(
     fiber: &Fiber,
     dos: f64,
@@ -97,6 +103,10 @@ pub fn simulate_at(
     cancel: Option<&AtomicBool>,
 ) -> Result<(Table, SimulationReport)> {
     let (cs, optics) = fiber.build(dos)?;
+    let optics = Optics {
+        roulette: Roulette::Faint,
+        ..optics
+    };
     let setup = setup(s, &cs, &optics);
     let symmetry = setup.symmetry;
     let source = Source {
@@ -105,6 +115,7 @@ pub fn simulate_at(
         params: serde_json::json!({
             "fiber": fiber, "dos": dos, "symmetry": symmetry,
             "estimator": setup.estimator, "reciprocal": setup.reciprocal, "sampler": setup.sampler,
+            "roulette": optics.roulette,
         }),
     };
     let mut meta = setup.table_meta(source);

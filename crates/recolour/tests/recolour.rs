@@ -187,7 +187,7 @@ fn shared_paths_case(reciprocal: bool) {
     let grid = Grid::from_res_deg(30.0).unwrap();
     let (cs, base) = f.build(0.0).unwrap();
     let optics = filum_simulate::transport::Optics {
-        roulette: false,
+        roulette: filum_simulate::transport::Roulette::Off,
         ..base
     };
     let s = record_settings(30.0, 400, 3, false, 0, reciprocal);

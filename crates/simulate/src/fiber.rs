@@ -15,7 +15,7 @@
 //! closed-form sampler; Beckmann's do not).
 
 use crate::cross_section::{shapes, CrossSection, Outline, P2};
-use crate::transport::{Medium, Optics};
+use crate::transport::{Medium, Optics, Roulette};
 use filum_core::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -553,7 +553,7 @@ impl Fiber {
                 sigma_a,
                 medium,
                 max_events: self.transport.max_events,
-                roulette: true,
+                roulette: Roulette::Dimmed,
                 multiple_scattering: self.transport.microsurface == MicrosurfaceKind::Multiple,
                 birefringence: o.birefringence.map(|b| (b[0], b[1])),
             },

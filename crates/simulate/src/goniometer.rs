@@ -1085,6 +1085,7 @@ pub fn simulate(
 mod tests {
     use super::*;
     use crate::cross_section::shapes;
+    use crate::transport::Roulette;
     use filum_core::check;
 
     #[test]
@@ -1250,7 +1251,7 @@ mod tests {
                 // Roulette off: the bookkeeping is then exact path by path, not only on average.
                 let o = Optics {
                     alpha,
-                    roulette: false,
+                    roulette: Roulette::Off,
                     multiple_scattering: multiple,
                     ..optics(0.0)
                 };

@@ -451,6 +451,7 @@ impl Job {
             params: serde_json::json!({
                 "fiber": self.trace.fiber, "dos": self.dos, "symmetry": symmetry,
                 "estimator": estimator, "reciprocal": reciprocal, "sampler": self.trace.sampler,
+                "roulette": optics.roulette,
             }),
         };
         let mut meta = setup.table_meta(source);

@@ -203,7 +203,14 @@ pub(crate) fn trace_in_rounds(
             0.0
         };
         acc = Some(match acc {
-            None => part,
+            // The sums as `noise` formed them: one round's `full2 - diff2 / 2 + diff2 / 2` can
+            // differ from its own `full2` in the last bit, and the table's figure must be the
+            // round's.
+            None => {
+                let mut p = part;
+                (p.sums.diff2, p.sums.full2) = (diff2, full2);
+                p
+            }
             Some(mut m) => {
                 for (x, y) in m.values.iter_mut().zip(&part.values) {
                     *x = (a * *x as f64 + b * *y as f64) as f32;

@@ -11,9 +11,9 @@
 //! a sawtooth profile (`scales_walk`). Inside the material
 //! the weight is multiplied by the Beer-Lambert transmittance `exp(-sigma_a L)` per channel,
 //! and an optional scattering medium (delustering particles) redirects it after exponential
-//! free flights with a Henyey-Greenstein phase function. Russian roulette ends faint paths
-//! without bias. A path still inside after `max_events` events is counted as lost energy,
-//! never dropped silently.
+//! free flights with a Henyey-Greenstein phase function. Russian roulette ends paths that
+//! absorption has dimmed, without bias ([`Roulette`]). A path still inside after `max_events`
+//! events is counted as lost energy, never dropped silently.
 
 use crate::cross_section::{CrossSection, P2};
 use crate::interface::{
@@ -159,8 +159,8 @@ pub struct Optics {
     pub medium: Option<Medium>,
     /// Events (interfaces and scatterings) after which a path counts as lost.
     pub max_events: u32,
-    /// Russian roulette on faint paths (unbiased; off only to check that it is unbiased).
-    pub roulette: bool,
+    /// When a path plays Russian roulette (unbiased in every case).
+    pub roulette: Roulette,
     /// Rough interfaces scatter by the random walk on the microsurface (Heitz et al. 2016),
     /// which conserves energy; false: single scattering, whose loss is counted.
     pub multiple_scattering: bool,
@@ -179,7 +179,7 @@ impl Optics {
             sigma_a,
             medium: None,
             max_events: 1000,
-            roulette: true,
+            roulette: Roulette::Dimmed,
             multiple_scattering: true,
             birefringence: None,
         }
@@ -209,9 +209,45 @@ impl Optics {
     }
 }
 
-/// Below this largest channel weight a path plays Russian roulette; survivors are scaled
-/// back up to it, so the estimator stays unbiased (E[w'] = q * w / q = w).
-const ROULETTE_WEIGHT: f64 = 0.05;
+/// When a path plays Russian roulette: at every internal segment and scattering event whose
+/// weight is below the rule's threshold it survives with probability `q = w / threshold` and
+/// is scaled by `1 / q`, so `E[w'] = q w / q = w` whatever the rule (every rule is unbiased).
+/// The rules differ in which paths they end, which sets a table's cost and its noise.
+///
+/// The weights only fall by absorption (Fresnel's choices are sampled, not weighted), so a
+/// dyed fiber's long paths (trapped by total internal reflection, through a lumen and back)
+/// keep the weakly absorbed channel near 1 while the others fade: dyed cotton at DoS 1 keeps
+/// about 0.6 of red after 100 um but 5% of green. Measured on cotton DoS 1 at 4 degrees,
+/// paths with six or more internal segments were 13% of the paths and about 45% of the time,
+/// and carried 11% of the red energy and 1-2% of green and blue. The faint rule (on the
+/// largest channel) never reaches them; the dimmed rule (on the mean) does, and where that
+/// spends less time per unit of noise it is the default (docs/simulate.md, "Light
+/// transport").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Roulette {
+    /// Never: every path is followed to its end, so the books balance path by path (tests).
+    Off,
+    /// Once every channel's weight is below 0.05. So little is ended that runs of one seed at
+    /// several depths of shade draw nearly the same uniforms: their tables stay on common
+    /// random numbers (`filum dos sweep`).
+    Faint,
+    /// Once the channels' mean weight is below 0.8, the survivors scaled back to a mean of
+    /// 0.8 (so no channel exceeds 2.4). The default.
+    Dimmed,
+}
+
+impl Roulette {
+    /// The weight the rule compares with its threshold, and the threshold.
+    #[inline]
+    fn measure(self, weight: &[f64; 3]) -> Option<(f64, f64)> {
+        match self {
+            Roulette::Off => None,
+            Roulette::Faint => Some((weight[0].max(weight[1]).max(weight[2]), 0.05)),
+            Roulette::Dimmed => Some(((weight[0] + weight[1] + weight[2]) / 3.0, 0.8)),
+        }
+    }
+}
 
 /// A new propagation direction after scattering, from the Henyey-Greenstein phase function
 /// about the old one `d` (its inverse CDF in the cosine, e.g. pbrt-v4's `SampleHenyeyGreenstein`).
@@ -762,14 +798,16 @@ fn attenuate(weight: &mut [f64; 3], sigma_a: &[f64; 3], l: f64) {
     }
 }
 
-/// Russian roulette: false when the path ends here.
+/// Russian roulette by the optics' rule ([`Roulette`]): false when the path ends here.
 #[inline]
 fn roulette(optics: &Optics, weight: &mut [f64; 3], u: &mut impl FnMut() -> f64) -> bool {
-    let w = weight[0].max(weight[1]).max(weight[2]);
-    if !optics.roulette || w >= ROULETTE_WEIGHT {
+    let Some((w, threshold)) = optics.roulette.measure(weight) else {
+        return true;
+    };
+    if w >= threshold {
         return true;
     }
-    let q = w / ROULETTE_WEIGHT;
+    let q = w / threshold;
     if u() >= q {
         return false;
     }
@@ -855,7 +893,7 @@ mod tests {
         // An exact circle; sigma_a 0, s, 2s: the doubling shows Beer-Lambert lobe by lobe.
         let cs = CrossSection::circle(20.0).unwrap();
         let optics = Optics {
-            roulette: false,
+            roulette: Roulette::Off,
             ..Optics::smooth(1.55, [0.0, 0.03, 0.06])
         };
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
@@ -980,7 +1018,7 @@ mod tests {
         let cs = CrossSection::circle(15.0).unwrap();
         let optics = Optics {
             birefringence: Some((1.725, 1.537)),
-            roulette: false,
+            roulette: Roulette::Off,
             ..Optics::smooth(1.6, [0.0; 3])
         };
         let o = Optics { eta: 0.0, ..optics };

@@ -6,7 +6,7 @@ use filum_simulate::cross_section::CrossSection;
 use filum_simulate::fiber::presets;
 use filum_simulate::goniometer::simulate;
 use filum_simulate::interface::fresnel_dielectric;
-use filum_simulate::transport::{Medium, Optics};
+use filum_simulate::transport::{Medium, Optics, Roulette};
 
 fn source(name: &str) -> Source {
     Source {
@@ -101,13 +101,13 @@ fn exact_albedo(t_i: f64, eta: f64, sigma: f64, r: f64) -> f64 {
 }
 
 /// Doubling sigma_a in a smooth round fiber changes its albedo (and so its TT and higher lobes)
-/// as Beer-Lambert predicts, row by row; with roulette on (unbiased) and off.
+/// as Beer-Lambert predicts, row by row; with each roulette rule (all unbiased) and without.
 #[test]
 fn absorption_doubling_matches_beer_lambert_on_the_table() {
     let grid = Grid::from_res_deg(15.0).unwrap();
     let cs = CrossSection::circle(15.0).unwrap();
     let sigma = 0.03;
-    for roulette in [true, false] {
+    for roulette in [Roulette::Dimmed, Roulette::Faint, Roulette::Off] {
         let optics = Optics {
             roulette,
             ..Optics::smooth(1.6, [sigma, 2.0 * sigma, 4.0 * sigma])
@@ -133,9 +133,65 @@ fn absorption_doubling_matches_beer_lambert_on_the_table() {
                 // Noise: 3000 x 24 paths per row, per-path spread below 0.5: about 2e-3.
                 assert!(
                     (got - exact).abs() < 8e-3,
-                    "roulette {roulette}, row {ti}, sigma {s}: albedo {got} vs exact {exact}"
+                    "roulette {roulette:?}, row {ti}, sigma {s}: albedo {got} vs exact {exact}"
                 );
             }
         }
     }
+}
+
+/// The default rule ends the long, dimmed paths of a dyed cotton (the faint rule almost none),
+/// and its table is the one traced without roulette, within the noise: unbiased.
+#[test]
+fn the_dimmed_roulette_ends_dyed_paths_without_bias() {
+    use filum_simulate::transport::{trace, PathEnd};
+    use rand::{RngExt, SeedableRng};
+    let fiber = presets().into_iter().find(|f| f.name == "cotton").unwrap();
+    let (cs, dyed) = fiber.build(2.0).unwrap();
+    assert_eq!(dyed.roulette, Roulette::Dimmed, "the default");
+    let ended = |roulette| {
+        let o = Optics { roulette, ..dyed };
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        let n = 20_000;
+        let mut count = 0;
+        for _ in 0..n {
+            let z: f64 = rng.random::<f64>() * 1.8 - 0.9;
+            let p: f64 = rng.random::<f64>() * std::f64::consts::TAU;
+            let s = (1.0 - z * z).sqrt();
+            let wi = glam::DVec3::new(s * p.cos(), s * p.sin(), z);
+            let h = (rng.random::<f64>() * 2.0 - 1.0) * 4.0;
+            count += matches!(trace(&cs, &o, wi, h, || rng.random()).0, PathEnd::Absorbed) as u32;
+        }
+        count as f64 / n as f64
+    };
+    let (dimmed, faint) = (ended(Roulette::Dimmed), ended(Roulette::Faint));
+    assert!(
+        dimmed > 0.1 && faint < 0.02,
+        "ended: dimmed {dimmed}, faint {faint}"
+    );
+    let grid = Grid::from_res_deg(30.0).unwrap();
+    let run = |roulette, seed| {
+        let o = Optics { roulette, ..dyed };
+        simulate(&cs, &o, grid, 4000, seed, source("cotton"), &|_| {}).unwrap()
+    };
+    let ((a, ra), (b, rb)) = (run(Roulette::Dimmed, 1), run(Roulette::Off, 2));
+    let d = filum_core::compare::table_nrmse(&b, &a).unwrap();
+    // Each table's own noise is its split-half figure over sqrt(2).
+    let noise = ((ra.split_half_nrmse.powi(2) + rb.split_half_nrmse.powi(2)) / 2.0).sqrt();
+    eprintln!("ended: dimmed {dimmed}, faint {faint}; tables differ by {d:.4}, noise {noise:.4}");
+    assert!(
+        d <= 1.5 * noise,
+        "dimmed against none: {d} with noise {noise}"
+    );
+    // It keeps no path past the one that loses its energy: the books close within the noise.
+    let albedo = |t: &filum_core::Table| {
+        let a = check::albedo_mean_per_cell(t);
+        a.iter().sum::<f64>() / a.len() as f64
+    };
+    assert!(
+        (albedo(&a) - albedo(&b)).abs() < 2e-3,
+        "albedo {} vs {}",
+        albedo(&a),
+        albedo(&b)
+    );
 }
