@@ -217,12 +217,12 @@ impl Optics {
 /// The weights only fall by absorption (Fresnel's choices are sampled, not weighted), so a
 /// dyed fiber's long paths (trapped by total internal reflection, through a lumen and back)
 /// keep the weakly absorbed channel near 1 while the others fade: dyed cotton at DoS 1 keeps
-/// about 0.6 of red after 100 um but 5% of green. Measured on cotton DoS 1 at 4 degrees,
-/// paths with six or more internal segments were 13% of the paths and about 45% of the time,
-/// and carried 11% of the red energy and 1-2% of green and blue. The faint rule (on the
-/// largest channel) never reaches them; the dimmed rule (on the mean) does, and where that
-/// spends less time per unit of noise it is the default (docs/simulate.md, "Light
-/// transport").
+/// 64% of its red after 100 um, 0.2% of its green. Counted on 400,000 random launches into
+/// cotton DoS 1, paths with six or more internal segments were 13% of the paths and about 45%
+/// of the time, and carried 11% of the red energy and 1-2% of green and blue. The faint rule
+/// (on the largest channel) hardly reaches them; the dimmed rule (on the mean) does, and takes
+/// cotton at 2 degrees to a given noise 1.16x sooner, dyed silk, nylon and polyester about
+/// 1.3-1.45x (docs/simulate.md, "Russian roulette"), so it is the default.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Roulette {
