@@ -7,16 +7,17 @@
 //! not `filum simulate`'s default, which ends dimmed paths much sooner and at a different
 //! point at each DoS (measured on cotton at 10 degrees, 4000 paths: the study's best mean
 //! nrmse in DoS space 0.061 with the faint rule, 0.101 with the default). The sweep's tables
-//! are then correlated, so the difference between an interpolated table and
-//! the brute-force one at the same DoS is mostly the interpolation's bias, not the noise of
-//! two independent simulations; the study (`crate::study`) still quotes each table's own noise
+//! are then correlated, so the difference between an interpolated table and the brute-force
+//! one at the same DoS is mostly the interpolation's bias, not the noise of two independent
+//! simulations; the study (`crate::study`) still quotes each table's own noise
 //! (`split_half_nrmse`) as the floor below which its figures mean nothing. Independent seeds
 //! would add that noise to every figure of the study.
 //!
-//! Otherwise each table is traced as `filum simulate` traces a whole table by default (the estimator
-//! measured faster for the fiber and grid, with reciprocal estimates), so that a sweep and a
-//! recolourable record of the same settings have the same noise per path; a reciprocal table
-//! is still traced on the same paths at every DoS, and stays correlated the same way.
+//! Otherwise each table is traced as `filum simulate` traces a whole table by default (the
+//! estimator measured faster for the fiber and grid, with reciprocal estimates), so that a
+//! sweep and a recolourable record of the same settings have the same noise per path; a
+//! reciprocal table is still traced on the same paths at every DoS, and stays correlated the
+//! same way.
 
 use crate::dos::Spacing;
 use filum_core::{file, Error, Result, Source, Table};

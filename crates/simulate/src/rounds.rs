@@ -21,9 +21,9 @@
 //! second round asks for 80% of what is left, and later rounds top up (at most as many paths
 //! as traced so far; every round at least the first's). Few long rounds, because one run of
 //! scrambled Sobol points converges faster than the Monte Carlo rate and rounds, each its own
-//! scramble, do not share that gain: measured (docs/simulate-measurements.md), one round reaches a noise
-//! with 8-9% fewer paths than rounds doubling to the same count, and one round needs 79-80%
-//! of the paths a first round predicts (polyester at 2 degrees, cotton at 10; cotton at 2
+//! scramble, do not share that gain: measured (docs/simulate-measurements.md), one round
+//! reaches a noise with 8-9% fewer paths than rounds doubling to the same count, and one
+//! round needs 79-80% of the paths a first round predicts (polyester at 2 degrees, cotton at 10; cotton at 2
 //! degrees, where Sobol points gain 1-2%, needs the same paths either way), whence the 80%. A
 //! round also has a fixed cost (about 5 s at 2 degrees, whatever its paths). The second round
 //! is at most 256 times the first: what a wild first estimate (a norm near 0) can cost.
@@ -476,9 +476,9 @@ mod tests {
 
     #[test]
     fn a_top_up_is_sized_for_a_short_rounds_noise_per_path() {
-        // The rounds of 2-degree silk (docs/simulate-measurements.md): noise per path `n diff2_n` 2 x 263
-        // for the first round of 4000, 2 x 244 for the long round, 2 x 260 for the top-up (a
-        // short round's Sobol points gain less). Squared norm 1.
+        // The rounds of 2-degree silk (docs/simulate-measurements.md): noise per path
+        // `n diff2_n` 2 x 263 for the first round of 4000, 2 x 244 for the long round, 2 x 260
+        // for the top-up (a short round's Sobol points gain less). Squared norm 1.
         let t = 0.05;
         let rate = |n: u64| {
             2.0 * if n == 4000 {

@@ -221,7 +221,7 @@ impl Optics {
 /// cotton DoS 1, paths with six or more internal segments were 13% of the paths and about 45%
 /// of the time, and carried 11% of the red energy and 1-2% of green and blue. The faint rule
 /// (on the largest channel) hardly reaches them; the dimmed rule (on the mean) does, and takes
-/// cotton at 2 degrees to a given noise 1.16x sooner, dyed silk, nylon and polyester about
+/// cotton at 2 degrees to a given noise 1.15x sooner, dyed silk, nylon and polyester about
 /// 1.3-1.45x (docs/simulate.md, "Russian roulette"), so it is the default.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
