@@ -23,8 +23,9 @@
 //! scrambled Sobol points converges faster than the Monte Carlo rate and rounds, each its own
 //! scramble, do not share that gain: measured (docs/simulate-measurements.md), one round
 //! reaches a noise with 8-9% fewer paths than rounds doubling to the same count, and one
-//! round needs 79-80% of the paths a first round predicts (polyester at 2 degrees, cotton at 10; cotton at 2
-//! degrees, where Sobol points gain 1-2%, needs the same paths either way), whence the 80%. A
+//! round needs 79-80% of the paths a first round predicts (polyester at 2 degrees, cotton at
+//! 10; cotton at 2 degrees, where Sobol points gain 1-2%, needs the same paths either way),
+//! whence the 80%. A
 //! round also has a fixed cost (about 5 s at 2 degrees, whatever its paths). The second round
 //! is at most 256 times the first: what a wild first estimate (a norm near 0) can cost.
 //!

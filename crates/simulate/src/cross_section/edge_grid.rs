@@ -42,12 +42,24 @@ impl Block {
     pub(super) fn crossed(&self, o: P2, dir: P2) -> (u32, [f64; 4], [f64; 4]) {
         let (mut mask, mut den, mut ns) = (0u32, [0.0; 4], [0.0; 4]);
         for k in 0..4 {
-            den[k] = dir[0] * self.ey[k] - dir[1] * self.ex[k];
-            ns[k] = (self.px[k] - o[0]) * dir[1] - (self.py[k] - o[1]) * dir[0];
+            den[k] = cross(dir, self.e(k));
+            ns[k] = cross(sub(self.p(k), o), dir);
             let on = (ns[k] >= den[k].min(0.0)) & (ns[k] <= den[k].max(0.0));
             mask |= ((on & (den[k].abs() >= 1e-300)) as u32) << k;
         }
         (mask, den, ns)
+    }
+
+    /// Lane `k`'s edge start.
+    #[inline]
+    pub(super) fn p(&self, k: usize) -> P2 {
+        [self.px[k], self.py[k]]
+    }
+
+    /// Lane `k`'s edge vector.
+    #[inline]
+    pub(super) fn e(&self, k: usize) -> P2 {
+        [self.ex[k], self.ey[k]]
     }
 }
 

@@ -20,7 +20,7 @@ pub mod shapes;
 
 use edge_grid::{edge_hit, EdgeGrid};
 use filum_core::{Error, Result};
-use polygon::{check_outline, convex_hull, is_convex, segments_cross, signed_area, sub};
+use polygon::{check_outline, convex_hull, cross, is_convex, segments_cross, signed_area, sub};
 use std::f64::consts::{PI, TAU};
 
 /// A 2D point or vector in micrometres.
@@ -437,8 +437,7 @@ impl CrossSection {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     let inv = 1.0 / den[k];
-                    let w = [block.px[k] - o[0], block.py[k] - o[1]];
-                    let t = (w[0] * block.ey[k] - w[1] * block.ex[k]) * inv;
+                    let t = cross(sub(block.p(k), o), block.e(k)) * inv;
                     if t > t_min && t < best_t {
                         best_t = t;
                         best_s = (ns[k] * inv).clamp(0.0, 1.0);
