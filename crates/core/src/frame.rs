@@ -298,9 +298,191 @@ impl Grid {
     }
 }
 
+/// A monotone stand-in for the angle of `(x, y)` in `[0, 2 pi)`, in `[0, 4)`: the position
+/// along the unit diamond `|x| + |y| = 1`. It orders directions exactly as their angles do
+/// (with `atan2`'s signed zeros: `(x < 0, -0)` sits at pi, as `wrap_phi(atan2(-0, x))` does),
+/// which is all a search over angles needs, without an arctangent. The zero vector maps to
+/// 0, or to 2 (pi) with a negative zero `x`, as `atan2` has it.
+#[inline]
+pub fn pseudo_angle(x: f64, y: f64) -> f64 {
+    let l = x.abs() + y.abs();
+    if l == 0.0 {
+        return if x.is_sign_negative() { 2.0 } else { 0.0 };
+    }
+    let p = x / l;
+    if y >= 0.0 {
+        1.0 - p
+    } else {
+        3.0 + p
+    }
+}
+
+/// Finds the cell of a direction vector as [`Grid::cell_of`] of [`Dir::from_vec`] does, by
+/// comparisons with the cells' boundaries instead of an arccosine and an arctangent (the two
+/// were 4% of a goniometer's time, which bins every exit). A row's boundaries are compared in
+/// `cos t`, a column's in [`pseudo_angle`], each starting from a lookup table's first
+/// candidate, so a call is a few comparisons. The boundaries are those of `cell_of`, slack
+/// included; only a direction within rounding (~1e-16) of one can land on its other side.
+#[derive(Debug, Clone)]
+pub struct CellLocator {
+    grid: Grid,
+    /// `z_edge[k]`: rows `>= k` hold `z <= z_edge[k]` (`cos` of the row's start, less the slack).
+    z_edge: Vec<f64>,
+    /// Per bucket of `z`, the smallest row any `z` in it can have.
+    z_first: Vec<u32>,
+    /// `p_edge[j]`: columns `>= j` (modulo `n_phi`) hold pseudo-angles `>= p_edge[j]`.
+    p_edge: Vec<f64>,
+    /// Per bucket of the pseudo-angle, the smallest column any angle in it can have.
+    p_first: Vec<u32>,
+}
+
+/// Buckets of the lookup tables: finer than any grid's cells but the 1-degree polar rows (in
+/// `z` those are 1.5e-4 wide), so a lookup is followed by one or two comparisons.
+const LOCATOR_BUCKETS: usize = 4096;
+
+impl CellLocator {
+    /// The locator of `grid`'s cells.
+    pub fn new(grid: Grid) -> Self {
+        let (dt, dp) = (grid.dtheta(), grid.dphi());
+        // Row >= k iff t / dt + slack >= k iff t >= (k - slack) dt iff z <= cos((k - slack) dt).
+        let z_edge: Vec<f64> = (0..grid.n_theta)
+            .map(|k| {
+                if k == 0 {
+                    f64::INFINITY
+                } else {
+                    ((k as f64 - BOUNDARY_SLACK) * dt).cos()
+                }
+            })
+            .collect();
+        let row = |z: f64| z_edge[1..].iter().take_while(|e| z <= **e).count();
+        let nb = LOCATOR_BUCKETS as f64;
+        // A bucket's first candidate is the row at (a little above) its upper end: rows fall as
+        // z grows, so no z of the bucket, nor one rounded into it from above, has a smaller row.
+        let z_first = (0..LOCATOR_BUCKETS)
+            .map(|b| row(-1.0 + 2.0 * (b + 1) as f64 / nb + 1e-9) as u32)
+            .collect();
+        // Column >= j iff phi >= (j - slack) dp, for j in 1..=n_phi (the last wraps to 0).
+        let p_edge: Vec<f64> = (0..=grid.n_phi)
+            .map(|j| {
+                if j == 0 {
+                    f64::NEG_INFINITY
+                } else {
+                    let a = (j as f64 - BOUNDARY_SLACK) * dp;
+                    pseudo_angle(a.cos(), a.sin())
+                }
+            })
+            .collect();
+        let col = |p: f64| p_edge[1..].iter().take_while(|e| p >= **e).count();
+        let p_first = (0..LOCATOR_BUCKETS)
+            .map(|b| col(4.0 * b as f64 / nb - 1e-9) as u32)
+            .collect();
+        CellLocator {
+            grid,
+            z_edge,
+            z_first,
+            p_edge,
+            p_first,
+        }
+    }
+
+    /// The grid whose cells this locates.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The (row, column) of the cell holding the direction of `v` (not necessarily unit; the
+    /// zero vector is in cell (0, 0), as [`Dir::from_vec`] puts it at +z).
+    #[inline]
+    pub fn cell_of_vec(&self, v: DVec3) -> (usize, usize) {
+        let len = v.length();
+        if len == 0.0 {
+            return (0, 0);
+        }
+        let z = (v.z / len).clamp(-1.0, 1.0);
+        let nb = LOCATOR_BUCKETS as f64;
+        let b = (((z + 1.0) * (0.5 * nb)) as usize).min(LOCATOR_BUCKETS - 1);
+        let mut row = self.z_first[b] as usize;
+        while row + 1 < self.grid.n_theta && z <= self.z_edge[row + 1] {
+            row += 1;
+        }
+        let p = pseudo_angle(v.x, v.y);
+        let b = ((p * (0.25 * nb)) as usize).min(LOCATOR_BUCKETS - 1);
+        let mut col = self.p_first[b] as usize;
+        while col < self.grid.n_phi && p >= self.p_edge[col + 1] {
+            col += 1;
+        }
+        (row, col % self.grid.n_phi)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_locator_finds_the_cells_that_the_angles_give() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+        for res in [0.5, 1.0, 2.0, 3.0, 10.0, 45.0, 90.0] {
+            let grid = Grid::from_res_deg(res).unwrap();
+            let loc = CellLocator::new(grid);
+            let expect = |v: DVec3| grid.cell_of(Dir::from_vec(v));
+            // Random directions, some not of unit length.
+            for k in 0..200_000 {
+                let z: f64 = 2.0 * rng.random::<f64>() - 1.0;
+                let p = TAU * rng.random::<f64>();
+                let s = (1.0 - z * z).sqrt();
+                let v =
+                    DVec3::new(s * p.cos(), s * p.sin(), z) * if k % 3 == 0 { 7.5 } else { 1.0 };
+                assert_eq!(loc.cell_of_vec(v), expect(v), "res {res}, {v:?}");
+            }
+            // Every cell boundary given in degrees (the slack's case: a boundary belongs to
+            // the cell that starts there), a hair either side of it, the poles, and the axes
+            // with both signs of zero.
+            let mut special = vec![
+                DVec3::Z,
+                -DVec3::Z,
+                DVec3::ZERO,
+                DVec3::new(1e-300, 0.0, 1.0),
+            ];
+            for x in [1.0, -1.0, 0.0, -0.0] {
+                for y in [1.0, -1.0, 0.0, -0.0, 1e-300, -1e-300] {
+                    special.push(DVec3::new(x, y, 0.3));
+                }
+            }
+            for i in 0..=grid.n_theta {
+                for j in 0..=grid.n_phi {
+                    for (dt, dp) in [(0.0, 0.0), (1e-7, -1e-7), (-1e-7, 1e-7)] {
+                        let t = (i as f64 * res + dt).clamp(0.0, 180.0).to_radians();
+                        let p = (j as f64 * res + dp).to_radians();
+                        special.push(Dir { theta: t, phi: p }.to_vec());
+                    }
+                }
+            }
+            for v in special {
+                assert_eq!(loc.cell_of_vec(v), expect(v), "res {res}, {v:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_pseudo_angle_orders_directions_as_their_angles() {
+        let mut last = -1.0;
+        for k in 0..10_000 {
+            let a = TAU * k as f64 / 10_000.0;
+            let p = pseudo_angle(a.cos(), a.sin());
+            assert!(
+                p > last && (0.0..4.0).contains(&p),
+                "angle {a}: {p} after {last}"
+            );
+            last = p;
+        }
+        // atan2's seams: -0 below the negative x axis is pi, as wrap_phi(atan2) says.
+        assert_eq!(pseudo_angle(-1.0, -0.0), 2.0);
+        assert_eq!(pseudo_angle(1.0, -0.0), 0.0);
+        assert_eq!(pseudo_angle(0.0, 0.0), 0.0);
+        assert_eq!(pseudo_angle(-0.0, -0.0), 2.0);
+    }
 
     #[test]
     fn wrap_phi_equals_rem_euclid() {

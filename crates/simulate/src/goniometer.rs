@@ -824,6 +824,7 @@ struct Acc {
 /// One path's half of an incoming cell's accumulator: weights per outgoing cell and channel,
 /// and which cells were reached.
 struct HalfBins<'a> {
+    cells: &'a filum_core::frame::CellLocator,
     record: &'a Record<'a>,
     buf: &'a mut [f64],
     seen: &'a mut [bool],
@@ -856,8 +857,9 @@ impl HalfBins<'_> {
 
     /// Adds an exit along `wo` to its outgoing cell.
     #[inline]
-    fn bin(&mut self, grid: Grid, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
-        let (to, po) = grid.cell_of(filum_core::Dir::from_vec(wo));
+    fn bin(&mut self, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
+        let grid = self.cells.grid();
+        let (to, po) = self.cells.cell_of_vec(wo);
         let oc = to * grid.n_phi + po;
         self.add(oc, weight, length);
         // A polar exit row's reciprocal estimates have weight 0 (unbounded variance).
@@ -927,7 +929,6 @@ pub fn split_walks(cs: &CrossSection, optics: &Optics, grid: Grid) -> u32 {
 
 /// The goniometer's [`ExitSink`] for splitting: one path's split copies binned into its half.
 struct SplitSink<'a> {
-    grid: Grid,
     bins: HalfBins<'a>,
     walks: u32,
 }
@@ -944,7 +945,7 @@ impl ExitSink for SplitSink<'_> {
         self.walks
     }
     fn exit(&mut self, wo: glam::DVec3, weight: &[f64; 3], length: f64) {
-        self.bins.bin(self.grid, wo, weight, length);
+        self.bins.bin(wo, weight, length);
     }
 }
 
@@ -976,6 +977,7 @@ fn trace_cell(
         let (lo, hi) = setup.cs.extent([-v.x / s2, -v.y / s2]);
         let h = lo + (hi - lo) * st.next();
         let mut bins = HalfBins {
+            cells: &sg.cells,
             record: &setup.record,
             buf: if even { &mut acc.even } else { &mut acc.odd },
             seen: &mut acc.seen,
@@ -1004,7 +1006,7 @@ fn trace_cell(
                 r
             }
             Estimator::Split => {
-                let mut sink = SplitSink { grid, bins, walks };
+                let mut sink = SplitSink { bins, walks };
                 let r = trace_with(setup.cs, setup.optics, v, h, path, &mut sink);
                 bins = sink.bins;
                 r
@@ -1014,7 +1016,7 @@ fn trace_cell(
         match end {
             PathEnd::Exit {
                 wo, weight, length, ..
-            } => bins.bin(grid, wo, &weight, length),
+            } => bins.bin(wo, &weight, length),
             PathEnd::Lost { weight } => lost += (weight[0] + weight[1] + weight[2]) / 3.0,
             PathEnd::Missed => missed += 1,
             PathEnd::MicrofacetLost { .. } | PathEnd::Absorbed | PathEnd::Splatted => {}

@@ -54,10 +54,13 @@ pub const REGION_K: f64 = 2.0;
 /// Largest number of stratified points per cell and axis.
 const MAX_SUB: usize = 4;
 
-/// The grid's trigonometry and super-cells, computed once per simulation.
+/// The grid's trigonometry, super-cells and cell locator, computed once per simulation (the
+/// locator serves every estimator: it finds a binned exit's cell).
 #[derive(Debug, Clone)]
 pub struct SplatGrid {
     grid: Grid,
+    /// The cell of an exit direction.
+    pub(crate) cells: filum_core::frame::CellLocator,
     cos_phi: Vec<f64>,
     sin_phi: Vec<f64>,
     cos_a: Vec<f64>,
@@ -91,6 +94,7 @@ impl SplatGrid {
             .unzip();
         SplatGrid {
             grid,
+            cells: filum_core::frame::CellLocator::new(grid),
             cos_phi,
             sin_phi,
             cos_a,

@@ -190,20 +190,9 @@ impl Outline {
     }
 }
 
-/// A monotone stand-in for the angle of `v` in `[0, 2 pi)`, in `[0, 4)`: the position along
-/// the unit diamond `|x| + |y| = 1`. It orders directions exactly as their angles do, which is
-/// all the support function's search needs, without an arctangent per path and exit.
+/// [`filum_core::frame::pseudo_angle`] of a 2D vector.
 fn pseudo_angle(v: P2) -> f64 {
-    let l = v[0].abs() + v[1].abs();
-    if l == 0.0 {
-        return 0.0;
-    }
-    let p = v[0] / l;
-    if v[1] >= 0.0 {
-        1.0 - p
-    } else {
-        3.0 + p
-    }
+    filum_core::frame::pseudo_angle(v[0], v[1])
 }
 
 impl CrossSection {
