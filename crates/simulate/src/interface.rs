@@ -87,6 +87,57 @@ pub fn ggx_g1(w: DVec3, n: DVec3, alpha: f64) -> f64 {
     2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
 }
 
+/// `(sin 2 pi u, cos 2 pi u)` for a uniform `u` (turns): a path's azimuths are drawn this
+/// way (visible normals, twice per microsurface step), and libm's `sin_cos` of `2 pi u` spent
+/// most of its 20 ns on reducing an arbitrary argument. Here the reduction is exact: `4 u` and
+/// its nearest integer `k` (the quadrant) are exact in binary, so `r = 4 u - k` in
+/// `[-1/2, 1/2]` is too, and the angle `a = r pi / 2` within `[-pi/4, pi/4]` carries only the
+/// rounding of `pi / 2`. Taylor series to `a^15` and `a^16` (the next terms are below 5e-17
+/// of 1 there) give `sin a` and `cos a` within about 1e-16 (tested against `sin_cos`), and the
+/// quadrant swaps them with exact sign changes. For `u` in `[0, 1]` (a negative `u` would
+/// need a floor, which costs a libm call on baseline x86-64).
+#[inline]
+pub fn sin_cos_turns(u: f64) -> (f64, f64) {
+    let q = 4.0 * u;
+    // The nearest quadrant by truncation (`round` is a libm call on baseline x86-64).
+    let ki = (q + 0.5) as i64;
+    let a = (q - ki as f64) * std::f64::consts::FRAC_PI_2;
+    let x2 = a * a;
+    // 1/n! for the odd and the even powers (sin a = a (1 - x2/3! + x2^2/5! ...)).
+    let s = a
+        * (1.0
+            + x2 * (-1.0 / 6.0
+                + x2 * (1.0 / 120.0
+                    + x2 * (-1.0 / 5040.0
+                        + x2 * (1.0 / 362_880.0
+                            + x2 * (-1.0 / 39_916_800.0
+                                + x2 * (1.0 / 6_227_020_800.0
+                                    + x2 * (-1.0 / 1_307_674_368_000.0))))))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0
+                + x2 * (-1.0 / 720.0
+                    + x2 * (1.0 / 40_320.0
+                        + x2 * (-1.0 / 3_628_800.0
+                            + x2 * (1.0 / 479_001_600.0
+                                + x2 * (-1.0 / 87_178_291_200.0
+                                    + x2 * (1.0 / 20_922_789_888_000.0))))))));
+    // sin(k pi/2 + a), cos(k pi/2 + a) by the quadrant q = k mod 4: (s, c), (c, -s), (-s, -c),
+    // (-c, s). Chosen by bit masks, not a branch: the quadrant of a uniform is a coin toss
+    // that a branch predictor loses three times in four (a `match` made this slower than libm).
+    let q = (ki & 3) as u64;
+    let swap = 0u64.wrapping_sub(q & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sin = (sb & !swap) | (cb & swap);
+    let cos = (cb & !swap) | (sb & swap);
+    let sin_sign = (q >> 1) << 63;
+    let cos_sign = ((q ^ (q >> 1)) & 1) << 63;
+    (
+        f64::from_bits(sin ^ sin_sign),
+        f64::from_bits(cos ^ cos_sign),
+    )
+}
+
 /// A visible GGX normal for the direction `v` (local frame, pointing away from the surface; it
 /// may lie below the horizon, as it does after a step of a microsurface walk), in the
 /// spherical-cap form of Dupuy & Benyoub 2023 ("Sampling Visible GGX Normals with Spherical
@@ -95,10 +146,9 @@ pub fn ggx_g1(w: DVec3, n: DVec3, alpha: f64) -> f64 {
 /// spherical cap `z >= -v.z`, which holds for any `v` with `|v.z| < 1`.
 pub fn sample_visible_normal(v: DVec3, alpha: f64, u1: f64, u2: f64) -> DVec3 {
     let vh = DVec3::new(alpha * v.x, alpha * v.y, v.z).normalize();
-    let phi = std::f64::consts::TAU * u1;
     let z = (1.0 - u2) * (1.0 + vh.z) - vh.z;
     let s = (1.0 - z * z).max(0.0).sqrt();
-    let (sp, cp) = phi.sin_cos();
+    let (sp, cp) = sin_cos_turns(u1);
     let h = DVec3::new(s * cp, s * sp, z) + vh;
     DVec3::new(alpha * h.x, alpha * h.y, h.z.max(1e-12)).normalize()
 }
@@ -114,6 +164,33 @@ pub fn sample_visible_normal_about(v: DVec3, n: DVec3, alpha: f64, u1: f64, u2: 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sin_cos_of_turns_agrees_with_libm() {
+        let mut worst: f64 = 0.0;
+        let check = |u: f64, worst: &mut f64| {
+            let (s, c) = sin_cos_turns(u);
+            let (es, ec) = (std::f64::consts::TAU * u).sin_cos();
+            *worst = worst.max((s - es).abs()).max((c - ec).abs());
+        };
+        for k in 0..=1_000_000 {
+            check(k as f64 / 1_000_000.0, &mut worst);
+            check(k as f64 / 1_000_000.0 + 3.7e-7, &mut worst);
+        }
+        // The quadrants' seams and their neighbours.
+        for k in 0..=8 {
+            let u = k as f64 / 8.0;
+            for d in [0.0, 1e-16, -1e-16, 1e-9, -1e-9] {
+                check(u + d, &mut worst);
+            }
+        }
+        // libm's own rounding of 2 pi u is up to 7e-16 at u near 1.
+        assert!(worst < 1e-15, "largest difference {worst:e}");
+        assert_eq!(sin_cos_turns(0.0), (0.0, 1.0));
+        assert_eq!(sin_cos_turns(0.25), (1.0, 0.0));
+        assert_eq!(sin_cos_turns(0.5).1, -1.0);
+        assert_eq!(sin_cos_turns(0.75), (-1.0, -0.0));
+    }
 
     #[test]
     fn fresnel_limits() {
