@@ -20,7 +20,7 @@
 
 use crate::cross_section::CrossSection;
 use crate::reciprocity::{self, Pairing};
-use crate::sampler::{PathUniforms, Sampler};
+use crate::sampler::{CellPoints, PathUniforms, Sampler};
 use crate::splat::{self, Region, SplatGrid};
 use crate::symmetry::{CellMap, FiberSymmetry};
 use crate::transport::{trace_with, ExitSink, Lobe, NoSplat, Optics, PathEnd};
@@ -963,13 +963,14 @@ fn trace_cell(
     let mut rng = cell_rng(setup.seed, k);
     let (mut lost, mut missed, mut mf) = (0.0, 0u64, 0.0);
     let walks = split_walks(setup.cs, setup.optics, grid);
+    let mut points = CellPoints::new(setup.sampler, setup.seed, k);
     for s in 0..setup.samples {
         // An interrupted cell is thrown away: stop it early.
         if s % 4096 == 4095 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             break;
         }
         let even = s % 2 == 0;
-        let mut st = PathUniforms::new(setup.sampler, &mut rng, setup.seed, k, s);
+        let mut st = PathUniforms::new(&mut rng, points.point(s));
         let wi = grid.point_in_cell(ti, pi, [st.next(), st.next()]);
         let v = wi.to_vec();
         // The offset spans the outline's extent across the beam's 2D direction.

@@ -29,6 +29,7 @@
 
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
+use sobol_burley::parts::{self, Int4};
 
 /// Leading uniforms of a path taken from the scrambled Sobol sequence: the launch (incoming
 /// direction 2, offset 1) and 13 of the path's own (a rough entry's height, normal and
@@ -62,44 +63,138 @@ impl Sampler {
     }
 }
 
-/// The uniforms of one path: path `s` of its incoming cell, drawing on the cell's stream.
+/// Sets of four dimensions taken from the sequence.
+const SETS: usize = (SOBOL_DIMS / 4) as usize;
+
+/// No point yet (a fresh half or block).
+const NONE: u64 = u64::MAX;
+
+/// The sequence's points for the paths of one incoming cell, in order: per half, the Sobol
+/// integers of its current point and the Owen scrambles of its block.
+///
+/// Point `j` of a half is the sequence's point `gray(j) = j ^ (j >> 1)` (Gray-code order, as
+/// Antonov and Saleev's generator takes them), so that the next point differs from the last by
+/// one direction vector per dimension: an XOR per set of four dimensions, where computing a
+/// point from its index (`sobol_burley::sample_4d`) loops over the index's bits, four times a
+/// path, and was 6% of a cotton trace. The first `2^k` points in this order are the first
+/// `2^k` of the sequence, so each half keeps its stratification; the scramble (a hash-based
+/// Owen scramble per dimension, Burley's, seeded per half and block) makes every point uniform
+/// and the two halves independent, as before. Unlike `sample_4d`, the index is not shuffled:
+/// a half of `N` paths takes the first `N` points in this order rather than a random `N` of
+/// the 2^16, which changes which stratified set a half draws, not its expectation.
+pub(crate) struct CellPoints {
+    sampler: Sampler,
+    seed: u64,
+    cell: usize,
+    /// `vectors[set][b]`: the direction vectors (bit-reversed) of index bit `b`.
+    vectors: [[Int4; 16]; SETS],
+    halves: [HalfPoints; 2],
+}
+
+/// One half's current point.
+#[derive(Clone, Copy)]
+pub(crate) struct HalfPoints {
+    /// Index in the half (over all blocks) of the point `sobol` holds, or [`NONE`].
+    j: u64,
+    /// The block `scramble` belongs to.
+    block: u64,
+    /// The point's Sobol integers (bit-reversed), per set of four dimensions.
+    sobol: [Int4; SETS],
+    /// The Owen scramble of each set.
+    scramble: [Int4; SETS],
+    /// The block's seed (its 32 low bits).
+    seed: u32,
+    /// Uniforms of a path taken from the sequence (0 for [`Sampler::Random`]).
+    dims: u32,
+}
+
+impl CellPoints {
+    /// The points of incoming cell `cell` in a run (or round) seeded `seed`.
+    pub(crate) fn new(sampler: Sampler, seed: u64, cell: usize) -> Self {
+        let zero = Int4::from([0; 4]);
+        let mut vectors = [[zero; 16]; SETS];
+        for (set, v) in vectors.iter_mut().enumerate() {
+            for (b, x) in v.iter_mut().enumerate() {
+                *x = parts::sobol_int4_rev((1u32 << b).reverse_bits(), set as u32);
+            }
+        }
+        let half = HalfPoints {
+            j: NONE,
+            block: NONE,
+            sobol: [zero; SETS],
+            scramble: [zero; SETS],
+            seed: 0,
+            dims: match sampler {
+                Sampler::Sobol => SOBOL_DIMS,
+                Sampler::Random => 0,
+            },
+        };
+        CellPoints {
+            sampler,
+            seed,
+            cell,
+            vectors,
+            halves: [half; 2],
+        }
+    }
+
+    /// The point of path `s` (paths alternate between the halves: path `s` is point `s / 2`
+    /// of its half). Paths in order cost one XOR per set of dimensions; any other order is
+    /// computed from the index.
+    pub(crate) fn point(&mut self, s: u64) -> &HalfPoints {
+        let (half, j) = ((s & 1) as usize, s >> 1);
+        let h = &mut self.halves[half];
+        if self.sampler == Sampler::Random {
+            return h;
+        }
+        let (block, jj) = (j / SEQUENCE, j % SEQUENCE);
+        if h.block != block {
+            let seed = scramble_seed(self.seed, self.cell, half as u64 + 2 * block) as u32;
+            // Burley's per-dimension scramble seeds (as `sobol_burley::sample_4d` forms them).
+            let base = seed.wrapping_mul(0x9c8f_2d3b);
+            for (set, sc) in h.scramble.iter_mut().enumerate() {
+                let x = Int4::from([base ^ set as u32; 4])
+                    ^ Int4::from([0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8]);
+                *sc = parts::hash_int4(x);
+            }
+            (h.block, h.seed, h.j) = (block, seed, NONE);
+        }
+        if h.j != NONE && h.j + 1 == j && jj != 0 {
+            // gray(jj) = gray(jj - 1) ^ (1 << trailing_zeros(jj)).
+            let b = jj.trailing_zeros() as usize;
+            for (x, v) in h.sobol.iter_mut().zip(&self.vectors) {
+                *x ^= v[b];
+            }
+        } else if h.j != j {
+            let g = (jj ^ (jj >> 1)) as u32;
+            for (set, x) in h.sobol.iter_mut().enumerate() {
+                *x = parts::sobol_int4_rev(g.reverse_bits(), set as u32);
+            }
+        }
+        h.j = j;
+        h
+    }
+}
+
+/// The uniforms of one path: its point of the sequence, then the cell's stream.
 pub(crate) struct PathUniforms<'a> {
     rng: &'a mut rand_pcg::Pcg64Mcg,
-    /// Index in the scrambled sequence.
-    index: u32,
-    /// The scramble of this half and block.
-    seed: u32,
+    point: &'a HalfPoints,
     /// Uniforms drawn so far.
     drawn: u32,
-    /// How many come from the sequence (0 for [`Sampler::Random`]).
-    sobol: u32,
-    /// The current block of four dimensions.
+    /// The current set of four dimensions.
     block: [f32; 4],
-    /// Random low bits for the block, 16 per dimension.
+    /// Random low bits for the set, 16 per dimension.
     low: u64,
 }
 
 impl<'a> PathUniforms<'a> {
-    /// The uniforms of path `s` of incoming cell `cell` in a run seeded `seed`.
-    pub(crate) fn new(
-        sampler: Sampler,
-        rng: &'a mut rand_pcg::Pcg64Mcg,
-        seed: u64,
-        cell: usize,
-        s: u64,
-    ) -> Self {
-        // Paths alternate between the halves: path s is point s / 2 of its half's sequence.
-        let (half, j) = (s & 1, s >> 1);
-        let scramble = scramble_seed(seed, cell, half + 2 * (j / SEQUENCE));
+    /// The uniforms of the path at `point` ([`CellPoints::point`]), drawing on `rng` after.
+    pub(crate) fn new(rng: &'a mut rand_pcg::Pcg64Mcg, point: &'a HalfPoints) -> Self {
         PathUniforms {
             rng,
-            index: (j % SEQUENCE) as u32,
-            seed: scramble as u32,
+            point,
             drawn: 0,
-            sobol: match sampler {
-                Sampler::Sobol => SOBOL_DIMS,
-                Sampler::Random => 0,
-            },
             block: [0.0; 4],
             low: 0,
         }
@@ -108,12 +203,23 @@ impl<'a> PathUniforms<'a> {
     /// The next uniform on [0, 1).
     #[inline]
     pub(crate) fn next(&mut self) -> f64 {
-        if self.drawn >= self.sobol {
+        if self.drawn >= self.point.dims {
             return self.rng.random();
         }
+        self.next_sobol()
+    }
+
+    /// [`Self::next`] from the sequence: kept out of line, so that the pseudo-random draws
+    /// (most of a path's) inline into the transport.
+    #[inline(never)]
+    fn next_sobol(&mut self) -> f64 {
         let d = self.drawn;
         if d.is_multiple_of(4) {
-            self.block = sobol_burley::sample_4d(self.index, d / 4, self.seed);
+            let set = (d / 4) as usize;
+            let p = self.point;
+            self.block = parts::owen_scramble_int4_rev(p.sobol[set], p.scramble[set])
+                .reverse_bits()
+                .to_f32_norm();
             self.low = self.rng.random();
         }
         self.drawn += 1;
@@ -149,9 +255,10 @@ mod tests {
 
     fn draws(sampler: Sampler, seed: u64, cell: usize, paths: u64, dims: usize) -> Vec<Vec<f64>> {
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        let mut points = CellPoints::new(sampler, seed, cell);
         (0..paths)
             .map(|s| {
-                let mut u = PathUniforms::new(sampler, &mut rng, seed, cell, s);
+                let mut u = PathUniforms::new(&mut rng, points.point(s));
                 (0..dims).map(|_| u.next()).collect()
             })
             .collect()
@@ -188,11 +295,44 @@ mod tests {
     }
 
     #[test]
+    fn paths_in_order_take_the_points_their_indices_give() {
+        // In order, each point is the last one's with one direction vector XORed in; out of
+        // order (a fresh cell for every path) it is computed from its index. The two agree,
+        // across a block's end too.
+        let dims = SOBOL_DIMS as usize;
+        let in_order = draws(Sampler::Sobol, 9, 4, 300, dims);
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        for (s, want) in in_order.iter().enumerate() {
+            let mut points = CellPoints::new(Sampler::Sobol, 9, 4);
+            let mut u = PathUniforms::new(&mut rng, points.point(s as u64));
+            let got: Vec<f64> = (0..dims).map(|_| u.next()).collect();
+            // The low random bits differ (another stream position): compare the points' bits.
+            for (g, w) in got.iter().zip(want) {
+                assert!(
+                    (g - w).abs() < 1.0 / 8_388_608.0,
+                    "path {s}: {got:?} against {want:?}"
+                );
+            }
+        }
+        // The first half's last point of block 0, then on in order into block 1.
+        let last = 2 * (SEQUENCE - 1);
+        let mut points = CellPoints::new(Sampler::Sobol, 9, 4);
+        for i in 0..4 {
+            assert_eq!(points.point(last + 2 * i).j, SEQUENCE - 1 + i);
+        }
+        let mut fresh = CellPoints::new(Sampler::Sobol, 9, 4);
+        let a = points.point(last + 6).sobol.map(|x| x.to_f32_norm());
+        let b = fresh.point(last + 6).sobol.map(|x| x.to_f32_norm());
+        assert_eq!(a, b);
+    }
+
+    #[test]
     fn halves_cells_seeds_and_blocks_take_independent_scrambles() {
         // Different scrambles of one sequence: the same index gives different points.
         let first = |seed, cell, s| {
             let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
-            PathUniforms::new(Sampler::Sobol, &mut rng, seed, cell, s).next()
+            let mut points = CellPoints::new(Sampler::Sobol, seed, cell);
+            PathUniforms::new(&mut rng, points.point(s)).next()
         };
         let a = first(1, 0, 0);
         assert_ne!(a, first(1, 0, 1), "the odd half");
