@@ -9,7 +9,8 @@
 //! spreading those dimensions evenly over a cell's paths removes noise that independent
 //! samples leave. [`Sampler::Sobol`] takes the first [`SOBOL_DIMS`] uniforms of path `j` of a
 //! half from point `j` of an Owen-scrambled Sobol sequence (Burley 2020, "Practical Hash-based
-//! Owen Scrambling", JCGT 9(4), through the `sobol_burley` crate), and every later uniform from
+//! Owen Scrambling", JCGT 9(4): the `sobol_burley` crate's points, [`CellPoints`]), and every
+//! later uniform from
 //! the cell's PCG stream, as [`Sampler::Random`] draws all of them ("padding", as Burley's
 //! section 4).
 //!
@@ -66,44 +67,36 @@ impl Sampler {
 /// Sets of four dimensions taken from the sequence.
 const SETS: usize = (SOBOL_DIMS / 4) as usize;
 
-/// No point yet (a fresh half or block).
-const NONE: u64 = u64::MAX;
-
-/// The sequence's points for the paths of one incoming cell, in order: per half, the Sobol
-/// integers of its current point and the Owen scrambles of its block.
+/// The sequence's points for the paths of one incoming cell: per half, the scrambles of its
+/// current block, and the Sobol integers of the last point asked for.
 ///
-/// Point `j` of a half is the sequence's point `gray(j) = j ^ (j >> 1)` (Gray-code order, as
-/// Antonov and Saleev's generator takes them), so that the next point differs from the last by
-/// one direction vector per dimension: an XOR per set of four dimensions, where computing a
-/// point from its index (`sobol_burley::sample_4d`) loops over the index's bits, four times a
-/// path, and was 6% of a cotton trace. The first `2^k` points in this order are the first
-/// `2^k` of the sequence, so each half keeps its stratification; the scramble (a hash-based
-/// Owen scramble per dimension, Burley's, seeded per half and block) makes every point uniform
-/// and the two halves independent, as before. Unlike `sample_4d`, the index is not shuffled:
-/// a half of `N` paths takes the first `N` points in this order rather than a random `N` of
-/// the 2^16, which changes which stratified set a half draws, not its expectation.
+/// The points are `sobol_burley::sample_4d`'s, bit for bit (tested), computed once a path for
+/// all [`SOBOL_DIMS`] dimensions instead of once per set of four: a point's index is shuffled
+/// (Burley's Owen scramble of its reversed bits) once, its set bits are walked once, each
+/// XORing one direction vector into all four sets, and each half's hashed scrambles are kept
+/// for its block. Four `sample_4d` calls a path, each shuffling the index, walking its bits
+/// and hashing its scramble again, were 6.0% of a cotton trace (perf, DoS 1 at 4 degrees).
 pub(crate) struct CellPoints {
     sampler: Sampler,
     seed: u64,
     cell: usize,
-    /// `vectors[set][b]`: the direction vectors (bit-reversed) of index bit `b`.
-    vectors: [[Int4; 16]; SETS],
+    /// `vectors[p]`: the direction vectors of every set for the index bit `p` places below
+    /// the top of the bit-reversed index (the index's bit `p`).
+    vectors: [[Int4; SETS]; 16],
     halves: [HalfPoints; 2],
 }
 
-/// One half's current point.
+/// One half's scrambles and its current point.
 #[derive(Clone, Copy)]
 pub(crate) struct HalfPoints {
-    /// Index in the half (over all blocks) of the point `sobol` holds, or [`NONE`].
-    j: u64,
-    /// The block `scramble` belongs to.
+    /// The block the scrambles belong to (`u64::MAX`: none yet).
     block: u64,
-    /// The point's Sobol integers (bit-reversed), per set of four dimensions.
-    sobol: [Int4; SETS],
-    /// The Owen scramble of each set.
+    /// The hash that shuffles the block's indices.
+    shuffle: u32,
+    /// The Owen scramble of each set of dimensions.
     scramble: [Int4; SETS],
-    /// The block's seed (its 32 low bits).
-    seed: u32,
+    /// The current point's Sobol integers (bit-reversed), per set of four dimensions.
+    sobol: [Int4; SETS],
     /// Uniforms of a path taken from the sequence (0 for [`Sampler::Random`]).
     dims: u32,
 }
@@ -112,18 +105,17 @@ impl CellPoints {
     /// The points of incoming cell `cell` in a run (or round) seeded `seed`.
     pub(crate) fn new(sampler: Sampler, seed: u64, cell: usize) -> Self {
         let zero = Int4::from([0; 4]);
-        let mut vectors = [[zero; 16]; SETS];
-        for (set, v) in vectors.iter_mut().enumerate() {
-            for (b, x) in v.iter_mut().enumerate() {
-                *x = parts::sobol_int4_rev((1u32 << b).reverse_bits(), set as u32);
+        let mut vectors = [[zero; SETS]; 16];
+        for (p, v) in vectors.iter_mut().enumerate() {
+            for (set, x) in v.iter_mut().enumerate() {
+                *x = parts::sobol_int4_rev(0x8000_0000 >> p, set as u32);
             }
         }
         let half = HalfPoints {
-            j: NONE,
-            block: NONE,
-            sobol: [zero; SETS],
+            block: u64::MAX,
+            shuffle: 0,
             scramble: [zero; SETS],
-            seed: 0,
+            sobol: [zero; SETS],
             dims: match sampler {
                 Sampler::Sobol => SOBOL_DIMS,
                 Sampler::Random => 0,
@@ -138,40 +130,40 @@ impl CellPoints {
         }
     }
 
-    /// The point of path `s` (paths alternate between the halves: path `s` is point `s / 2`
-    /// of its half). Paths in order cost one XOR per set of dimensions; any other order is
-    /// computed from the index.
+    /// The point of path `s`: paths alternate between the halves, so path `s` is point `s / 2`
+    /// of its half.
     pub(crate) fn point(&mut self, s: u64) -> &HalfPoints {
         let (half, j) = ((s & 1) as usize, s >> 1);
         let h = &mut self.halves[half];
         if self.sampler == Sampler::Random {
             return h;
         }
-        let (block, jj) = (j / SEQUENCE, j % SEQUENCE);
+        let block = j / SEQUENCE;
         if h.block != block {
+            // A half's block takes its own scramble; `sample_4d` derives the index shuffle and
+            // each set's scramble from it so.
             let seed = scramble_seed(self.seed, self.cell, half as u64 + 2 * block) as u32;
-            // Burley's per-dimension scramble seeds (as `sobol_burley::sample_4d` forms them).
+            h.shuffle = parts::hash(seed ^ 0x79c6_8e4a);
             let base = seed.wrapping_mul(0x9c8f_2d3b);
             for (set, sc) in h.scramble.iter_mut().enumerate() {
                 let x = Int4::from([base ^ set as u32; 4])
                     ^ Int4::from([0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8]);
                 *sc = parts::hash_int4(x);
             }
-            (h.block, h.seed, h.j) = (block, seed, NONE);
+            h.block = block;
         }
-        if h.j != NONE && h.j + 1 == j && jj != 0 {
-            // gray(jj) = gray(jj - 1) ^ (1 << trailing_zeros(jj)).
-            let b = jj.trailing_zeros() as usize;
-            for (x, v) in h.sobol.iter_mut().zip(&self.vectors) {
-                *x ^= v[b];
-            }
-        } else if h.j != j {
-            let g = (jj ^ (jj >> 1)) as u32;
-            for (set, x) in h.sobol.iter_mut().enumerate() {
-                *x = parts::sobol_int4_rev(g.reverse_bits(), set as u32);
+        let index = ((j % SEQUENCE) as u32).reverse_bits();
+        // `sobol_int4_rev` reads the top 16 bits of the shuffled, reversed index.
+        let mut bits = parts::owen_scramble_rev(index, h.shuffle) & 0xffff_0000;
+        let mut sobol = [Int4::from([0; 4]); SETS];
+        while bits != 0 {
+            let p = bits.leading_zeros() as usize;
+            bits &= !(0x8000_0000 >> p);
+            for (x, v) in sobol.iter_mut().zip(&self.vectors[p]) {
+                *x ^= *v;
             }
         }
-        h.j = j;
+        h.sobol = sobol;
         h
     }
 }
@@ -295,35 +287,30 @@ mod tests {
     }
 
     #[test]
-    fn paths_in_order_take_the_points_their_indices_give() {
-        // In order, each point is the last one's with one direction vector XORed in; out of
-        // order (a fresh cell for every path) it is computed from its index. The two agree,
-        // across a block's end too.
-        let dims = SOBOL_DIMS as usize;
-        let in_order = draws(Sampler::Sobol, 9, 4, 300, dims);
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
-        for (s, want) in in_order.iter().enumerate() {
-            let mut points = CellPoints::new(Sampler::Sobol, 9, 4);
-            let mut u = PathUniforms::new(&mut rng, points.point(s as u64));
-            let got: Vec<f64> = (0..dims).map(|_| u.next()).collect();
-            // The low random bits differ (another stream position): compare the points' bits.
-            for (g, w) in got.iter().zip(want) {
-                assert!(
-                    (g - w).abs() < 1.0 / 8_388_608.0,
-                    "path {s}: {got:?} against {want:?}"
-                );
+    fn the_points_are_sobol_burleys_bit_for_bit() {
+        // Each set of four dimensions as `sample_4d` gives it, for the halves, several cells
+        // and seeds, the paths in order and out of it, and a half's second block.
+        for (seed, cell) in [(1u64, 0usize), (9, 4), (101, 4049)] {
+            let mut points = CellPoints::new(Sampler::Sobol, seed, cell);
+            let paths = (0..600u64).chain([2 * SEQUENCE + 1, 77, 2 * SEQUENCE + 8, 3]);
+            for s in paths {
+                let (half, j) = (s & 1, s >> 1);
+                let scramble = scramble_seed(seed, cell, half + 2 * (j / SEQUENCE)) as u32;
+                let p = *points.point(s);
+                for set in 0..SETS {
+                    let ours = parts::owen_scramble_int4_rev(p.sobol[set], p.scramble[set])
+                        .reverse_bits()
+                        .to_f32_norm();
+                    let theirs =
+                        sobol_burley::sample_4d((j % SEQUENCE) as u32, set as u32, scramble);
+                    assert_eq!(
+                        ours.map(f32::to_bits),
+                        theirs.map(f32::to_bits),
+                        "path {s} set {set}"
+                    );
+                }
             }
         }
-        // The first half's last point of block 0, then on in order into block 1.
-        let last = 2 * (SEQUENCE - 1);
-        let mut points = CellPoints::new(Sampler::Sobol, 9, 4);
-        for i in 0..4 {
-            assert_eq!(points.point(last + 2 * i).j, SEQUENCE - 1 + i);
-        }
-        let mut fresh = CellPoints::new(Sampler::Sobol, 9, 4);
-        let a = points.point(last + 6).sobol.map(|x| x.to_f32_norm());
-        let b = fresh.point(last + 6).sobol.map(|x| x.to_f32_norm());
-        assert_eq!(a, b);
     }
 
     #[test]
