@@ -9,10 +9,9 @@
 //! spreading those dimensions evenly over a cell's paths removes noise that independent
 //! samples leave. [`Sampler::Sobol`] takes the first [`SOBOL_DIMS`] uniforms of path `j` of a
 //! half from point `j` of an Owen-scrambled Sobol sequence (Burley 2020, "Practical Hash-based
-//! Owen Scrambling", JCGT 9(4): the `sobol_burley` crate's points, [`CellPoints`]), and every
-//! later uniform from
-//! the cell's PCG stream, as [`Sampler::Random`] draws all of them ("padding", as Burley's
-//! section 4).
+//! Owen Scrambling", JCGT 9(4): the `sobol_burley` crate's points, `CellPoints`), and every
+//! later uniform from the cell's PCG stream, as [`Sampler::Random`] draws all of them
+//! ("padding", as Burley's section 4).
 //!
 //! Unbiased and honest:
 //! - every point of an Owen-scrambled sequence is uniform on the unit cube, so each path's
