@@ -26,7 +26,7 @@
 //! round needs 79-80% of the paths a first round predicts (polyester at 2 degrees, cotton at
 //! 10; cotton at 2 degrees, where Sobol points gain 1-2%, needs the same paths either way),
 //! whence the 80%. A
-//! round also has a fixed cost (about 5 s at 2 degrees, whatever its paths). The second round
+//! round also has a fixed cost (about 9 s at 2 degrees, whatever its paths). The second round
 //! is at most 256 times the first: what a wild first estimate (a norm near 0) can cost.
 //!
 //! The same gain makes a top-up's paths worth less than the long round's: a round of `n`
@@ -38,12 +38,17 @@
 //! scatter: the smallest `n` with `(N^2 D + n c) <= D_t (N + n)^2`, `D_t = 2 t^2 F_est / (1 -
 //! t^2)` the mean's squared difference at the target, a quadratic in `n` ([`top_up`]).
 //! Under a time cap the round that would end after it is shortened to what fits in the time
-//! left, so the cap's time goes into paths rather than being left unused.
+//! left, so the cap's time goes into paths rather than being left unused. What fits is
+//! predicted with the round's fixed cost apart ([`RoundCost`]): a short last round pays the
+//! same work after its last cell as a long one, which a rate per path alone would spread over
+//! the paths. Measured on dyed cotton at 2 degrees (`--symmetry auto`): 8.5-8.8 s a round
+//! after its last traced cell, whether the round traced 1000 or 11,313 paths per cell; sized
+//! by a rate alone, a last round of 3,527 paths ended 9 s after a cap of 900 s.
 
 use crate::goniometer::{simulate_cells, Part, PartSums, Setup};
 use filum_core::{Error, Result};
 use serde::Serialize;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 /// The smallest target accepted: below it the paths needed are beyond any machine (each
@@ -179,6 +184,7 @@ pub(crate) fn trace_in_rounds(
     let mut e2 = 0.0f64;
     let mut first_diff2 = 0.0f64;
     let mut next = setup.samples;
+    let mut fixed = FixedCost::default();
     loop {
         let r = rounds.len();
         progress(r, next, (r > 0).then(|| e2.sqrt()));
@@ -188,7 +194,13 @@ pub(crate) fn trace_in_rounds(
             ..*setup
         };
         let t0 = Instant::now();
-        let part = simulate_cells(&round, cells.clone(), cell, cancel)?;
+        // When the round's last traced cell finished, ns after `t0`: the rest is its fixed cost.
+        let last_cell = AtomicU64::new(0);
+        let traced = |k: usize| {
+            last_cell.fetch_max(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            cell(k);
+        };
+        let part = simulate_cells(&round, cells.clone(), &traced, cancel)?;
         let seconds = t0.elapsed().as_secs_f64();
         let rep = part.sums.report(setup.grid.cells());
         let round_paths = part.sums.paths;
@@ -231,6 +243,7 @@ pub(crate) fn trace_in_rounds(
             }
         });
         total = n_new;
+        fixed.add(t0.elapsed().as_secs_f64() - last_cell.into_inner() as f64 * 1e-9);
         rounds.push(Round {
             samples: next,
             paths: round_paths,
@@ -253,7 +266,9 @@ pub(crate) fn trace_in_rounds(
         };
         next = (plan.next)(&so_far, target);
         if let Some(m) = max_seconds {
-            match fit_in_time(next, total, start.elapsed().as_secs_f64(), m, setup.samples) {
+            let elapsed = start.elapsed().as_secs_f64();
+            let cost = fixed.cost(elapsed, total);
+            match fit_in_time(next, cost, elapsed, m, setup.samples) {
                 Some(n) => next = n,
                 None => return finish(acc, rounds, false, start),
             }
@@ -341,23 +356,64 @@ impl MeanNoise {
     }
 }
 
+/// What a round costs, as the rounds so far measured it: `fixed + per_sample * n` seconds for
+/// `n` paths per cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoundCost {
+    /// Seconds a round spends after its last traced cell, whatever its paths (the reciprocal
+    /// estimates' combination, the symmetry copies, the blend into the mean).
+    pub fixed: f64,
+    /// Seconds per path per cell of the rest.
+    pub per_sample: f64,
+}
+
+impl RoundCost {
+    /// Seconds of a round of `n` paths per cell.
+    pub fn seconds(&self, n: u64) -> f64 {
+        self.fixed + self.per_sample * n as f64
+    }
+}
+
+/// The rounds' fixed costs so far, measured one by one.
+#[derive(Debug, Clone, Copy, Default)]
+struct FixedCost {
+    sum: f64,
+    max: f64,
+}
+
+impl FixedCost {
+    fn add(&mut self, seconds: f64) {
+        let s = seconds.max(0.0);
+        self.sum += s;
+        self.max = self.max.max(s);
+    }
+
+    /// The cost model after `elapsed` seconds for `total` paths per cell: the largest fixed
+    /// cost seen (the safe side of a cap), and the rate of the time that was not fixed.
+    fn cost(&self, elapsed: f64, total: u64) -> RoundCost {
+        RoundCost {
+            fixed: self.max,
+            per_sample: (elapsed - self.sum).max(0.0) / total.max(1) as f64,
+        }
+    }
+}
+
 /// The next round's paths per cell under a time cap: `next` if the round ends before
-/// `max_seconds` at the rate so far (`elapsed` seconds for `total` paths per cell), else as
-/// many as fit in 90% of the time left (the rate varies by 10-20% on a shared machine), and
+/// `max_seconds` by `cost`, after `elapsed` seconds, else as many as fit in 90% of the time
+/// left after the round's fixed cost (the rate varies by 10-20% on a shared machine), and
 /// `None` where that is under a quarter of the first round (`first`): a shorter round would
 /// spend its time on the per-cell work that does not grow with the paths.
 pub fn fit_in_time(
     next: u64,
-    total: u64,
+    cost: RoundCost,
     elapsed: f64,
     max_seconds: f64,
     first: u64,
 ) -> Option<u64> {
-    let per_sample = elapsed / total.max(1) as f64;
-    if elapsed + per_sample * next as f64 <= max_seconds {
+    if elapsed + cost.seconds(next) <= max_seconds {
         return Some(next);
     }
-    let fit = (0.9 * (max_seconds - elapsed) / per_sample.max(1e-300)).floor();
+    let fit = (0.9 * (max_seconds - elapsed - cost.fixed) / cost.per_sample.max(1e-300)).floor();
     let floor = (first / 4).max(2);
     (fit >= floor as f64).then_some(fit as u64)
 }
@@ -377,7 +433,8 @@ fn finish(
 #[cfg(test)]
 mod tests {
     use super::{
-        fit_in_time, next_round, paths_factor_to_noise, top_up, MeanNoise, PartSums, SoFar,
+        fit_in_time, next_round, paths_factor_to_noise, top_up, MeanNoise, PartSums, RoundCost,
+        SoFar,
     };
 
     fn sums(diff2: f64, full2: f64) -> PartSums {
@@ -554,20 +611,50 @@ mod tests {
 
     #[test]
     fn a_round_that_would_overrun_the_cap_is_shortened_to_what_fits() {
-        // 100 s for 10,000 paths per cell so far: 0.01 s per path per cell.
+        // 100 s so far: 0.01 s per path per cell, no fixed cost.
+        let rate = RoundCost {
+            fixed: 0.0,
+            per_sample: 0.01,
+        };
         // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is.
         assert_eq!(
-            fit_in_time(10_000, 10_000, 100.0, 250.0, 10_000),
+            fit_in_time(10_000, rate, 100.0, 250.0, 10_000),
             Some(10_000)
         );
         // Under a cap of 150 s, 90% of the 50 s left buys 4500 paths per cell.
-        assert_eq!(
-            fit_in_time(10_000, 10_000, 100.0, 150.0, 10_000),
-            Some(4500)
-        );
+        assert_eq!(fit_in_time(10_000, rate, 100.0, 150.0, 10_000), Some(4500));
         // Under 110 s, 900 would fit: under a quarter of the first round, so the run stops.
-        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 110.0, 10_000), None);
+        assert_eq!(fit_in_time(10_000, rate, 100.0, 110.0, 10_000), None);
         // Past the cap nothing fits.
-        assert_eq!(fit_in_time(10_000, 10_000, 100.0, 90.0, 10_000), None);
+        assert_eq!(fit_in_time(10_000, rate, 100.0, 90.0, 10_000), None);
+        // A fixed 10 s a round: 10,000 more end at 210 s, still under 250 s; under 150 s
+        // only 90% of the 40 s left after the fixed part buys paths; under 130 s the 20 s
+        // left after it buy too few, where a rate alone would have run 2700 and overrun.
+        let fixed = RoundCost {
+            fixed: 10.0,
+            per_sample: 0.01,
+        };
+        assert_eq!(
+            fit_in_time(10_000, fixed, 100.0, 250.0, 10_000),
+            Some(10_000)
+        );
+        assert_eq!(fit_in_time(10_000, fixed, 100.0, 205.0, 10_000), Some(8550));
+        assert_eq!(fit_in_time(10_000, fixed, 100.0, 150.0, 10_000), Some(3600));
+        assert_eq!(fit_in_time(10_000, fixed, 100.0, 130.0, 10_000), None);
+        assert_eq!(fit_in_time(10_000, rate, 100.0, 130.0, 10_000), Some(2700));
+    }
+
+    #[test]
+    fn the_fixed_cost_is_the_largest_measured_and_the_rate_the_rest() {
+        let mut f = super::FixedCost::default();
+        // Two rounds of 10,000 and 30,000 paths per cell in 52 s and 148 s, 2 s and 8 s of
+        // each after their last cell; a clock that runs back gives no negative cost.
+        f.add(2.0);
+        f.add(8.0);
+        f.add(-1e-9);
+        let c = f.cost(200.0, 40_000);
+        assert_eq!(c.fixed, 8.0);
+        assert!((c.per_sample - 190.0 / 40_000.0).abs() < 1e-15);
+        assert!((c.seconds(1000) - (8.0 + 4.75)).abs() < 1e-12);
     }
 }
