@@ -43,7 +43,10 @@
 //! same work after its last cell as a long one, which a rate per path alone would spread over
 //! the paths. Measured on dyed cotton at 2 degrees (`--symmetry auto`): 8.5-8.8 s a round
 //! after its last traced cell, whether the round traced 1000 or 11,313 paths per cell; sized
-//! by a rate alone, a last round of 3,527 paths ended 9 s after a cap of 900 s.
+//! by a rate alone, a last round of 3,527 paths ended 9 s after a cap of 900 s. The cap holds
+//! to within the machine's changes of speed during the last round, which the 10% margin
+//! covers only in part: measured, 906 s under 900 where the last round's paths went 35%
+//! slower than the rate so far.
 
 use crate::goniometer::{simulate_cells, Part, PartSums, Setup};
 use filum_core::{Error, Result};
@@ -398,11 +401,12 @@ impl FixedCost {
     }
 }
 
-/// The next round's paths per cell under a time cap: `next` if the round ends before
-/// `max_seconds` by `cost`, after `elapsed` seconds, else as many as fit in 90% of the time
-/// left after the round's fixed cost (the rate varies by 10-20% on a shared machine), and
-/// `None` where that is under a quarter of the first round (`first`): a shorter round would
-/// spend its time on the per-cell work that does not grow with the paths.
+/// The next round's paths per cell under a time cap, after `elapsed` seconds: `next`, or as
+/// many as `cost` fits in 90% of the time left after the round's fixed cost where `next` does
+/// not (the rate varies by 10-20% on a shared machine: a round planned to end at the cap
+/// would pass it half the time), and `None` where that is under a quarter of the first round
+/// (`first`): a shorter round would spend its time on the per-cell work that does not grow
+/// with the paths.
 pub fn fit_in_time(
     next: u64,
     cost: RoundCost,
@@ -410,10 +414,10 @@ pub fn fit_in_time(
     max_seconds: f64,
     first: u64,
 ) -> Option<u64> {
-    if elapsed + cost.seconds(next) <= max_seconds {
+    let fit = (0.9 * (max_seconds - elapsed - cost.fixed) / cost.per_sample.max(1e-300)).floor();
+    if fit >= next as f64 {
         return Some(next);
     }
-    let fit = (0.9 * (max_seconds - elapsed - cost.fixed) / cost.per_sample.max(1e-300)).floor();
     let floor = (first / 4).max(2);
     (fit >= floor as f64).then_some(fit as u64)
 }
@@ -616,18 +620,21 @@ mod tests {
             fixed: 0.0,
             per_sample: 0.01,
         };
-        // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is.
+        // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is, and one of
+        // 205 s only shortened, to 90% of the 105 s left (a round planned to the second would
+        // pass the cap as often as the rate is slower than measured).
         assert_eq!(
             fit_in_time(10_000, rate, 100.0, 250.0, 10_000),
             Some(10_000)
         );
+        assert_eq!(fit_in_time(10_000, rate, 100.0, 205.0, 10_000), Some(9450));
         // Under a cap of 150 s, 90% of the 50 s left buys 4500 paths per cell.
         assert_eq!(fit_in_time(10_000, rate, 100.0, 150.0, 10_000), Some(4500));
         // Under 110 s, 900 would fit: under a quarter of the first round, so the run stops.
         assert_eq!(fit_in_time(10_000, rate, 100.0, 110.0, 10_000), None);
         // Past the cap nothing fits.
         assert_eq!(fit_in_time(10_000, rate, 100.0, 90.0, 10_000), None);
-        // A fixed 10 s a round: 10,000 more end at 210 s, still under 250 s; under 150 s
+        // A fixed 10 s a round: 10,000 more end at 210 s, well under 250 s; under 150 s
         // only 90% of the 40 s left after the fixed part buys paths; under 130 s the 20 s
         // left after it buy too few, where a rate alone would have run 2700 and overrun.
         let fixed = RoundCost {

@@ -47,8 +47,9 @@ pub struct Args {
     /// is then the first round's paths per cell); the rounds are in `--json`.
     #[arg(long, conflicts_with_all = ["cells", "shard", "recolourable"])]
     pub target_noise: Option<f64>,
-    /// With --target-noise: a time cap; the round that would end after it is shortened to the
-    /// paths that fit, or left out where under a quarter of the first round fits.
+    /// With --target-noise: a time cap; a round is shortened to the paths that fit in 90% of
+    /// the time left, or left out where under a quarter of the first round fits (the first
+    /// round, --samples paths per cell, always runs: it measures the rate).
     #[arg(long, requires = "target_noise")]
     pub max_seconds: Option<f64>,
     /// Write a recolourable record of the clear fiber instead of a table: per cell, the
