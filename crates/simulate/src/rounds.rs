@@ -615,40 +615,38 @@ mod tests {
 
     #[test]
     fn a_round_that_would_overrun_the_cap_is_shortened_to_what_fits() {
-        // 100 s so far: 0.01 s per path per cell, no fixed cost.
-        let rate = RoundCost {
-            fixed: 0.0,
+        // 100 s so far, 0.01 s per path per cell; a round of 10,000 paths per cell is asked
+        // for, the first round had 10,000 (so fewer than 2500 are not worth a round).
+        let cost = |fixed| RoundCost {
+            fixed,
             per_sample: 0.01,
         };
-        // A round of 10,000 more ends at 200 s: it fits a cap of 250 s as it is, and one of
-        // 205 s only shortened, to 90% of the 105 s left (a round planned to the second would
-        // pass the cap as often as the rate is slower than measured).
-        assert_eq!(
-            fit_in_time(10_000, rate, 100.0, 250.0, 10_000),
-            Some(10_000)
-        );
-        assert_eq!(fit_in_time(10_000, rate, 100.0, 205.0, 10_000), Some(9450));
-        // Under a cap of 150 s, 90% of the 50 s left buys 4500 paths per cell.
-        assert_eq!(fit_in_time(10_000, rate, 100.0, 150.0, 10_000), Some(4500));
-        // Under 110 s, 900 would fit: under a quarter of the first round, so the run stops.
-        assert_eq!(fit_in_time(10_000, rate, 100.0, 110.0, 10_000), None);
-        // Past the cap nothing fits.
-        assert_eq!(fit_in_time(10_000, rate, 100.0, 90.0, 10_000), None);
-        // A fixed 10 s a round: 10,000 more end at 210 s, well under 250 s; under 150 s
-        // only 90% of the 40 s left after the fixed part buys paths; under 130 s the 20 s
-        // left after it buy too few, where a rate alone would have run 2700 and overrun.
-        let fixed = RoundCost {
-            fixed: 10.0,
-            per_sample: 0.01,
-        };
-        assert_eq!(
-            fit_in_time(10_000, fixed, 100.0, 250.0, 10_000),
-            Some(10_000)
-        );
-        assert_eq!(fit_in_time(10_000, fixed, 100.0, 205.0, 10_000), Some(8550));
-        assert_eq!(fit_in_time(10_000, fixed, 100.0, 150.0, 10_000), Some(3600));
-        assert_eq!(fit_in_time(10_000, fixed, 100.0, 130.0, 10_000), None);
-        assert_eq!(fit_in_time(10_000, rate, 100.0, 130.0, 10_000), Some(2700));
+        let cases = [
+            // No fixed cost. The round ends at 200 s, within 90% of the 150 s left: as asked.
+            (0.0, 250.0, Some(10_000)),
+            // 90% of the 105 s left: one planned to the second would pass the cap as often as
+            // the rate turns out slower than measured.
+            (0.0, 205.0, Some(9450)),
+            (0.0, 150.0, Some(4500)),
+            // 900 fit: under a quarter of the first round, so the run stops; past the cap
+            // nothing fits.
+            (0.0, 110.0, None),
+            (0.0, 90.0, None),
+            // A rate alone runs 2700 under 130 s ...
+            (0.0, 130.0, Some(2700)),
+            // ... where a fixed 10 s a round leaves 20 s, too few: the run stops.
+            (10.0, 130.0, None),
+            (10.0, 250.0, Some(10_000)),
+            (10.0, 205.0, Some(8550)),
+            (10.0, 150.0, Some(3600)),
+        ];
+        for (fixed, cap, expect) in cases {
+            assert_eq!(
+                fit_in_time(10_000, cost(fixed), 100.0, cap, 10_000),
+                expect,
+                "fixed {fixed} s, cap {cap} s"
+            );
+        }
     }
 
     #[test]
