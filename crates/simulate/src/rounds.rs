@@ -370,13 +370,6 @@ pub struct RoundCost {
     pub per_sample: f64,
 }
 
-impl RoundCost {
-    /// Seconds of a round of `n` paths per cell.
-    pub fn seconds(&self, n: u64) -> f64 {
-        self.fixed + self.per_sample * n as f64
-    }
-}
-
 /// The rounds' fixed costs so far, measured one by one.
 #[derive(Debug, Clone, Copy, Default)]
 struct FixedCost {
@@ -660,6 +653,5 @@ mod tests {
         let c = f.cost(200.0, 40_000);
         assert_eq!(c.fixed, 8.0);
         assert!((c.per_sample - 190.0 / 40_000.0).abs() < 1e-15);
-        assert!((c.seconds(1000) - (8.0 + 4.75)).abs() < 1e-12);
     }
 }
