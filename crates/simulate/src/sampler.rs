@@ -100,6 +100,15 @@ pub(crate) struct HalfPoints {
     dims: u32,
 }
 
+impl HalfPoints {
+    /// The current point's uniforms in set of dimensions `set` (`4 set .. 4 set + 4`).
+    fn uniforms(&self, set: usize) -> [f32; 4] {
+        parts::owen_scramble_int4_rev(self.sobol[set], self.scramble[set])
+            .reverse_bits()
+            .to_f32_norm()
+    }
+}
+
 impl CellPoints {
     /// The points of incoming cell `cell` in a run (or round) seeded `seed`.
     pub(crate) fn new(sampler: Sampler, seed: u64, cell: usize) -> Self {
@@ -206,11 +215,7 @@ impl<'a> PathUniforms<'a> {
     fn next_sobol(&mut self) -> f64 {
         let d = self.drawn;
         if d.is_multiple_of(4) {
-            let set = (d / 4) as usize;
-            let p = self.point;
-            self.block = parts::owen_scramble_int4_rev(p.sobol[set], p.scramble[set])
-                .reverse_bits()
-                .to_f32_norm();
+            self.block = self.point.uniforms((d / 4) as usize);
             self.low = self.rng.random();
         }
         self.drawn += 1;
@@ -297,9 +302,7 @@ mod tests {
                 let scramble = scramble_seed(seed, cell, half + 2 * (j / SEQUENCE)) as u32;
                 let p = *points.point(s);
                 for set in 0..SETS {
-                    let ours = parts::owen_scramble_int4_rev(p.sobol[set], p.scramble[set])
-                        .reverse_bits()
-                        .to_f32_norm();
+                    let ours = p.uniforms(set);
                     let theirs =
                         sobol_burley::sample_4d((j % SEQUENCE) as u32, set as u32, scramble);
                     assert_eq!(
