@@ -69,11 +69,19 @@ fn scatter_on_facet(
     } else {
         -sample_visible_normal(-o, alpha, u(), u())
     };
-    let cos = o.dot(m);
     // Index of the far side over the near side for Fresnel.
     let ratio = if upper { eta } else { 1.0 / eta };
+    fresnel_choice(o, m, ratio, u())
+}
+
+/// Fresnel's choice about the microfacet `m` for a ray arriving from `o` (pointing back along
+/// it), `ratio` the index of the far side over the near side: the reflection, or with
+/// probability `1 - F` (`uf >= F`) the refraction, and whether it crossed.
+#[inline]
+fn fresnel_choice(o: DVec3, m: DVec3, ratio: f64, uf: f64) -> (DVec3, bool) {
+    let cos = o.dot(m);
     let f = fresnel_dielectric(cos.clamp(0.0, 1.0), ratio);
-    if u() >= f {
+    if uf >= f {
         // Snell about m: relative index near / far.
         let e = 1.0 / ratio;
         let sin2 = e * e * (1.0 - cos * cos);
@@ -89,7 +97,106 @@ fn scatter_on_facet(
 /// on the upper side (a reflection) or the lower one (a transmission); None after
 /// [`MAX_ORDER`] steps.
 pub fn walk(wi: DVec3, alpha: f64, eta: f64, u: impl FnMut() -> f64) -> Option<(DVec3, bool)> {
-    walk_inner(wi, alpha, eta, u, None::<(bool, fn(&Vertex, [f64; 2]))>)
+    walk_inner(
+        wi,
+        alpha,
+        eta,
+        u,
+        None::<(bool, fn(&Vertex, [f64; 2]))>,
+        None,
+    )
+}
+
+/// The most walks [`walk_many`] takes at once.
+pub const MAX_WALKS: usize = 8;
+
+/// `out.len()` (at most [`MAX_WALKS`]) independent walks from the same arrival `wi`, each
+/// distributed as [`walk`]'s, into `out`. Why not `walk` in a loop: a walk's first facet is
+/// one long chain of dependent square roots and divisions (the visible normal, Fresnel,
+/// Snell, the escape), too long for the processor to start the next walk's while it waits,
+/// so here each stage of the first facet runs for every walk before the next stage, which
+/// lets the walks' chains overlap. Each walk draws its first five uniforms (the first height,
+/// the facet's three, the next height) in turn before any stage runs; a walk that meets a
+/// second facet then goes on where [`walk`] would, drawing the rest of its uniforms, walk
+/// after walk.
+pub fn walk_many(
+    wi: DVec3,
+    alpha: f64,
+    eta: f64,
+    u: &mut impl FnMut() -> f64,
+    out: &mut [Option<(DVec3, bool)>],
+) {
+    let m = out.len();
+    assert!(m <= MAX_WALKS, "{m} walks at once, at most {MAX_WALKS}");
+    let w0 = -wi;
+    // The loop's general case for the first height: a falling ray off the thresholds.
+    if !(-0.9999..=-1e-4).contains(&w0.z) {
+        for o in out.iter_mut() {
+            *o = walk(wi, alpha, eta, &mut *u);
+        }
+        return;
+    }
+    let mut draws = [[0.0f64; 5]; MAX_WALKS];
+    for d in &mut draws[..m] {
+        for x in d.iter_mut() {
+            *x = u();
+        }
+    }
+    let draws = &draws[..m];
+    let mut lc = [0.0f64; MAX_WALKS];
+    for (l, d) in lc.iter_mut().zip(draws) {
+        // A falling ray always meets a first facet.
+        *l = next_log_c1(w0, 0.0, alpha, d[0]).unwrap_or(0.0);
+    }
+    let mut normals = [DVec3::ZERO; MAX_WALKS];
+    for (n, d) in normals.iter_mut().zip(draws) {
+        *n = sample_visible_normal(wi, alpha, d[1], d[2]);
+    }
+    let mut after = [(DVec3::ZERO, false); MAX_WALKS];
+    for ((a, n), d) in after.iter_mut().zip(&normals).zip(draws) {
+        *a = fresnel_choice(wi, *n, eta, d[3]);
+    }
+    for k in 0..m {
+        let (w1, crossed) = after[k];
+        let upper = !crossed;
+        let lc1 = if crossed { flip_log_c1(lc[k]) } else { lc[k] };
+        let ws = if upper { w1 } else { -w1 };
+        out[k] = match next_log_c1(ws, lc1, alpha, draws[k][4]) {
+            None => Some((w1, upper)),
+            // Stays on the microsurface: the loop goes on from this height check (done again
+            // there with the same uniform, which it repeats exactly).
+            Some(_) => None,
+        };
+        lc[k] = lc1;
+    }
+    for k in 0..m {
+        if out[k].is_none() {
+            let (w1, crossed) = after[k];
+            let resume = Resume {
+                w: w1,
+                upper: !crossed,
+                lc: lc[k],
+                u: draws[k][4],
+            };
+            out[k] = walk_inner(
+                wi,
+                alpha,
+                eta,
+                &mut *u,
+                None::<(bool, fn(&Vertex, [f64; 2]))>,
+                Some(resume),
+            );
+        }
+    }
+}
+
+/// A walk after its first facet, where [`walk_inner`]'s loop takes it up: its direction, its
+/// side, `ln C1` of its height, and the uniform already drawn for its next height.
+struct Resume {
+    w: DVec3,
+    upper: bool,
+    lc: f64,
+    u: f64,
 }
 
 /// [`walk`] with next-event estimation towards one side (`upper`: the side the light came
@@ -106,7 +213,7 @@ pub fn walk_nee(
     u: impl FnMut() -> f64,
     nee: impl FnMut(&Vertex, [f64; 2]),
 ) -> Option<(DVec3, bool)> {
-    walk_inner(wi, alpha, eta, u, Some((upper, nee)))
+    walk_inner(wi, alpha, eta, u, Some((upper, nee)), None)
 }
 
 fn walk_inner(
@@ -115,16 +222,24 @@ fn walk_inner(
     eta: f64,
     mut u: impl FnMut() -> f64,
     mut nee: Option<(bool, impl FnMut(&Vertex, [f64; 2]))>,
+    resume: Option<Resume>,
 ) -> Option<(DVec3, bool)> {
     // `eta`: index below the surface over index above.
     let mut w = -wi;
     // ln C1 of the height, in the frame of the current side; 0: above every microfacet.
     let mut lc = 0.0f64;
     let mut upper = true;
-    for _ in 0..MAX_ORDER {
+    let mut drawn = None;
+    let mut steps = 0..MAX_ORDER;
+    if let Some(r) = resume {
+        (w, upper, lc, drawn) = (r.w, r.upper, r.lc, Some(r.u));
+        steps.next();
+    }
+    for _ in steps {
         // On the lower side the walk sees the mirrored microsurface: direction -w.
         let ws = if upper { w } else { -w };
-        match next_log_c1(ws, lc, alpha, u()) {
+        let un = drawn.take().unwrap_or_else(&mut u);
+        match next_log_c1(ws, lc, alpha, un) {
             None => return Some((w, upper)),
             Some(x) => lc = x,
         }
@@ -386,6 +501,72 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn walks_side_by_side_are_walks_one_after_another() {
+        // `walk_many` on a stream of uniforms is, walk by walk and bit for bit, `walk` given
+        // the same uniforms: each walk's first five from its own block, then the rest of the
+        // walks that go on, in walk order, from where the blocks end (or, off the general
+        // case of the first height, every walk from the stream in turn). Roughnesses, media
+        // and directions as the transport meets them, grazing and normal included.
+        // The trial's `i`-th uniform: splitmix64 of (trial, i), so a stream is as long as a
+        // walk needs.
+        let uniform = |trial: u64, i: usize| {
+            let mut z = (trial << 32 ^ i as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut on, mut total) = (0u32, 0u32);
+        for alpha in [0.02f64, 0.1, 0.3, 1.0] {
+            for eta in [1.55f64, 1.0 / 1.55] {
+                for cz in [1.0f64, 0.99995, 0.9, 0.5, 0.1, 1e-3, 5e-5] {
+                    for m in 1..=MAX_WALKS {
+                        for _ in 0..200 {
+                            let wi = DVec3::new((1.0 - cz * cz).sqrt(), 0.0, cz);
+                            let trial = total as u64;
+                            let stream = |i: usize| uniform(trial, i);
+                            let mut at = 0;
+                            let mut many = [None; MAX_WALKS];
+                            walk_many(
+                                wi,
+                                alpha,
+                                eta,
+                                &mut || {
+                                    at += 1;
+                                    stream(at - 1)
+                                },
+                                &mut many[..m],
+                            );
+                            let general = (-0.9999..=-1e-4).contains(&-wi.z);
+                            let mut rest = if general { 5 * m } else { 0 };
+                            for (k, want) in many[..m].iter().enumerate() {
+                                let mut own = if general { 5 * k } else { usize::MAX };
+                                let one = walk(wi, alpha, eta, || {
+                                    if own < 5 * k + 5 {
+                                        own += 1;
+                                        stream(own - 1)
+                                    } else {
+                                        rest += 1;
+                                        stream(rest - 1)
+                                    }
+                                });
+                                assert_eq!(
+                                    one, *want,
+                                    "alpha {alpha}, eta {eta}, cos {cz}, walk {k} of {m}"
+                                );
+                            }
+                            assert_eq!(rest, at, "uniforms drawn");
+                            on += (rest > 5 * m) as u32;
+                            total += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // Walks that meet a second facet were among them (the loop's part is tested too).
+        assert!(on > total / 20, "{on} of {total}");
     }
 
     /// The GGX normal distribution D(m) for alpha.

@@ -9,7 +9,9 @@
 //! Where a path meets the outer boundary on an edge of the outline's convex hull (so that
 //! whatever leaves into the air there is gone for good), the interface is scattered `M`
 //! times independently from the same arrival (each copy a whole microsurface walk of
-//! [`crate::microsurface`], multiple scattering included). Every copy that leaves into the air
+//! [`crate::microsurface`], multiple scattering included; the `M` walks go through their first
+//! facet side by side, [`crate::microsurface::walk_many`], so that the processor overlaps their
+//! chains of square roots and divisions). Every copy that leaves into the air
 //! is binned with weight `w / M`. If `n` of the copies stay in the fiber's system (refracted
 //! into the material at entry, reflected back in at an internal hit), the path goes on with
 //! probability `n / M`, weight `w` unchanged, along one of them chosen uniformly; otherwise it
@@ -86,9 +88,11 @@ pub(crate) fn split_scatter(
     let mut staying = 0u32;
     let mut chosen = DVec3::ZERO;
     let mut chosen_upper = false;
-    for _ in 0..m {
-        let Some((w, upper)) = microsurface::walk(wi_l, optics.alpha, 1.0 / at.eta_rel, &mut *u)
-        else {
+    let mut walks = [None; microsurface::MAX_WALKS];
+    let walks = &mut walks[..m as usize];
+    microsurface::walk_many(wi_l, optics.alpha, 1.0 / at.eta_rel, &mut *u, walks);
+    for walked in walks.iter() {
+        let &Some((w, upper)) = walked else {
             for c in 0..3 {
                 mf_loss[c] += share[c];
             }
