@@ -14,6 +14,10 @@
 //!
 //! Heights: uniform on [-1, 1] (`C1(h) = (h + 1) / 2`), the choice of the paper, which makes
 //! the BSDF independent of the height distribution.
+//!
+//! [`walk`] takes one walk; [`walk_many`] several independent ones from the same arrival (the
+//! copies of exit splitting, `crate::split`), through their first facet side by side, which is
+//! faster and gives each walk exactly as [`walk`] would; [`walk_nee`] adds next-event estimates.
 
 use crate::interface::sample_visible_normal;
 use crate::interface::{fresnel_dielectric, ggx_d, ggx_lambda as lambda};
