@@ -122,7 +122,8 @@ pub const MAX_WALKS: usize = 8;
 /// lets the walks' chains overlap. Each walk draws its first five uniforms (the first height,
 /// the facet's three, the next height) in turn before any stage runs; a walk that meets a
 /// second facet then goes on where [`walk`] would, drawing the rest of its uniforms, walk
-/// after walk.
+/// after walk. An arrival within 0.8 degrees of the normal or 0.006 of grazing (off the loop's
+/// general case of the first height) is walked one walk after another.
 pub fn walk_many(
     wi: DVec3,
     alpha: f64,
