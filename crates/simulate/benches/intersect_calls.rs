@@ -2,7 +2,10 @@
 //! polygon fiber's trace, on the presets' outlines. The rays are those a path casts inside the
 //! material: each starts where a ray from outside enters the outline (a random azimuth and
 //! offset across the width the outline shows) and leaves in a random direction of the inward
-//! half-plane, with the transport's own `t_min` (a millionth of the diameter).
+//! half-plane, with the transport's own `t_min` (a millionth of the diameter). Each preset
+//! twice: `grid/` walks the edge grid (`intersect`, as a ray that does not start on an edge
+//! does), `views/` tests the edges the ray's starting edge sees in its direction
+//! (`intersect_from`, as the transport does after its first crossing).
 //!
 //! Run: `cargo bench -p filum-simulate --bench intersect_calls` (docs/simulate.md quotes it).
 
@@ -12,8 +15,8 @@ use rand::{RngExt, SeedableRng};
 use std::f64::consts::{PI, TAU};
 use std::hint::black_box;
 
-/// A ray: origin, unit direction, `t_min`.
-type Ray = ([f64; 2], [f64; 2], f64);
+/// A ray: origin, unit direction, `t_min`, the edge it starts on.
+type Ray = ([f64; 2], [f64; 2], f64, u32);
 
 fn inner_rays(cs: &filum_simulate::cross_section::CrossSection, n: usize) -> Vec<Ray> {
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
@@ -34,7 +37,7 @@ fn inner_rays(cs: &filum_simulate::cross_section::CrossSection, n: usize) -> Vec
         let p = [o[0] + hit.t * d[0], o[1] + hit.t * d[1]];
         // A direction into the material: within a right angle of the inward normal.
         let a = hit.normal[1].atan2(hit.normal[0]) + PI + (rng.random::<f64>() - 0.5) * PI;
-        rays.push((p, [a.cos(), a.sin()], 1e-6 * d_ref));
+        rays.push((p, [a.cos(), a.sin()], 1e-6 * d_ref, hit.edge));
     }
     rays
 }
@@ -47,11 +50,18 @@ fn bench(c: &mut Criterion) {
         let (cs, _) = fiber::load(preset).unwrap().build(0.0).unwrap();
         let rays = inner_rays(&cs, 4096);
         let mut i = 0usize;
-        g.bench_function(preset, |b| {
+        g.bench_function(format!("grid/{preset}"), |b| {
             b.iter(|| {
                 i = (i + 1) & 4095;
-                let (o, d, t_min) = rays[i];
+                let (o, d, t_min, _) = rays[i];
                 black_box(cs.intersect(o, d, t_min))
+            })
+        });
+        g.bench_function(format!("views/{preset}"), |b| {
+            b.iter(|| {
+                i = (i + 1) & 4095;
+                let (o, d, t_min, from) = rays[i];
+                black_box(cs.intersect_from(from, o, d, t_min))
             })
         });
     }

@@ -321,6 +321,8 @@ fn trace_inner(
     };
     let mut inside = false;
     let mut started = false;
+    // The edge the ray starts on (the last hit's), whose views list what it can meet.
+    let mut from = crate::cross_section::NO_EDGE;
     let mut weight = [1.0f64; 3];
     let mut internal = 0u32;
     let mut length = 0.0f64;
@@ -334,7 +336,11 @@ fn trace_inner(
         };
         // A path along the axis (s = 0) never meets a boundary.
         let hit = if s > 1e-12 {
-            cs.intersect(o, dir2, if started { eps } else { 0.0 })
+            if started {
+                cs.intersect_from(from, o, dir2, eps)
+            } else {
+                cs.intersect(o, dir2, 0.0)
+            }
         } else {
             None
         };
@@ -347,6 +353,7 @@ fn trace_inner(
                     attenuate(&mut weight, &optics.sigma_a, l_s);
                     length += l_s;
                     o = [o[0] + l_s * s * dir2[0], o[1] + l_s * s * dir2[1]];
+                    from = crate::cross_section::NO_EDGE;
                     d = sample_hg(d, m.g, u(), u());
                     if !roulette(optics, &mut weight, u) {
                         return PathEnd::Absorbed;
@@ -371,6 +378,7 @@ fn trace_inner(
             };
         };
         started = true;
+        cs.prefetch_from(hit.edge);
         if inside {
             attenuate(&mut weight, &optics.sigma_a, l_b);
             length += l_b;
@@ -396,6 +404,7 @@ fn trace_inner(
         };
         d = new_d;
         o = p;
+        from = hit.edge;
         if crosses {
             inside = !inside;
         }

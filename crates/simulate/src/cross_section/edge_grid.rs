@@ -198,9 +198,10 @@ pub(super) fn edge_normal(e: P2, b: usize) -> P2 {
 
 impl Edge {
     /// The hit at distance `t` along a ray, at `s` in [0, 1] along the edge: the normal is the
-    /// facet's, or the vertex normals' linear blend, renormalised.
+    /// facet's, or the vertex normals' linear blend, renormalised. `index`: this edge's index
+    /// in the grid's edges.
     #[inline]
-    pub(super) fn hit(&self, t: f64, s: f64) -> Hit {
+    pub(super) fn hit(&self, t: f64, s: f64, index: usize) -> Hit {
         let normal = match self.smooth {
             None => self.normal,
             Some((a, b)) => {
@@ -223,6 +224,7 @@ impl Edge {
             facet: self.normal,
             boundary: self.boundary,
             final_exit: self.on_hull,
+            edge: index as u32,
         }
     }
 }
@@ -230,7 +232,7 @@ impl Edge {
 /// The crossing of ray `o + t dir` (`t > t_min`) with an edge, for the brute-force reference
 /// that tests every edge (`final_exit` false: it does not know the hull).
 #[inline]
-pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, edge: &Edge) -> Option<Hit> {
+pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, edge: &Edge, index: usize) -> Option<Hit> {
     let den = cross(dir, edge.e);
     if den.abs() < 1e-300 {
         return None;
@@ -240,6 +242,6 @@ pub(super) fn edge_hit(o: P2, dir: P2, t_min: f64, edge: &Edge) -> Option<Hit> {
     let s = cross(w, dir) / den;
     ((t > t_min) && (0.0..=1.0).contains(&s)).then(|| Hit {
         final_exit: false,
-        ..edge.hit(t, s)
+        ..edge.hit(t, s, index)
     })
 }

@@ -12,16 +12,19 @@
 //! inside the outer one and apart from each other.
 //!
 //! Submodules: [`shapes`] (the parametric outlines), `polygon` (the plane predicates the checks
-//! and hulls rest on) and `edge_grid` (the uniform grid a ray walks to meet only nearby edges).
+//! and hulls rest on), `edge_grid` (the uniform grid a ray walks to meet only nearby edges)
+//! and `views` (for a ray that starts on an edge, the few edges it can meet, by direction).
 
 mod edge_grid;
 mod polygon;
 pub mod shapes;
+mod views;
 
 use edge_grid::{edge_hit, EdgeGrid};
 use filum_core::{Error, Result};
 use polygon::{check_outline, convex_hull, cross, is_convex, segments_cross, signed_area, sub};
 use std::f64::consts::{PI, TAU};
+use views::EdgeViews;
 
 /// A 2D point or vector in micrometres.
 pub type P2 = [f64; 2];
@@ -49,6 +52,9 @@ pub struct CrossSection {
     /// Holes (for example cotton's lumen), each inside `outer`.
     pub inner: Vec<Outline>,
     grid: EdgeGrid,
+    /// What each edge sees, for rays that start on one ([`CrossSection::intersect_from`]);
+    /// `None` for an exact circle or a polygon of very many edges.
+    views: Option<EdgeViews>,
     /// An exact circle of this radius about the origin (from [`CrossSection::circle`]):
     /// intersections and normals are then analytic, and `outer` is only its polygon for widths.
     circle: Option<f64>,
@@ -86,7 +92,14 @@ pub struct Hit {
     /// is gone for good (no need to look for another crossing). Always false from
     /// [`CrossSection::intersect_brute`].
     pub final_exit: bool,
+    /// The polygon edge hit, for the next ray's [`CrossSection::intersect_from`]
+    /// ([`NO_EDGE`] on an exact circle).
+    pub edge: u32,
 }
+
+/// [`Hit::edge`] where no polygon edge was hit, and the `from` of
+/// [`CrossSection::intersect_from`] for a ray that does not start on an edge.
+pub const NO_EDGE: u32 = u32::MAX;
 
 impl Outline {
     /// A polygon from points; made counter-clockwise.
@@ -198,6 +211,11 @@ fn pseudo_angle(v: P2) -> f64 {
 impl CrossSection {
     /// A cross-section, checked (see the module docs); holes are made clockwise-agnostic.
     pub fn new(outer: Outline, inner: Vec<Outline>) -> Result<Self> {
+        Self::build(outer, inner, true)
+    }
+
+    /// [`CrossSection::new`], with or without the edges' views.
+    fn build(outer: Outline, inner: Vec<Outline>, with_views: bool) -> Result<Self> {
         check_outline(&outer, "cross_section.outline")?;
         for (i, h) in inner.iter().enumerate() {
             let name = format!("cross_section.inner[{i}]");
@@ -250,10 +268,16 @@ impl CrossSection {
                 hull_angles.partition_point(|x| *x < a) as u32
             })
             .collect();
+        let views = if with_views {
+            EdgeViews::new(&grid.edges)
+        } else {
+            None
+        };
         Ok(CrossSection {
             outer,
             inner,
             grid,
+            views,
             circle: None,
             convex,
             d_ref,
@@ -273,7 +297,7 @@ impl CrossSection {
                 "cross_section.diameter: {d} must be a positive number of micrometres"
             )));
         }
-        let mut cs = CrossSection::new(shapes::circle(d, 1024), vec![])?;
+        let mut cs = CrossSection::build(shapes::circle(d, 1024), vec![], false)?;
         cs.circle = Some(0.5 * d);
         cs.d_ref = d;
         Ok(cs)
@@ -416,7 +440,7 @@ impl CrossSection {
             g.cell / dir[1].abs().max(1e-300),
         ];
         let (mut best_t, mut best_s, mut best_e) = (f64::INFINITY, 0.0, usize::MAX);
-        let found = |t: f64, s: f64, e: usize| (e != usize::MAX).then(|| g.edges[e].hit(t, s));
+        let found = |t: f64, s: f64, e: usize| (e != usize::MAX).then(|| g.edges[e].hit(t, s, e));
         loop {
             let c = iy as usize * g.nx + ix as usize;
             for block in &g.blocks[g.starts[c] as usize..g.starts[c + 1] as usize] {
@@ -451,11 +475,42 @@ impl CrossSection {
         }
     }
 
+    /// [`Self::intersect`] for a ray that starts on edge `from` (the last hit's
+    /// [`Hit::edge`]): the same hit, from the short list of edges `from` sees in the ray's
+    /// direction instead of a walk over the grid (see `views`), except that the ray never
+    /// meets `from` itself again (which only rounding could make it do). `from` = [`NO_EDGE`]
+    /// walks the grid.
+    #[inline]
+    pub fn intersect_from(&self, from: u32, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
+        match &self.views {
+            Some(v) if from != NO_EDGE => {
+                let (t, s, e) = v.nearest(from as usize, o, dir, t_min);
+                (e != usize::MAX).then(|| self.grid.edges[e].hit(t, s, e))
+            }
+            _ => self.intersect(o, dir, t_min),
+        }
+    }
+
+    /// Prepares a later [`Self::intersect_from`] from edge `from`: brings what it reads into
+    /// cache (call it where a path meets the edge, before it scatters there).
+    #[inline]
+    pub fn prefetch_from(&self, from: u32) {
+        if let (Some(v), true) = (&self.views, from != NO_EDGE) {
+            v.prefetch(from as usize);
+        }
+    }
+
+    /// The mean number of edges a ray from an edge tests in [`Self::intersect_from`] (over
+    /// every edge and direction bin, padding included); `None` without views.
+    pub fn mean_view_edges(&self) -> Option<f64> {
+        self.views.as_ref().map(|v| v.mean_list())
+    }
+
     /// [`Self::intersect`] by testing every edge (the reference the grid is tested against).
     pub fn intersect_brute(&self, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
         let mut best: Option<Hit> = None;
-        for edge in &self.grid.edges {
-            if let Some(h) = edge_hit(o, dir, t_min, edge) {
+        for (i, edge) in self.grid.edges.iter().enumerate() {
+            if let Some(h) = edge_hit(o, dir, t_min, edge, i) {
                 if best.is_none_or(|x| h.t < x.t) {
                     best = Some(h);
                 }
@@ -497,6 +552,7 @@ fn circle_hit(o: P2, dir: P2, t_min: f64, r: f64) -> Option<Hit> {
         facet: normal,
         boundary: 0,
         final_exit: true,
+        edge: NO_EDGE,
     })
 }
 
@@ -771,6 +827,78 @@ mod tests {
                 other => panic!("grid and brute force disagree: {other:?} for {o:?} {d:?}"),
             }
         }
+    }
+
+    /// Chains of rays, each from the last one's hit in a random direction of the whole
+    /// circle (into the material, into the lumen, out through a concave edge), on every
+    /// polygon preset and a star of facets with a hole: the views give the grid walk's hit, the same edge and the same bits,
+    /// wherever the grid does not meet the starting edge again (which it never does here).
+    #[test]
+    fn rays_from_an_edge_meet_what_the_grid_walk_meets() {
+        use rand::{RngExt, SeedableRng};
+        let mut r = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        // A star of facets (real corners, deep concave notches) with a square hole.
+        let star: Vec<P2> = (0..40)
+            .map(|k| {
+                let a = k as f64 * TAU / 40.0;
+                let r = if k % 2 == 0 { 10.0 } else { 5.5 };
+                [r * a.cos(), r * a.sin()]
+            })
+            .collect();
+        let hole = Outline::new(vec![[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]);
+        let star = CrossSection::new(Outline::new(star), vec![hole]).unwrap();
+        let mut shapes_tested = 0;
+        for preset in ["cotton", "silk", "nylon", "viscose", "wool", "star"] {
+            let cs = match preset {
+                "star" => star.clone(),
+                _ => crate::fiber::load(preset).unwrap().build(0.0).unwrap().0,
+            };
+            let Some(mean) = cs.mean_view_edges() else {
+                continue;
+            };
+            shapes_tested += 1;
+            let d_ref = cs.reference_diameter();
+            let eps = 1e-9 * d_ref;
+            let (mut rays, mut hits) = (0, 0);
+            for _ in 0..12_000 {
+                let a = r.random::<f64>() * TAU;
+                let d = [a.cos(), a.sin()];
+                let (lo, hi) = cs.extent(d);
+                let h = lo + (hi - lo) * r.random::<f64>();
+                let o = [
+                    -2.0 * d_ref * d[0] - h * d[1],
+                    -2.0 * d_ref * d[1] + h * d[0],
+                ];
+                let Some(mut hit) = cs.intersect(o, d, 0.0) else {
+                    continue;
+                };
+                let mut p = [o[0] + hit.t * d[0], o[1] + hit.t * d[1]];
+                for _ in 0..8 {
+                    let a = r.random::<f64>() * TAU;
+                    let d = [a.cos(), a.sin()];
+                    let g = cs.intersect(p, d, eps);
+                    let v = cs.intersect_from(hit.edge, p, d, eps);
+                    rays += 1;
+                    assert_eq!(
+                        g, v,
+                        "{preset}: from edge {} at {p:?} along {d:?}",
+                        hit.edge
+                    );
+                    let Some(next) = v else {
+                        break;
+                    };
+                    hits += 1;
+                    p = [p[0] + next.t * d[0], p[1] + next.t * d[1]];
+                    hit = next;
+                }
+            }
+            assert!(
+                hits > 10_000 && rays > hits,
+                "{preset}: {rays} rays, {hits} hits"
+            );
+            assert!(mean < 40.0, "{preset}: {mean} edges a list");
+        }
+        assert_eq!(shapes_tested, 6);
     }
 
     #[test]
