@@ -23,7 +23,8 @@ use super::polygon::{cross, sub};
 use super::{pseudo_angle, P2};
 
 /// Direction bins over the pseudo-angle's range `[0, 4)`. Cotton's kidney and lumen (320
-/// edges): 8 to 14 edges a list, about 1 MB of lists.
+/// edges): 5.1 edges a list over every edge and bin (a hull edge's outward bins are empty),
+/// 1.6 KB a chunk, 0.5 MB in all.
 const BINS: usize = 128;
 
 /// Polygons with more edges keep the grid alone (their lists would grow as the square).
@@ -38,8 +39,8 @@ const MARGIN_BINS: f64 = 1e-3;
 /// The lists, one chunk of `data` per edge, `data[base[e]..base[e + 1]]`: the `BINS + 1`
 /// offsets of its lists, then the lists, each the edges a ray from `e` with its direction in
 /// that bin may meet, padded to a multiple of four with the index of a zero-length edge (which
-/// the crossing test never accepts). One chunk a few hundred bytes long is all a ray from an
-/// edge reads, so the transport fetches it into cache while the path scatters
+/// the crossing test never accepts). One chunk (1.6 KB on cotton) is all a ray from an edge
+/// reads, so the transport fetches it into cache while the path scatters
 /// ([`EdgeViews::prefetch`]): read cold, the lists cost more than the grid walk they save.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct EdgeViews {
@@ -167,9 +168,8 @@ impl EdgeViews {
 }
 
 /// The pseudo-angles `(lo, hi)` of the cone of directions from points of `e` to points of
-/// `f`, counter-clockwise from `lo` to `hi` (a range that may wrap past 4); `None` where the
-/// two touch along a line or `f` has no length, so that no ray from `e` meets `f` at a
-/// positive distance except along it.
+/// `f`, counter-clockwise from `lo` to `hi` (a range that may wrap past 4); `None` where every
+/// difference is zero (two points at one place), which no ray meets at a positive distance.
 fn cone(e: &Edge, f: &Edge) -> Option<(f64, f64)> {
     let (ea, eb) = (e.p, [e.p[0] + e.e[0], e.p[1] + e.e[1]]);
     let (fa, fb) = (f.p, [f.p[0] + f.e[0], f.p[1] + f.e[1]]);
