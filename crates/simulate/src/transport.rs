@@ -378,7 +378,6 @@ fn trace_inner(
             };
         };
         started = true;
-        cs.prefetch_from(hit.edge);
         if inside {
             attenuate(&mut weight, &optics.sigma_a, l_b);
             length += l_b;

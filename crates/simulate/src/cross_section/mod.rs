@@ -491,15 +491,6 @@ impl CrossSection {
         }
     }
 
-    /// Prepares a later [`Self::intersect_from`] from edge `from`: brings what it reads into
-    /// cache (call it where a path meets the edge, before it scatters there).
-    #[inline]
-    pub fn prefetch_from(&self, from: u32) {
-        if let (Some(v), true) = (&self.views, from != NO_EDGE) {
-            v.prefetch(from as usize);
-        }
-    }
-
     /// The mean number of edges a ray from an edge tests in [`Self::intersect_from`] (over
     /// every edge and direction bin, padding included); `None` without views.
     pub fn mean_view_edges(&self) -> Option<f64> {

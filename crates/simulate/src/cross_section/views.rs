@@ -39,9 +39,9 @@ const MARGIN_BINS: f64 = 1e-3;
 /// The lists, one chunk of `data` per edge, `data[base[e]..base[e + 1]]`: the `BINS + 1`
 /// offsets of its lists, then the lists, each the edges a ray from `e` with its direction in
 /// that bin may meet, padded to a multiple of four with the index of a zero-length edge (which
-/// the crossing test never accepts). One chunk (1.6 KB on cotton) is all a ray from an edge
-/// reads, so the transport fetches it into cache while the path scatters
-/// ([`EdgeViews::prefetch`]): read cold, the lists cost more than the grid walk they save.
+/// the crossing test never accepts). A ray from an edge reads one chunk (1.6 KB on cotton),
+/// its list next to the list's offsets: with the offsets of every edge and bin in an array of
+/// their own, the two dependent loads from cold memory cost most of what the lists save.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct EdgeViews {
     base: Vec<u32>,
@@ -95,25 +95,6 @@ impl EdgeViews {
             .chain(std::iter::once([0.0; 4]))
             .collect();
         Some(EdgeViews { base, data, lanes })
-    }
-
-    /// Asks the processor to bring edge `from`'s chunk into cache, for a ray that will start
-    /// on it (the next [`EdgeViews::nearest`] reads two offsets and one list of it).
-    #[inline]
-    pub(super) fn prefetch(&self, from: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let chunk = &self.data[self.base[from] as usize..self.base[from + 1] as usize];
-            // One request per 64-byte line (32 entries).
-            for line in chunk.chunks(32) {
-                // SAFETY: SSE is part of every x86-64 target, and a prefetch reads nothing
-                // (it is a hint, even for an invalid address; this one is inside `data`).
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(line.as_ptr().cast()) };
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = from;
     }
 
     /// The nearest crossing `(t, s, edge)` with `t > t_min` of the ray `o + t dir` that
