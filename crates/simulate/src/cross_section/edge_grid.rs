@@ -50,6 +50,28 @@ impl Block {
         (mask, den, ns)
     }
 
+    /// Updates `best` with this block's crossings of the ray `o + t dir` that are nearer and
+    /// beyond `t_min`: only the lanes whose edge crosses the ray's line divide. The one
+    /// crossing test of both the grid walk and the edges' views, so that the two find the
+    /// same hit with the same bits.
+    #[inline]
+    pub(super) fn nearest(&self, o: P2, dir: P2, t_min: f64, best: &mut Nearest) {
+        let (mut mask, den, ns) = self.crossed(o, dir);
+        while mask != 0 {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let inv = 1.0 / den[k];
+            let t = cross(sub(self.p(k), o), self.e(k)) * inv;
+            if t > t_min && t < best.t {
+                *best = Nearest {
+                    t,
+                    s: (ns[k] * inv).clamp(0.0, 1.0),
+                    edge: self.edge[k] as usize,
+                };
+            }
+        }
+    }
+
     /// Lane `k`'s edge start.
     #[inline]
     pub(super) fn p(&self, k: usize) -> P2 {
@@ -61,6 +83,24 @@ impl Block {
     pub(super) fn e(&self, k: usize) -> P2 {
         [self.ex[k], self.ey[k]]
     }
+}
+
+/// The nearest crossing of a ray found so far: at distance `t`, at `s` in [0, 1] along edge
+/// `edge` (an index into the grid's edges; `usize::MAX` for none yet).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Nearest {
+    pub(super) t: f64,
+    pub(super) s: f64,
+    pub(super) edge: usize,
+}
+
+impl Nearest {
+    /// No crossing yet.
+    pub(super) const NONE: Nearest = Nearest {
+        t: f64::INFINITY,
+        s: 0.0,
+        edge: usize::MAX,
+    };
 }
 
 /// One polygon edge, prepared for the intersection test.

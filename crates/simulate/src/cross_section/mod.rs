@@ -20,9 +20,9 @@ mod polygon;
 pub mod shapes;
 mod views;
 
-use edge_grid::{edge_hit, EdgeGrid};
+use edge_grid::{edge_hit, EdgeGrid, Nearest};
 use filum_core::{Error, Result};
-use polygon::{check_outline, convex_hull, cross, is_convex, segments_cross, signed_area, sub};
+use polygon::{check_outline, convex_hull, is_convex, segments_cross, signed_area, sub};
 use std::f64::consts::{PI, TAU};
 use views::EdgeViews;
 
@@ -439,28 +439,15 @@ impl CrossSection {
             g.cell / dir[0].abs().max(1e-300),
             g.cell / dir[1].abs().max(1e-300),
         ];
-        let (mut best_t, mut best_s, mut best_e) = (f64::INFINITY, 0.0, usize::MAX);
-        let found = |t: f64, s: f64, e: usize| (e != usize::MAX).then(|| g.edges[e].hit(t, s, e));
+        let mut best = Nearest::NONE;
         loop {
             let c = iy as usize * g.nx + ix as usize;
             for block in &g.blocks[g.starts[c] as usize..g.starts[c + 1] as usize] {
-                // Most edges of a cell miss the ray's line: only those that cross it divide.
-                let (mut mask, den, ns) = block.crossed(o, dir);
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    let inv = 1.0 / den[k];
-                    let t = cross(sub(block.p(k), o), block.e(k)) * inv;
-                    if t > t_min && t < best_t {
-                        best_t = t;
-                        best_s = (ns[k] * inv).clamp(0.0, 1.0);
-                        best_e = block.edge[k] as usize;
-                    }
-                }
+                block.nearest(o, dir, t_min, &mut best);
             }
             let t_exit = tx.min(ty);
-            if best_t <= t_exit || t_exit > t1 {
-                return found(best_t, best_s, best_e);
+            if best.t <= t_exit || t_exit > t1 {
+                return self.hit_of(best);
             }
             if tx < ty {
                 ix += step[0];
@@ -470,9 +457,15 @@ impl CrossSection {
                 ty += delta[1];
             }
             if ix < 0 || iy < 0 || ix >= g.nx as i64 || iy >= g.ny as i64 {
-                return found(best_t, best_s, best_e);
+                return self.hit_of(best);
             }
         }
+    }
+
+    /// The hit of a nearest crossing, if any.
+    #[inline]
+    fn hit_of(&self, best: Nearest) -> Option<Hit> {
+        (best.edge != usize::MAX).then(|| self.grid.edges[best.edge].hit(best.t, best.s, best.edge))
     }
 
     /// [`Self::intersect`] for a ray that starts on edge `from` (the last hit's
@@ -483,10 +476,7 @@ impl CrossSection {
     #[inline]
     pub fn intersect_from(&self, from: u32, o: P2, dir: P2, t_min: f64) -> Option<Hit> {
         match &self.views {
-            Some(v) if from != NO_EDGE => {
-                let (t, s, e) = v.nearest(from as usize, o, dir, t_min);
-                (e != usize::MAX).then(|| self.grid.edges[e].hit(t, s, e))
-            }
+            Some(v) if from != NO_EDGE => self.hit_of(v.nearest(from as usize, o, dir, t_min)),
             _ => self.intersect(o, dir, t_min),
         }
     }

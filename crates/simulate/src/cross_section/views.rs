@@ -18,7 +18,7 @@
 //! Written here because it is a few dozen lines on top of the grid's own crossing test; no
 //! crate offers visibility lists for 2D segments.
 
-use super::edge_grid::{Block, Edge};
+use super::edge_grid::{Block, Edge, Nearest};
 use super::polygon::{cross, sub};
 use super::{pseudo_angle, P2};
 
@@ -97,16 +97,16 @@ impl EdgeViews {
         Some(EdgeViews { base, data, lanes })
     }
 
-    /// The nearest crossing `(t, s, edge)` with `t > t_min` of the ray `o + t dir` that
-    /// starts on edge `from`, among the edges its list names (`edge` is `usize::MAX` where it
-    /// meets none). The arithmetic is the grid walk's, test for test.
+    /// The nearest crossing with `t > t_min` of the ray `o + t dir` that starts on edge
+    /// `from`, among the edges its list names, by the grid walk's own test
+    /// ([`Block::nearest`]).
     #[inline]
-    pub(super) fn nearest(&self, from: usize, o: P2, dir: P2, t_min: f64) -> (f64, f64, usize) {
+    pub(super) fn nearest(&self, from: usize, o: P2, dir: P2, t_min: f64) -> Nearest {
         let b = ((pseudo_angle(dir) * (BINS as f64 * 0.25)) as usize).min(BINS - 1);
         let chunk = &self.data[self.base[from] as usize..self.base[from + 1] as usize];
         let (offsets, entries) = chunk.split_at(BINS + 1);
         let list = &entries[offsets[b] as usize..offsets[b + 1] as usize];
-        let (mut best_t, mut best_s, mut best_e) = (f64::INFINITY, 0.0, usize::MAX);
+        let mut best = Nearest::NONE;
         for four in list.chunks_exact(4) {
             let mut block = Block {
                 px: [0.0; 4],
@@ -125,20 +125,9 @@ impl EdgeViews {
                 ) = (l[0], l[1], l[2], l[3]);
                 block.edge[lane] = i as u32;
             }
-            let (mut mask, den, ns) = block.crossed(o, dir);
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let inv = 1.0 / den[lane];
-                let t = cross(sub(block.p(lane), o), block.e(lane)) * inv;
-                if t > t_min && t < best_t {
-                    best_t = t;
-                    best_s = (ns[lane] * inv).clamp(0.0, 1.0);
-                    best_e = block.edge[lane] as usize;
-                }
-            }
+            block.nearest(o, dir, t_min, &mut best);
         }
-        (best_t, best_s, best_e)
+        best
     }
 
     /// Mean list length over every edge and bin, padding included (for the docs' figures).
