@@ -812,8 +812,9 @@ mod tests {
 
     /// Chains of rays, each from the last one's hit in a random direction of the whole
     /// circle (into the material, into the lumen, out through a concave edge), on every
-    /// polygon preset and a star of facets with a hole: the views give the grid walk's hit, the same edge and the same bits,
-    /// wherever the grid does not meet the starting edge again (which it never does here).
+    /// polygon preset and a star of facets with a hole: the views give the grid walk's hit,
+    /// the same edge and the same bits, wherever the grid does not meet the starting edge
+    /// again (which it never does here).
     #[test]
     fn rays_from_an_edge_meet_what_the_grid_walk_meets() {
         use rand::{RngExt, SeedableRng};
